@@ -1,0 +1,148 @@
+"""Frozen configuration dataclasses: a :class:`Scenario` and its parts.
+
+These are plain values, buildable in Python; ``evade.load_scenario`` fills them from TOML and
+validates every field at that boundary.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+from typing import Any
+
+import numpy as np
+
+from ._geometry import Rectangle, World
+
+__all__ = [
+    "EvaderConfig",
+    "FieldConfig",
+    "PursuersConfig",
+    "Ring",
+    "Scenario",
+    "SimConfig",
+]
+
+
+@dataclass(frozen=True)
+class FieldConfig:
+    """The evasion field's BVP (MODEL.md §2) and its grid.
+
+    ``cells`` is the number of cells along the room's longer side. ``pursuer_q`` and
+    ``pursuer_g`` override ``q`` and ``g`` on the pursuer circles (``None``: same as walls).
+    """
+
+    cells: int = 128
+    C: float = 1.0
+    q: float = 1.0
+    g: float = 1.0
+    pursuer_q: float | None = None
+    pursuer_g: float | None = None
+
+
+@dataclass(frozen=True)
+class EvaderConfig:
+    """The evader: its policy name, start, maximum speed and policy options."""
+
+    policy: str = "poisson"
+    start: tuple[float, float] = (5.0, 5.0)
+    speed: float = 1.0
+    params: dict[str, Any] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class Ring:
+    """Pursuers evenly spaced on a circle around the evader's start.
+
+    ``phase`` (degrees) is the angle of the first pursuer.
+    """
+
+    count: int
+    radius: float
+    phase: float = 0.0
+
+    def positions(self, center) -> np.ndarray:
+        ang = np.deg2rad(self.phase) + 2.0 * np.pi * np.arange(self.count) / self.count
+        c = np.asarray(center, dtype=float)
+        return c + self.radius * np.column_stack([np.cos(ang), np.sin(ang)])
+
+
+@dataclass(frozen=True)
+class PursuersConfig:
+    """The pursuer team: policy, starts (explicit or a ring), speed, δ and capture radius."""
+
+    policy: str = "surround-block"
+    starts: tuple[tuple[float, float], ...] | None = None
+    ring: Ring | None = None
+    speed: float = 1.0
+    radius: float = 0.3
+    capture_radius: float = 0.15
+    params: dict[str, Any] = field(default_factory=dict)
+
+    def positions(self, evader_start) -> np.ndarray:
+        """Start positions, shape (L, 2)."""
+        if self.ring is not None:
+            return self.ring.positions(evader_start)
+        return np.asarray(self.starts if self.starts is not None else [], dtype=float).reshape(
+            -1, 2
+        )
+
+    @property
+    def count(self) -> int:
+        return self.ring.count if self.ring is not None else len(self.starts or ())
+
+
+@dataclass(frozen=True)
+class SimConfig:
+    """Fixed-step kinematics: step ``dt``, number of ``steps`` and the one ``seed``."""
+
+    dt: float = 0.05
+    steps: int = 600
+    seed: int = 0
+
+    @property
+    def duration(self) -> float:
+        return self.dt * self.steps
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """Everything one simulation needs.
+
+    Examples
+    --------
+    >>> from evade import Scenario, Circle, World
+    >>> s = Scenario(world=World(obstacles=[Circle((3, 3), 1.0)]))
+    >>> s.with_(evader=dict(policy="flee")).evader.policy
+    'flee'
+    """
+
+    world: World = field(default_factory=lambda: World(boundary=Rectangle((0, 0), (10, 10))))
+    field: FieldConfig = field(default_factory=FieldConfig)
+    evader: EvaderConfig = field(default_factory=EvaderConfig)
+    pursuers: PursuersConfig = field(default_factory=PursuersConfig)
+    sim: SimConfig = field(default_factory=SimConfig)
+    name: str = "custom"
+    description: str = ""
+
+    def with_(self, **parts) -> Scenario:
+        """A copy with some parts replaced; a dict updates that part's fields.
+
+        ``s.with_(sim=dict(steps=10), evader=dict(policy="flee"))``
+        """
+        changes = {}
+        for key, value in parts.items():
+            if isinstance(value, dict) and key in ("field", "evader", "pursuers", "sim"):
+                value = replace(getattr(self, key), **value)
+            changes[key] = value
+        return replace(self, **changes)
+
+    @property
+    def grid_spacing(self) -> float:
+        """Cell size h of the field grid."""
+        return self.world.size / self.field.cells
+
+    @property
+    def pursuer_starts(self) -> np.ndarray:
+        return self.pursuers.positions(self.evader.start)
+
+

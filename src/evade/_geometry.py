@@ -1,0 +1,310 @@
+"""Shapes and the workspace: signed distances, membership, bounds.
+
+Every shape's ``signed_distance`` is negative inside the shape. A :class:`World` combines an
+outer boundary (the room) with obstacles; its signed distance is negative in the free space.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ._errors import EvadeError
+
+__all__ = ["Circle", "Polygon", "Rectangle", "Shape", "World"]
+
+
+def _as_points(points) -> np.ndarray:
+    P = np.asarray(points, dtype=float)
+    if P.ndim == 1:
+        P = P.reshape(1, 2)
+    if P.ndim != 2 or P.shape[1] != 2:
+        raise ValueError(f"points must have shape (n, 2), got {np.shape(points)}")
+    return P
+
+
+def _point(value, name: str) -> tuple[float, float]:
+    try:
+        x, y = (float(v) for v in value)
+    except (TypeError, ValueError):
+        raise EvadeError(f"{name}: expected a point [x, y], got {value!r}") from None
+    if not (math.isfinite(x) and math.isfinite(y)):
+        raise EvadeError(f"{name}: coordinates must be finite, got {value!r}")
+    return (x, y)
+
+
+class Shape:
+    """Base class of the primitive shapes (circle, axis-aligned rectangle, polygon)."""
+
+    def signed_distance(self, points) -> np.ndarray:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def contains(self, points) -> np.ndarray:
+        """Points strictly inside the shape."""
+        return self.signed_distance(points) < 0.0
+
+    @property
+    def bounds(self) -> tuple[float, float, float, float]:  # pragma: no cover - abstract
+        """(xmin, ymin, xmax, ymax)."""
+        raise NotImplementedError
+
+    @property
+    def inradius(self) -> float:  # pragma: no cover - abstract
+        """A size scale of the thinnest part of the shape (used to sample moves)."""
+        raise NotImplementedError
+
+    def outline(self, n: int = 128) -> np.ndarray:  # pragma: no cover - abstract
+        """Closed outline as an (m, 2) array, for plotting."""
+        raise NotImplementedError
+
+
+@dataclass(frozen=True)
+class Circle(Shape):
+    """A disc ``|x - center| < radius``.
+
+    Examples
+    --------
+    >>> Circle((0, 0), 1.0).signed_distance([[2.0, 0.0]])
+    array([1.])
+    """
+
+    center: tuple[float, float]
+    radius: float
+
+    def __post_init__(self):
+        object.__setattr__(self, "center", _point(self.center, "circle.center"))
+        r = float(self.radius)
+        if not (math.isfinite(r) and r > 0):
+            raise EvadeError(f"circle.radius: must be a positive number, got {self.radius!r}")
+        object.__setattr__(self, "radius", r)
+
+    def signed_distance(self, points) -> np.ndarray:
+        P = _as_points(points)
+        return np.hypot(P[:, 0] - self.center[0], P[:, 1] - self.center[1]) - self.radius
+
+    @property
+    def bounds(self):
+        cx, cy = self.center
+        r = self.radius
+        return (cx - r, cy - r, cx + r, cy + r)
+
+    @property
+    def inradius(self) -> float:
+        return self.radius
+
+    def outline(self, n: int = 128) -> np.ndarray:
+        t = np.linspace(0.0, 2.0 * np.pi, n + 1)
+        return np.column_stack(
+            [self.center[0] + self.radius * np.cos(t), self.center[1] + self.radius * np.sin(t)]
+        )
+
+
+@dataclass(frozen=True)
+class Rectangle(Shape):
+    """An axis-aligned rectangle given by two opposite corners.
+
+    Examples
+    --------
+    >>> Rectangle((0, 0), (2, 1)).signed_distance([[1.0, 0.5], [3.0, 0.5]])
+    array([-0.5,  1. ])
+    """
+
+    lower: tuple[float, float]
+    upper: tuple[float, float]
+
+    def __post_init__(self):
+        a = _point(self.lower, "rectangle corner")
+        b = _point(self.upper, "rectangle corner")
+        lo = (min(a[0], b[0]), min(a[1], b[1]))
+        hi = (max(a[0], b[0]), max(a[1], b[1]))
+        if hi[0] - lo[0] <= 0 or hi[1] - lo[1] <= 0:
+            raise EvadeError(f"rectangle: corners {a} and {b} give zero width or height")
+        object.__setattr__(self, "lower", lo)
+        object.__setattr__(self, "upper", hi)
+
+    def signed_distance(self, points) -> np.ndarray:
+        P = _as_points(points)
+        c = np.array([(self.lower[0] + self.upper[0]) / 2, (self.lower[1] + self.upper[1]) / 2])
+        half = np.array([(self.upper[0] - self.lower[0]) / 2, (self.upper[1] - self.lower[1]) / 2])
+        d = np.abs(P - c) - half
+        outside = np.hypot(np.maximum(d[:, 0], 0.0), np.maximum(d[:, 1], 0.0))
+        inside = np.minimum(np.maximum(d[:, 0], d[:, 1]), 0.0)
+        return outside + inside
+
+    @property
+    def bounds(self):
+        return (*self.lower, *self.upper)
+
+    @property
+    def inradius(self) -> float:
+        return 0.5 * min(self.upper[0] - self.lower[0], self.upper[1] - self.lower[1])
+
+    def outline(self, n: int = 128) -> np.ndarray:
+        (x0, y0), (x1, y1) = self.lower, self.upper
+        return np.array([[x0, y0], [x1, y0], [x1, y1], [x0, y1], [x0, y0]], dtype=float)
+
+
+@dataclass(frozen=True)
+class Polygon(Shape):
+    """A simple polygon given by its vertices (either orientation, not closed).
+
+    Examples
+    --------
+    >>> tri = Polygon([(0, 0), (2, 0), (0, 2)])
+    >>> bool(tri.contains([[0.5, 0.5]])[0])
+    True
+    """
+
+    vertices: tuple[tuple[float, float], ...]
+
+    def __post_init__(self):
+        try:
+            verts = [_point(v, "polygon vertex") for v in self.vertices]
+        except TypeError:
+            raise EvadeError(f"polygon: expected a list of [x, y] vertices, got {self.vertices!r}")
+        if len(verts) >= 2 and verts[0] == verts[-1]:
+            verts = verts[:-1]  # accept an explicitly closed ring
+        if len(verts) < 3:
+            raise EvadeError(f"polygon: needs at least 3 vertices, got {len(verts)}")
+        V = np.array(verts)
+        area = 0.5 * np.sum(V[:, 0] * np.roll(V[:, 1], -1) - np.roll(V[:, 0], -1) * V[:, 1])
+        if abs(area) <= 1e-12:
+            raise EvadeError("polygon: vertices enclose zero area")
+        if _self_intersects(V):
+            raise EvadeError("polygon: edges cross each other; give a simple polygon")
+        object.__setattr__(self, "vertices", tuple(verts))
+
+    @property
+    def _array(self) -> np.ndarray:
+        return np.array(self.vertices, dtype=float)
+
+    def signed_distance(self, points) -> np.ndarray:
+        P = _as_points(points)
+        A = self._array
+        B = np.roll(A, -1, axis=0)
+        E = B - A  # (m, 2)
+        W = P[:, None, :] - A[None, :, :]  # (n, m, 2)
+        t = np.clip(np.einsum("nmk,mk->nm", W, E) / np.einsum("mk,mk->m", E, E), 0.0, 1.0)
+        D = W - t[..., None] * E[None]
+        dist = np.sqrt(np.min(np.einsum("nmk,nmk->nm", D, D), axis=1))
+        # even-odd crossing test for the sign
+        y = P[:, 1:2]
+        cond = (A[None, :, 1] > y) != (B[None, :, 1] > y)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            xcross = A[None, :, 0] + (y - A[None, :, 1]) * E[None, :, 0] / E[None, :, 1]
+        inside = np.sum(cond & (P[:, 0:1] < xcross), axis=1) % 2 == 1
+        return np.where(inside, -dist, dist)
+
+    @property
+    def bounds(self):
+        A = self._array
+        return (A[:, 0].min(), A[:, 1].min(), A[:, 0].max(), A[:, 1].max())
+
+    @property
+    def inradius(self) -> float:
+        A = self._array
+        B = np.roll(A, -1, axis=0)
+        area = abs(0.5 * np.sum(A[:, 0] * B[:, 1] - B[:, 0] * A[:, 1]))
+        return 2.0 * area / float(np.sum(np.hypot(*(B - A).T)))
+
+    def outline(self, n: int = 128) -> np.ndarray:
+        A = self._array
+        return np.vstack([A, A[:1]])
+
+
+def _self_intersects(V: np.ndarray) -> bool:
+    m = len(V)
+    for i in range(m):
+        p1, p2 = V[i], V[(i + 1) % m]
+        for j in range(i + 1, m):
+            if j == i or (j + 1) % m == i or (i + 1) % m == j:
+                continue  # adjacent edges share a vertex
+            q1, q2 = V[j], V[(j + 1) % m]
+            d1 = np.cross(p2 - p1, q1 - p1)
+            d2 = np.cross(p2 - p1, q2 - p1)
+            d3 = np.cross(q2 - q1, p1 - q1)
+            d4 = np.cross(q2 - q1, p2 - q1)
+            if d1 * d2 < 0 and d3 * d4 < 0:
+                return True
+    return False
+
+
+@dataclass(frozen=True)
+class World:
+    """The known, stationary workspace: a room (``boundary``) minus ``obstacles``.
+
+    Parameters
+    ----------
+    boundary : Shape
+        The outer wall: a :class:`Rectangle`, :class:`Circle` or :class:`Polygon`.
+    obstacles : sequence of Shape
+        Forbidden regions. They may overlap each other and the wall.
+
+    Examples
+    --------
+    >>> w = World(obstacles=[Circle((5, 5), 1.0)])
+    >>> w.contains([[1.0, 1.0], [5.0, 5.0], [11.0, 1.0]]).tolist()
+    [True, False, False]
+    >>> float(w.signed_distance([[5.0, 2.0]])[0])
+    -2.0
+    """
+
+    boundary: Shape = field(default_factory=lambda: Rectangle((0.0, 0.0), (10.0, 10.0)))
+    obstacles: tuple[Shape, ...] = ()
+
+    def __post_init__(self):
+        if not isinstance(self.boundary, Shape):
+            raise EvadeError(f"world.boundary: expected a shape, got {self.boundary!r}")
+        obs = tuple(self.obstacles)
+        for k, o in enumerate(obs):
+            if not isinstance(o, Shape):
+                raise EvadeError(f"world.obstacles[{k}]: expected a shape, got {o!r}")
+        object.__setattr__(self, "obstacles", obs)
+
+    def signed_distance(self, points) -> np.ndarray:
+        """Level set of the free space: negative inside it, zero on walls and obstacles.
+
+        It is the maximum of the pieces' signed distances, exact near each piece and a lower
+        bound on the distance to the free space elsewhere.
+        """
+        phi = self.boundary.signed_distance(points)
+        for o in self.obstacles:
+            phi = np.maximum(phi, -o.signed_distance(points))
+        return phi
+
+    def contains(self, points) -> np.ndarray:
+        """True for points in the closed free workspace (walls included)."""
+        return self.signed_distance(points) <= 0.0
+
+    def normal(self, points, eps: float | None = None) -> np.ndarray:
+        """Unit gradient of :meth:`signed_distance` (points out of the free space)."""
+        P = _as_points(points)
+        eps = 1e-6 * self.size if eps is None else eps
+        dx = np.array([eps, 0.0])
+        dy = np.array([0.0, eps])
+        g = np.column_stack(
+            [
+                self.signed_distance(P + dx) - self.signed_distance(P - dx),
+                self.signed_distance(P + dy) - self.signed_distance(P - dy),
+            ]
+        )
+        n = np.linalg.norm(g, axis=1, keepdims=True)
+        return np.divide(g, n, out=np.zeros_like(g), where=n > 0)
+
+    @property
+    def bounds(self) -> tuple[float, float, float, float]:
+        """(xmin, ymin, xmax, ymax) of the room."""
+        return tuple(float(b) for b in self.boundary.bounds)
+
+    @property
+    def size(self) -> float:
+        """Length of the room's longer side."""
+        x0, y0, x1, y1 = self.bounds
+        return max(x1 - x0, y1 - y0)
+
+    @property
+    def feature_size(self) -> float:
+        """Thinnest obstacle (or room) scale; moves are checked at a finer spacing."""
+        return min([self.boundary.inradius, *(o.inradius for o in self.obstacles)])

@@ -1,0 +1,9 @@
+"""Placeholder: the simulator (being written)."""
+
+
+class Result:
+    pass
+
+
+def simulate(scenario):
+    raise NotImplementedError
