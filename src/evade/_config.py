@@ -6,7 +6,8 @@ validates every field at that boundary.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, replace
+import dataclasses
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -46,7 +47,7 @@ class EvaderConfig:
     policy: str = "poisson"
     start: tuple[float, float] = (5.0, 5.0)
     speed: float = 1.0
-    params: dict[str, Any] = field(default_factory=dict)
+    params: dict[str, Any] = dataclasses.field(default_factory=dict)
 
 
 @dataclass(frozen=True)
@@ -76,7 +77,7 @@ class PursuersConfig:
     speed: float = 1.0
     radius: float = 0.3
     capture_radius: float = 0.15
-    params: dict[str, Any] = field(default_factory=dict)
+    params: dict[str, Any] = dataclasses.field(default_factory=dict)
 
     def positions(self, evader_start) -> np.ndarray:
         """Start positions, shape (L, 2)."""
@@ -116,11 +117,11 @@ class Scenario:
     'flee'
     """
 
-    world: World = field(default_factory=lambda: World(boundary=Rectangle((0, 0), (10, 10))))
-    field: FieldConfig = field(default_factory=FieldConfig)
-    evader: EvaderConfig = field(default_factory=EvaderConfig)
-    pursuers: PursuersConfig = field(default_factory=PursuersConfig)
-    sim: SimConfig = field(default_factory=SimConfig)
+    world: World = dataclasses.field(default_factory=lambda: World(boundary=Rectangle((0, 0), (10, 10))))
+    field: FieldConfig = dataclasses.field(default_factory=FieldConfig)
+    evader: EvaderConfig = dataclasses.field(default_factory=EvaderConfig)
+    pursuers: PursuersConfig = dataclasses.field(default_factory=PursuersConfig)
+    sim: SimConfig = dataclasses.field(default_factory=SimConfig)
     name: str = "custom"
     description: str = ""
 
