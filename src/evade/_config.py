@@ -117,7 +117,9 @@ class Scenario:
     'flee'
     """
 
-    world: World = dataclasses.field(default_factory=lambda: World(boundary=Rectangle((0, 0), (10, 10))))
+    world: World = dataclasses.field(
+        default_factory=lambda: World(boundary=Rectangle((0, 0), (10, 10)))
+    )
     field: FieldConfig = dataclasses.field(default_factory=FieldConfig)
     evader: EvaderConfig = dataclasses.field(default_factory=EvaderConfig)
     pursuers: PursuersConfig = dataclasses.field(default_factory=PursuersConfig)
@@ -145,5 +147,3 @@ class Scenario:
     @property
     def pursuer_starts(self) -> np.ndarray:
         return self.pursuers.positions(self.evader.start)
-
-

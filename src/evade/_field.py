@@ -1,13 +1,536 @@
-"""Placeholder: the fields (being written)."""
+"""The evasion field (MODEL.md §2) and the harmonic baseline (§5) on cut cells (§4).
+
+A field object owns the grid and the static geometry (walls and obstacles, set up once);
+``solve`` takes the moving parts (pursuer discs, a target) and returns a small
+:class:`FieldSolution`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+from ._config import FieldConfig
+from ._cutcell import CutGeometry, corners, interface_length
+from ._errors import EvadeError, SolverError
+from ._geometry import World, _as_points
+
+__all__ = ["FieldGrid", "FieldSolution", "HarmonicField", "PoissonField"]
+
+# a disc must be at least this many cells in radius to be resolved by the grid
+MIN_RADIUS_CELLS = 1.5
+# layers of cells outside the free region that get extrapolated values (for interpolation)
+_EXTENSION_LAYERS = 3
 
 
-class PoissonField:
-    pass
+@dataclass(frozen=True)
+class FieldGrid:
+    """Cell-centre coordinates and values of a solved field, for plotting.
+
+    ``V`` is NaN in cells with no free area; ``area_fraction`` is each cell's free fraction.
+    """
+
+    x: np.ndarray  # (nx,)
+    y: np.ndarray  # (ny,)
+    V: np.ndarray  # (ny, nx)
+    area_fraction: np.ndarray  # (ny, nx)
+    h: float
+
+    @property
+    def extent(self) -> tuple[float, float, float, float]:
+        """(xmin, xmax, ymin, ymax) of the grid, as matplotlib's ``imshow`` wants it."""
+        h2 = self.h / 2
+        return (self.x[0] - h2, self.x[-1] + h2, self.y[0] - h2, self.y[-1] + h2)
 
 
-class HarmonicField:
-    pass
+class _Discs:
+    """Moving discs of one boundary kind: centres (k, 2) and a common radius."""
+
+    def __init__(self, centres, radius: float, name: str):
+        self.centres = np.asarray(centres, dtype=float).reshape(-1, 2)
+        self.radius = float(radius)
+        self.name = name
+
+    def phi(self, P: np.ndarray) -> np.ndarray:
+        """Level set of the discs' outside: positive inside a disc, shape (n,)."""
+        if len(self.centres) == 0:
+            return np.full(len(P), -np.inf)
+        d = np.hypot(
+            P[:, None, 0] - self.centres[None, :, 0], P[:, None, 1] - self.centres[None, :, 1]
+        )
+        return self.radius - d.min(axis=1)
+
+
+class _CutCellField:
+    """Grid, static geometry and the moving-disc update shared by both fields."""
+
+    def __init__(self, world: World, cells: int):
+        if not isinstance(world, World):
+            raise EvadeError(f"world: expected an evade.World, got {type(world).__name__}")
+        if isinstance(cells, bool) or not isinstance(cells, (int, np.integer)) or cells < 4:
+            raise EvadeError(f"field.cells: must be an integer ≥ 4, got {cells!r}")
+        self.world = world
+        self.cells = int(cells)
+        x0, y0, x1, y1 = world.bounds
+        h = max(x1 - x0, y1 - y0) / self.cells
+        self.h = h
+        self.nx = max(1, math.ceil((x1 - x0) / h - 1e-9))
+        self.ny = max(1, math.ceil((y1 - y0) / h - 1e-9))
+        self.origin = (x0, y0)
+        self.xn = x0 + h * np.arange(self.nx + 1)
+        self.yn = y0 + h * np.arange(self.ny + 1)
+        self.xc = x0 + h * (np.arange(self.nx) + 0.5)
+        self.yc = y0 + h * (np.arange(self.ny) + 0.5)
+        XN, YN = np.meshgrid(self.xn, self.yn)
+        self._node_points = np.column_stack([XN.ravel(), YN.ravel()])
+        self.phi_nodes = world.signed_distance(self._node_points).reshape(XN.shape)
+        XC, YC = np.meshgrid(self.xc, self.yc)
+        self._centre_points = np.column_stack([XC.ravel(), YC.ravel()])
+        self.phi_centres = world.signed_distance(self._centre_points).reshape(XC.shape)
+        self.static = CutGeometry.from_nodes(self.phi_nodes, h)
+        if not np.any(self.static.area > 0):
+            raise EvadeError("world: the free space is empty on this grid")
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        """(ny, nx): cells along y and x."""
+        return (self.ny, self.nx)
+
+    def _check_radius(self, radius, what: str) -> float:
+        r = float(radius)
+        if not (math.isfinite(r) and r > 0):
+            raise EvadeError(f"{what}: must be a positive number, got {radius!r}")
+        if r < MIN_RADIUS_CELLS * self.h:
+            need = math.ceil(MIN_RADIUS_CELLS * self.world.size / r)
+            raise EvadeError(
+                f"{what}: {r:g} is under {MIN_RADIUS_CELLS} cells of this grid "
+                f"(h = {self.h:.4g}); use at least {need} cells or a larger radius"
+            )
+        return r
+
+    def _node_box(self, centre, r: float) -> tuple[slice, slice]:
+        x0, y0 = self.origin
+        h = self.h
+        i0 = max(0, math.floor((centre[0] - r - x0) / h) - 1)
+        i1 = min(self.nx, math.ceil((centre[0] + r - x0) / h) + 1)
+        j0 = max(0, math.floor((centre[1] - r - y0) / h) - 1)
+        j1 = min(self.ny, math.ceil((centre[1] + r - y0) / h) + 1)
+        return slice(j0, j1 + 1), slice(i0, i1 + 1)
+
+    def geometry(self, groups: list[_Discs]):
+        """Cut geometry with the discs removed, and each disc group's share of ``ℓ``.
+
+        Returns ``(geo, phi_nodes, shares)`` with ``shares[name]`` the (ny, nx) boundary length
+        belonging to that group; the rest of ``geo.ell`` belongs to the walls.
+        """
+        phi = self.phi_nodes.copy()
+        touched = np.zeros(phi.shape, dtype=bool)
+        group_phi = []
+        for grp in groups:
+            gphi = np.full(phi.shape, -np.inf)
+            for c in grp.centres:
+                sj, si = self._node_box(c, grp.radius)
+                if sj.start >= sj.stop or si.start >= si.stop:
+                    continue
+                sub = self._node_points.reshape(self.ny + 1, self.nx + 1, 2)[sj, si]
+                d = np.hypot(sub[..., 0] - c[0], sub[..., 1] - c[1])
+                gphi[sj, si] = np.maximum(gphi[sj, si], grp.radius - d)
+                touched[sj, si] = True
+            phi = np.maximum(phi, gphi)
+            group_phi.append(gphi)
+        geo = self.static.copy()
+        shares: dict[str, np.ndarray] = {}
+        # cells with a touched corner
+        tc = touched[:-1, :-1] | touched[1:, :-1] | touched[:-1, 1:] | touched[1:, 1:]
+        jj, ii = np.nonzero(tc)
+        if len(jj) == 0:
+            return geo, phi, {g.name: np.zeros(self.shape) for g in groups}
+        geo.update(phi, jj, ii)
+        # split ℓ between the walls and each disc group by their own interface lengths
+        own = [self.static.ell[jj, ii]]
+        for gphi in group_phi:
+            P = corners(np.where(np.isfinite(gphi), gphi, -1e300), jj, ii)
+            own.append(interface_length(P, self.h))
+        total = np.sum(own, axis=0)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            frac = [np.where(total > 0, o / total, 0.0) for o in own]
+        ell = geo.ell[jj, ii]
+        for grp, f in zip(groups, frac[1:], strict=True):
+            share = np.zeros(self.shape)
+            share[jj, ii] = ell * f
+            shares[grp.name] = share
+        return geo, phi, shares
+
+    def _centre_phi(self, groups: list[_Discs]) -> np.ndarray:
+        """Level set at the cell centres with the discs removed, shape (ny, nx)."""
+        phi = self.phi_centres.copy()
+        C = self._centre_points.reshape(self.ny, self.nx, 2)
+        for grp in groups:
+            for c in grp.centres:
+                sj, si = self._node_box(c, grp.radius)
+                sj = slice(sj.start, min(sj.stop, self.ny))
+                si = slice(si.start, min(si.stop, self.nx))
+                sub = C[sj, si]
+                d = np.hypot(sub[..., 0] - c[0], sub[..., 1] - c[1])
+                phi[sj, si] = np.maximum(phi[sj, si], grp.radius - d)
+        return phi
+
+    def _robin_lengths(self, ell: np.ndarray, q: float, phi_c: np.ndarray) -> np.ndarray:
+        """Boundary lengths corrected for the centre's offset from the wall.
+
+        The Robin term wants V on the wall, but the unknown sits at the cell centre, a
+        distance d = −φ(centre) inside. With V_Γ ≈ V_c + d ∂V/∂n and ∂V/∂n = g − qV_Γ the
+        wall flux is ℓ (g − q V_c) / (1 + q d): the same symmetric system with ℓ scaled,
+        second-order accurate instead of first. d is floored so that 1 + q d ≥ 1/2, which
+        keeps the matrix positive definite when a centre lies outside the free region.
+        """
+        d = np.maximum(-phi_c, -0.5 / q)
+        return ell / (1.0 + q * d)
+
+    def _assemble(self, geo: CutGeometry, robin: np.ndarray, source: np.ndarray):
+        """Matrix of ``Σ α (V_c − V_f) + robin·V_c`` and its right-hand side.
+
+        Cells with no free area get identity rows (V = 0 there, never used).
+        """
+        ny, nx = self.shape
+        active = geo.area > 0.0
+        diag = geo.face_sum() + robin
+        diag = np.where(active, diag, 1.0)
+        rhs = np.where(active, source, 0.0)
+        # off-diagonals between (j, i) and (j, i+1), and (j, i) and (j+1, i)
+        east = np.zeros((ny, nx))
+        east[:, :-1] = geo.ax[:, 1:-1]
+        north = geo.ay[1:-1, :].ravel()
+        N = nx * ny
+        A = sp.diags(
+            [diag.ravel(), -east.ravel()[:-1], -east.ravel()[:-1], -north, -north],
+            [0, 1, -1, nx, -nx],
+            shape=(N, N),
+            format="csr",
+        )
+        return A, rhs.ravel()
+
+    def _solve_linear(self, A, b, method: str, tol: float, x0):
+        if method != "direct":
+            raise EvadeError(f"method: unknown solver {method!r} (known: direct)")
+        x = spla.spsolve(A.tocsc(), b)
+        bn = float(np.linalg.norm(b)) or 1.0
+        res = float(np.linalg.norm(b - A @ x)) / bn
+        if not np.all(np.isfinite(x)) or res > max(tol, 1e-8) * 1e3:
+            raise SolverError(f"direct solve failed: relative residual {res:.3g}")
+        return x, [res], 1
 
 
 class FieldSolution:
-    pass
+    """One solved field: interpolation of V and ∇V, the equilibrium, diagnostics.
+
+    Attributes
+    ----------
+    V : ndarray (ny, nx)
+        Cell values, NaN where a cell has no free area.
+    residual_history : list of float
+        Relative residuals ``|b − A V| / |b|`` (one per iteration of an iterative solver).
+    iterations : int
+    method : str
+    """
+
+    def __init__(self, owner, V, area, phi_centres, groups, residuals, iterations, method):
+        self._owner = owner
+        active = area > 0.0
+        self._area_fraction = area / owner.h**2
+        self.V = np.where(active, V, np.nan)
+        self.active = active
+        self._phi_centres = phi_centres
+        self._groups = groups
+        self.residual_history = list(residuals)
+        self.iterations = int(iterations)
+        self.method = method
+        self._Vext = _extend(self.V, _EXTENSION_LAYERS)
+        h = owner.h
+        gy, gx = np.gradient(self._Vext, h)
+        self._grad = (gx, gy)
+
+    @property
+    def residual(self) -> float:
+        """Final relative residual."""
+        return self.residual_history[-1]
+
+    @property
+    def grid(self) -> FieldGrid:
+        o = self._owner
+        return FieldGrid(o.xc.copy(), o.yc.copy(), self.V.copy(), self._area_fraction, o.h)
+
+    def _interp(self, F: np.ndarray, points) -> np.ndarray:
+        P = _as_points(points)
+        o = self._owner
+        fx = np.clip((P[:, 0] - o.origin[0]) / o.h - 0.5, 0.0, o.nx - 1.0)
+        fy = np.clip((P[:, 1] - o.origin[1]) / o.h - 0.5, 0.0, o.ny - 1.0)
+        i0 = np.minimum(np.floor(fx).astype(int), max(o.nx - 2, 0))
+        j0 = np.minimum(np.floor(fy).astype(int), max(o.ny - 2, 0))
+        i1 = np.minimum(i0 + 1, o.nx - 1)
+        j1 = np.minimum(j0 + 1, o.ny - 1)
+        tx = fx - i0
+        ty = fy - j0
+        return (
+            F[j0, i0] * (1 - tx) * (1 - ty)
+            + F[j0, i1] * tx * (1 - ty)
+            + F[j1, i0] * (1 - tx) * ty
+            + F[j1, i1] * tx * ty
+        )
+
+    def value(self, points) -> np.ndarray:
+        """V at ``points`` (n, 2), bilinear in the cell values."""
+        return self._interp(self._Vext, points)
+
+    def gradient(self, points) -> np.ndarray:
+        """∇V at ``points`` (n, 2): central differences, bilinearly interpolated.
+
+        The interpolant is continuous in the point, so a heading taken from it does not jump
+        at cell edges.
+        """
+        gx, gy = self._grad
+        return np.column_stack([self._interp(gx, points), self._interp(gy, points)])
+
+    def inside(self, points) -> np.ndarray:
+        """Points in this solve's free region (outside obstacles and every disc)."""
+        P = _as_points(points)
+        phi = self._owner.world.signed_distance(P)
+        for grp in self._groups:
+            phi = np.maximum(phi, grp.phi(P))
+        return phi < 0.0
+
+    def equilibrium(self) -> np.ndarray:
+        """The emergent equilibrium N: the maximum of V over the free region, shape (2,).
+
+        The best cell is refined by a parabola through its neighbours in x and in y.
+        """
+        o = self._owner
+        ok = self.active & (self._phi_centres < 0)
+        if not np.any(ok):
+            ok = self.active
+        Vm = np.where(ok, self.V, -np.inf)
+        j, i = np.unravel_index(int(np.argmax(Vm)), Vm.shape)
+        x, y = o.xc[i], o.yc[j]
+        dx = _vertex(Vm, j, i, axis=1)
+        dy = _vertex(Vm, j, i, axis=0)
+        return np.array([x + dx * o.h, y + dy * o.h])
+
+
+def _vertex(Vm: np.ndarray, j: int, i: int, axis: int) -> float:
+    n = Vm.shape[axis]
+    k = i if axis == 1 else j
+    if k == 0 or k == n - 1:
+        return 0.0
+    if axis == 1:
+        a, b, c = Vm[j, i - 1], Vm[j, i], Vm[j, i + 1]
+    else:
+        a, b, c = Vm[j - 1, i], Vm[j, i], Vm[j + 1, i]
+    if not (np.isfinite(a) and np.isfinite(c)):
+        return 0.0
+    den = a - 2 * b + c
+    if den >= 0:
+        return 0.0
+    return float(np.clip(0.5 * (a - c) / den, -0.5, 0.5))
+
+
+def _extend(V: np.ndarray, layers: int) -> np.ndarray:
+    """Fill NaN cells near the data by linear extrapolation (constant where only one layer)."""
+    E = V.copy()
+    ny, nx = E.shape
+    for _ in range(layers):
+        known = np.isfinite(E)
+        if known.all():
+            break
+        acc = np.zeros_like(E)
+        cnt = np.zeros_like(E)
+        P = np.pad(E, 2, constant_values=np.nan)
+        for dj, di in ((0, 1), (0, -1), (1, 0), (-1, 0)):
+            v1 = P[2 + dj : 2 + dj + ny, 2 + di : 2 + di + nx]
+            v2 = P[2 + 2 * dj : 2 + 2 * dj + ny, 2 + 2 * di : 2 + 2 * di + nx]
+            lin = np.where(np.isfinite(v2), 2 * v1 - v2, v1)
+            ok = np.isfinite(v1)
+            acc += np.where(ok, lin, 0.0)
+            cnt += ok
+        new = ~known & (cnt > 0)
+        E[new] = acc[new] / cnt[new]
+    if not np.isfinite(E).all():
+        E[~np.isfinite(E)] = np.nanmin(V)
+    return E
+
+
+def _positive(value, what: str, allow_zero: bool = False) -> float:
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise EvadeError(f"{what}: expected a number, got {value!r}") from None
+    if not math.isfinite(v) or v < 0 or (v == 0 and not allow_zero):
+        raise EvadeError(f"{what}: must be a positive number, got {value!r}")
+    return v
+
+
+def _pursuer_array(pursuers) -> np.ndarray:
+    P = np.asarray(pursuers if pursuers is not None else [], dtype=float)
+    if P.size == 0:
+        return np.zeros((0, 2))
+    P = P.reshape(-1, 2) if P.ndim == 1 else P
+    if P.ndim != 2 or P.shape[1] != 2:
+        raise EvadeError(f"pursuers: expected an (L, 2) array of positions, got {P.shape}")
+    if not np.all(np.isfinite(P)):
+        raise EvadeError("pursuers: positions must be finite")
+    return P
+
+
+class PoissonField(_CutCellField):
+    """The evasion field: ∇²V = −C in Ω', ∂V/∂n + qV = g on every boundary (MODEL.md §2).
+
+    Set up once for a world (grid, obstacle geometry); :meth:`solve` for the pursuers of the
+    moment. ``V`` has its maximum inside and its minimum on the boundary; the evader climbs
+    ∇V.
+
+    Parameters
+    ----------
+    world : World
+    cells : int
+        Cells along the room's longer side (square cells of size ``h``).
+    C, q, g : float
+        Source, Robin coefficient and Robin data (all > 0) on walls and obstacles.
+    pursuer_q, pursuer_g : float, optional
+        Robin coefficient and data on the pursuer circles (default: ``q`` and ``g``).
+
+    Examples
+    --------
+    >>> from evade import PoissonField, World
+    >>> field = PoissonField(World(), cells=32)
+    >>> sol = field.solve(pursuers=[(2.0, 2.0)], radius=0.5)
+    >>> bool(sol.value([[7.0, 7.0]])[0] > sol.value([[2.6, 2.6]])[0])
+    True
+    """
+
+    def __init__(
+        self,
+        world: World,
+        cells: int = 128,
+        C: float = 1.0,
+        q: float = 1.0,
+        g: float = 1.0,
+        pursuer_q: float | None = None,
+        pursuer_g: float | None = None,
+    ):
+        super().__init__(world, cells)
+        self.C = _positive(C, "field.C")
+        self.q = _positive(q, "field.q")
+        self.g = _positive(g, "field.g", allow_zero=True)
+        self.pursuer_q = self.q if pursuer_q is None else _positive(pursuer_q, "field.pursuer_q")
+        self.pursuer_g = (
+            self.g if pursuer_g is None else _positive(pursuer_g, "field.pursuer_g", True)
+        )
+
+    @classmethod
+    def from_config(cls, world: World, config: FieldConfig) -> PoissonField:
+        """Build from a :class:`FieldConfig`."""
+        return cls(
+            world,
+            cells=config.cells,
+            C=config.C,
+            q=config.q,
+            g=config.g,
+            pursuer_q=config.pursuer_q,
+            pursuer_g=config.pursuer_g,
+        )
+
+    def system(self, pursuers=(), radius: float | None = None):
+        """The discrete system ``(A, b, area, groups, phi_centres)`` for these pursuers.
+
+        ``area`` is each cell's free area (zero: an unused identity row). Reference solvers
+        and benchmarks use it to solve the very same system.
+        """
+        groups = self._groups(pursuers, radius)
+        geo, _, shares = self.geometry(groups)
+        phi_c = self._centre_phi(groups)
+        ell_p = shares.get("pursuers", np.zeros(self.shape))
+        ell_w = self._robin_lengths(geo.ell - ell_p, self.q, phi_c)
+        ell_p = self._robin_lengths(ell_p, self.pursuer_q, phi_c)
+        robin = self.q * ell_w + self.pursuer_q * ell_p
+        source = self.C * geo.area + self.g * ell_w + self.pursuer_g * ell_p
+        A, b = self._assemble(geo, robin, source)
+        return A, b, geo.area, groups, phi_c
+
+    def _groups(self, pursuers, radius) -> list[_Discs]:
+        P = _pursuer_array(pursuers)
+        if len(P) == 0:
+            return []
+        r = self._check_radius(radius, "pursuers.radius")
+        return [_Discs(P, r, "pursuers")]
+
+    def solve(
+        self,
+        pursuers=(),
+        radius: float | None = None,
+        *,
+        x0: FieldSolution | np.ndarray | None = None,
+        tol: float = 1e-8,
+        method: str = "direct",
+    ) -> FieldSolution:
+        """Solve for pursuers at ``pursuers`` (L, 2), each a disc of radius ``radius`` (δ).
+
+        ``x0`` (a previous solution or a cell array) is a warm start for iterative methods.
+        """
+        A, b, area, groups, phi_c = self.system(pursuers, radius)
+        V, res, its = self._solve_linear(A, b, method, tol, x0)
+        V = V.reshape(self.shape)
+        return FieldSolution(self, V, area, phi_c, groups, res, its, method)
+
+
+class HarmonicField(_CutCellField):
+    """The paper's eq. 2 baseline: ∇²V = 0, V = 1 on walls and pursuer circles, 0 at a target.
+
+    Dirichlet values are imposed as the stiff Robin limit ``∂V/∂n + Q V = Q·value`` with
+    ``Q = penalty / h``. The target is a small disc of radius ``target_radius`` (default
+    ``1.5 h``). The evader descends ∇V.
+
+    Examples
+    --------
+    >>> from evade import HarmonicField, World
+    >>> hf = HarmonicField(World(), cells=32)
+    >>> sol = hf.solve(pursuers=[(2.0, 8.0)], radius=0.5, target=(8.0, 2.0))
+    >>> bool(sol.value([[7.0, 3.0]])[0] < sol.value([[3.0, 7.0]])[0])
+    True
+    """
+
+    def __init__(self, world: World, cells: int = 128, penalty: float = 1e8):
+        super().__init__(world, cells)
+        self.Q = _positive(penalty, "penalty") / self.h
+
+    def solve(
+        self,
+        pursuers=(),
+        radius: float | None = None,
+        target=None,
+        *,
+        target_radius: float | None = None,
+        x0=None,
+        tol: float = 1e-8,
+        method: str = "direct",
+    ) -> FieldSolution:
+        """Solve with the pursuers' circles at V = 1 and the target disc at V = 0."""
+        if target is None:
+            raise EvadeError("target: the harmonic field needs a target [x, y]")
+        T = _pursuer_array([target])
+        tr = MIN_RADIUS_CELLS * self.h if target_radius is None else target_radius
+        groups = [_Discs(T, self._check_radius(tr, "target_radius"), "target")]
+        P = _pursuer_array(pursuers)
+        if len(P):
+            groups.insert(0, _Discs(P, self._check_radius(radius, "pursuers.radius"), "p"))
+        geo, _, shares = self.geometry(groups)
+        phi_c = self._centre_phi(groups)
+        ell = self._robin_lengths(geo.ell, self.Q, phi_c)
+        ell_t = self._robin_lengths(shares["target"], self.Q, phi_c)
+        A, b = self._assemble(geo, self.Q * ell, self.Q * (ell - ell_t))
+        V, res, its = self._solve_linear(A, b, method, tol, x0)
+        return FieldSolution(
+            self, V.reshape(self.shape), geo.area, phi_c, groups, res, its, method
+        )

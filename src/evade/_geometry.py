@@ -163,7 +163,8 @@ class Polygon(Shape):
         try:
             verts = [_point(v, "polygon vertex") for v in self.vertices]
         except TypeError:
-            raise EvadeError(f"polygon: expected a list of [x, y] vertices, got {self.vertices!r}")
+            msg = f"polygon: expected a list of [x, y] vertices, got {self.vertices!r}"
+            raise EvadeError(msg) from None
         if len(verts) >= 2 and verts[0] == verts[-1]:
             verts = verts[:-1]  # accept an explicitly closed ring
         if len(verts) < 3:
