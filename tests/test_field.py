@@ -148,7 +148,10 @@ def test_q_to_infinity_is_dirichlet():
     for cells in GRIDS:
         fq = PoissonField(world, cells=cells, C=C, q=1e8, g=1e8)
         hs.append(fq.h)
-        lim.append(cell_error(fq, fq.solve(), lambda X, Y: C * (R**2 - X**2 - Y**2) / 4 + 1))
+        # a property of the discretization: solve it exactly (a plain relative residual of
+        # 1e-8 says little about V when the rows carry q = 1e8)
+        sol = fq.solve(method="direct")
+        lim.append(cell_error(fq, sol, lambda X, Y: C * (R**2 - X**2 - Y**2) / 4 + 1))
     # values are pinned at cell centres just outside the wall there: first order at best
     # (≈ 0.75 observed on these grids), and within one cell's worth of error
     assert observed_order(hs, lim) > 0.6, lim

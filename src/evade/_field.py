@@ -18,8 +18,9 @@ from ._config import FieldConfig
 from ._cutcell import CutGeometry, corners, interface_length
 from ._errors import EvadeError, SolverError
 from ._geometry import World, _as_points
+from ._multigrid import Stencil, mg_pcg
 
-__all__ = ["FieldGrid", "FieldSolution", "HarmonicField", "PoissonField"]
+__all__ = ["FieldGrid", "FieldSolution", "HarmonicField", "PoissonField", "stencil_matrix"]
 
 # a disc must be at least this many cells in radius to be resolved by the grid
 MIN_RADIUS_CELLS = 1.5
@@ -67,6 +68,9 @@ class _Discs:
 
 class _CutCellField:
     """Grid, static geometry and the moving-disc update shared by both fields."""
+
+    #: iteration cap of the multigrid-CG solver (it raises past it)
+    maxiter = 100
 
     def __init__(self, world: World, cells: int):
         if not isinstance(world, World):
@@ -192,37 +196,54 @@ class _CutCellField:
         return ell / (1.0 + q * d)
 
     def _assemble(self, geo: CutGeometry, robin: np.ndarray, source: np.ndarray):
-        """Matrix of ``Σ α (V_c − V_f) + robin·V_c`` and its right-hand side.
+        """Stencil of ``Σ α (V_c − V_f) + robin·V_c`` and its right-hand side (ny, nx).
 
         Cells with no free area get identity rows (V = 0 there, never used).
         """
-        ny, nx = self.shape
         active = geo.area > 0.0
-        diag = geo.face_sum() + robin
-        diag = np.where(active, diag, 1.0)
+        diag = np.where(active, geo.face_sum() + robin, 1.0)
         rhs = np.where(active, source, 0.0)
-        # off-diagonals between (j, i) and (j, i+1), and (j, i) and (j+1, i)
-        east = np.zeros((ny, nx))
-        east[:, :-1] = geo.ax[:, 1:-1]
-        north = geo.ay[1:-1, :].ravel()
-        N = nx * ny
-        A = sp.diags(
-            [diag.ravel(), -east.ravel()[:-1], -east.ravel()[:-1], -north, -north],
-            [0, 1, -1, nx, -nx],
-            shape=(N, N),
-            format="csr",
-        )
-        return A, rhs.ravel()
+        return Stencil(diag, geo.ax, geo.ay, active.astype(np.uint8)), rhs
 
-    def _solve_linear(self, A, b, method: str, tol: float, x0):
-        if method != "direct":
-            raise EvadeError(f"method: unknown solver {method!r} (known: direct)")
-        x = spla.spsolve(A.tocsc(), b)
-        bn = float(np.linalg.norm(b)) or 1.0
-        res = float(np.linalg.norm(b - A @ x)) / bn
-        if not np.all(np.isfinite(x)) or res > max(tol, 1e-8) * 1e3:
-            raise SolverError(f"direct solve failed: relative residual {res:.3g}")
-        return x, [res], 1
+    def _solve_linear(self, st: Stencil, b: np.ndarray, method: str, tol: float, x0):
+        tol = float(tol)
+        if not (math.isfinite(tol) and 0 < tol < 1):
+            raise EvadeError(f"tol: must be a number in (0, 1), got {tol!r}")
+        if method == "direct":
+            A = stencil_matrix(st)
+            x = spla.spsolve(A.tocsc(), b.ravel())
+            bn = float(np.linalg.norm(b)) or 1.0
+            res = float(np.linalg.norm(b.ravel() - A @ x)) / bn
+            if not np.all(np.isfinite(x)) or res > max(tol, 1e-10):
+                raise SolverError(f"direct solve failed: relative residual {res:.3g}")
+            return x.reshape(self.shape), [res], 1
+        if method == "multigrid":
+            if isinstance(x0, FieldSolution):
+                # extended values, so that cells a disc just uncovered start close
+                x0 = x0._Vext if x0._owner is self else None
+            elif x0 is not None:
+                x0 = np.asarray(x0, dtype=float)
+                if x0.shape != self.shape or not np.all(np.isfinite(x0)):
+                    raise EvadeError(f"x0: expected finite cell values of shape {self.shape}")
+            out = mg_pcg(st, b, x0, tol=tol, maxiter=self.maxiter)
+            return out.x, out.residuals, out.iterations
+        raise EvadeError(f"method: unknown solver {method!r} (known: multigrid, direct)")
+
+
+def stencil_matrix(st: Stencil) -> sp.csr_matrix:
+    """The stencil as a sparse matrix (row-major cell order), for reference solvers."""
+    ny, nx = st.shape
+    east = np.zeros((ny, nx))
+    east[:, :-1] = st.wx[:, 1:-1]
+    off_x = -east.ravel()[:-1]
+    off_y = -st.wy[1:-1, :].ravel()
+    N = nx * ny
+    return sp.diags(
+        [st.diag.ravel(), off_x, off_x, off_y, off_y],
+        [0, 1, -1, nx, -nx],
+        shape=(N, N),
+        format="csr",
+    )
 
 
 class FieldSolution:
@@ -240,6 +261,7 @@ class FieldSolution:
 
     def __init__(self, owner, V, area, phi_centres, groups, residuals, iterations, method):
         self._owner = owner
+        self._raw = V
         active = area > 0.0
         self._area_fraction = area / owner.h**2
         self.V = np.where(active, V, np.nan)
@@ -443,11 +465,15 @@ class PoissonField(_CutCellField):
         )
 
     def system(self, pursuers=(), radius: float | None = None):
-        """The discrete system ``(A, b, area, groups, phi_centres)`` for these pursuers.
+        """The discrete system ``(A, b)`` for these pursuers: a CSR matrix and a vector.
 
-        ``area`` is each cell's free area (zero: an unused identity row). Reference solvers
-        and benchmarks use it to solve the very same system.
+        Reference solvers and benchmarks use it to solve the very same system as
+        :meth:`solve`; cells are numbered row by row (``k = j·nx + i``).
         """
+        st, b, *_ = self._system(pursuers, radius)
+        return stencil_matrix(st), b.ravel()
+
+    def _system(self, pursuers=(), radius: float | None = None):
         groups = self._groups(pursuers, radius)
         geo, _, shares = self.geometry(groups)
         phi_c = self._centre_phi(groups)
@@ -456,8 +482,8 @@ class PoissonField(_CutCellField):
         ell_p = self._robin_lengths(ell_p, self.pursuer_q, phi_c)
         robin = self.q * ell_w + self.pursuer_q * ell_p
         source = self.C * geo.area + self.g * ell_w + self.pursuer_g * ell_p
-        A, b = self._assemble(geo, robin, source)
-        return A, b, geo.area, groups, phi_c
+        st, b = self._assemble(geo, robin, source)
+        return st, b, geo.area, groups, phi_c
 
     def _groups(self, pursuers, radius) -> list[_Discs]:
         P = _pursuer_array(pursuers)
@@ -473,15 +499,14 @@ class PoissonField(_CutCellField):
         *,
         x0: FieldSolution | np.ndarray | None = None,
         tol: float = 1e-8,
-        method: str = "direct",
+        method: str = "multigrid",
     ) -> FieldSolution:
         """Solve for pursuers at ``pursuers`` (L, 2), each a disc of radius ``radius`` (δ).
 
         ``x0`` (a previous solution or a cell array) is a warm start for iterative methods.
         """
-        A, b, area, groups, phi_c = self.system(pursuers, radius)
-        V, res, its = self._solve_linear(A, b, method, tol, x0)
-        V = V.reshape(self.shape)
+        st, b, area, groups, phi_c = self._system(pursuers, radius)
+        V, res, its = self._solve_linear(st, b, method, tol, x0)
         return FieldSolution(self, V, area, phi_c, groups, res, its, method)
 
 
@@ -529,8 +554,8 @@ class HarmonicField(_CutCellField):
         phi_c = self._centre_phi(groups)
         ell = self._robin_lengths(geo.ell, self.Q, phi_c)
         ell_t = self._robin_lengths(shares["target"], self.Q, phi_c)
-        A, b = self._assemble(geo, self.Q * ell, self.Q * (ell - ell_t))
-        V, res, its = self._solve_linear(A, b, method, tol, x0)
+        st, b = self._assemble(geo, self.Q * ell, self.Q * (ell - ell_t))
+        V, res, its = self._solve_linear(st, b, method, tol, x0)
         return FieldSolution(
             self, V.reshape(self.shape), geo.area, phi_c, groups, res, its, method
         )

@@ -1,0 +1,458 @@
+"""Geometric multigrid for the cut-cell system, used as the preconditioner of CG.
+
+The system is the five-point finite-volume operator of MODEL.md §4 stored as arrays: ``diag``
+(ny, nx), ``wx`` (ny, nx+1) the couplings across vertical faces and ``wy`` (ny+1, nx) across
+horizontal ones (``A x = diag·x − Σ w·x_neighbour``). Unused cells have ``diag = 1`` and no
+couplings.
+
+Coarse levels merge 2×2 cells and are built from the fine level's own coefficients, so they
+see the obstacles and the pursuer discs exactly as the fine grid does: a coarse face is open
+by the mean of the two fine faces it covers (the finite-volume coefficient on a face twice as
+long, over a distance twice as long), and a coarse cell's Robin term is the sum of its
+children's, since boundary lengths add. Transfers are piecewise constant (sum down, copy up),
+the smoother is red-black Gauss–Seidel, ordered red-black before the coarse correction and
+black-red after, so that the V-cycle is a symmetric preconditioner and CG may use it.
+
+The kernels are compiled with Numba when it is installed (cached on disk, so a second process
+does not compile again) and fall back to NumPy otherwise; the NumPy versions double as the
+slow reference the tests compare against.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg as sla
+
+from ._errors import SolverError
+
+try:  # Numba is optional: the `fast` extra
+    import numba as _nb
+
+    HAVE_NUMBA = True
+except ImportError:  # pragma: no cover - exercised on installs without the extra
+    _nb = None
+    HAVE_NUMBA = False
+
+__all__ = ["HAVE_NUMBA", "MGResult", "Stencil", "mg_pcg"]
+
+# coarsen until a level is about this small, then solve it densely
+_COARSEST = 64
+
+
+@dataclass
+class Stencil:
+    """One level of the five-point system, plus which cells are in use."""
+
+    diag: np.ndarray
+    wx: np.ndarray
+    wy: np.ndarray
+    active: np.ndarray  # (ny, nx) uint8
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        return self.diag.shape
+
+
+# ---------------------------------------------------------------------------------------
+# reference kernels (NumPy)
+
+
+def _np_matvec(x, diag, wx, wy):
+    y = diag * x
+    y[:, 1:] -= wx[:, 1:-1] * x[:, :-1]
+    y[:, :-1] -= wx[:, 1:-1] * x[:, 1:]
+    y[1:, :] -= wy[1:-1, :] * x[:-1, :]
+    y[:-1, :] -= wy[1:-1, :] * x[1:, :]
+    return y
+
+
+def _np_matvec_dot(p, diag, wx, wy, Ap):
+    Ap[...] = _np_matvec(p, diag, wx, wy)
+    return float(np.vdot(p, Ap))
+
+
+def _np_cg_step(x, r, p, Ap, alpha):
+    x += alpha * p
+    r -= alpha * Ap
+    return float(np.vdot(r, r))
+
+
+def _np_direction(p, z, beta):
+    p *= beta
+    p += z
+
+
+def _np_residual(x, b, diag, wx, wy, r):
+    r[...] = b - _np_matvec(x, diag, wx, wy)
+
+
+def _np_rbgs(x, b, diag, wx, wy, color):
+    ny, nx = x.shape
+    J, I = np.indices((ny, nx))
+    mask = (J + I) % 2 == color
+    s = b.copy()
+    s[:, 1:] += wx[:, 1:-1] * x[:, :-1]
+    s[:, :-1] += wx[:, 1:-1] * x[:, 1:]
+    s[1:, :] += wy[1:-1, :] * x[:-1, :]
+    s[:-1, :] += wy[1:-1, :] * x[1:, :]
+    x[mask] = (s / diag)[mask]
+
+
+def _np_restrict(r, rc):
+    ny, nx = r.shape
+    rc[...] = 0.0
+    for a in (0, 1):
+        for c in (0, 1):
+            part = r[a::2, c::2]
+            rc[: part.shape[0], : part.shape[1]] += part
+
+
+def _np_prolong_add(x, ec, active):
+    ny, nx = x.shape
+    x += np.repeat(np.repeat(ec, 2, axis=0), 2, axis=1)[:ny, :nx] * active
+
+
+def _pair_sum(f: np.ndarray, axis: int, n: int) -> np.ndarray:
+    """Sum neighbouring pairs along ``axis`` (a lone last entry is kept), giving ``n``."""
+    out_shape = list(f.shape)
+    out_shape[axis] = n
+    out = np.zeros(out_shape)
+    even = f.take(np.arange(0, f.shape[axis], 2), axis=axis)
+    odd = f.take(np.arange(1, f.shape[axis], 2), axis=axis)
+    out += even
+    sl = [slice(None)] * f.ndim
+    sl[axis] = slice(0, odd.shape[axis])
+    out[tuple(sl)] += odd
+    return out
+
+
+def _np_coarsen(diag, wx, wy, active, dc, wxc, wyc, ac):
+    nyc, nxc = dc.shape
+    act = active.astype(bool)
+    robin = np.where(act, diag - (wx[:, :-1] + wx[:, 1:] + wy[:-1, :] + wy[1:, :]), 0.0)
+    rc = np.zeros((nyc, nxc))
+    _np_restrict(robin, rc)
+    cnt = np.zeros((nyc, nxc))
+    _np_restrict(act.astype(float), cnt)
+    # interior coarse faces lie on the even fine faces 2, 4, ..., 2(n_c − 1)
+    wxc[...] = 0.0
+    wxc[:, 1:nxc] = 0.5 * _pair_sum(wx[:, 2 : 2 * nxc - 1 : 2], 0, nyc)
+    wyc[...] = 0.0
+    wyc[1:nyc, :] = 0.5 * _pair_sum(wy[2 : 2 * nyc - 1 : 2, :], 1, nxc)
+    ac[...] = (cnt > 0).astype(np.uint8)
+    faces = wxc[:, :-1] + wxc[:, 1:] + wyc[:-1, :] + wyc[1:, :]
+    dc[...] = np.where(ac > 0, faces + rc, 1.0)
+
+
+# ---------------------------------------------------------------------------------------
+# compiled kernels (Numba)
+
+if HAVE_NUMBA:
+    _jit = _nb.njit(cache=True, nogil=True, fastmath=False)
+
+    @_jit
+    def _nb_matvec(x, diag, wx, wy, y):
+        ny, nx = x.shape
+        for j in range(ny):
+            for i in range(nx):
+                s = diag[j, i] * x[j, i]
+                if i > 0:
+                    s -= wx[j, i] * x[j, i - 1]
+                if i < nx - 1:
+                    s -= wx[j, i + 1] * x[j, i + 1]
+                if j > 0:
+                    s -= wy[j, i] * x[j - 1, i]
+                if j < ny - 1:
+                    s -= wy[j + 1, i] * x[j + 1, i]
+                y[j, i] = s
+
+    @_jit
+    def _nb_residual(x, b, diag, wx, wy, r):
+        ny, nx = x.shape
+        for j in range(ny):
+            for i in range(nx):
+                s = b[j, i] - diag[j, i] * x[j, i]
+                if i > 0:
+                    s += wx[j, i] * x[j, i - 1]
+                if i < nx - 1:
+                    s += wx[j, i + 1] * x[j, i + 1]
+                if j > 0:
+                    s += wy[j, i] * x[j - 1, i]
+                if j < ny - 1:
+                    s += wy[j + 1, i] * x[j + 1, i]
+                r[j, i] = s
+
+    @_jit
+    def _nb_rbgs(x, b, diag, wx, wy, color):
+        ny, nx = x.shape
+        for j in range(ny):
+            for i in range((j + color) % 2, nx, 2):
+                s = b[j, i]
+                if i > 0:
+                    s += wx[j, i] * x[j, i - 1]
+                if i < nx - 1:
+                    s += wx[j, i + 1] * x[j, i + 1]
+                if j > 0:
+                    s += wy[j, i] * x[j - 1, i]
+                if j < ny - 1:
+                    s += wy[j + 1, i] * x[j + 1, i]
+                x[j, i] = s / diag[j, i]
+
+    @_jit
+    def _nb_restrict(r, rc):
+        ny, nx = r.shape
+        nyc, nxc = rc.shape
+        for J in range(nyc):
+            for I in range(nxc):
+                rc[J, I] = 0.0
+        for j in range(ny):
+            for i in range(nx):
+                rc[j // 2, i // 2] += r[j, i]
+
+    @_jit
+    def _nb_prolong_add(x, ec, active):
+        ny, nx = x.shape
+        for j in range(ny):
+            for i in range(nx):
+                if active[j, i]:
+                    x[j, i] += ec[j // 2, i // 2]
+
+    @_jit
+    def _nb_coarsen(diag, wx, wy, active, dc, wxc, wyc, ac):
+        ny, nx = diag.shape
+        nyc, nxc = dc.shape
+        for J in range(nyc):
+            for I in range(nxc):
+                dc[J, I] = 0.0
+                ac[J, I] = 0
+        for J in range(nyc):
+            for I in range(nxc + 1):
+                wxc[J, I] = 0.0
+        for J in range(nyc + 1):
+            for I in range(nxc):
+                wyc[J, I] = 0.0
+        # children's Robin terms add up (dc holds them for now)
+        for j in range(ny):
+            for i in range(nx):
+                if active[j, i]:
+                    rob = diag[j, i] - (wx[j, i] + wx[j, i + 1] + wy[j, i] + wy[j + 1, i])
+                    dc[j // 2, i // 2] += rob
+                    ac[j // 2, i // 2] = 1
+        for J in range(nyc):
+            for I in range(1, nxc):
+                s = wx[2 * J, 2 * I]
+                if 2 * J + 1 < ny:
+                    s += wx[2 * J + 1, 2 * I]
+                wxc[J, I] = 0.5 * s
+        for J in range(1, nyc):
+            for I in range(nxc):
+                s = wy[2 * J, 2 * I]
+                if 2 * I + 1 < nx:
+                    s += wy[2 * J, 2 * I + 1]
+                wyc[J, I] = 0.5 * s
+        for J in range(nyc):
+            for I in range(nxc):
+                if ac[J, I]:
+                    dc[J, I] += wxc[J, I] + wxc[J, I + 1] + wyc[J, I] + wyc[J + 1, I]
+                else:
+                    dc[J, I] = 1.0
+
+    @_jit
+    def _nb_dot(a, b):
+        s = 0.0
+        fa = a.ravel()
+        fb = b.ravel()
+        for k in range(fa.size):
+            s += fa[k] * fb[k]
+        return s
+
+    @_jit
+    def _nb_matvec_dot(p, diag, wx, wy, Ap):
+        _nb_matvec(p, diag, wx, wy, Ap)
+        return _nb_dot(p, Ap)
+
+    @_jit
+    def _nb_cg_step(x, r, p, Ap, alpha):
+        fx, fr, fp, fa = x.ravel(), r.ravel(), p.ravel(), Ap.ravel()
+        s = 0.0
+        for k in range(fx.size):
+            fx[k] += alpha * fp[k]
+            fr[k] -= alpha * fa[k]
+            s += fr[k] * fr[k]
+        return s
+
+    @_jit
+    def _nb_direction(p, z, beta):
+        fp, fz = p.ravel(), z.ravel()
+        for k in range(fp.size):
+            fp[k] = fz[k] + beta * fp[k]
+
+
+def _kernels(use_numba: bool):
+    if use_numba and HAVE_NUMBA:
+
+        def matvec(x, diag, wx, wy):
+            y = np.empty_like(x)
+            _nb_matvec(x, diag, wx, wy, y)
+            return y
+
+        return dict(
+            matvec=matvec,
+            matvec_dot=_nb_matvec_dot,
+            cg_step=_nb_cg_step,
+            direction=_nb_direction,
+            dot=_nb_dot,
+            residual=_nb_residual,
+            rbgs=_nb_rbgs,
+            restrict=_nb_restrict,
+            prolong_add=_nb_prolong_add,
+            coarsen=_nb_coarsen,
+        )
+    return dict(
+        matvec=_np_matvec,
+        matvec_dot=_np_matvec_dot,
+        cg_step=_np_cg_step,
+        direction=_np_direction,
+        dot=lambda a, b: float(np.vdot(a, b)),
+        residual=_np_residual,
+        rbgs=_np_rbgs,
+        restrict=_np_restrict,
+        prolong_add=_np_prolong_add,
+        coarsen=_np_coarsen,
+    )
+
+
+def build_hierarchy(fine: Stencil, use_numba: bool = True) -> list[Stencil]:
+    """Coarse levels of ``fine`` down to about :data:`_COARSEST` cells."""
+    k = _kernels(use_numba)
+    levels = [fine]
+    while levels[-1].diag.size > _COARSEST and min(levels[-1].shape) > 2:
+        f = levels[-1]
+        ny, nx = f.shape
+        nyc, nxc = (ny + 1) // 2, (nx + 1) // 2
+        c = Stencil(
+            np.empty((nyc, nxc)),
+            np.empty((nyc, nxc + 1)),
+            np.empty((nyc + 1, nxc)),
+            np.empty((nyc, nxc), dtype=np.uint8),
+        )
+        k["coarsen"](f.diag, f.wx, f.wy, f.active, c.diag, c.wx, c.wy, c.active)
+        levels.append(c)
+    return levels
+
+
+def _dense(lvl: Stencil) -> np.ndarray:
+    ny, nx = lvl.shape
+    n = ny * nx
+    A = np.diag(lvl.diag.ravel())
+    idx = np.arange(n).reshape(ny, nx)
+    a, b = idx[:, :-1].ravel(), idx[:, 1:].ravel()
+    w = lvl.wx[:, 1:-1].ravel()
+    A[a, b] -= w
+    A[b, a] -= w
+    a, b = idx[:-1, :].ravel(), idx[1:, :].ravel()
+    w = lvl.wy[1:-1, :].ravel()
+    A[a, b] -= w
+    A[b, a] -= w
+    return A
+
+
+class VCycle:
+    """A symmetric V(ν, ν) cycle on a hierarchy: the preconditioner ``z ≈ A⁻¹ r``."""
+
+    def __init__(self, levels: list[Stencil], nu: int = 1, use_numba: bool = True):
+        self.levels = levels
+        self.nu = nu
+        self.k = _kernels(use_numba)
+        self._chol = sla.cho_factor(_dense(levels[-1]))
+        self._x = [np.zeros(lv.shape) for lv in levels]
+        self._b = [np.zeros(lv.shape) for lv in levels]
+        self._r = [np.zeros(lv.shape) for lv in levels]
+
+    def __call__(self, r: np.ndarray) -> np.ndarray:
+        """Apply the cycle to ``r``; the returned array is reused by the next call."""
+        self._b[0][...] = r
+        self._cycle(0)
+        return self._x[0]
+
+    def _cycle(self, level: int) -> None:
+        lv = self.levels[level]
+        x, b = self._x[level], self._b[level]
+        if level == len(self.levels) - 1:
+            x[...] = sla.cho_solve(self._chol, b.ravel(), check_finite=False).reshape(x.shape)
+            return
+        k = self.k
+        x[...] = 0.0
+        for _ in range(self.nu):
+            k["rbgs"](x, b, lv.diag, lv.wx, lv.wy, 0)
+            k["rbgs"](x, b, lv.diag, lv.wx, lv.wy, 1)
+        r = self._r[level]
+        k["residual"](x, b, lv.diag, lv.wx, lv.wy, r)
+        k["restrict"](r, self._b[level + 1])
+        self._cycle(level + 1)
+        k["prolong_add"](x, self._x[level + 1], lv.active)
+        for _ in range(self.nu):
+            k["rbgs"](x, b, lv.diag, lv.wx, lv.wy, 1)
+            k["rbgs"](x, b, lv.diag, lv.wx, lv.wy, 0)
+
+
+@dataclass(frozen=True)
+class MGResult:
+    x: np.ndarray
+    residuals: list[float]
+    iterations: int
+
+
+def mg_pcg(
+    fine: Stencil,
+    b: np.ndarray,
+    x0: np.ndarray | None = None,
+    *,
+    tol: float = 1e-8,
+    maxiter: int = 100,
+    nu: int = 1,
+    use_numba: bool = True,
+) -> MGResult:
+    """Solve ``A x = b`` by CG preconditioned with one multigrid V-cycle per iteration.
+
+    Stops when ``|b − A x| / |b| ≤ tol``; raises :class:`SolverError` when ``maxiter``
+    iterations do not get there or the iteration breaks down.
+    """
+    k = _kernels(use_numba)
+    levels = build_hierarchy(fine, use_numba)
+    M = VCycle(levels, nu=nu, use_numba=use_numba)
+    x = np.zeros(fine.shape) if x0 is None else np.array(x0, dtype=float).reshape(fine.shape)
+    x *= fine.active  # unused cells are exactly zero
+    bn = math.sqrt(k["dot"](b, b)) or 1.0
+    r = np.empty_like(x)
+    k["residual"](x, b, fine.diag, fine.wx, fine.wy, r)
+    hist = [math.sqrt(k["dot"](r, r)) / bn]
+    if hist[-1] <= tol:
+        return MGResult(x, hist, 0)
+    p = M(r).copy()
+    rz = k["dot"](r, p)
+    Ap = np.empty_like(x)
+    for it in range(1, maxiter + 1):
+        pAp = k["matvec_dot"](p, fine.diag, fine.wx, fine.wy, Ap)
+        if not (pAp > 0 and math.isfinite(pAp)):
+            raise SolverError(f"multigrid-CG broke down at iteration {it} (pᵀAp = {pAp:.3g})")
+        rr = k["cg_step"](x, r, p, Ap, rz / pAp)
+        hist.append(math.sqrt(rr) / bn)
+        if hist[-1] <= tol:
+            # confirm with the true residual (guards against drift of the recurrence)
+            k["residual"](x, b, fine.diag, fine.wx, fine.wy, r)
+            true = math.sqrt(k["dot"](r, r)) / bn
+            if true <= tol:
+                hist[-1] = true
+                return MGResult(x, hist, it)
+        z = M(r)
+        rz_new = k["dot"](r, z)
+        k["direction"](p, z, rz_new / rz)
+        rz = rz_new
+    raise SolverError(
+        f"multigrid-CG did not reach tol={tol:g} in {maxiter} iterations "
+        f"(relative residual {hist[-1]:.3g})"
+    )
