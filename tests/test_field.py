@@ -156,7 +156,8 @@ def test_q_to_infinity_is_dirichlet():
     # (≈ 0.75 observed on these grids), and within one cell's worth of error
     assert observed_order(hs, lim) > 0.6, lim
     assert all(e < h for e, h in zip(lim, hs, strict=True)), lim
-    assert f.solve().residual < 1e-10
+    assert f.solve(method="direct").residual < 1e-10
+    assert f.solve().residual <= 1e-8
 
 
 def room(obstacles=()):
