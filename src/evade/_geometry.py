@@ -215,6 +215,10 @@ class Polygon(Shape):
         return np.vstack([A, A[:1]])
 
 
+def _cross(a, b) -> float:
+    return float(a[0] * b[1] - a[1] * b[0])
+
+
 def _self_intersects(V: np.ndarray) -> bool:
     m = len(V)
     for i in range(m):
@@ -223,10 +227,10 @@ def _self_intersects(V: np.ndarray) -> bool:
             if j == i or (j + 1) % m == i or (i + 1) % m == j:
                 continue  # adjacent edges share a vertex
             q1, q2 = V[j], V[(j + 1) % m]
-            d1 = np.cross(p2 - p1, q1 - p1)
-            d2 = np.cross(p2 - p1, q2 - p1)
-            d3 = np.cross(q2 - q1, p1 - q1)
-            d4 = np.cross(q2 - q1, p2 - q1)
+            d1 = _cross(p2 - p1, q1 - p1)
+            d2 = _cross(p2 - p1, q2 - p1)
+            d3 = _cross(q2 - q1, p1 - q1)
+            d4 = _cross(q2 - q1, p2 - q1)
             if d1 * d2 < 0 and d3 * d4 < 0:
                 return True
     return False

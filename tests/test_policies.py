@@ -1,0 +1,296 @@
+"""Unit tests of the built-in policies, one ``act`` at a time (no simulator)."""
+
+import math
+
+import numpy as np
+import pytest
+
+from evade import (
+    Circle,
+    EvadeError,
+    FieldConfig,
+    PoissonField,
+    PolicyContext,
+    Polygon,
+    Rectangle,
+    State,
+    World,
+    make_evader,
+    make_pursuers,
+)
+from evade._policies import room_polygon, voronoi_cell
+from evade._registry import policy_options
+
+
+def ctx_for(world=None, speed=1.0, dt=0.05, seed=0, cells=64, team_size=1, radius=0.3):
+    return PolicyContext(
+        world=world if world is not None else World(),
+        speed=speed,
+        dt=dt,
+        rng=np.random.default_rng(seed),
+        field=FieldConfig(cells=cells),
+        pursuer_radius=radius,
+        capture_radius=0.15,
+        evader_speed=speed,
+        pursuer_speed=speed,
+        team_size=team_size,
+    )
+
+
+def state_for(evader, pursuers, evader_velocity=(0.0, 0.0), t=0.0, step=0):
+    P = np.asarray(pursuers, dtype=float).reshape(-1, 2)
+    return State(
+        t=t,
+        step=step,
+        evader=np.asarray(evader, dtype=float),
+        evader_velocity=np.asarray(evader_velocity, dtype=float),
+        pursuers=P,
+        pursuer_velocities=np.zeros_like(P),
+    )
+
+
+# --------------------------------------------------------------------------------------------
+# registry and options
+
+
+def test_builtins_are_registered_with_documented_options():
+    for name in ("poisson", "harmonic", "random-walk", "flee", "straight"):
+        opts = policy_options("evader", name)
+        for p in opts.values():
+            assert p.annotation is not p.empty, (name, p.name)
+    for name in ("pure-pursuit", "surround-block", "voronoi"):
+        opts = policy_options("pursuer", name)
+        for p in opts.values():
+            assert p.annotation is not p.empty, (name, p.name)
+    assert set(policy_options("pursuer", "surround-block")) == {
+        "closing_speed",
+        "turn_rate",
+        "feedforward",
+    }
+    assert "heading" in policy_options("evader", "straight")
+    assert "target" in policy_options("evader", "harmonic")
+
+
+# --------------------------------------------------------------------------------------------
+# simple evaders
+
+
+@pytest.mark.parametrize("heading", [0.0, 90.0, 210.0, -45.0])
+def test_straight_moves_at_full_speed_along_its_heading(heading):
+    ev = make_evader("straight", ctx_for(speed=1.7), {"heading": heading})
+    v = ev.act(state_for((5, 5), [(1, 1)]))
+    psi = math.radians(heading)
+    np.testing.assert_allclose(v, 1.7 * np.array([math.cos(psi), math.sin(psi)]), atol=1e-12)
+
+
+def test_flee_runs_straight_away_from_a_lone_pursuer_in_the_open():
+    world = World(boundary=Rectangle((-50, -50), (50, 50)))
+    ev = make_evader("flee", ctx_for(world, speed=2.0))
+    v = ev.act(state_for((3.0, 4.0), [(0.0, 0.0)]))
+    np.testing.assert_allclose(v, 2.0 * np.array([0.6, 0.8]), atol=1e-12)
+
+
+def test_flee_weights_near_pursuers_more_and_is_pushed_off_walls():
+    world = World(boundary=Rectangle((-50, -50), (50, 50)))
+    ev = make_evader("flee", ctx_for(world), {"influence": 0.0})
+    # near pursuer on the left at distance 1, far one on the right at distance 3
+    v = ev.act(state_for((0.0, 0.0), [(-1.0, 0.0), (3.0, 0.0)]))
+    np.testing.assert_allclose(v, [1.0, 0.0], atol=1e-12)
+    # a wall just below, pursuer far away to the left: the wall term lifts the heading
+    room = World(boundary=Rectangle((0, 0), (10, 10)))
+    ev = make_evader("flee", ctx_for(room), {"influence": 1.0, "wall_gain": 1.0})
+    v = ev.act(state_for((5.0, 0.2), [(1.0, 0.2)]))
+    assert v[1] > 0.5 and v[0] > 0.0
+    assert np.linalg.norm(v) == pytest.approx(1.0)
+    ev0 = make_evader("flee", ctx_for(room), {"influence": 0.0})
+    assert ev0.act(state_for((5.0, 0.2), [(1.0, 0.2)]))[1] == pytest.approx(0.0, abs=1e-12)
+
+
+def test_random_walk_increments_are_uniform_on_minus_a_plus_a():
+    speed = 1.3
+    ev = make_evader("random-walk", ctx_for(speed=speed, seed=7))
+    s = state_for((5, 5), [(1, 1)])
+    V = np.array([ev.act(s) for _ in range(4000)])
+    a = speed / math.sqrt(2.0)
+    n = len(V)
+    assert np.all(np.abs(V) <= a)
+    assert np.all(np.linalg.norm(V, axis=1) <= speed)
+    # mean 0 and variance a²/3 per component, within 4 standard errors
+    for k in range(2):
+        u = V[:, k]
+        assert abs(u.mean()) < 4 * a / math.sqrt(3 * n)
+        var_se = a**2 * math.sqrt(4 / 45 / n)  # sd of the sample variance of U(-a, a)
+        assert abs(u.var() - a**2 / 3) < 4 * var_se
+        # uniform: each quarter of [-a, a] holds a quarter of the draws
+        counts = np.histogram(u, bins=4, range=(-a, a))[0]
+        assert np.all(np.abs(counts - n / 4) < 4 * math.sqrt(n * 0.25 * 0.75))
+    # x and y independent
+    assert abs(np.corrcoef(V[:, 0], V[:, 1])[0, 1]) < 4 / math.sqrt(n)
+
+
+def test_random_walk_uses_the_context_rng_only():
+    a = make_evader("random-walk", ctx_for(seed=3))
+    b = make_evader("random-walk", ctx_for(seed=3))
+    c = make_evader("random-walk", ctx_for(seed=4))
+    s = state_for((5, 5), [(1, 1)])
+    A = np.array([a.act(s) for _ in range(5)])
+    B = np.array([b.act(s) for _ in range(5)])
+    C = np.array([c.act(s) for _ in range(5)])
+    np.testing.assert_array_equal(A, B)
+    assert not np.allclose(A, C)
+
+
+# --------------------------------------------------------------------------------------------
+# field evaders
+
+
+def test_poisson_evader_climbs_the_field_and_exposes_its_equilibrium():
+    ctx = ctx_for(cells=48, radius=0.5)
+    ev = make_evader("poisson", ctx)
+    P = [(2.0, 2.0), (2.0, 8.0)]
+    x = np.array([4.0, 5.0])
+    v = ev.act(state_for(x, P))
+    sol = PoissonField(World(), cells=48).solve(pursuers=P, radius=0.5)
+    g = sol.gradient(x)[0]
+    assert ev.solution is not None
+    np.testing.assert_allclose(ev.equilibrium, sol.equilibrium(), atol=1e-9)
+    assert np.linalg.norm(v) == pytest.approx(1.0, rel=1e-9)  # far from N: full speed
+    np.testing.assert_allclose(v / np.linalg.norm(v), g / np.linalg.norm(g), atol=1e-6)
+    assert v[0] > 0  # away from the two pursuers on the left
+
+
+def test_poisson_evader_flees_when_inside_a_pursuer_disc():
+    ev = make_evader("poisson", ctx_for(cells=48, radius=0.5))
+    v = ev.act(state_for((5.2, 5.0), [(5.0, 5.0)]))
+    np.testing.assert_allclose(v, [1.0, 0.0], atol=1e-12)
+
+
+def test_poisson_evader_shortens_its_step_at_the_equilibrium():
+    ctx = ctx_for(cells=48, radius=0.5, speed=1.0, dt=0.5)
+    P = [(1.0, 1.0), (9.0, 9.0)]
+    ev = make_evader("poisson", ctx)
+    ev.act(state_for((5.0, 5.0), P))
+    N = ev.equilibrium
+    x = N + np.array([0.1, -0.05])  # a step of speed·dt = 0.5 would overshoot by far
+    v = ev.act(state_for(x, P))
+    s = np.linalg.norm(v) * ctx.dt
+    assert s < 0.3
+    assert np.linalg.norm(x + v * ctx.dt - N) < np.linalg.norm(x - N)
+    plain = make_evader("poisson", ctx, {"line_search": False})
+    assert np.linalg.norm(plain.act(state_for(x, P))) == pytest.approx(1.0)
+
+
+def test_harmonic_evader_needs_a_target_and_heads_for_it():
+    with pytest.raises(EvadeError, match=r"^evader\.target: the harmonic evader needs a target"):
+        make_evader("harmonic", ctx_for(cells=48))
+    with pytest.raises(EvadeError, match=r"^evader\.target"):
+        make_evader("harmonic", ctx_for(cells=48), {"target": (20.0, 5.0)})
+    ev = make_evader("harmonic", ctx_for(cells=48, radius=0.5), {"target": (8.0, 5.0)})
+    v = ev.act(state_for((2.0, 5.0), [(5.0, 9.0)]))
+    assert np.linalg.norm(v) == pytest.approx(1.0)
+    assert v[0] > 0.9  # toward the target, slightly away from the pursuer above
+    v = ev.act(state_for((7.99, 5.0), [(5.0, 9.0)]))  # on the target: step onto it
+    np.testing.assert_allclose((7.99, 5.0) + v * 0.05, (8.0, 5.0), atol=1e-12)
+
+
+# --------------------------------------------------------------------------------------------
+# pursuers
+
+
+def test_pure_pursuit_heads_at_the_evader():
+    team = make_pursuers("pure-pursuit", ctx_for(speed=2.0, team_size=3))
+    P = np.array([[0.0, 0.0], [8.0, 5.0], [5.0, 9.0]])
+    V = team.act(state_for((5.0, 5.0), P))
+    U = np.array([[5.0, 5.0], [-3.0, 0.0], [0.0, -4.0]])
+    U /= np.linalg.norm(U, axis=1, keepdims=True)
+    np.testing.assert_allclose(V, 2.0 * U, atol=1e-12)
+
+
+def test_surround_block_law_in_the_evader_frame():
+    c, k = 0.3, 0.2
+    team = make_pursuers(
+        "surround-block",
+        ctx_for(speed=10.0, team_size=4),
+        {"closing_speed": c, "turn_rate": k, "feedforward": False},
+    )
+    x = np.array([5.0, 5.0])
+    xdot = np.array([0.0, 1.0])  # evader heading +y (φ = 90°)
+    # pursuers at θ = 0°, 90° (ahead), 180°, 270° (behind), distance 2
+    P = x + 2.0 * np.array([[1.0, 0.0], [0.0, 1.0], [-1.0, 0.0], [0.0, -1.0]])
+    V = team.act(state_for(x, P, evader_velocity=xdot))
+    # θ = 0: sin(φ − θ) = 1 > 0 → +e_t = +y; θ = 180°: sin(−90°) < 0 → −e_t = +y too
+    expect = np.array(
+        [[-c, 2 * k], [0.0, -c], [c, 2 * k], [0.0, c]]  # ahead/behind: no tangential part
+    )
+    np.testing.assert_allclose(V, expect, atol=1e-12)
+    # feed-forward adds the evader's velocity; the cap scales the sum down
+    team = make_pursuers(
+        "surround-block", ctx_for(speed=1.0, team_size=4), {"closing_speed": c, "turn_rate": k}
+    )
+    V = team.act(state_for(x, P, evader_velocity=xdot))
+    raw = expect + xdot
+    n = np.linalg.norm(raw, axis=1, keepdims=True)
+    np.testing.assert_allclose(V, raw * np.minimum(1.0, 1.0 / n), atol=1e-12)
+    assert np.all(np.linalg.norm(V, axis=1) <= 1.0 + 1e-12)
+
+
+def test_surround_block_default_closing_speed_is_half_the_speed():
+    team = make_pursuers("surround-block", ctx_for(speed=1.6))
+    assert team.closing_speed == pytest.approx(0.8)
+    V = team.act(state_for((5.0, 5.0), [(8.0, 5.0)]))  # evader at rest: radial only
+    np.testing.assert_allclose(V, [[-0.8, 0.0]], atol=1e-12)
+
+
+def test_voronoi_cell_of_a_hand_case():
+    room = room_polygon(World(boundary=Rectangle((0, 0), (10, 10))))
+    e = (5.0, 5.0)
+    # bisectors: x = 7 (with (9, 5)), y = 3 (with (5, 1)); (9.5, 5) gives x = 7.25: redundant
+    P = [(9.0, 5.0), (5.0, 1.0), (9.5, 5.0)]
+    verts, labels = voronoi_cell(room, e, P)
+    area = 0.5 * np.sum(
+        verts[:, 0] * np.roll(verts[:, 1], -1) - np.roll(verts[:, 0], -1) * verts[:, 1]
+    )
+    assert area == pytest.approx(7.0 * 7.0)
+    got = {tuple(np.round(v, 9)) for v in verts}
+    assert got == {(0.0, 3.0), (7.0, 3.0), (7.0, 10.0), (0.0, 10.0)}
+    edges = {}
+    for k, lab in enumerate(labels):
+        a, b = verts[k], verts[(k + 1) % len(verts)]
+        if lab >= 0:
+            edges[int(lab)] = (np.linalg.norm(b - a), 0.5 * (a + b))
+    assert set(edges) == {0, 1}
+    assert edges[0][0] == pytest.approx(7.0)
+    np.testing.assert_allclose(edges[0][1], (7.0, 6.5))
+    assert edges[1][0] == pytest.approx(7.0)
+    np.testing.assert_allclose(edges[1][1], (3.5, 3.0))
+    # every vertex is at least as close to the evader as to every pursuer
+    for v in verts:
+        de = np.linalg.norm(v - e)
+        assert all(de <= np.linalg.norm(v - np.array(p)) + 1e-9 for p in P)
+
+
+def test_voronoi_pursuers_head_for_their_edge_midpoints():
+    world = World(boundary=Rectangle((0, 0), (10, 10)))
+    team = make_pursuers("voronoi", ctx_for(world, speed=1.0, team_size=3))
+    P = np.array([(9.0, 5.0), (5.0, 1.0), (9.5, 5.0)])
+    V = team.act(state_for((5.0, 5.0), P))
+    aims = np.array([(7.0, 6.5), (3.5, 3.0), (5.0, 5.0)])  # the third has no edge
+    U = aims - P
+    U /= np.linalg.norm(U, axis=1, keepdims=True)
+    np.testing.assert_allclose(V, U, atol=1e-9)
+
+
+def test_room_polygon_shapes():
+    sq = room_polygon(World(boundary=Rectangle((1, 2), (4, 6))))
+    assert len(sq) == 4
+    circ = room_polygon(World(boundary=Circle((0, 0), 2.0)), 64)
+    assert len(circ) == 64
+    np.testing.assert_allclose(np.linalg.norm(circ, axis=1), 2.0)
+    cw = [(0, 0), (0, 3), (3, 3), (3, 0)]  # clockwise input comes back counter-clockwise
+    poly = room_polygon(World(boundary=Polygon(cw)))
+    area2 = np.sum(poly[:, 0] * np.roll(poly[:, 1], -1) - np.roll(poly[:, 0], -1) * poly[:, 1])
+    assert area2 == pytest.approx(18.0)
+    # a round room: the evader's cell against one pursuer is a half-disc-like polygon
+    verts, labels = voronoi_cell(circ, (0.0, 0.0), [(1.0, 0.0)])
+    assert np.all(verts[:, 0] <= 0.5 + 1e-12)
+    assert np.sum(labels == 0) == 1
