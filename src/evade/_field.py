@@ -7,6 +7,7 @@ A field object owns the grid and the static geometry (walls and obstacles, set u
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -15,10 +16,10 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 from ._config import FieldConfig
-from ._cutcell import CutGeometry, corners, interface_length
+from ._cutcell import CutGeometry, corners, edge_fraction, interface_length, polygon_measures
 from ._errors import EvadeError, SolverError
 from ._geometry import World, _as_points
-from ._multigrid import Stencil, mg_pcg
+from ._multigrid import HAVE_NUMBA, Stencil, mg_pcg
 
 __all__ = ["FieldGrid", "FieldSolution", "HarmonicField", "PoissonField", "stencil_matrix"]
 
@@ -26,6 +27,12 @@ __all__ = ["FieldGrid", "FieldSolution", "HarmonicField", "PoissonField", "stenc
 MIN_RADIUS_CELLS = 1.5
 # layers of cells outside the free region that get extrapolated values (for interpolation)
 _EXTENSION_LAYERS = 3
+# up to this many points, value/gradient work on windows of ±_WINDOW cells around each
+# (wide enough that the extension and the differences inside match the whole-grid ones)
+_LOCAL_POINTS = 16
+# layers of extrapolation that fill the cells a moving disc uncovers, for a warm start
+_WARM_LAYERS = 8
+_WINDOW = 10
 
 
 @dataclass(frozen=True)
@@ -66,11 +73,41 @@ class _Discs:
         return self.radius - d.min(axis=1)
 
 
+@dataclass
+class _Workspace:
+    """The arrays of one system, patched in place box by box (see ``PoissonField._system``)."""
+
+    area: np.ndarray
+    phi_c: np.ndarray
+    diag: np.ndarray
+    b: np.ndarray
+    active: np.ndarray
+    wx: np.ndarray
+    wy: np.ndarray
+    boxes: list = dataclasses.field(default_factory=list)
+
+    def copy(self) -> _Workspace:
+        return _Workspace(
+            *(a.copy() for a in (self.area, self.phi_c, self.diag, self.b, self.active)),
+            self.wx.copy(),
+            self.wy.copy(),
+        )
+
+
+def _min_distance(X: np.ndarray, Y: np.ndarray, centres: np.ndarray) -> np.ndarray:
+    d = np.full(X.shape, np.inf)
+    for cx, cy in centres:
+        d = np.minimum(d, np.hypot(X - cx, Y - cy))
+    return d
+
+
 class _CutCellField:
     """Grid, static geometry and the moving-disc update shared by both fields."""
 
     #: iteration cap of the multigrid-CG solver (it raises past it)
     maxiter = 100
+    #: use the compiled kernels (False: the NumPy reference path)
+    use_numba = HAVE_NUMBA
 
     def __init__(self, world: World, cells: int):
         if not isinstance(world, World):
@@ -116,13 +153,14 @@ class _CutCellField:
             )
         return r
 
-    def _node_box(self, centre, r: float) -> tuple[slice, slice]:
+    def _node_box(self, centre, r: float, margin: int = 1) -> tuple[slice, slice]:
+        """Node slices covering the disc plus ``margin`` nodes on every side."""
         x0, y0 = self.origin
         h = self.h
-        i0 = max(0, math.floor((centre[0] - r - x0) / h) - 1)
-        i1 = min(self.nx, math.ceil((centre[0] + r - x0) / h) + 1)
-        j0 = max(0, math.floor((centre[1] - r - y0) / h) - 1)
-        j1 = min(self.ny, math.ceil((centre[1] + r - y0) / h) + 1)
+        i0 = max(0, math.floor((centre[0] - r - x0) / h) - margin)
+        i1 = min(self.nx, math.ceil((centre[0] + r - x0) / h) + margin)
+        j0 = max(0, math.floor((centre[1] - r - y0) / h) - margin)
+        j1 = min(self.ny, math.ceil((centre[1] + r - y0) / h) + margin)
         return slice(j0, j1 + 1), slice(i0, i1 + 1)
 
     def geometry(self, groups: list[_Discs]):
@@ -175,11 +213,12 @@ class _CutCellField:
         C = self._centre_points.reshape(self.ny, self.nx, 2)
         for grp in groups:
             for c in grp.centres:
-                sj, si = self._node_box(c, grp.radius)
-                sj = slice(sj.start, min(sj.stop, self.ny))
-                si = slice(si.start, min(si.stop, self.nx))
+                sj, si = self._node_box(c, grp.radius, margin=2)
+                sj = slice(sj.start, sj.stop - 1)  # the cells inside the node box
+                si = slice(si.start, si.stop - 1)
                 sub = C[sj, si]
-                d = np.hypot(sub[..., 0] - c[0], sub[..., 1] - c[1])
+                # all of the group's discs, as the incremental update does
+                d = _min_distance(sub[..., 0], sub[..., 1], grp.centres)
                 phi[sj, si] = np.maximum(phi[sj, si], grp.radius - d)
         return phi
 
@@ -219,15 +258,33 @@ class _CutCellField:
             return x.reshape(self.shape), [res], 1
         if method == "multigrid":
             if isinstance(x0, FieldSolution):
-                # extended values, so that cells a disc just uncovered start close
-                x0 = x0._Vext if x0._owner is self else None
+                x0 = self._warm_start(x0, st) if x0._owner is self else None
             elif x0 is not None:
                 x0 = np.asarray(x0, dtype=float)
                 if x0.shape != self.shape or not np.all(np.isfinite(x0)):
                     raise EvadeError(f"x0: expected finite cell values of shape {self.shape}")
-            out = mg_pcg(st, b, x0, tol=tol, maxiter=self.maxiter)
+            out = mg_pcg(st, b, x0, tol=tol, maxiter=self.maxiter, use_numba=self.use_numba)
             return out.x, out.residuals, out.iterations
         raise EvadeError(f"method: unknown solver {method!r} (known: multigrid, direct)")
+
+    def _warm_start(self, prev: FieldSolution, st: Stencil) -> np.ndarray:
+        """The previous V, with the cells a disc has just uncovered filled by extrapolation.
+
+        Only the boxes around the discs can hold such cells, so only they are extended.
+        """
+        x = np.where(prev.active, prev.V, 0.0)
+        boxes = getattr(getattr(self, "_ws", None), "boxes", None)
+        if boxes is None:  # no incremental workspace: extend everywhere
+            return np.where(st.active > 0, prev._Vext, 0.0)
+        m = _WARM_LAYERS
+        for cj, ci in boxes:
+            wj = slice(max(cj.start - m, 0), min(cj.stop + m, self.ny))
+            wi = slice(max(ci.start - m, 0), min(ci.stop + m, self.nx))
+            new = (st.active[wj, wi] > 0) & ~prev.active[wj, wi]
+            if np.any(new):
+                E = _extend(prev.V[wj, wi], m)
+                x[wj, wi] = np.where(new, E, x[wj, wi])
+        return x
 
 
 def stencil_matrix(st: Stencil) -> sp.csr_matrix:
@@ -261,20 +318,17 @@ class FieldSolution:
 
     def __init__(self, owner, V, area, phi_centres, groups, residuals, iterations, method):
         self._owner = owner
-        self._raw = V
         active = area > 0.0
-        self._area_fraction = area / owner.h**2
         self.V = np.where(active, V, np.nan)
         self.active = active
-        self._phi_centres = phi_centres
+        self._area_fraction = (area / owner.h**2).astype(np.float32)
+        # cells whose centre is in the free region: candidates for the equilibrium
+        self._free_centre = active & (phi_centres < 0)
         self._groups = groups
         self.residual_history = list(residuals)
         self.iterations = int(iterations)
         self.method = method
-        self._Vext = _extend(self.V, _EXTENSION_LAYERS)
-        h = owner.h
-        gy, gx = np.gradient(self._Vext, h)
-        self._grad = (gx, gy)
+        self._full = None  # extended V and its gradient on the whole grid, made on demand
 
     @property
     def residual(self) -> float:
@@ -284,29 +338,58 @@ class FieldSolution:
     @property
     def grid(self) -> FieldGrid:
         o = self._owner
-        return FieldGrid(o.xc.copy(), o.yc.copy(), self.V.copy(), self._area_fraction, o.h)
+        frac = self._area_fraction.astype(float)
+        return FieldGrid(o.xc.copy(), o.yc.copy(), self.V.copy(), frac, o.h)
 
-    def _interp(self, F: np.ndarray, points) -> np.ndarray:
-        P = _as_points(points)
+    @property
+    def _Vext(self) -> np.ndarray:
+        return self._extended()[0]
+
+    def _extended(self):
+        if self._full is None:
+            E = _extend(self.V, _EXTENSION_LAYERS)
+            gy, gx = np.gradient(E, self._owner.h)
+            self._full = (E, gx, gy)
+        return self._full
+
+    def _locate(self, P: np.ndarray):
         o = self._owner
         fx = np.clip((P[:, 0] - o.origin[0]) / o.h - 0.5, 0.0, o.nx - 1.0)
         fy = np.clip((P[:, 1] - o.origin[1]) / o.h - 0.5, 0.0, o.ny - 1.0)
         i0 = np.minimum(np.floor(fx).astype(int), max(o.nx - 2, 0))
         j0 = np.minimum(np.floor(fy).astype(int), max(o.ny - 2, 0))
-        i1 = np.minimum(i0 + 1, o.nx - 1)
-        j1 = np.minimum(j0 + 1, o.ny - 1)
-        tx = fx - i0
-        ty = fy - j0
-        return (
-            F[j0, i0] * (1 - tx) * (1 - ty)
-            + F[j0, i1] * tx * (1 - ty)
-            + F[j1, i0] * (1 - tx) * ty
-            + F[j1, i1] * tx * ty
-        )
+        return i0, j0, fx - i0, fy - j0
+
+    def _sample(self, points, which: tuple[int, ...]) -> list[np.ndarray]:
+        """Bilinear samples of the extended V (0), ∂V/∂x (1) and ∂V/∂y (2) at points.
+
+        A few points (the controller's case) are served from small windows around them, so
+        a step costs O(1) instead of a pass over the grid; the result is the same.
+        """
+        P = _as_points(points)
+        i0, j0, tx, ty = self._locate(P)
+        o = self._owner
+        if self._full is not None or len(P) > _LOCAL_POINTS:
+            F = self._extended()
+            return [_bilinear(F[w], j0, i0, tx, ty, o) for w in which]
+        out = [np.empty(len(P)) for _ in which]
+        W = _WINDOW
+        for k in range(len(P)):
+            ja, jb = max(j0[k] - W, 0), min(j0[k] + W + 2, o.ny)
+            ia, ib = max(i0[k] - W, 0), min(i0[k] + W + 2, o.nx)
+            E = _extend(self.V[ja:jb, ia:ib], _EXTENSION_LAYERS)
+            fields = [E]
+            if 1 in which or 2 in which:
+                gy, gx = np.gradient(E, o.h) if min(E.shape) > 1 else (E * 0, E * 0)
+                fields += [gx, gy]
+            jj, ii = np.array([j0[k] - ja]), np.array([i0[k] - ia])
+            for n, w in enumerate(which):
+                out[n][k] = _bilinear(fields[w], jj, ii, tx[k : k + 1], ty[k : k + 1], o)[0]
+        return out
 
     def value(self, points) -> np.ndarray:
         """V at ``points`` (n, 2), bilinear in the cell values."""
-        return self._interp(self._Vext, points)
+        return self._sample(points, (0,))[0]
 
     def gradient(self, points) -> np.ndarray:
         """∇V at ``points`` (n, 2): central differences, bilinearly interpolated.
@@ -314,8 +397,8 @@ class FieldSolution:
         The interpolant is continuous in the point, so a heading taken from it does not jump
         at cell edges.
         """
-        gx, gy = self._grad
-        return np.column_stack([self._interp(gx, points), self._interp(gy, points)])
+        gx, gy = self._sample(points, (1, 2))
+        return np.column_stack([gx, gy])
 
     def inside(self, points) -> np.ndarray:
         """Points in this solve's free region (outside obstacles and every disc)."""
@@ -331,7 +414,7 @@ class FieldSolution:
         The best cell is refined by a parabola through its neighbours in x and in y.
         """
         o = self._owner
-        ok = self.active & (self._phi_centres < 0)
+        ok = self._free_centre
         if not np.any(ok):
             ok = self.active
         Vm = np.where(ok, self.V, -np.inf)
@@ -340,6 +423,17 @@ class FieldSolution:
         dx = _vertex(Vm, j, i, axis=1)
         dy = _vertex(Vm, j, i, axis=0)
         return np.array([x + dx * o.h, y + dy * o.h])
+
+
+def _bilinear(F, j0, i0, tx, ty, o) -> np.ndarray:
+    j1 = np.minimum(j0 + 1, F.shape[0] - 1)
+    i1 = np.minimum(i0 + 1, F.shape[1] - 1)
+    return (
+        F[j0, i0] * (1 - tx) * (1 - ty)
+        + F[j0, i1] * tx * (1 - ty)
+        + F[j1, i0] * (1 - tx) * ty
+        + F[j1, i1] * tx * ty
+    )
 
 
 def _vertex(Vm: np.ndarray, j: int, i: int, axis: int) -> float:
@@ -450,6 +544,9 @@ class PoissonField(_CutCellField):
         self.pursuer_g = (
             self.g if pursuer_g is None else _positive(pursuer_g, "field.pursuer_g", True)
         )
+        st, b, area, _, phi_c = self._reference_system()
+        self._static_ws = _Workspace(area, phi_c, st.diag, b, st.active, st.wx, st.wy)
+        self._ws = self._static_ws.copy()
 
     @classmethod
     def from_config(cls, world: World, config: FieldConfig) -> PoissonField:
@@ -473,7 +570,8 @@ class PoissonField(_CutCellField):
         st, b, *_ = self._system(pursuers, radius)
         return stencil_matrix(st), b.ravel()
 
-    def _system(self, pursuers=(), radius: float | None = None):
+    def _reference_system(self, pursuers=(), radius: float | None = None):
+        """The system rebuilt from scratch over the whole grid (the incremental path's check)."""
         groups = self._groups(pursuers, radius)
         geo, _, shares = self.geometry(groups)
         phi_c = self._centre_phi(groups)
@@ -484,6 +582,90 @@ class PoissonField(_CutCellField):
         source = self.C * geo.area + self.g * ell_w + self.pursuer_g * ell_p
         st, b = self._assemble(geo, robin, source)
         return st, b, geo.area, groups, phi_c
+
+    def _system(self, pursuers=(), radius: float | None = None):
+        """The system for these pursuers, updated in place from the previous one.
+
+        Walls and obstacles were set up once; only the cells in boxes around the discs of
+        the last solve (put back to the static values) and of this one (recomputed) change.
+        The arrays returned are the workspace's and change with the next call.
+        """
+        groups = self._groups(pursuers, radius)
+        ws = self._ws
+        stat = self._static_ws
+        for cj, ci in ws.boxes:
+            for name in ("area", "phi_c", "diag", "b", "active"):
+                getattr(ws, name)[cj, ci] = getattr(stat, name)[cj, ci]
+            fx = slice(ci.start, ci.stop + 1)
+            fy = slice(cj.start, cj.stop + 1)
+            ws.wx[cj, fx] = stat.wx[cj, fx]
+            ws.wy[fy, ci] = stat.wy[fy, ci]
+        ws.boxes = []
+        if groups:
+            grp = groups[0]
+            for c in grp.centres:
+                self._update_box(ws, grp, c)
+        st = Stencil(ws.diag, ws.wx, ws.wy, ws.active)
+        return st, ws.b, ws.area, groups, ws.phi_c
+
+    def _update_box(self, ws, grp: _Discs, centre) -> None:
+        nj, ni = self._node_box(centre, grp.radius, margin=2)
+        cj = slice(nj.start, nj.stop - 1)
+        ci = slice(ni.start, ni.stop - 1)
+        if cj.start >= cj.stop or ci.start >= ci.stop:
+            return
+        if self.use_numba:
+            from ._boxkernel import update_box
+
+            update_box(
+                nj.start, nj.stop, ni.start, ni.stop, self.phi_nodes, self.phi_centres,
+                self.static.ell, self.origin[0], self.origin[1], self.h, grp.centres,
+                grp.radius, self.q, self.pursuer_q, self.C, self.g, self.pursuer_g,
+                ws.area, ws.phi_c, ws.wx, ws.wy, ws.active, ws.diag, ws.b,
+            )  # fmt: skip
+            ws.boxes.append((cj, ci))
+            return
+        h, r = self.h, grp.radius
+        # every disc counts inside the box, so overlapping boxes agree
+        X, Y = np.meshgrid(self.xn[ni], self.yn[nj])
+        dphi = r - _min_distance(X, Y, grp.centres)
+        phi = np.maximum(self.phi_nodes[nj, ni], dphi)
+        m, n = phi.shape[0] - 1, phi.shape[1] - 1
+        jj, ii = np.divmod(np.arange(m * n), n)
+        area, perim = polygon_measures(corners(phi, jj, ii), h)
+        ax = edge_fraction(phi[:-1, :], phi[1:, :])
+        ay = edge_fraction(phi[:, :-1], phi[:, 1:])
+        if ni.start == 0:
+            ax[:, 0] = 0.0
+        if ni.stop == self.nx + 1:
+            ax[:, -1] = 0.0
+        if nj.start == 0:
+            ay[0, :] = 0.0
+        if nj.stop == self.ny + 1:
+            ay[-1, :] = 0.0
+        area = area.reshape(m, n)
+        fsum = ax[:, :-1] + ax[:, 1:] + ay[:-1, :] + ay[1:, :]
+        ell = np.maximum(perim.reshape(m, n) - h * fsum, 0.0)
+        # split ℓ between walls and discs by their own interface lengths
+        own_w = self.static.ell[cj, ci]
+        own_d = interface_length(corners(dphi, jj, ii), h).reshape(m, n)
+        tot = own_w + own_d
+        with np.errstate(divide="ignore", invalid="ignore"):
+            fd = np.where(tot > 0, own_d / tot, 0.0)
+        XC, YC = np.meshgrid(self.xc[ci], self.yc[cj])
+        phi_c = np.maximum(self.phi_centres[cj, ci], r - _min_distance(XC, YC, grp.centres))
+        ell_p = self._robin_lengths(ell * fd, self.pursuer_q, phi_c)
+        ell_w = self._robin_lengths(ell * (1.0 - fd), self.q, phi_c)
+        active = area > 0.0
+        ws.area[cj, ci] = area
+        ws.phi_c[cj, ci] = phi_c
+        ws.wx[cj, ni] = ax
+        ws.wy[nj, ci] = ay
+        ws.active[cj, ci] = active
+        ws.diag[cj, ci] = np.where(active, fsum + self.q * ell_w + self.pursuer_q * ell_p, 1.0)
+        src = self.C * area + self.g * ell_w + self.pursuer_g * ell_p
+        ws.b[cj, ci] = np.where(active, src, 0.0)
+        ws.boxes.append((cj, ci))
 
     def _groups(self, pursuers, radius) -> list[_Discs]:
         P = _pursuer_array(pursuers)

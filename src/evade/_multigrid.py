@@ -102,7 +102,6 @@ def _np_rbgs(x, b, diag, wx, wy, color):
 
 
 def _np_restrict(r, rc):
-    ny, nx = r.shape
     rc[...] = 0.0
     for a in (0, 1):
         for c in (0, 1):
@@ -190,6 +189,23 @@ if HAVE_NUMBA:
         ny, nx = x.shape
         for j in range(ny):
             for i in range((j + color) % 2, nx, 2):
+                s = b[j, i]
+                if i > 0:
+                    s += wx[j, i] * x[j, i - 1]
+                if i < nx - 1:
+                    s += wx[j, i + 1] * x[j, i + 1]
+                if j > 0:
+                    s += wy[j, i] * x[j - 1, i]
+                if j < ny - 1:
+                    s += wy[j + 1, i] * x[j + 1, i]
+                x[j, i] = s / diag[j, i]
+
+    @_jit
+    def _nb_rbgs_box(x, b, diag, wx, wy, j0, j1, i0, i1, color):
+        """One colour of Gauss–Seidel on the cells j0 ≤ j < j1, i0 ≤ i < i1 only."""
+        ny, nx = x.shape
+        for j in range(max(j0, 0), min(j1, ny)):
+            for i in range(max(i0, 0) + (j + max(i0, 0) + color) % 2, min(i1, nx), 2):
                 s = b[j, i]
                 if i > 0:
                     s += wx[j, i] * x[j, i - 1]
@@ -413,7 +429,7 @@ def mg_pcg(
     *,
     tol: float = 1e-8,
     maxiter: int = 100,
-    nu: int = 1,
+    nu: int = 2,
     use_numba: bool = True,
 ) -> MGResult:
     """Solve ``A x = b`` by CG preconditioned with one multigrid V-cycle per iteration.

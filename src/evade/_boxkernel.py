@@ -1,0 +1,145 @@
+"""Compiled update of the system in a box around one pursuer disc.
+
+The same computation as ``PoissonField._update_box`` (NumPy, the reference), done cell by cell
+in one Numba kernel so that a control step costs microseconds per disc instead of a few dozen
+NumPy calls. Imported only when Numba is installed.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba as nb
+import numpy as np
+
+_jit = nb.njit(cache=True, nogil=True)
+
+_CX = np.array([0.0, 1.0, 1.0, 0.0])
+_CY = np.array([0.0, 0.0, 1.0, 1.0])
+
+
+@_jit
+def _edge_fraction(pa, pb):
+    ina = pa <= 0.0
+    inb = pb <= 0.0
+    if ina and inb:
+        if pa == 0.0 and pb == 0.0:
+            return 0.0
+        return 1.0
+    if not ina and not inb:
+        return 0.0
+    neg = -pa if ina else -pb
+    return neg / (abs(pa) + abs(pb))
+
+
+@_jit
+def _polygon(p, h):
+    """Area and perimeter of the free part of a cell with corner values p[0..3]."""
+    n_in = 0
+    for c in range(4):
+        if p[c] <= 0.0:
+            n_in += 1
+    if n_in == 4:
+        return h * h, 4.0 * h
+    if n_in == 0:
+        return 0.0, 0.0
+    xs = np.empty(8)
+    ys = np.empty(8)
+    m = 0
+    for c in range(4):
+        d = (c + 1) % 4
+        ic = p[c] <= 0.0
+        idd = p[d] <= 0.0
+        if ic:
+            xs[m] = _CX[c]
+            ys[m] = _CY[c]
+            m += 1
+        if ic != idd:
+            t = p[c] / (p[c] - p[d])
+            xs[m] = _CX[c] + t * (_CX[d] - _CX[c])
+            ys[m] = _CY[c] + t * (_CY[d] - _CY[c])
+            m += 1
+    a = 0.0
+    per = 0.0
+    for k in range(m):
+        kn = (k + 1) % m
+        a += xs[k] * ys[kn] - xs[kn] * ys[k]
+        per += math.hypot(xs[kn] - xs[k], ys[kn] - ys[k])
+    return 0.5 * abs(a) * h * h, per * h
+
+
+@_jit
+def _interface(p, h):
+    _, per = _polygon(p, h)
+    fs = (
+        _edge_fraction(p[0], p[1])
+        + _edge_fraction(p[1], p[2])
+        + _edge_fraction(p[3], p[2])
+        + _edge_fraction(p[0], p[3])
+    )
+    return max(per - h * fs, 0.0)
+
+
+@_jit
+def _disc_phi(x, y, centres, r):
+    d = np.inf
+    for k in range(centres.shape[0]):
+        d = min(d, math.hypot(x - centres[k, 0], y - centres[k, 1]))
+    return r - d
+
+
+@_jit
+def update_box(
+    nj0, nj1, ni0, ni1, phi_nodes, phi_centres, static_ell, x0, y0, h, centres, r,
+    q, pq, C, g, pg, area, phi_c, wx, wy, active, diag, b,
+):  # fmt: skip
+    ny, nx = area.shape
+    mj = nj1 - nj0  # nodes in the box along y
+    mi = ni1 - ni0
+    phi = np.empty((mj, mi))
+    dph = np.empty((mj, mi))
+    for a in range(mj):
+        for c in range(mi):
+            dph[a, c] = _disc_phi(x0 + (ni0 + c) * h, y0 + (nj0 + a) * h, centres, r)
+            phi[a, c] = max(phi_nodes[nj0 + a, ni0 + c], dph[a, c])
+    # faces of the box cells
+    for a in range(mj - 1):
+        for c in range(mi):
+            i = ni0 + c
+            f = _edge_fraction(phi[a, c], phi[a + 1, c])
+            wx[nj0 + a, i] = 0.0 if (i == 0 or i == nx) else f
+    for a in range(mj):
+        for c in range(mi - 1):
+            j = nj0 + a
+            f = _edge_fraction(phi[a, c], phi[a, c + 1])
+            wy[j, ni0 + c] = 0.0 if (j == 0 or j == ny) else f
+    p = np.empty(4)
+    pd = np.empty(4)
+    for a in range(mj - 1):
+        for c in range(mi - 1):
+            j = nj0 + a
+            i = ni0 + c
+            p[0], p[1], p[2], p[3] = phi[a, c], phi[a, c + 1], phi[a + 1, c + 1], phi[a + 1, c]
+            ar, per = _polygon(p, h)
+            fs = wx[j, i] + wx[j, i + 1] + wy[j, i] + wy[j + 1, i]
+            ell = max(per - h * fs, 0.0)
+            pd[0], pd[1], pd[2], pd[3] = dph[a, c], dph[a, c + 1], dph[a + 1, c + 1], dph[a + 1, c]
+            own_d = _interface(pd, h) if ell > 0.0 else 0.0
+            tot = static_ell[j, i] + own_d
+            fd = own_d / tot if tot > 0.0 else 0.0
+            pc = max(
+                phi_centres[j, i], _disc_phi(x0 + (i + 0.5) * h, y0 + (j + 0.5) * h, centres, r)
+            )
+            dd = -pc
+            ell_p = ell * fd / (1.0 + pq * max(dd, -0.5 / pq))
+            ell_w = ell * (1.0 - fd) / (1.0 + q * max(dd, -0.5 / q))
+            area[j, i] = ar
+            phi_c[j, i] = pc
+            if ar > 0.0:
+                active[j, i] = 1
+                diag[j, i] = fs + q * ell_w + pq * ell_p
+                b[j, i] = C * ar + g * ell_w + pg * ell_p
+            else:
+                active[j, i] = 0
+                diag[j, i] = 1.0
+                b[j, i] = 0.0
