@@ -20,6 +20,7 @@ slow reference the tests compare against.
 
 from __future__ import annotations
 
+import importlib.util
 import math
 from dataclasses import dataclass
 
@@ -28,13 +29,8 @@ import scipy.linalg as sla
 
 from ._errors import SolverError
 
-try:  # Numba is optional: the `fast` extra
-    import numba as _nb
-
-    HAVE_NUMBA = True
-except ImportError:  # pragma: no cover - exercised on installs without the extra
-    _nb = None
-    HAVE_NUMBA = False
+# Numba is optional (the `fast` extra) and imported only when a kernel is first needed
+HAVE_NUMBA = importlib.util.find_spec("numba") is not None
 
 __all__ = ["HAVE_NUMBA", "MGResult", "Stencil", "mg_pcg"]
 
@@ -146,169 +142,20 @@ def _np_coarsen(diag, wx, wy, active, dc, wxc, wyc, ac):
     dc[...] = np.where(ac > 0, faces + rc, 1.0)
 
 
-# ---------------------------------------------------------------------------------------
-# compiled kernels (Numba)
-
-if HAVE_NUMBA:
-    _jit = _nb.njit(cache=True, nogil=True, fastmath=False)
-
-    @_jit
-    def _nb_matvec(x, diag, wx, wy, y):
-        ny, nx = x.shape
-        for j in range(ny):
-            for i in range(nx):
-                s = diag[j, i] * x[j, i]
-                if i > 0:
-                    s -= wx[j, i] * x[j, i - 1]
-                if i < nx - 1:
-                    s -= wx[j, i + 1] * x[j, i + 1]
-                if j > 0:
-                    s -= wy[j, i] * x[j - 1, i]
-                if j < ny - 1:
-                    s -= wy[j + 1, i] * x[j + 1, i]
-                y[j, i] = s
-
-    @_jit
-    def _nb_residual(x, b, diag, wx, wy, r):
-        ny, nx = x.shape
-        for j in range(ny):
-            for i in range(nx):
-                s = b[j, i] - diag[j, i] * x[j, i]
-                if i > 0:
-                    s += wx[j, i] * x[j, i - 1]
-                if i < nx - 1:
-                    s += wx[j, i + 1] * x[j, i + 1]
-                if j > 0:
-                    s += wy[j, i] * x[j - 1, i]
-                if j < ny - 1:
-                    s += wy[j + 1, i] * x[j + 1, i]
-                r[j, i] = s
-
-    @_jit
-    def _nb_rbgs(x, b, diag, wx, wy, color):
-        ny, nx = x.shape
-        for j in range(ny):
-            for i in range((j + color) % 2, nx, 2):
-                s = b[j, i]
-                if i > 0:
-                    s += wx[j, i] * x[j, i - 1]
-                if i < nx - 1:
-                    s += wx[j, i + 1] * x[j, i + 1]
-                if j > 0:
-                    s += wy[j, i] * x[j - 1, i]
-                if j < ny - 1:
-                    s += wy[j + 1, i] * x[j + 1, i]
-                x[j, i] = s / diag[j, i]
-
-    @_jit
-    def _nb_rbgs_box(x, b, diag, wx, wy, j0, j1, i0, i1, color):
-        """One colour of Gauss–Seidel on the cells j0 ≤ j < j1, i0 ≤ i < i1 only."""
-        ny, nx = x.shape
-        for j in range(max(j0, 0), min(j1, ny)):
-            for i in range(max(i0, 0) + (j + max(i0, 0) + color) % 2, min(i1, nx), 2):
-                s = b[j, i]
-                if i > 0:
-                    s += wx[j, i] * x[j, i - 1]
-                if i < nx - 1:
-                    s += wx[j, i + 1] * x[j, i + 1]
-                if j > 0:
-                    s += wy[j, i] * x[j - 1, i]
-                if j < ny - 1:
-                    s += wy[j + 1, i] * x[j + 1, i]
-                x[j, i] = s / diag[j, i]
-
-    @_jit
-    def _nb_restrict(r, rc):
-        ny, nx = r.shape
-        nyc, nxc = rc.shape
-        for J in range(nyc):
-            for I in range(nxc):
-                rc[J, I] = 0.0
-        for j in range(ny):
-            for i in range(nx):
-                rc[j // 2, i // 2] += r[j, i]
-
-    @_jit
-    def _nb_prolong_add(x, ec, active):
-        ny, nx = x.shape
-        for j in range(ny):
-            for i in range(nx):
-                if active[j, i]:
-                    x[j, i] += ec[j // 2, i // 2]
-
-    @_jit
-    def _nb_coarsen(diag, wx, wy, active, dc, wxc, wyc, ac):
-        ny, nx = diag.shape
-        nyc, nxc = dc.shape
-        for J in range(nyc):
-            for I in range(nxc):
-                dc[J, I] = 0.0
-                ac[J, I] = 0
-        for J in range(nyc):
-            for I in range(nxc + 1):
-                wxc[J, I] = 0.0
-        for J in range(nyc + 1):
-            for I in range(nxc):
-                wyc[J, I] = 0.0
-        # children's Robin terms add up (dc holds them for now)
-        for j in range(ny):
-            for i in range(nx):
-                if active[j, i]:
-                    rob = diag[j, i] - (wx[j, i] + wx[j, i + 1] + wy[j, i] + wy[j + 1, i])
-                    dc[j // 2, i // 2] += rob
-                    ac[j // 2, i // 2] = 1
-        for J in range(nyc):
-            for I in range(1, nxc):
-                s = wx[2 * J, 2 * I]
-                if 2 * J + 1 < ny:
-                    s += wx[2 * J + 1, 2 * I]
-                wxc[J, I] = 0.5 * s
-        for J in range(1, nyc):
-            for I in range(nxc):
-                s = wy[2 * J, 2 * I]
-                if 2 * I + 1 < nx:
-                    s += wy[2 * J, 2 * I + 1]
-                wyc[J, I] = 0.5 * s
-        for J in range(nyc):
-            for I in range(nxc):
-                if ac[J, I]:
-                    dc[J, I] += wxc[J, I] + wxc[J, I + 1] + wyc[J, I] + wyc[J + 1, I]
-                else:
-                    dc[J, I] = 1.0
-
-    @_jit
-    def _nb_dot(a, b):
-        s = 0.0
-        fa = a.ravel()
-        fb = b.ravel()
-        for k in range(fa.size):
-            s += fa[k] * fb[k]
-        return s
-
-    @_jit
-    def _nb_matvec_dot(p, diag, wx, wy, Ap):
-        _nb_matvec(p, diag, wx, wy, Ap)
-        return _nb_dot(p, Ap)
-
-    @_jit
-    def _nb_cg_step(x, r, p, Ap, alpha):
-        fx, fr, fp, fa = x.ravel(), r.ravel(), p.ravel(), Ap.ravel()
-        s = 0.0
-        for k in range(fx.size):
-            fx[k] += alpha * fp[k]
-            fr[k] -= alpha * fa[k]
-            s += fr[k] * fr[k]
-        return s
-
-    @_jit
-    def _nb_direction(p, z, beta):
-        fp, fz = p.ravel(), z.ravel()
-        for k in range(fp.size):
-            fp[k] = fz[k] + beta * fp[k]
-
-
 def _kernels(use_numba: bool):
     if use_numba and HAVE_NUMBA:
+        from ._mgkernels import (
+            _nb_cg_step,
+            _nb_coarsen,
+            _nb_direction,
+            _nb_dot,
+            _nb_matvec,
+            _nb_matvec_dot,
+            _nb_prolong_add,
+            _nb_rbgs,
+            _nb_residual,
+            _nb_restrict,
+        )
 
         def matvec(x, diag, wx, wy):
             y = np.empty_like(x)
