@@ -230,7 +230,10 @@ class VCycle:
         self.levels = levels
         self.nu = nu
         self.k = _kernels(use_numba)
-        self._chol = sla.cho_factor(_dense(levels[-1]))
+        try:
+            self._chol = sla.cho_factor(_dense(levels[-1]))
+        except np.linalg.LinAlgError:
+            raise SolverError("multigrid: the coarsest level is not positive definite") from None
         self._x = [np.zeros(lv.shape) for lv in levels]
         self._b = [np.zeros(lv.shape) for lv in levels]
         self._r = [np.zeros(lv.shape) for lv in levels]

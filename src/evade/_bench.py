@@ -1,0 +1,244 @@
+"""The field-solver benchmark behind ``benchmarks/bench_field.py`` and ``evade bench``.
+
+Workload (issue 3): the default scenario's world; the pursuers where they start and where they
+are one step of the default simulation later; every iterative method stops at a relative
+residual of 1e-8 on the very same discrete system. Peers: SciPy ``spsolve``; PyAMG
+Ruge–Stüben set-up + solve (what a PyAMG loop pays when the matrix changes); PyAMG solve only
+with the hierarchy built and a warm start (a lower bound for any PyAMG loop). Times are
+medians of repeated runs on one core.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import os
+import platform
+import statistics
+import subprocess
+import sys
+import time
+import tracemalloc
+
+import numpy as np
+
+TOL = 1e-8
+
+
+@dataclasses.dataclass
+class Row:
+    cells: int
+    unknowns: int
+    spsolve_ms: float
+    pyamg_setup_solve_ms: float
+    pyamg_solve_ms: float
+    cold_ms: float
+    warm_ms: float
+    warm_iterations: int
+    angle_deg: float
+    equilibrium_cells: float
+    value_rel: float
+    peak_mb: float
+
+    def speedup(self, peer: float) -> float:
+        return peer / self.warm_ms if self.warm_ms > 0 else math.nan
+
+
+def _median_ms(fn, repeats: int, setup=None) -> float:
+    ts = []
+    for _ in range(repeats):
+        if setup is not None:
+            setup()
+        t = time.perf_counter()
+        fn()
+        ts.append(time.perf_counter() - t)
+    return 1e3 * statistics.median(ts)
+
+
+def workload(scenario=None):
+    """(scenario, pursuers before, pursuers after one step, the evader's position)."""
+    from . import load_scenario, simulate
+
+    sc = load_scenario("ring-of-eight") if scenario is None else scenario
+    res = simulate(sc.with_(sim=dict(steps=1)), stop_on_capture=False)
+    return sc, res.pursuers[0], res.pursuers[1], res.evader[1]
+
+
+def _angle(a: np.ndarray, b: np.ndarray) -> float:
+    c = float(np.dot(a, b) / (np.linalg.norm(a) * np.linalg.norm(b)))
+    return math.degrees(math.acos(max(-1.0, min(1.0, c))))
+
+
+def measure(cells: int, repeats: int = 5, scenario=None, peers: bool = True) -> Row:
+    """One row of the table for a grid of ``cells`` along the longer side."""
+    import scipy.sparse.linalg as spla
+
+    from ._field import PoissonField
+
+    sc, P0, P1, x = workload(scenario)
+    cfg = sc.field
+    delta = sc.pursuers.radius
+
+    tracemalloc.start()
+    field = PoissonField(
+        sc.world, cells=cells, C=cfg.C, q=cfg.q, g=cfg.g,
+        pursuer_q=cfg.pursuer_q, pursuer_g=cfg.pursuer_g,
+    )  # fmt: skip
+    prev = field.solve(P0, delta)
+    fast = field.solve(P1, delta, x0=prev)
+    peak_mb = tracemalloc.get_traced_memory()[1] / 2**20
+    tracemalloc.stop()
+
+    state = {}
+
+    def reset():
+        state["prev"] = field.solve(P0, delta)
+
+    warm_ms = _median_ms(lambda: field.solve(P1, delta, x0=state["prev"]), repeats, reset)
+    cold_ms = _median_ms(lambda: field.solve(P1, delta), repeats, reset)
+    fast = field.solve(P1, delta, x0=field.solve(P0, delta))
+
+    A, b = field.system(P1, delta)
+    A = A.tocsc()
+    sp_reps = max(1, min(repeats, 2 if cells >= 512 else repeats))
+    sp_ms = _median_ms(lambda: spla.spsolve(A, b), sp_reps)
+    ref = field.solve(P1, delta, method="direct")
+
+    rs_ms = solve_ms = math.nan
+    if peers:
+        try:
+            import pyamg
+        except ImportError:  # the `bench` extra is not installed
+            pyamg = None
+        if pyamg is not None:
+            Acsr = A.tocsr()
+            x0 = np.nan_to_num(prev.V).ravel()
+
+            def setup_solve():
+                ml = pyamg.ruge_stuben_solver(Acsr)
+                ml.solve(b, tol=TOL, accel="cg")
+
+            rs_ms = _median_ms(setup_solve, sp_reps)
+            ml = pyamg.ruge_stuben_solver(Acsr)
+            solve_ms = _median_ms(lambda: ml.solve(b, x0=x0, tol=TOL, accel="cg"), repeats)
+
+    gx = fast.gradient([x])[0]
+    gr = ref.gradient([x])[0]
+    m = ref.active
+    vrel = float(np.max(np.abs(fast.V[m] - ref.V[m])) / np.max(np.abs(ref.V[m])))
+    eq = float(np.linalg.norm(fast.equilibrium() - ref.equilibrium()) / field.h)
+    return Row(
+        cells, int(np.prod(field.shape)), sp_ms, rs_ms, solve_ms, cold_ms, warm_ms,
+        fast.iterations, _angle(gx, gr), eq, vrel, peak_mb,
+    )  # fmt: skip
+
+
+def simulation_rate(cells: int = 256, steps: int = 100) -> float:
+    """Steps per second of the default simulation with the field at ``cells``."""
+    from . import load_scenario, simulate
+
+    sc = load_scenario("ring-of-eight")
+    sc = sc.with_(field=dict(cells=cells), sim=dict(steps=steps))
+    simulate(sc.with_(sim=dict(steps=2)))  # compile and warm caches
+    t = time.perf_counter()
+    res = simulate(sc, stop_on_capture=False)
+    return res.steps / (time.perf_counter() - t)
+
+
+def machine() -> str:
+    cpu = platform.processor() or platform.machine()
+    try:
+        with open("/proc/cpuinfo") as f:
+            for line in f:
+                if line.startswith("model name"):
+                    cpu = line.split(":", 1)[1].strip()
+                    break
+    except OSError:
+        pass
+    return f"{cpu}; {os.cpu_count()} cores; Python {platform.python_version()}"
+
+
+def table(rows: list[Row], rate: float | None, rate_cells: int = 256) -> str:
+    head = (
+        "| grid | spsolve ms | PyAMG set-up+solve ms | PyAMG solve-only ms | evade cold ms "
+        "| evade warm ms (iters) | vs spsolve | vs PyAMG s+s | vs PyAMG solve "
+        "| ∇V angle ° | N error (cells) | V rel. error | peak MB |"
+    )
+    lines = [head, "|" + "---|" * 13]
+    for r in rows:
+        lines.append(
+            f"| {r.cells}×{r.cells} | {r.spsolve_ms:.1f} | {r.pyamg_setup_solve_ms:.1f} "
+            f"| {r.pyamg_solve_ms:.1f} | {r.cold_ms:.1f} | {r.warm_ms:.2f} ({r.warm_iterations}) "
+            f"| {r.speedup(r.spsolve_ms):.0f}× | {r.speedup(r.pyamg_setup_solve_ms):.1f}× "
+            f"| {r.speedup(r.pyamg_solve_ms):.1f}× | {r.angle_deg:.2e} "
+            f"| {r.equilibrium_cells:.2f} | {r.value_rel:.1e} | {r.peak_mb:.0f} |"
+        )
+    if len(rows) >= 2:
+        a, b = rows[0], rows[-1]
+        ratio = b.warm_ms / a.warm_ms
+        cells_ratio = (b.cells / a.cells) ** 2
+        lines.append("")
+        lines.append(
+            f"Warm time ratio {b.cells}²/{a.cells}²: {ratio:.1f} for {cells_ratio:.0f}× the cells."
+        )
+    if rate is not None:
+        lines.append("")
+        lines.append(
+            f"Default simulation at {rate_cells}×{rate_cells}: {rate:.0f} steps per second."
+        )
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    import argparse
+
+    p = argparse.ArgumentParser(prog="evade bench", description=__doc__.splitlines()[0])
+    p.add_argument("--quick", action="store_true", help="small grids, a few seconds")
+    p.add_argument("--cells", type=int, nargs="*", help="grids to run (default 256 1024)")
+    p.add_argument("--repeats", type=int, default=7)
+    p.add_argument("--write", metavar="PATH", help="also write the table (markdown) to PATH")
+    args = p.parse_args(argv)
+    if args.quick:
+        cells, repeats = args.cells or [64, 128], 3
+    else:
+        cells, repeats = args.cells or [256, 1024], args.repeats
+    rows = []
+    for c in cells:
+        rows.append(measure(c, repeats=repeats))
+        print(f"  {c}×{c} done", file=sys.stderr, flush=True)
+    rate_cells = 64 if args.quick else 256
+    rate = simulation_rate(cells=rate_cells, steps=20 if args.quick else 200)
+    text = table(rows, rate, rate_cells)
+    print(text)
+    if args.write:
+        _write_report(args.write, text, args)
+    return 0
+
+
+def _git_rev() -> str:
+    try:
+        out = subprocess.run(
+            ["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True, check=True
+        )
+        return out.stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        return "unknown"
+
+
+def _write_report(path: str, text: str, args) -> None:
+    from ._multigrid import HAVE_NUMBA
+
+    cmd = "python benchmarks/bench_field.py" + (" --quick" if args.quick else "")
+    body = f"""# Field solver performance
+
+Measured with `{cmd} --write docs/performance.md` at commit `{_git_rev()}` on
+{machine()}; one core (`OMP_NUM_THREADS=1 NUMBA_NUM_THREADS=1`), Numba kernels:
+{"yes" if HAVE_NUMBA else "no (NumPy fallback)"}. Times are medians of repeated runs; every
+iterative method stops at relative residual 1e-8 on the same discrete system.
+
+{text}
+"""
+    tmp = path + ".tmp"
+    with open(tmp, "w") as f:
+        f.write(body)
+    os.replace(tmp, path)
