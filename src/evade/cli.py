@@ -1,0 +1,428 @@
+"""The ``evade`` command line: run a scenario, compare evaders, list the built-ins.
+
+::
+
+    evade run [SCENARIO] [--evader NAME] [--pursuers NAME] [--seed N] [--steps N] --out DIR
+    evade compare [SCENARIO] --evaders poisson,random-walk --out DIR
+    evade scenarios
+
+SCENARIO is a TOML file or a built-in name (default: ``ring-of-eight``). Bad input of any
+kind prints one line ``evade: error: <message>`` on stderr and exits with status 2, before
+anything is written. Outputs are assembled in a hidden folder next to DIR and renamed into
+place at the end, so an interrupted run leaves no half-written DIR; an existing DIR is
+replaced only with ``--force``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import os
+import shutil
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+from ._errors import EvadeError, SolverError
+
+__all__ = ["main"]
+
+PROG = "evade"
+RUN_FILES = (
+    "metrics.json",
+    "trajectory.csv",
+    "trajectory.png",
+    "dm.png",
+    "field.png",
+    "animation.gif",
+    "scenario.toml",
+)
+TABLE_COLUMNS = (
+    "evader",
+    "captured",
+    "capture_time",
+    "min_distance",
+    "mean_distance",
+    "final_distance",
+    "steps",
+    "wall_s",
+)
+
+
+# ---------------------------------------------------------------------------------------------
+# argument types
+
+
+def _positive_int(text: str) -> int:
+    try:
+        n = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from None
+    if n < 1:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}")
+    return n
+
+
+def _nonnegative_int(text: str) -> int:
+    try:
+        n = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {text!r}") from None
+    if n < 0:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {text!r}")
+    return n
+
+
+def _build_parser() -> argparse.ArgumentParser:
+    from ._scenario import DEFAULT_SCENARIO
+
+    parser = argparse.ArgumentParser(
+        prog=PROG,
+        description="Evasion of multiple pursuers with a Poisson potential field.",
+    )
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+
+    def common(p: argparse.ArgumentParser) -> None:
+        p.add_argument(
+            "scenario",
+            nargs="?",
+            default=DEFAULT_SCENARIO,
+            metavar="SCENARIO",
+            help=f"a scenario TOML file or a built-in name (default: {DEFAULT_SCENARIO})",
+        )
+        p.add_argument(
+            "--pursuers",
+            metavar="NAME",
+            help=f"pursuer policy, overrides the file ({', '.join(_policy_names('pursuer'))})",
+        )
+        p.add_argument("--seed", type=_nonnegative_int, metavar="N", help="random seed")
+        p.add_argument("--steps", type=_positive_int, metavar="N", help="number of steps")
+        p.add_argument("--out", required=True, type=Path, metavar="DIR", help="output folder")
+        p.add_argument("--force", action="store_true", help="replace DIR if it exists")
+        p.add_argument(
+            "--frames",
+            type=_positive_int,
+            default=120,
+            metavar="N",
+            help="frames of animation.gif (default: 120)",
+        )
+
+    run = sub.add_parser(
+        "run",
+        help="simulate one scenario and write metrics, trajectory and plots",
+        description="Simulate one scenario; write "
+        + ", ".join(RUN_FILES)
+        + " to DIR and print a summary.",
+    )
+    common(run)
+    run.add_argument(
+        "--evader",
+        metavar="NAME",
+        help=f"evader policy, overrides the file ({', '.join(_policy_names('evader'))})",
+    )
+    run.set_defaults(func=_cmd_run)
+
+    cmp_ = sub.add_parser(
+        "compare",
+        help="run one scenario with several evaders and tabulate the results",
+        description="Run the same scenario (same seed, same pursuers) with each evader; write "
+        "dm.png, trajectories.png, summary.csv, summary.md and one sub-folder of run outputs "
+        "per evader.",
+    )
+    common(cmp_)
+    cmp_.add_argument(
+        "--evaders",
+        required=True,
+        metavar="A,B,...",
+        help="comma-separated evader policies, e.g. poisson,random-walk "
+        f"({', '.join(_policy_names('evader'))})",
+    )
+    cmp_.set_defaults(func=_cmd_compare)
+
+    lst = sub.add_parser("scenarios", help="list the built-in scenarios")
+    lst.set_defaults(func=_cmd_scenarios)
+    return parser
+
+
+# ---------------------------------------------------------------------------------------------
+# shared steps
+
+
+def _policy_names(kind: str) -> list[str]:
+    from ._registry import _table
+
+    return sorted(_table(kind))
+
+
+def _check_policy(kind: str, name: str, flag: str) -> str:
+    from ._registry import policy_options
+
+    policy_options(kind, name, flag)  # raises "FLAG: unknown ... policy 'x' (known: ...)"
+    return name
+
+
+def _prepare(args, evader: str | None):
+    """Load the scenario and apply the flags; everything validated, nothing written."""
+    from ._scenario import load_scenario, policy_params_for, validate_scenario
+
+    scenario = load_scenario(args.scenario)
+    changes: dict = {}
+    if evader is not None and evader != scenario.evader.policy:
+        params = policy_params_for("evader", evader, scenario.evader.params)
+        changes["evader"] = {"policy": evader, "params": params}
+    if args.pursuers is not None and args.pursuers != scenario.pursuers.policy:
+        _check_policy("pursuer", args.pursuers, "--pursuers")
+        params = policy_params_for("pursuers", args.pursuers, scenario.pursuers.params)
+        changes["pursuers"] = {"policy": args.pursuers, "params": params}
+    sim = {}
+    if args.seed is not None:
+        sim["seed"] = args.seed
+    if args.steps is not None:
+        sim["steps"] = args.steps
+    if sim:
+        changes["sim"] = sim
+    if changes:
+        scenario = scenario.with_(**changes)
+    return validate_scenario(scenario)
+
+
+def _check_out(out: Path, force: bool) -> None:
+    if out.exists() or out.is_symlink():
+        if not out.is_dir():
+            raise EvadeError(f"--out: {out} exists and is not a folder")
+        if not force:
+            raise EvadeError(f"--out: {out} already exists; pass --force to replace it")
+    parent = out.absolute().parent
+    probe = parent
+    while not probe.exists():
+        probe = probe.parent
+    if not probe.is_dir() or not os.access(probe, os.W_OK | os.X_OK):
+        raise EvadeError(f"--out: cannot create {out} (no write access to {probe})")
+
+
+@contextlib.contextmanager
+def _staging(out: Path, force: bool):
+    """A hidden folder next to ``out``; on success it replaces ``out`` in one rename."""
+    from ._io import current_umask
+
+    out = out.absolute()
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", suffix=".partial", dir=out.parent))
+    try:
+        with contextlib.suppress(OSError):
+            os.chmod(tmp, 0o777 & ~current_umask())  # mkdtemp makes 0700
+        yield tmp
+        old = None
+        if out.exists():
+            if not force:
+                raise EvadeError(f"--out: {out} appeared during the run; pass --force")
+            old = Path(tempfile.mkdtemp(prefix=f".{out.name}.", suffix=".old", dir=out.parent))
+            os.replace(out, old / "previous")
+        os.replace(tmp, out)
+        if old is not None:
+            shutil.rmtree(old, ignore_errors=True)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+
+
+def _progress(label: str):
+    if not sys.stderr.isatty():
+        return None
+    state = {"last": -1}
+
+    def show(step: int, total: int) -> None:
+        pct = (100 * step) // max(total, 1)
+        if pct != state["last"]:
+            state["last"] = pct
+            print(f"\r  {label}: step {step}/{total} ({pct}%)", end="", file=sys.stderr)
+
+    return show
+
+
+def _preflight(scenario) -> None:
+    """Build the policies (a zero-step run) so that a bad option fails before the long runs."""
+    from ._simulate import simulate
+
+    simulate(scenario.with_(sim={"steps": 0}))
+
+
+def _simulate(scenario, label: str):
+    from ._simulate import simulate
+
+    t0 = time.perf_counter()
+    progress = _progress(label)
+    try:
+        result = simulate(scenario, progress=progress)
+    finally:
+        if progress is not None:
+            print("\r\033[K", end="", file=sys.stderr)
+    return result, time.perf_counter() - t0
+
+
+def _write_run(folder: Path, result, frames: int) -> list[str]:
+    """The run outputs of one result into ``folder`` (which exists)."""
+    from . import plotting
+    from ._io import write_metrics, write_text, write_trajectory_csv
+    from ._scenario import scenario_to_toml
+
+    write_metrics(folder / "metrics.json", result.metrics())
+    write_trajectory_csv(folder / "trajectory.csv", result)
+    write_text(folder / "scenario.toml", scenario_to_toml(result.scenario))
+    for name, draw in (
+        ("trajectory.png", lambda p: plotting.plot_trajectory(result, path=p)),
+        ("dm.png", lambda p: plotting.plot_dm(result, path=p)),
+        ("field.png", lambda p: plotting.plot_field(result, path=p)),
+        ("animation.gif", lambda p: plotting.animate(result, p, frames=frames)),
+    ):
+        fig = draw(folder / name)
+        _close(fig)
+    return list(RUN_FILES)
+
+
+def _close(fig) -> None:
+    import matplotlib
+
+    if "matplotlib.pyplot" in sys.modules and matplotlib.is_interactive():
+        import matplotlib.pyplot as plt
+
+        plt.close(fig)
+
+
+def _fmt(x, spec: str = ".3f") -> str:
+    return "-" if x is None else format(x, spec)
+
+
+def _summary(result, wall: float) -> str:
+    s = result.scenario
+    m = result.metrics()
+    head = (
+        f"{s.name}: {s.evader.policy} evader vs {m.get('pursuer_count', '?')} "
+        f"{s.pursuers.policy} pursuers, seed {s.sim.seed}, {m['steps']} steps of {s.sim.dt:g}"
+    )
+    if m["captured"]:
+        fate = f"CAPTURED at t = {_fmt(m['capture_time'], '.2f')}"
+    else:
+        fate = f"not captured in t = {result.times[-1]:.2f}"
+    dm = (
+        f"DM min {_fmt(m['min_distance'])}, mean {_fmt(m['mean_distance'])}, "
+        f"final {_fmt(m['final_distance'])}"
+    )
+    return f"{head}\n  {fate}; {dm}; wall time {wall:.1f} s"
+
+
+# ---------------------------------------------------------------------------------------------
+# commands
+
+
+def _cmd_run(args) -> int:
+    if args.evader is not None:
+        _check_policy("evader", args.evader, "--evader")
+    scenario = _prepare(args, args.evader)
+    _check_out(args.out, args.force)
+
+    result, wall = _simulate(scenario, scenario.evader.policy)
+    with _staging(args.out, args.force) as tmp:
+        files = _write_run(tmp, result, args.frames)
+    print(_summary(result, wall))
+    print(f"  wrote {args.out}/: {' '.join(files)}")
+    return 0
+
+
+def _parse_evaders(text: str) -> list[str]:
+    names = [t.strip() for t in text.split(",")]
+    if any(not n for n in names):
+        raise EvadeError(f"--evaders: empty name in {text!r} (give e.g. poisson,random-walk)")
+    seen = set()
+    for n in names:
+        if n in seen:
+            raise EvadeError(f"--evaders: {n!r} is listed twice")
+        seen.add(n)
+        _check_policy("evader", n, "--evaders")
+    return names
+
+
+def _cmd_compare(args) -> int:
+    from . import plotting
+    from ._io import format_table, write_table
+
+    names = _parse_evaders(args.evaders)
+    scenarios = {n: _prepare(args, n) for n in names}
+    _check_out(args.out, args.force)
+    for scenario in scenarios.values():
+        _preflight(scenario)
+
+    results, rows = {}, []
+    for n, scenario in scenarios.items():
+        result, wall = _simulate(scenario, n)
+        results[n] = result
+        m = result.metrics()
+        rows.append(
+            {**{k: m.get(k) for k in TABLE_COLUMNS}, "evader": n, "wall_s": round(wall, 3)}
+        )
+        print(_summary(result, wall))
+
+    with _staging(args.out, args.force) as tmp:
+        for n, result in results.items():
+            (tmp / n).mkdir()
+            _write_run(tmp / n, result, args.frames)
+        _close(plotting.plot_dm(results, path=tmp / "dm.png", layout="side-by-side"))
+        _close(plotting.plot_trajectories(results, path=tmp / "trajectories.png"))
+        write_table(tmp / "summary.csv", rows, TABLE_COLUMNS)
+        write_table(tmp / "summary.md", rows, TABLE_COLUMNS)
+    first = next(iter(scenarios.values()))
+    print()
+    print(f"{first.name}, seed {first.sim.seed}:")
+    print(format_table(rows, TABLE_COLUMNS), end="")
+    print(
+        f"wrote {args.out}/: dm.png trajectories.png summary.csv summary.md "
+        + " ".join(f"{n}/" for n in names)
+    )
+    return 0
+
+
+def _cmd_scenarios(args) -> int:
+    from ._scenario import DEFAULT_SCENARIO, builtin_scenarios
+
+    items = builtin_scenarios()
+    width = max(map(len, items), default=0)
+    for name, desc in items.items():
+        mark = "*" if name == DEFAULT_SCENARIO else " "
+        print(f"{mark} {name.ljust(width)}  {desc}")
+    print(
+        f"(* the default; evaders: {', '.join(_policy_names('evader'))}; "
+        f"pursuers: {', '.join(_policy_names('pursuer'))})"
+    )
+    return 0
+
+
+# ---------------------------------------------------------------------------------------------
+
+
+def _one_line(exc: BaseException) -> str:
+    return " ".join(str(exc).split()) or type(exc).__name__
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of the ``evade`` console script; returns the exit status."""
+    parser = _build_parser()
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:  # argparse: --help (0) or a usage error (2)
+        return exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 2)
+    try:
+        return int(args.func(args) or 0)
+    except EvadeError as exc:
+        print(f"{PROG}: error: {_one_line(exc)}", file=sys.stderr)
+        return 2
+    except SolverError as exc:
+        print(f"{PROG}: error: field solve failed: {_one_line(exc)}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print(f"{PROG}: interrupted; nothing written", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())
