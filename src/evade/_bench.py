@@ -189,15 +189,28 @@ def table(rows: list[Row], rate: float | None, rate_cells: int = 256) -> str:
     return "\n".join(lines)
 
 
+def add_arguments(p) -> None:
+    """The benchmark's options, shared by the script and ``evade bench``."""
+    p.add_argument("--quick", action="store_true", help="small grids, a few seconds")
+    p.add_argument("--cells", type=int, nargs="*", help="grids to run (default 256 1024)")
+    p.add_argument("--repeats", type=int, default=7, help="runs per timing (median)")
+    p.add_argument("--write", metavar="PATH", help="also write the table (markdown) to PATH")
+
+
 def main(argv: list[str] | None = None) -> int:
     import argparse
 
-    p = argparse.ArgumentParser(prog="evade bench", description=__doc__.splitlines()[0])
-    p.add_argument("--quick", action="store_true", help="small grids, a few seconds")
-    p.add_argument("--cells", type=int, nargs="*", help="grids to run (default 256 1024)")
-    p.add_argument("--repeats", type=int, default=7)
-    p.add_argument("--write", metavar="PATH", help="also write the table (markdown) to PATH")
-    args = p.parse_args(argv)
+    p = argparse.ArgumentParser(prog="bench_field", description=__doc__.splitlines()[0])
+    add_arguments(p)
+    return run(p.parse_args(argv))
+
+
+def run(args) -> int:
+    """Run the benchmark for parsed ``args``; print the table (and write it)."""
+    if args.cells is not None and any(c < 16 for c in args.cells):
+        from ._errors import EvadeError
+
+        raise EvadeError("--cells: every grid needs at least 16 cells")
     if args.quick:
         cells, repeats = args.cells or [64, 128], 3
     else:

@@ -142,6 +142,16 @@ def _build_parser() -> argparse.ArgumentParser:
 
     lst = sub.add_parser("scenarios", help="list the built-in scenarios")
     lst.set_defaults(func=_cmd_scenarios)
+
+    from . import _bench
+
+    bench = sub.add_parser(
+        "bench",
+        help="time the field solver against SciPy and PyAMG",
+        description=_bench.__doc__.split("\n\n")[0],
+    )
+    _bench.add_arguments(bench)
+    bench.set_defaults(func=lambda args: _bench.run(args))
     return parser
 
 
