@@ -216,3 +216,18 @@ def test_multigrid_matches_direct_on_random_clutter(obstacles, pursuers, q):
     d = f.solve(pursuers, 0.4, method="direct")
     m = d.active
     assert np.max(np.abs(a.V[m] - d.V[m])) <= 1e-6 * np.max(np.abs(d.V[m]))
+
+
+@needs_numba
+def test_compiled_extension_matches_numpy():
+    from evade._field import _extend
+
+    rng = np.random.default_rng(5)
+    for _ in range(5):
+        V = rng.random((30, 40))
+        V[rng.random(V.shape) < 0.4] = np.nan
+        V[5:15, 5:20] = np.nan
+        a = _extend(V, 4, use_numba=True)
+        b = _extend(V, 4, use_numba=False)
+        assert np.isfinite(a).all()
+        assert np.array_equal(a, b)

@@ -453,8 +453,19 @@ def _vertex(Vm: np.ndarray, j: int, i: int, axis: int) -> float:
     return float(np.clip(0.5 * (a - c) / den, -0.5, 0.5))
 
 
-def _extend(V: np.ndarray, layers: int) -> np.ndarray:
-    """Fill NaN cells near the data by linear extrapolation (constant where only one layer)."""
+def _extend(V: np.ndarray, layers: int, use_numba: bool = HAVE_NUMBA) -> np.ndarray:
+    """Fill NaN cells near the data by linear extrapolation (constant where only one layer).
+
+    Each missing cell next to known ones takes the mean, over its known neighbours n1, of
+    2·V(n1) − V(n2) (n2 the next cell the same way) or of V(n1) where n2 is unknown.
+    """
+    if use_numba:
+        from ._mgkernels import _nb_extend
+
+        E = _nb_extend(np.ascontiguousarray(V, dtype=float), layers)
+        if not np.isfinite(E).all():
+            E[~np.isfinite(E)] = np.nanmin(V)
+        return E
     E = V.copy()
     ny, nx = E.shape
     for _ in range(layers):

@@ -4,6 +4,7 @@ Each has a NumPy twin in ``_multigrid`` that the tests compare it with.
 """
 
 import numba as nb
+import numpy as np
 
 _jit = nb.njit(cache=True, nogil=True)
 
@@ -171,3 +172,42 @@ def _nb_direction(p, z, beta):
     fp, fz = p.ravel(), z.ravel()
     for k in range(fp.size):
         fp[k] = fz[k] + beta * fp[k]
+
+
+@_jit
+def _nb_extend(V, layers):
+    """Fill NaN cells next to known ones, layer by layer (same rule as ``_field._extend``)."""
+    E = V.copy()
+    ny, nx = E.shape
+    known = np.empty((ny, nx), dtype=np.bool_)
+    dj = (0, 0, 1, -1)
+    di = (1, -1, 0, 0)
+    for _ in range(layers):
+        missing = 0
+        for j in range(ny):
+            for i in range(nx):
+                known[j, i] = not np.isnan(E[j, i])
+                if not known[j, i]:
+                    missing += 1
+        if missing == 0:
+            break
+        for j in range(ny):
+            for i in range(nx):
+                if known[j, i]:
+                    continue
+                acc = 0.0
+                cnt = 0
+                for d in range(4):
+                    j1, i1 = j + dj[d], i + di[d]
+                    if j1 < 0 or j1 >= ny or i1 < 0 or i1 >= nx or not known[j1, i1]:
+                        continue
+                    v1 = E[j1, i1]
+                    j2, i2 = j1 + dj[d], i1 + di[d]
+                    if 0 <= j2 < ny and 0 <= i2 < nx and known[j2, i2]:
+                        acc += 2.0 * v1 - E[j2, i2]
+                    else:
+                        acc += v1
+                    cnt += 1
+                if cnt > 0:
+                    E[j, i] = acc / cnt
+    return E
