@@ -119,7 +119,9 @@ def test_gradient_first_order_inside():
         g = f.solve().gradient(P)
         hs.append(f.h)
         errs.append(np.max(np.abs(g - (-C * P / 2))))
-    assert observed_order(hs, errs) > 0.9, errs
+    # first order is all a cut-cell scheme promises near walls (Bochkov & Gibou); away from
+    # them central differences of a second-order V do better (≈ 2.2 observed)
+    assert observed_order(hs, errs) > 1.5, errs
 
 
 def test_q_to_infinity_is_dirichlet():
