@@ -106,7 +106,7 @@ def test_slab_with_cut_walls_second_order():
     assert abs(f.xc[i] - L / 2) <= f.h
 
 
-def test_gradient_first_order_inside():
+def test_gradient_converges_inside():
     R = 1.0
     world = World(boundary=Circle((0.0, 0.0), R))
     rng = np.random.default_rng(1)

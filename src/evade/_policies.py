@@ -29,9 +29,12 @@ Pursuer teams
     Voronoi-partition pursuit (Zhou et al., Automatica 2016).
 """
 
+import heapq
 import math
 
 import numpy as np
+import scipy.sparse as sp
+from scipy.sparse.csgraph import dijkstra
 
 from ._errors import EvadeError
 from ._field import HarmonicField, PoissonField
@@ -115,7 +118,7 @@ def _line_search_step(sol, x: np.ndarray, d: np.ndarray, s: float, sign: float) 
 
 @register_evader("poisson")
 class PoissonEvader:
-    r"""Climb the Poisson evasion field: :math:`\dot x = v_e\,\nabla V/|\nabla V|`.
+    r"""Follow the Poisson evasion field's equilibrium N(t) (paper Fig. 7), or climb ∇V.
 
     At every step the field of MODEL.md §2 is solved for the pursuers where they are now,
 
@@ -127,37 +130,110 @@ class PoissonEvader:
     the scenario's ``[field]`` section and are set up once; each solve is warm-started from
     the previous one.
 
-    The heading is :math:`d = \nabla V/|\nabla V|` and the step length :math:`s = v_e\,dt`,
-    shortened near the equilibrium so that the evader does not overshoot and chatter: with
-    :math:`D(\sigma) = \nabla V(x + \sigma d)\cdot d`, if :math:`D(s) < 0` the maximum of
-    :math:`V` along the heading is inside the step and the step becomes the secant root
-    :math:`s\,D(0)/(D(0) - D(s))`. The velocity is :math:`(s/dt)\,d`.
+    ``mode="gradient"`` — pure ascent, :math:`\dot x = v_e\,\nabla V/|\nabla V|`. The step
+    length :math:`s = v_e\,dt` is shortened near a maximum so that the evader does not
+    overshoot and chatter: with :math:`D(\sigma) = \nabla V(x + \sigma d)\cdot d`, if
+    :math:`D(s) < 0` the maximum of :math:`V` along the heading is inside the step and the
+    step becomes the secant root :math:`s\,D(0)/(D(0) - D(s))`. Plain ascent stops at the
+    *local* maximum of the basin it starts in, which may be a trap (inside a ring of
+    pursuers, say) while the global maximum lies elsewhere.
 
-    When the evader is not in the free region of the solve (inside a pursuer's disc) the
-    field says nothing useful there, and the evader flees straight away from the nearest
-    pursuer at full speed.
+    ``mode="equilibrium"`` (default) — track the global maximum N(t), the controller output
+    of the paper's Fig. 7, along the path that stays as high in V as possible (the maximin
+    or *widest* path: it maximises the smallest V along it, so it crosses the highest saddle,
+    the widest gap between the pursuers, away from walls):
+
+    1. The free cells (centre outside every obstacle and disc) are split into the basins of
+       the local maxima of V by steepest ascent on the 8-neighbour grid.
+    2. Target: the maximum tracked so far (the local maximum whose basin holds the last
+       target's position; at the start the maximum of the evader's own basin). It is
+       replaced by the global maximum N when that is higher by more than
+       ``switch_margin·(max V − min V)`` over the free cells (hysteresis: two maxima of
+       nearly equal height do not make the evader flip between them).
+    3. If the evader's cell lies in the target's basin it climbs ∇V as in the gradient mode
+       (with the secant step, so it settles at the maximum without chatter).
+    4. Otherwise it leaves its basin through the pass of the maximin path. The pass between
+       two neighbouring basins is their highest common edge (4-neighbour, weight
+       :math:`\min(V_a, V_b)`); on the small graph of basins and passes a widest-path search
+       from the evader's basin to the target's gives the next pass. (Every maximin path of
+       the cell grid crosses the same passes, since any cell climbs to its basin's maximum
+       without going lower; this replaces a maximum spanning tree of the whole grid.) The
+       evader follows the shortest 8-neighbour path within its basin from its cell to the
+       pass that never goes below ``min(V(x), V(pass))``, continued through the pass and a
+       few cells up the next basin, and heads at full speed for the point where that path
+       first leaves the circle of radius ``lookahead·h`` around it (``h`` the cell size),
+       which smooths the staircase of grid cells.
+
+    In either mode a path step that would end inside a pursuer's disc is halved (up to six
+    times, then replaced by the gradient step). When the evader is not in the free region of
+    the solve (inside a pursuer's disc) the field says nothing useful there, and the evader
+    flees straight away from the nearest pursuer at full speed.
 
     Parameters
     ----------
     ctx : PolicyContext
+    mode : {"equilibrium", "gradient"}, default "equilibrium"
+        Track the global equilibrium N(t) along the maximin path, or climb ∇V only.
     line_search : bool, default True
-        Shorten the step at the equilibrium as above. ``False`` always moves at full speed
+        Shorten the gradient step at a maximum as above. ``False`` always moves at full speed
         (it chatters around the equilibrium, as a plain gradient follower does).
+    lookahead : float, default 4.0
+        Radius of the look-ahead circle on the path, in cells (≥ 1).
+    switch_margin : float, default 0.05
+        Hysteresis of the target: the fraction of the field's range ``max V − min V`` by which
+        another maximum must be higher than the current target to replace it.
 
     Attributes
     ----------
     solution : FieldSolution or None
         The last field solved.
     equilibrium : ndarray (2,) or None
-        Its maximum, the paper's emergent equilibrium N(t).
+        Its global maximum, the paper's emergent equilibrium N(t).
+    target : ndarray (2,) or None
+        The maximum being tracked (equilibrium mode; it is N(t) unless the hysteresis keeps
+        a maximum of nearly equal height).
+    path : ndarray (m, 2) or None
+        Cell centres of the last path followed toward a pass (None when the evader climbed
+        ∇V in the target's basin).
     """
 
-    def __init__(self, ctx: PolicyContext, *, line_search: bool = True):
+    _MODES = ("equilibrium", "gradient")
+
+    def __init__(
+        self,
+        ctx: PolicyContext,
+        *,
+        mode: str = "equilibrium",
+        line_search: bool = True,
+        lookahead: float = 4.0,
+        switch_margin: float = 0.05,
+        pass_margin: float | None = None,
+    ):
+        if mode not in self._MODES:
+            raise EvadeError(
+                f"evader.mode: unknown mode {mode!r} (known: {', '.join(self._MODES)})"
+            )
         self.ctx = ctx
+        self.mode = mode
         self.line_search = bool(line_search)
+        self.lookahead = _nonnegative(lookahead, "evader.lookahead")
+        if self.lookahead < 1.0:
+            raise EvadeError(f"evader.lookahead: must be at least 1 cell, got {lookahead!r}")
+        self.switch_margin = _nonnegative(switch_margin, "evader.switch_margin")
+        self.pass_margin = (
+            self.switch_margin
+            if pass_margin is None
+            else _nonnegative(pass_margin, "evader.pass_margin")
+        )
         self.field = PoissonField.from_config(ctx.world, ctx.field)
         self.solution = None
         self.equilibrium = None
+        self.target = None
+        self.path = None
+        self._pass = None  # the pass the evader is heading for
+        # a pass moves by about a step of the pursuers' per step: look for it that far
+        self._keep_radius = max(3.0 * self.field.h, 3.0 * (ctx.speed + ctx.pursuer_speed) * ctx.dt)
+        self._grid = None if mode == "gradient" else _CellGraph(self.field)
 
     def act(self, state: State) -> np.ndarray:
         ctx = self.ctx
@@ -166,8 +242,18 @@ class PoissonEvader:
         sol = self.field.solve(pursuers=P, radius=ctx.pursuer_radius, x0=self.solution)
         self.solution = sol
         self.equilibrium = np.asarray(sol.equilibrium(), dtype=float)
+        self.path = None
         if not bool(sol.inside(x)[0]):
             return _flee_nearest(x, P, ctx.speed)
+        if self.mode == "equilibrium":
+            v = self._track(sol, x)
+            if v is not None:
+                return v
+        return self._ascent(sol, x)
+
+    def _ascent(self, sol, x: np.ndarray) -> np.ndarray:
+        """The gradient mode's step: up ∇V, secant-shortened at the maximum."""
+        ctx = self.ctx
         g = sol.gradient(x)[0]
         if np.linalg.norm(g) <= _TINY:
             return np.zeros(2)
@@ -176,6 +262,240 @@ class PoissonEvader:
         if self.line_search:
             s = _line_search_step(sol, x, d, s, sign=1.0)
         return (s / ctx.dt) * d
+
+    def _track(self, sol, x: np.ndarray) -> np.ndarray | None:
+        """The equilibrium mode's step, or None to take the gradient step instead."""
+        ctx = self.ctx
+        G = self._grid
+        free = getattr(sol, "_free_centre", None)
+        if free is None:  # pragma: no cover - a FieldSolution without the mask
+            free = sol.active & sol.inside(G.centres).reshape(sol.active.shape)
+        if not np.any(free):
+            return None
+        Vf = np.where(free, sol.V, -np.inf).ravel()
+        up, roots = G.basins(Vf)
+        e = G.evader_cell(x, Vf)
+        if e is None:
+            return None
+        top = int(np.argmax(Vf))
+        cur = -1
+        if self.target is not None:
+            k = G.cell(self.target)
+            if np.isfinite(Vf[k]):
+                cur = int(roots[k])
+        if cur < 0:
+            cur = int(roots[e])
+        span = Vf[top] - float(np.min(Vf[np.isfinite(Vf)]))
+        if cur != top and Vf[top] - Vf[cur] > self.switch_margin * span:
+            cur = top
+        self.target = self.equilibrium.copy() if cur == top else G.refine_max(Vf, cur)
+        own = int(roots[e])
+        if own == cur:
+            self._pass = None
+            return None  # in the target's basin: climb
+        value, inner, outer = G.exits(Vf, roots, own, cur)
+        if value.size == 0:
+            return None
+        k = int(np.argmax(value))
+        if self._pass is not None:
+            # keep the way out taken so far unless another is wider by the margin
+            near = np.flatnonzero(
+                np.linalg.norm(G.centres[inner] - self._pass, axis=1) <= self._keep_radius
+            )
+            if near.size:
+                kk = int(near[np.argmax(value[near])])
+                if value[kk] >= value[k] - self.pass_margin * span:
+                    k = kk
+        s_in, s_out = int(inner[k]), int(outer[k])
+        self._pass = 0.5 * (G.centres[s_in] + G.centres[s_out])
+        cells = G.geodesic(Vf, roots == own, e, s_in, min(Vf[e], Vf[s_in]))
+        if cells is None:
+            return None
+        beyond = [s_out]
+        for _ in range(math.ceil(self.lookahead) + 1):
+            nxt = int(up[beyond[-1]])
+            if nxt == beyond[-1]:
+                break
+            beyond.append(nxt)
+        pts = G.centres[np.concatenate([cells, beyond])]
+        self.path = pts
+        aim = _lookahead_point(pts, x, self.lookahead * G.h)
+        d = _unit(aim - x)
+        if np.linalg.norm(d) <= _TINY:
+            return None
+        s = ctx.speed * ctx.dt
+        for _ in range(7):
+            if bool(np.all(sol.inside(np.array([x + 0.5 * s * d, x + s * d])))):
+                return (s / ctx.dt) * d
+            s *= 0.5
+        return None
+
+
+class _CellGraph:
+    """The field grid as a graph of cells (numbered row by row) for the equilibrium mode."""
+
+    _OFFSETS = ((0, 0), (-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1, 0), (1, 1))
+
+    def __init__(self, field):
+        self.field = field
+        self.h = float(field.h)
+        ny, nx = field.ny, field.nx
+        self.ny, self.nx = ny, nx
+        self.centres = np.stack(np.meshgrid(field.xc, field.yc), axis=-1).reshape(-1, 2)
+        j, i = np.indices((ny, nx))
+        off = np.array(self._OFFSETS)
+        self._nbr = np.stack(
+            [
+                np.clip(j + dj, 0, ny - 1) * nx + np.clip(i + di, 0, nx - 1)
+                for dj, di in self._OFFSETS
+            ]
+        ).reshape(len(off), -1)
+        # edges: 4-neighbour (passes) and 8-neighbour with lengths (paths)
+        a4, b4, a8, b8, w8 = [], [], [], [], []
+        for dj, di in ((0, 1), (1, 0), (1, 1), (1, -1)):
+            ok = (j + dj < ny) & (i + di >= 0) & (i + di < nx)
+            a, b = (j * nx + i)[ok], ((j + dj) * nx + i + di)[ok]
+            a8.append(a)
+            b8.append(b)
+            w8.append(np.full(a.size, math.hypot(dj, di)))
+            if dj == 0 or di == 0:
+                a4.append(a)
+                b4.append(b)
+        self._e4 = (np.concatenate(a4), np.concatenate(b4))
+        self._e8 = (np.concatenate(a8), np.concatenate(b8), np.concatenate(w8))
+
+    def cell(self, p) -> int:
+        f = self.field
+        i = int(np.clip(math.floor((p[0] - f.origin[0]) / f.h), 0, self.nx - 1))
+        j = int(np.clip(math.floor((p[1] - f.origin[1]) / f.h), 0, self.ny - 1))
+        return j * self.nx + i
+
+    def evader_cell(self, x, Vf) -> int | None:
+        """The evader's cell, or the highest free cell around it when its centre is not free."""
+        k = self.cell(x)
+        if np.isfinite(Vf[k]):
+            return k
+        block = self._nbr[:, k]
+        best = int(block[np.argmax(Vf[block])])
+        return best if np.isfinite(Vf[best]) else None
+
+    def basins(self, Vf: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Steepest 8-neighbour ascent: the uphill neighbour and the maximum reached, per cell.
+
+        ``Vf`` is −inf off the free cells, which are their own maxima (never used). Ties go to
+        the first of (itself, neighbours) in a fixed order, so plateaus end somewhere.
+        """
+        k = np.argmax(Vf[self._nbr], axis=0)  # 0 (itself) at a maximum
+        up = self._nbr[k, np.arange(Vf.size)]
+        roots = up
+        for _ in range(64):  # pointer jumping: doubles the followed length each time
+            nxt = roots[roots]
+            if np.array_equal(nxt, roots):
+                break
+            roots = nxt
+        return up, roots
+
+    def exits(self, Vf, roots, own: int, goal: int):
+        """The ways out of basin ``own`` toward basin ``goal``: every edge that leaves it.
+
+        Returns ``(value, inner, outer)`` arrays over the 4-neighbour edges from a cell of
+        ``own`` (``inner``) to a cell of another basin (``outer``), with ``value`` the smallest
+        V on the widest route through that edge: the lower of the edge's weight
+        ``min(V_a, V_b)`` and of the widest (bottleneck) path on from the other basin to
+        ``goal`` that does not come back through ``own``. On that path basins are joined by
+        their pass, the highest edge between them. Edges that do not lead to ``goal`` are
+        left out; the arrays are empty when none does.
+        """
+        a, b = self._e4
+        ok = np.isfinite(Vf[a]) & np.isfinite(Vf[b]) & (roots[a] != roots[b])
+        a, b = a[ok], b[ok]
+        w = np.minimum(Vf[a], Vf[b])
+        ra, rb = roots[a], roots[b]
+        order = np.argsort(-w, kind="stable")
+        key = np.minimum(ra, rb).astype(np.int64) * Vf.size + np.maximum(ra, rb)
+        _, first = np.unique(key[order], return_index=True)
+        sel = order[first]  # the pass between each pair of neighbouring basins
+        adj: dict[int, list[tuple[int, float]]] = {}
+        for u, v, ww in zip(ra[sel].tolist(), rb[sel].tolist(), w[sel].tolist(), strict=True):
+            adj.setdefault(u, []).append((v, ww))
+            adj.setdefault(v, []).append((u, ww))
+        # widest-path (bottleneck) Dijkstra from the goal on the basin graph without `own`
+        best = {goal: math.inf}
+        heap = [(-math.inf, goal)]
+        while heap:
+            nb, u = heapq.heappop(heap)
+            if -nb < best[u]:
+                continue
+            for v, ww in adj.get(u, ()):
+                bw = min(-nb, ww)
+                if v != own and bw > best.get(v, -math.inf):
+                    best[v] = bw
+                    heapq.heappush(heap, (-bw, v))
+        # orient the edges of `own` from inside to outside
+        inner = np.concatenate([a[ra == own], b[rb == own]])
+        outer = np.concatenate([b[ra == own], a[rb == own]])
+        we = np.concatenate([w[ra == own], w[rb == own]])
+        onward = np.array([best.get(int(r), -math.inf) for r in roots[outer].tolist()])
+        value = np.minimum(we, onward)
+        keep = np.isfinite(value)
+        return value[keep], inner[keep], outer[keep]
+
+    def geodesic(self, Vf, region, start: int, goal: int, level: float) -> np.ndarray | None:
+        """Shortest 8-neighbour path of cells from ``start`` to ``goal`` within ``region``
+        where ``V ≥ level``; None if there is none."""
+        sel = region & (Vf >= level)
+        sel[start] = sel[goal] = True
+        ids = np.flatnonzero(sel)
+        local = np.full(Vf.size, -1)
+        local[ids] = np.arange(ids.size)
+        a, b, w = self._e8
+        ok = sel[a] & sel[b]
+        m = ids.size
+        G = sp.csr_matrix((w[ok], (local[a[ok]], local[b[ok]])), shape=(m, m))
+        _, pred = dijkstra(G, directed=False, indices=local[goal], return_predecessors=True)
+        path = [int(local[start])]
+        while path[-1] != local[goal]:
+            k = int(pred[path[-1]])
+            if k < 0:
+                return None
+            path.append(k)
+        return ids[np.array(path)]
+
+    def refine_max(self, Vf: np.ndarray, k: int) -> np.ndarray:
+        """Cell ``k``'s centre moved to the vertex of the parabolas through its neighbours."""
+        f, nx, ny = self.field, self.nx, self.ny
+        j, i = divmod(int(k), nx)
+        V = Vf.reshape(ny, nx)
+        p = np.array([f.xc[i], f.yc[j]], dtype=float)
+        c = V[j, i]
+        for axis, lo, hi in (
+            (0, V[j, i - 1] if i > 0 else -np.inf, V[j, i + 1] if i + 1 < nx else -np.inf),
+            (1, V[j - 1, i] if j > 0 else -np.inf, V[j + 1, i] if j + 1 < ny else -np.inf),
+        ):
+            den = lo - 2.0 * c + hi
+            if np.isfinite(den) and den < 0:
+                p[axis] += f.h * float(np.clip(0.5 * (lo - hi) / den, -0.5, 0.5))
+        return p
+
+
+def _lookahead_point(pts: np.ndarray, x: np.ndarray, radius: float) -> np.ndarray:
+    """Where the polyline ``pts`` first leaves the circle of ``radius`` around ``x``.
+
+    The polyline's end if it never does.
+    """
+    d = np.linalg.norm(pts - x, axis=1)
+    out = np.flatnonzero(d > radius)
+    if len(out) == 0:
+        return pts[-1]
+    k = int(out[0])
+    if k == 0:
+        return pts[0]
+    p, q = pts[k - 1], pts[k]
+    # |p + t (q − p) − x| = radius with t in [0, 1]
+    u, w = q - p, p - x
+    A, B, C = float(u @ u), float(w @ u), float(w @ w) - radius**2
+    t = (-B + math.sqrt(max(B * B - A * C, 0.0))) / A if A > 0 else 1.0
+    return p + min(max(t, 0.0), 1.0) * u
 
 
 @register_evader("harmonic")
