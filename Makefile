@@ -31,3 +31,6 @@ format: $(STAMP)
 
 clean:
 	rm -rf $(VENV) out build src/*.egg-info
+
+bench: $(STAMP)
+	$(BIN)/python benchmarks/bench_field.py --write docs/performance.md
