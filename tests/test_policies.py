@@ -180,6 +180,99 @@ def test_poisson_evader_shortens_its_step_at_the_equilibrium():
     assert np.linalg.norm(plain.act(state_for(x, P))) == pytest.approx(1.0)
 
 
+def test_poisson_evader_mode_is_checked():
+    with pytest.raises(EvadeError, match=r"^evader\.mode: unknown mode 'uphill'"):
+        make_evader("poisson", ctx_for(cells=32), {"mode": "uphill"})
+    with pytest.raises(EvadeError, match=r"^evader\.lookahead"):
+        make_evader("poisson", ctx_for(cells=32), {"lookahead": 0.5})
+
+
+def _ring(n=8, R=1.6, centre=(5.0, 5.0)):
+    a = 2 * np.pi * np.arange(n) / n
+    return np.column_stack([centre[0] + R * np.cos(a), centre[1] + R * np.sin(a)])
+
+
+def _ring_ctx():
+    # a still ring of 8 (δ = 0.4, gaps of 0.42): a local maximum inside, N outside
+    return PolicyContext(
+        world=World(),
+        speed=1.0,
+        dt=0.05,
+        rng=np.random.default_rng(0),
+        field=FieldConfig(cells=48, pursuer_q=3.0),
+        pursuer_radius=0.4,
+        capture_radius=0.15,
+        evader_speed=1.0,
+        pursuer_speed=1.0,
+        team_size=8,
+    )
+
+
+def test_poisson_gradient_mode_is_plain_ascent_with_the_secant_step():
+    ctx = _ring_ctx()
+    P = _ring()
+    sol = PoissonField.from_config(ctx.world, ctx.field).solve(pursuers=P, radius=0.4)
+    for x in ([5.3, 4.8], [4.9, 5.05], [5.0, 5.6]):
+        x = np.array(x)
+        v = make_evader("poisson", ctx, {"mode": "gradient"}).act(state_for(x, P))
+        g = sol.gradient(x)[0]
+        d = g / np.linalg.norm(g)
+        s = ctx.speed * ctx.dt
+        D0 = float(sol.gradient(x)[0] @ d)
+        D1 = float(sol.gradient(x + s * d)[0] @ d)
+        if D1 < 0:
+            s = s * D0 / (D0 - D1)
+        np.testing.assert_allclose(v, (s / ctx.dt) * d, rtol=1e-6, atol=1e-9)
+
+
+def test_poisson_equilibrium_mode_heads_for_a_gap_and_climbs_like_gradient_at_n():
+    ctx = _ring_ctx()
+    P = _ring()
+    ev = make_evader("poisson", ctx)  # mode="equilibrium" is the default
+    x = np.array([5.1, 4.9])
+    v = ev.act(state_for(x, P))
+    N = ev.equilibrium
+    assert np.linalg.norm(N - (5.0, 5.0)) > 2.0 and np.allclose(ev.target, N)
+    assert ev.path is not None  # N is in another basin: it follows a path
+    grad = make_evader("poisson", ctx, {"mode": "gradient"}).act(state_for(x, P))
+    assert v @ grad < 0.9 * np.linalg.norm(v) * np.linalg.norm(grad)  # not plain ascent
+    assert np.linalg.norm(v) == pytest.approx(1.0)
+    # the heading points at a gap between two neighbouring pursuers, not at one of them
+    ang = np.degrees(np.arctan2(v[1], v[0])) % 45.0
+    assert 8.0 < ang < 37.0
+    # next to N, in its basin, both modes take the same (secant) step
+    y = N + np.array([0.12, -0.07])
+    ev.act(state_for(y, P))
+    np.testing.assert_allclose(
+        ev.act(state_for(y, P)),
+        make_evader("poisson", ctx, {"mode": "gradient"}).act(state_for(y, P)),
+        atol=1e-12,
+    )
+
+
+def test_poisson_equilibrium_target_has_hysteresis():
+    # a column of still pursuers splits the room into two basins; shifting it makes one
+    # side's maximum higher than the other's by a chosen fraction of the field's range
+    ctx = ctx_for(cells=48, radius=0.4)
+    ev = make_evader("poisson", ctx)  # switch_margin = 0.05
+
+    def column(shift):
+        return np.column_stack([np.full(9, 5.0 + shift), np.arange(1.0, 10.0)])
+
+    x = (2.5, 5.0)
+    ev.act(state_for(x, column(0.2)))  # left higher by ~12 % of the range
+    assert ev.target[0] < 5.0 and ev.equilibrium[0] < 5.0
+    ev.act(state_for(x, column(-0.05)))  # right higher by ~3 %: keep the left one
+    assert ev.equilibrium[0] > 5.0 and ev.target[0] < 5.0
+    ev.act(state_for(x, column(-0.2)))  # right higher by ~12 %: switch
+    assert ev.target[0] > 5.0
+    np.testing.assert_allclose(ev.target, ev.equilibrium)
+    fresh = make_evader("poisson", ctx, {"switch_margin": 0.0})
+    fresh.act(state_for(x, column(0.2)))
+    fresh.act(state_for(x, column(-0.05)))  # no hysteresis: it follows N at once
+    assert fresh.target[0] > 5.0
+
+
 def test_harmonic_evader_needs_a_target_and_heads_for_it():
     with pytest.raises(EvadeError, match=r"^evader\.target: the harmonic evader needs a target"):
         make_evader("harmonic", ctx_for(cells=48))
@@ -225,7 +318,9 @@ def test_surround_block_law_in_the_evader_frame():
     np.testing.assert_allclose(V, expect, atol=1e-12)
     # feed-forward adds the evader's velocity; the cap scales the sum down
     team = make_pursuers(
-        "surround-block", ctx_for(speed=1.0, team_size=4), {"closing_speed": c, "turn_rate": k}
+        "surround-block",
+        ctx_for(speed=1.0, team_size=4),
+        {"closing_speed": c, "turn_rate": k, "feedforward": True},
     )
     V = team.act(state_for(x, P, evader_velocity=xdot))
     raw = expect + xdot

@@ -397,3 +397,44 @@ def test_poisson_evader_settles_at_the_equilibrium_without_chatter():
     assert np.linalg.norm(res.evader[0] - N) > 2.0  # the test is not trivial
     # pursuers never moved, so N(t) is the same at every step
     assert np.ptp(res.equilibrium, axis=0).max() < 1e-9
+
+
+# --------------------------------------------------------------------------------------------
+# the equilibrium mode leaves a trap that plain gradient ascent cannot
+
+
+def _still_ring(mode: str, steps: int = 150) -> Scenario:
+    # eight still pursuers on a ring of radius 1.6 around the evader; their discs (δ = 0.4)
+    # leave gaps of 0.42 between them. With pursuer_q = 3 the ring's inside holds a local
+    # maximum of V while the global one, N, lies outside, in another basin.
+    return Scenario(
+        world=World(),
+        field=FieldConfig(cells=48, pursuer_q=3.0),
+        evader=EvaderConfig(policy="poisson", start=(5.0, 5.0), params={"mode": mode}),
+        pursuers=PursuersConfig(policy="test-simulate-still", ring=Ring(8, 1.6, 0.0), radius=0.4),
+        sim=SimConfig(dt=0.05, steps=steps),
+    )
+
+
+def test_gradient_mode_stays_at_the_local_maximum_inside_a_still_ring():
+    res = simulate(_still_ring("gradient", steps=60))
+    r = np.linalg.norm(res.evader - (5.0, 5.0), axis=1)
+    assert r.max() < 1.6 - 0.4
+    # the global maximum is outside the ring: the evader is stuck in another basin
+    assert np.linalg.norm(res.equilibrium[-1] - (5.0, 5.0)) > 1.6 + 0.4
+
+
+def test_equilibrium_mode_leaves_a_still_ring_through_a_gap_and_settles_at_n():
+    res = simulate(_still_ring("equilibrium"))
+    delta, h = 0.4, 10.0 / 48
+    assert not res.captured
+    assert res.distances.min() > delta  # never inside a pursuer's disc
+    N = res.equilibrium[-1]
+    assert np.linalg.norm(N - (5.0, 5.0)) > 1.6 + delta  # N is outside the ring
+    assert np.linalg.norm(res.evader[-1] - N) < 1.5 * h  # it got there
+    steps = np.linalg.norm(np.diff(res.evader, axis=0), axis=1)
+    assert steps[-20:].max() < 0.02 * 0.05  # and stays put at N: no chatter
+    # it went out between two neighbouring pursuers
+    out = int(np.argmax(np.linalg.norm(res.evader - (5.0, 5.0), axis=1) > 1.6))
+    ang = np.degrees(np.arctan2(*(res.evader[out] - 5.0)[::-1])) % 45.0
+    assert 10.0 < ang < 35.0

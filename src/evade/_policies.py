@@ -8,8 +8,9 @@ out of the obstacles, so a policy only decides where it wants to go.
 Evaders
 -------
 ``poisson``
-    Climbs the gradient of the Poisson evasion field (paper eqs. 8–9), with a line search so
-    that it settles at the field's equilibrium instead of chattering around it.
+    Follows the equilibrium N(t) of the Poisson evasion field (paper eqs. 8–9, Fig. 7) along
+    the widest path of the field (``mode="equilibrium"``), or climbs its gradient
+    (``mode="gradient"``); a line search makes it settle at a maximum without chatter.
 ``harmonic``
     Descends the harmonic field of paper eq. 2 toward a fixed ``target``.
 ``random-walk``
@@ -146,28 +147,33 @@ class PoissonEvader:
     1. The free cells (centre outside every obstacle and disc) are split into the basins of
        the local maxima of V by steepest ascent on the 8-neighbour grid.
     2. Target: the maximum tracked so far (the local maximum whose basin holds the last
-       target's position; at the start the maximum of the evader's own basin). It is
-       replaced by the global maximum N when that is higher by more than
-       ``switch_margin·(max V − min V)`` over the free cells (hysteresis: two maxima of
-       nearly equal height do not make the evader flip between them).
+       target's position; at the start N itself). It is replaced by N when N is higher by
+       more than ``switch_margin·(max V − min V)`` over the free cells (hysteresis: two
+       maxima of nearly equal height do not make the evader flip between them).
     3. If the evader's cell lies in the target's basin it climbs ∇V as in the gradient mode
-       (with the secant step, so it settles at the maximum without chatter).
-    4. Otherwise it leaves its basin through the pass of the maximin path. The pass between
-       two neighbouring basins is their highest common edge (4-neighbour, weight
-       :math:`\min(V_a, V_b)`); on the small graph of basins and passes a widest-path search
-       from the evader's basin to the target's gives the next pass. (Every maximin path of
-       the cell grid crosses the same passes, since any cell climbs to its basin's maximum
-       without going lower; this replaces a maximum spanning tree of the whole grid.) The
-       evader follows the shortest 8-neighbour path within its basin from its cell to the
-       pass that never goes below ``min(V(x), V(pass))``, continued through the pass and a
-       few cells up the next basin, and heads at full speed for the point where that path
-       first leaves the circle of radius ``lookahead·h`` around it (``h`` the cell size),
-       which smooths the staircase of grid cells.
+       (with the secant step, so it settles at the maximum without chatter). Just past a
+       pass, where the grid's basins and the continuous field's differ by a cell and ∇V may
+       still point back, it follows the grid's steepest-ascent chain instead until ∇V agrees.
+    4. Otherwise it leaves its basin through a pass on the maximin path to the target. The
+       pass between two neighbouring basins is their highest common edge (4-neighbour,
+       weight :math:`\min(V_a, V_b)`); a widest-path (bottleneck) search on the small graph
+       of basins and passes rates every edge out of the evader's basin by the smallest V on
+       the best route through it to the target. (Every maximin path of the cell grid
+       crosses the same passes, since any cell climbs to its basin's maximum without going
+       lower; this replaces a maximum spanning tree of the whole grid.) The evader takes the
+       widest way out (ways within ``switch_margin`` of it count as equal, and the shortest
+       of those is taken) and keeps it, followed as it moves with the pursuers, until
+       another is wider by ``pass_margin·(max V − min V)`` or it closes.
+    5. The path: the shortest 8-neighbour path of cells inside its basin from its cell to
+       the pass that never goes below ``min(V(x), V(pass))``, continued through the pass and
+       ``lookahead`` cells up the next basin. The evader heads at full speed for the
+       farthest point of that path it sees along a straight segment over cells no lower than
+       that level (so it moves at any angle, not along the grid's staircase).
 
-    In either mode a path step that would end inside a pursuer's disc is halved (up to six
-    times, then replaced by the gradient step). When the evader is not in the free region of
-    the solve (inside a pursuer's disc) the field says nothing useful there, and the evader
-    flees straight away from the nearest pursuer at full speed.
+    A path step that would end inside a pursuer's disc is halved (up to six times, then
+    replaced by the gradient step). When the evader is not in the free region of the solve
+    (inside a pursuer's disc) the field says nothing useful there, and it flees straight
+    away from the nearest pursuer at full speed.
 
     Parameters
     ----------
@@ -178,10 +184,18 @@ class PoissonEvader:
         Shorten the gradient step at a maximum as above. ``False`` always moves at full speed
         (it chatters around the equilibrium, as a plain gradient follower does).
     lookahead : float, default 4.0
-        Radius of the look-ahead circle on the path, in cells (≥ 1).
+        In cells (≥ 1): how far the path goes on past the pass, the radius of the fallback
+        look-ahead circle when no point of the path is in straight sight, and the distance
+        from the target's maximum inside which the evader always climbs ∇V.
     switch_margin : float, default 0.05
         Hysteresis of the target: the fraction of the field's range ``max V − min V`` by which
-        another maximum must be higher than the current target to replace it.
+        another maximum must be higher than the current target to replace it; also the
+        tolerance within which two ways out count as equally wide.
+    pass_margin : float, default 0.3
+        Hysteresis of the way out: the fraction of the range by which another pass must be
+        wider (on its best route to the target) than the one taken to replace it. The
+        pursuers close the gap the evader runs for, so a small margin makes it turn back and
+        forth inside the ring.
 
     Attributes
     ----------
@@ -207,7 +221,7 @@ class PoissonEvader:
         line_search: bool = True,
         lookahead: float = 4.0,
         switch_margin: float = 0.05,
-        pass_margin: float | None = None,
+        pass_margin: float = 0.3,
     ):
         if mode not in self._MODES:
             raise EvadeError(
@@ -220,11 +234,7 @@ class PoissonEvader:
         if self.lookahead < 1.0:
             raise EvadeError(f"evader.lookahead: must be at least 1 cell, got {lookahead!r}")
         self.switch_margin = _nonnegative(switch_margin, "evader.switch_margin")
-        self.pass_margin = (
-            self.switch_margin
-            if pass_margin is None
-            else _nonnegative(pass_margin, "evader.pass_margin")
-        )
+        self.pass_margin = _nonnegative(pass_margin, "evader.pass_margin")
         self.field = PoissonField.from_config(ctx.world, ctx.field)
         self.solution = None
         self.equilibrium = None
@@ -265,7 +275,6 @@ class PoissonEvader:
 
     def _track(self, sol, x: np.ndarray) -> np.ndarray | None:
         """The equilibrium mode's step, or None to take the gradient step instead."""
-        ctx = self.ctx
         G = self._grid
         free = getattr(sol, "_free_centre", None)
         if free is None:  # pragma: no cover - a FieldSolution without the mask
@@ -278,49 +287,70 @@ class PoissonEvader:
         if e is None:
             return None
         top = int(np.argmax(Vf))
-        cur = -1
+        cur = top
         if self.target is not None:
             k = G.cell(self.target)
             if np.isfinite(Vf[k]):
                 cur = int(roots[k])
-        if cur < 0:
-            cur = int(roots[e])
         span = Vf[top] - float(np.min(Vf[np.isfinite(Vf)]))
         if cur != top and Vf[top] - Vf[cur] > self.switch_margin * span:
             cur = top
         self.target = self.equilibrium.copy() if cur == top else G.refine_max(Vf, cur)
         own = int(roots[e])
+        radius = self.lookahead * G.h
         if own == cur:
+            # in the target's basin: climb ∇V, unless ∇V still points back over the pass
+            # just crossed (the grid's basins and the continuous field's differ by a cell
+            # there): then follow the grid's steepest-ascent chain, until near the maximum
             self._pass = None
-            return None  # in the target's basin: climb
+            if np.linalg.norm(G.centres[cur] - x) <= radius:
+                return None
+            chain = G.ascent(up, e, math.ceil(self.lookahead) + 1)
+            aim = _lookahead_point(G.centres[chain], x, radius)
+            d = _unit(aim - x)
+            if float(sol.gradient(x)[0] @ d) >= 0.0:
+                return None
+            self.path = G.centres[chain]
+            return self._safe_step(sol, x, d)
         value, inner, outer = G.exits(Vf, roots, own, cur)
         if value.size == 0:
             return None
-        k = int(np.argmax(value))
+        widest = float(np.max(value))
+        k = -1
         if self._pass is not None:
-            # keep the way out taken so far unless another is wider by the margin
+            # keep the pass taken so far unless the widest is wider by the margin
             near = np.flatnonzero(
                 np.linalg.norm(G.centres[inner] - self._pass, axis=1) <= self._keep_radius
             )
             if near.size:
                 kk = int(near[np.argmax(value[near])])
-                if value[kk] >= value[k] - self.pass_margin * span:
+                if value[kk] >= widest - self.pass_margin * span:
                     k = kk
+        if k < 0:
+            # a new pass: the widest, near-ties (within switch_margin) by the shortest way
+            good = np.flatnonzero(value >= widest - self.switch_margin * span)
+            mid = 0.5 * (G.centres[inner[good]] + G.centres[outer[good]])
+            length = np.linalg.norm(mid - x, axis=1) + np.linalg.norm(mid - self.target, axis=1)
+            k = int(good[np.argmin(length)])
         s_in, s_out = int(inner[k]), int(outer[k])
         self._pass = 0.5 * (G.centres[s_in] + G.centres[s_out])
         cells = G.geodesic(Vf, roots == own, e, s_in, min(Vf[e], Vf[s_in]))
         if cells is None:
             return None
-        beyond = [s_out]
-        for _ in range(math.ceil(self.lookahead) + 1):
-            nxt = int(up[beyond[-1]])
-            if nxt == beyond[-1]:
-                break
-            beyond.append(nxt)
-        pts = G.centres[np.concatenate([cells, beyond])]
+        pts = G.centres[
+            np.concatenate([cells, G.ascent(up, s_out, math.ceil(self.lookahead) + 1)])
+        ]
         self.path = pts
-        aim = _lookahead_point(pts, x, self.lookahead * G.h)
-        d = _unit(aim - x)
+        # head for the farthest point of the path in straight sight, i.e. with the segment
+        # to it in cells no lower than the path's level (any-angle: no grid staircase)
+        level = min(Vf[e], Vf[s_in], Vf[s_out])
+        k = G.farthest_visible(pts, x, Vf >= level)
+        aim = pts[k] if k > 0 else _lookahead_point(pts, x, radius)
+        return self._safe_step(sol, x, _unit(aim - x))
+
+    def _safe_step(self, sol, x: np.ndarray, d: np.ndarray) -> np.ndarray | None:
+        """Full speed along ``d``, the step halved while it would end in a pursuer's disc."""
+        ctx = self.ctx
         if np.linalg.norm(d) <= _TINY:
             return None
         s = ctx.speed * ctx.dt
@@ -369,6 +399,37 @@ class _CellGraph:
         i = int(np.clip(math.floor((p[0] - f.origin[0]) / f.h), 0, self.nx - 1))
         j = int(np.clip(math.floor((p[1] - f.origin[1]) / f.h), 0, self.ny - 1))
         return j * self.nx + i
+
+    def cells_of(self, P: np.ndarray) -> np.ndarray:
+        """Row-major indices of the cells holding the points ``P`` (n, 2)."""
+        f = self.field
+        i = np.clip(np.floor((P[:, 0] - f.origin[0]) / f.h).astype(int), 0, self.nx - 1)
+        j = np.clip(np.floor((P[:, 1] - f.origin[1]) / f.h).astype(int), 0, self.ny - 1)
+        return j * self.nx + i
+
+    def farthest_visible(self, pts: np.ndarray, x: np.ndarray, allowed: np.ndarray) -> int:
+        """The last index k with the segment from ``x`` to ``pts[k]`` in ``allowed`` cells.
+
+        The segments are sampled every half cell; 0 if no point but the first is in sight.
+        """
+        d = float(np.max(np.linalg.norm(pts - x, axis=1)))
+        m = max(2, math.ceil(d / (0.5 * self.h)))
+        t = np.arange(1, m + 1) / m
+        S = x[None, None, :] + t[None, :, None] * (pts[:, None, :] - x[None, None, :])
+        ok = allowed[self.cells_of(S.reshape(-1, 2))].reshape(len(pts), m).all(axis=1)
+        seen = np.flatnonzero(ok)
+        return int(seen[-1]) if seen.size else 0
+
+    @staticmethod
+    def ascent(up: np.ndarray, start: int, n: int) -> np.ndarray:
+        """``start`` and up to ``n`` cells of steepest ascent after it."""
+        chain = [int(start)]
+        for _ in range(n):
+            nxt = int(up[chain[-1]])
+            if nxt == chain[-1]:
+                break
+            chain.append(nxt)
+        return np.array(chain)
 
     def evader_cell(self, x, Vf) -> int | None:
         """The evader's cell, or the highest free cell around it when its centre is not free."""
@@ -705,8 +766,11 @@ class SurroundBlock:
         c, the radial closing speed (default: half the pursuer speed).
     turn_rate : float, default 0.5
         k, the angular speed round the evader in rad/s.
-    feedforward : bool, default True
-        Add the evader's last velocity to every pursuer's.
+    feedforward : bool, default False
+        Add the evader's last velocity to every pursuer's, so that eq. 10 holds in the
+        evader's moving frame. Off by default, as MODEL.md §6 composes only the radial and
+        tangential parts; with it on and equal speeds the ring ahead of a running evader
+        closes at ``c`` whatever the evader does.
     """
 
     def __init__(
@@ -715,7 +779,7 @@ class SurroundBlock:
         *,
         closing_speed: float | None = None,
         turn_rate: float = 0.5,
-        feedforward: bool = True,
+        feedforward: bool = False,
     ):
         self.ctx = ctx
         self.closing_speed = (
