@@ -9,7 +9,7 @@ STAMP := $(VENV)/.installed
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/pip install --quiet --upgrade pip
-	$(BIN)/pip install --quiet -e '.[dev,fast,bench]'
+	$(BIN)/pip install --quiet -e '.[dev,fast,bench,dask]'
 	touch $(STAMP)
 
 demo: $(STAMP)

@@ -4,7 +4,15 @@ The public API is re-exported here; everything in a module whose name starts wit
 private.
 """
 
-from ._config import EvaderConfig, FieldConfig, PursuersConfig, Ring, Scenario, SimConfig
+from ._config import (
+    EvaderConfig,
+    FieldConfig,
+    PursuersConfig,
+    Ring,
+    Scenario,
+    SimConfig,
+    Starts,
+)
 from ._errors import EvadeError, SolverError
 from ._field import FieldSolution, HarmonicField, PoissonField
 from ._geometry import Circle, Polygon, Rectangle, Shape, World
@@ -18,6 +26,7 @@ from ._registry import (
 )
 from ._scenario import builtin_scenarios, load_scenario
 from ._simulate import Result, simulate
+from ._tournament import Table, TournamentTable, load_suite, tournament
 
 __version__ = "0.1.0"
 
@@ -39,13 +48,18 @@ __all__ = [
     "Shape",
     "SimConfig",
     "SolverError",
+    "Starts",
     "State",
+    "Table",
+    "TournamentTable",
     "World",
     "builtin_scenarios",
     "load_scenario",
+    "load_suite",
     "make_evader",
     "make_pursuers",
     "register_evader",
     "register_pursuer",
     "simulate",
+    "tournament",
 ]

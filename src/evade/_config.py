@@ -21,6 +21,7 @@ __all__ = [
     "Ring",
     "Scenario",
     "SimConfig",
+    "Starts",
 ]
 
 
@@ -106,6 +107,32 @@ class SimConfig:
 
 
 @dataclass(frozen=True)
+class Starts:
+    """How a tournament draws an episode's start positions from its seed (``[starts]``).
+
+    ``simulate`` ignores this and starts the agents where the scenario puts them; the
+    tournament samples new starts for every seed.
+
+    ``mode="ring"``
+        The pursuers stand on ``pursuers.ring`` around ``evader.start``, the ring's phase drawn
+        uniformly from [0°, 360°) (redrawn while a member would start within ``clearance`` of a
+        wall or obstacle).
+    ``mode="uniform"``
+        The evader and ``count`` pursuers (default: the scenario's pursuer count) are drawn
+        uniformly from the free space, each at least ``clearance`` from every wall and obstacle,
+        every pursuer at least ``min_separation`` from the evader and ``2·pursuers.radius`` from
+        the other pursuers (rejection sampling, a bounded number of tries).
+
+    ``clearance`` defaults to ``pursuers.radius``.
+    """
+
+    mode: str = "uniform"
+    min_separation: float = 1.0
+    clearance: float | None = None
+    count: int | None = None
+
+
+@dataclass(frozen=True)
 class Scenario:
     """Everything one simulation needs.
 
@@ -126,6 +153,11 @@ class Scenario:
     sim: SimConfig = dataclasses.field(default_factory=SimConfig)
     name: str = "custom"
     description: str = ""
+    #: How a tournament draws the start positions (None: as written).
+    starts: Starts | None = None
+    #: Parameters a tournament sweeps: ``(("pursuers.count", (2, 4, 8)), ...)``, every
+    #: combination of the values (see ``evade._scenario.SWEEPABLE``).
+    sweep: tuple[tuple[str, tuple[Any, ...]], ...] = ()
 
     def with_(self, **parts) -> Scenario:
         """A copy with some parts replaced; a dict updates that part's fields.
@@ -136,6 +168,8 @@ class Scenario:
         for key, value in parts.items():
             if isinstance(value, dict) and key in ("field", "evader", "pursuers", "sim"):
                 value = replace(getattr(self, key), **value)
+            elif isinstance(value, dict) and key == "starts":
+                value = replace(self.starts if self.starts is not None else Starts(), **value)
             changes[key] = value
         return replace(self, **changes)
 

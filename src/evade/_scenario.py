@@ -16,6 +16,12 @@ The file format mirrors the dataclasses of ``_config.py``::
     ring = { count = 8, radius = 2.0 }   # or starts = [[2, 2], [8, 8]]
     [sim]
     dt = 0.05            # steps, seed
+    [starts]             # optional: how a tournament draws the starts from its seed
+    mode = "uniform"     # or "ring" (pursuers.ring with a random phase)
+    min_separation = 2.0 # uniform: least evader-pursuer distance; clearance, count optional
+    [sweep]              # optional: a tournament runs every combination of these values
+    "pursuers.count" = [2, 4, 8]
+    "pursuers.speed" = [0.8, 1.0]
 
 Missing sections and keys take the dataclass defaults. Every problem raises
 :class:`~evade.EvadeError` with one line that starts with the offending field, e.g.
@@ -36,7 +42,14 @@ Rules checked by :func:`validate_scenario` (also for scenarios built in Python):
   obstacle), and no pursuer starts within the capture radius of the evader;
 * the field grid resolves the pursuer circles: ``pursuers.radius >= 1.5 h`` with
   ``h = world.size / field.cells``;
-* the policies exist and their options are known and of the annotated type.
+* the policies exist and their options are known and of the annotated type;
+* ``[starts]``: ``mode`` is ``"ring"`` (needs ``pursuers.ring``) or ``"uniform"``;
+  ``min_separation`` is positive and larger than ``pursuers.capture_radius``, ``clearance``
+  (default ``pursuers.radius``) zero or positive, ``count`` (uniform only) a positive integer;
+* ``[sweep]``: every key is one of :data:`SWEEPABLE`, every value a non-empty list of distinct
+  valid values, and every combination of them is a valid scenario. ``pursuers.count`` needs a
+  ring or ``[starts] mode = "uniform"``; ``pursuers.ring.radius`` a ring; ``starts.*`` a
+  ``[starts]`` section.
 """
 
 from __future__ import annotations
@@ -49,17 +62,28 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
-from ._config import EvaderConfig, FieldConfig, PursuersConfig, Ring, Scenario, SimConfig
+from ._config import (
+    EvaderConfig,
+    FieldConfig,
+    PursuersConfig,
+    Ring,
+    Scenario,
+    SimConfig,
+    Starts,
+)
 from ._errors import EvadeError
 from ._geometry import Circle, Polygon, Rectangle, Shape, World
 
 __all__ = [
     "DEFAULT_SCENARIO",
+    "SWEEPABLE",
+    "apply_sweep",
     "builtin_scenarios",
     "load_scenario",
     "scenario_from_dict",
     "scenario_to_dict",
     "scenario_to_toml",
+    "sweep_points",
     "validate_scenario",
 ]
 
@@ -72,7 +96,17 @@ MIN_CELLS = 4
 #: Smallest pursuer radius, in grid cells, that the field grid must resolve.
 MIN_RADIUS_CELLS = 1.5
 
-_TOP_KEYS = ("name", "description", "world", "field", "evader", "pursuers", "sim")
+_TOP_KEYS = (
+    "name",
+    "description",
+    "world",
+    "field",
+    "evader",
+    "pursuers",
+    "sim",
+    "starts",
+    "sweep",
+)
 _WORLD_KEYS = ("boundary", "obstacles")
 _FIELD_KEYS = ("cells", "C", "q", "g", "pursuer_q", "pursuer_g")
 _EVADER_KEYS = ("policy", "start", "speed")
@@ -80,6 +114,27 @@ _PURSUER_KEYS = ("policy", "starts", "ring", "speed", "radius", "capture_radius"
 _RING_KEYS = ("count", "radius", "phase")
 _SIM_KEYS = ("dt", "steps", "seed")
 _SHAPE_KINDS = ("circle", "rectangle", "polygon")
+_STARTS_KEYS = ("mode", "min_separation", "clearance", "count")
+_STARTS_MODES = ("ring", "uniform")
+
+#: Parameters a ``[sweep]`` may vary, and the kind of value each takes: ``"int"`` (>= the
+#: number given), ``"positive"`` or ``"nonnegative"`` (a float).
+SWEEPABLE: dict[str, tuple[str, int | None]] = {
+    "pursuers.count": ("int", 1),
+    "pursuers.speed": ("nonnegative", None),
+    "pursuers.radius": ("positive", None),
+    "pursuers.capture_radius": ("positive", None),
+    "pursuers.ring.radius": ("positive", None),
+    "evader.speed": ("positive", None),
+    "field.cells": ("int", 4),
+    "field.C": ("positive", None),
+    "field.q": ("positive", None),
+    "field.g": ("nonnegative", None),
+    "sim.dt": ("positive", None),
+    "sim.steps": ("int", 1),
+    "starts.min_separation": ("positive", None),
+    "starts.clearance": ("nonnegative", None),
+}
 
 
 # ---------------------------------------------------------------------------------------------
@@ -491,7 +546,184 @@ def _from_dict(d: dict, source: str | None) -> Scenario:
         sim_kw["seed"] = _integer(s["seed"], "sim.seed", minimum=0)
     parts["sim"] = SimConfig(**sim_kw)
 
+    if "starts" in d:
+        parts["starts"] = _starts_from_dict(d["starts"])
+    if "sweep" in d:
+        parts["sweep"] = _sweep_from_dict(d["sweep"])
+
     return Scenario(**parts)
+
+
+def _starts_from_dict(value) -> Starts:
+    t = _table(value, "starts")
+    _check_keys(t, _STARTS_KEYS, "starts")
+    if "mode" not in t:
+        raise EvadeError(f"starts.mode: missing (one of {', '.join(map(_show, _STARTS_MODES))})")
+    kw: dict[str, Any] = {"mode": _string(t["mode"], "starts.mode")}
+    if "min_separation" in t:
+        kw["min_separation"] = _number(t["min_separation"], "starts.min_separation")
+    if "clearance" in t:
+        kw["clearance"] = _number(t["clearance"], "starts.clearance")
+    if "count" in t:
+        kw["count"] = _integer(t["count"], "starts.count", minimum=1)
+    return Starts(**kw)
+
+
+def _flatten_sweep(t: dict, prefix: str) -> list[tuple[str, Any]]:
+    out = []
+    for key, value in t.items():
+        path = f"{prefix}.{key}" if prefix else str(key)
+        if isinstance(value, dict):
+            out += _flatten_sweep(value, path)
+        else:
+            out.append((path, value))
+    return out
+
+
+def _sweep_from_dict(value) -> tuple[tuple[str, tuple[Any, ...]], ...]:
+    t = _table(value, "sweep")
+    out = []
+    for path, v in _flatten_sweep(t, ""):
+        values = _list(v, f"sweep.{path}")
+        if path in SWEEPABLE:  # unknown paths are reported by validate_scenario
+            values = [_sweep_value(path, x, f"sweep.{path}[{k}]") for k, x in enumerate(values)]
+        out.append((path, tuple(values)))
+    return tuple(out)
+
+
+def _sweep_value(path: str, value, where: str):
+    kind, minimum = SWEEPABLE[path]
+    if kind == "int":
+        return _integer(value, where, minimum=minimum)
+    return _number(value, where, positive=kind == "positive", nonnegative=kind == "nonnegative")
+
+
+def sweep_points(scenario: Scenario) -> list[tuple[tuple[str, Any], ...]]:
+    """Every combination of the scenario's swept values, ``((path, value), ...)`` each.
+
+    A scenario without a sweep has one point, ``()``. The order is that of the sweep's keys
+    (the last one varying fastest).
+    """
+    import itertools
+
+    if not scenario.sweep:
+        return [()]
+    paths = [path for path, _ in scenario.sweep]
+    return [
+        tuple(zip(paths, combo, strict=True))
+        for combo in itertools.product(*(values for _, values in scenario.sweep))
+    ]
+
+
+def apply_sweep(scenario: Scenario, point) -> Scenario:
+    """The scenario with the swept values of ``point`` (pairs or a dict) set, sweep removed.
+
+    ``pursuers.count`` sets ``starts.count`` in uniform mode, else ``pursuers.ring.count``.
+    """
+    from dataclasses import replace
+
+    s = scenario
+    items = point.items() if isinstance(point, dict) else point
+    for path, value in items:
+        if path not in SWEEPABLE:
+            raise EvadeError(
+                f"sweep.{path}: not a parameter that can be swept (one of {', '.join(SWEEPABLE)})"
+            )
+        value = _sweep_value(path, value, f"sweep.{path}")
+        section, _, key = path.partition(".")
+        if path == "pursuers.count":
+            if s.starts is not None and s.starts.mode == "uniform":
+                s = s.with_(starts={"count": value})
+            elif s.pursuers.ring is not None:
+                s = s.with_(pursuers={"ring": replace(s.pursuers.ring, count=value)})
+            else:
+                raise EvadeError(
+                    'sweep.pursuers.count: needs pursuers.ring or [starts] mode = "uniform" '
+                    "(explicit pursuers.starts fix the count)"
+                )
+        elif path == "pursuers.ring.radius":
+            if s.pursuers.ring is None:
+                raise EvadeError("sweep.pursuers.ring.radius: the scenario has no pursuers.ring")
+            s = s.with_(pursuers={"ring": replace(s.pursuers.ring, radius=value)})
+        elif section == "starts":
+            if s.starts is None:
+                raise EvadeError(f"sweep.{path}: the scenario has no [starts] section")
+            s = s.with_(starts={key: value})
+        else:
+            s = s.with_(**{section: {key: value}})
+    return replace(s, sweep=())
+
+
+def _validate_starts(s: Scenario) -> None:
+    st = s.starts
+    if not isinstance(st, Starts):
+        raise EvadeError(f"starts: expected a Starts, got {type(st).__name__}")
+    mode = _string(st.mode, "starts.mode")
+    if mode not in _STARTS_MODES:
+        raise EvadeError(
+            f"starts.mode: unknown mode {_show(mode)} (one of "
+            f"{', '.join(map(_show, _STARTS_MODES))})"
+        )
+    capture = float(s.pursuers.capture_radius)
+    sep = _number(st.min_separation, "starts.min_separation", positive=True)
+    if st.clearance is not None:
+        clearance = _number(st.clearance, "starts.clearance", nonnegative=True)
+        if clearance >= s.world.size / 2:
+            raise EvadeError(
+                f"starts.clearance: {clearance:g} leaves no room in a world of size "
+                f"{s.world.size:g}"
+            )
+    if mode == "ring":
+        if s.pursuers.ring is None:
+            raise EvadeError('starts.mode: "ring" needs pursuers.ring (a count and a radius)')
+        if st.count is not None:
+            raise EvadeError(
+                'starts.count: only for mode = "uniform" (a ring has pursuers.ring.count)'
+            )
+        return
+    if st.count is not None:
+        _integer(st.count, "starts.count", minimum=1)
+    if sep <= capture:
+        raise EvadeError(
+            f"starts.min_separation: {sep:g} must exceed pursuers.capture_radius = {capture:g}"
+        )
+    x0, y0, x1, y1 = s.world.bounds
+    if sep >= math.hypot(x1 - x0, y1 - y0):
+        raise EvadeError(
+            f"starts.min_separation: {sep:g} is more than the room's diagonal "
+            f"{math.hypot(x1 - x0, y1 - y0):.3g}"
+        )
+
+
+def _validate_sweep(s: Scenario) -> None:
+    sweep = s.sweep
+    if not isinstance(sweep, tuple | list):
+        raise EvadeError(f"sweep: expected pairs (path, values), got {type(sweep).__name__}")
+    seen = set()
+    for item in sweep:
+        if not isinstance(item, tuple | list) or len(item) != 2:
+            raise EvadeError(f"sweep: expected pairs (path, values), got {_show(item)}")
+        path, values = item
+        path = _string(path, "sweep")
+        if path not in SWEEPABLE:
+            raise EvadeError(
+                f"sweep.{path}: not a parameter that can be swept (one of {', '.join(SWEEPABLE)})"
+            )
+        if path in seen:
+            raise EvadeError(f"sweep.{path}: listed twice")
+        seen.add(path)
+        values = _list(values, f"sweep.{path}")
+        if not values:
+            raise EvadeError(f"sweep.{path}: needs at least one value, got []")
+        checked = [_sweep_value(path, v, f"sweep.{path}[{k}]") for k, v in enumerate(values)]
+        if len(set(checked)) != len(checked):
+            raise EvadeError(f"sweep.{path}: a value is listed twice in {_show(values)}")
+    for point in sweep_points(s):
+        try:
+            validate_scenario(apply_sweep(s, point))
+        except EvadeError as exc:
+            at = ", ".join(f"{p} = {_show(v)}" for p, v in point)
+            raise EvadeError(f"sweep ({at}): {exc}") from None
 
 
 def _plain(value):
@@ -547,7 +779,26 @@ def scenario_to_dict(scenario: Scenario) -> dict:
         "evader": evader,
         "pursuers": pursuers,
         "sim": {"dt": float(s.sim.dt), "steps": int(s.sim.steps), "seed": int(s.sim.seed)},
+        **_extras_to_dict(s),
     }
+
+
+def _extras_to_dict(s: Scenario) -> dict:
+    """The optional ``starts`` and ``sweep`` sections (left out when not set)."""
+    out: dict[str, Any] = {}
+    if s.starts is not None:
+        starts: dict[str, Any] = {
+            "mode": s.starts.mode,
+            "min_separation": float(s.starts.min_separation),
+        }
+        if s.starts.clearance is not None:
+            starts["clearance"] = float(s.starts.clearance)
+        if s.starts.count is not None:
+            starts["count"] = int(s.starts.count)
+        out["starts"] = starts
+    if s.sweep:
+        out["sweep"] = {path: [_plain(v) for v in values] for path, values in s.sweep}
+    return out
 
 
 def _toml_value(value) -> str:
@@ -589,7 +840,9 @@ def scenario_to_toml(scenario: Scenario) -> str:
         lines.append("]")
     else:
         lines.append("obstacles = []")
-    for section in ("field", "evader", "pursuers", "sim"):
+    for section in ("field", "evader", "pursuers", "sim", "starts", "sweep"):
+        if section not in d:
+            continue
         lines += ["", f"[{section}]"]
         lines += [
             f"{_toml_key(k)} = {_toml_value(v)}" for k, v in d[section].items() if v is not None
@@ -699,6 +952,10 @@ def validate_scenario(scenario: Scenario) -> Scenario:
             f"{MIN_RADIUS_CELLS:g}·h = {MIN_RADIUS_CELLS * h:.3g}); use field.cells >= {need} "
             "or a larger radius"
         )
+    if getattr(s, "starts", None) is not None:
+        _validate_starts(s)
+    if getattr(s, "sweep", ()):
+        _validate_sweep(s)
     return s
 
 
@@ -713,7 +970,12 @@ def _builtin_dir():
 def _builtin_files() -> dict[str, Any]:
     out = {}
     for entry in _builtin_dir().iterdir():
-        if entry.name.endswith(".toml") and entry.is_file():
+        # suite-*.toml are tournament suites (evade._tournament), not scenarios
+        if (
+            entry.name.endswith(".toml")
+            and not entry.name.startswith("suite-")
+            and entry.is_file()
+        ):
             out[entry.name[: -len(".toml")]] = entry
     return dict(sorted(out.items()))
 

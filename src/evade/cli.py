@@ -5,6 +5,7 @@
     evade run [SCENARIO] [--evader NAME] [--pursuers NAME] [--seed N] [--steps N] --out DIR
     evade compare [SCENARIO] --evaders poisson,random-walk --out DIR
     evade scenarios
+    evade tournament --evaders A,B --pursuers X,Y --scenarios S,T --seeds N --out DIR
 
 SCENARIO is a TOML file or a built-in name (default: ``ring-of-eight``). Bad input of any
 kind prints one line ``evade: error: <message>`` on stderr and exits with status 2, before
@@ -152,6 +153,19 @@ def _build_parser() -> argparse.ArgumentParser:
     )
     _bench.add_arguments(bench)
     bench.set_defaults(func=lambda args: _bench.run(args))
+
+    from . import _tournament
+
+    tour = sub.add_parser(
+        "tournament",
+        help="evaders against pursuer teams over scenarios and seeds (resumable, parallel)",
+        description="Run every (scenario, evader, pursuer team, seed) episode, locally or on "
+        "a Dask cluster; write episodes.csv (appended as episodes finish; re-running resumes), "
+        "summary.csv, capture_rate.png, survival.png and tournament.json to DIR. List options "
+        "take comma-separated names or 'all'.",
+    )
+    _tournament.add_arguments(tour)
+    tour.set_defaults(func=_tournament.run_cli)
     return parser
 
 
