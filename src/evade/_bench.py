@@ -65,8 +65,8 @@ def workload(scenario=None):
 
 
 def _angle(a: np.ndarray, b: np.ndarray) -> float:
-    c = float(np.dot(a, b) / (np.linalg.norm(a) * np.linalg.norm(b)))
-    return math.degrees(math.acos(max(-1.0, min(1.0, c))))
+    # atan2 of cross and dot products resolves tiny angles that acos rounds to zero
+    return math.degrees(math.atan2(abs(a[0] * b[1] - a[1] * b[0]), float(np.dot(a, b))))
 
 
 def measure(cells: int, repeats: int = 5, scenario=None, peers: bool = True) -> Row:
