@@ -197,6 +197,47 @@ def add_arguments(p) -> None:
     p.add_argument("--write", metavar="PATH", help="also write the table (markdown) to PATH")
 
 
+# issue 3's targets: (grid, warm ms, × spsolve, × PyAMG set-up + solve, × PyAMG solve only)
+TARGETS = {256: (5.0, 50.0, 30.0, 15.0), 1024: (80.0, 200.0, 50.0, 15.0)}
+
+
+def targets(rows: list[Row], rate: float | None, rate_cells: int) -> str:
+    """The issue's targets next to what was measured."""
+    out = ["| target | measured | met |", "|---|---|---|"]
+
+    def line(name, value, ok):
+        out.append(f"| {name} | {value} | {'yes' if ok else 'no'} |")
+
+    by = {r.cells: r for r in rows}
+    for c, (ms, xs, xrs, xso) in TARGETS.items():
+        r = by.get(c)
+        if r is None:
+            continue
+        line(f"{c}² warm update ≤ {ms:g} ms", f"{r.warm_ms:.1f} ms", r.warm_ms <= ms)
+        for label, peer, want in (
+            ("spsolve", r.spsolve_ms, xs),
+            ("PyAMG set-up + solve", r.pyamg_setup_solve_ms, xrs),
+            ("PyAMG solve only", r.pyamg_solve_ms, xso),
+        ):
+            got = r.speedup(peer)
+            line(f"{c}² vs {label} ≥ {want:g}×", f"{got:.1f}×", got >= want)
+    if 256 in by and 1024 in by:
+        ratio = by[1024].warm_ms / by[256].warm_ms
+        line("time(1024²)/time(256²) ≤ 20", f"{ratio:.1f}", ratio <= 20)
+    if 1024 in by:
+        line("peak memory of a 1024² field < 400 MB", f"{by[1024].peak_mb:.0f} MB",
+             by[1024].peak_mb < 400)  # fmt: skip
+    worst_angle = max(r.angle_deg for r in rows)
+    worst_eq = max(r.equilibrium_cells for r in rows)
+    worst_v = max(r.value_rel for r in rows)
+    line("∇V direction at the evader within 0.5°", f"{worst_angle:.1e}°", worst_angle <= 0.5)
+    line("equilibrium within one cell", f"{worst_eq:.2f} cells", worst_eq <= 1.0)
+    line("V within 1e-6 relative", f"{worst_v:.1e}", worst_v <= 1e-6)
+    if rate is not None and rate_cells == 256:
+        line("default simulation at 256² ≥ 100 steps/s", f"{rate:.0f} steps/s", rate >= 100)
+    return "\n".join(out)
+
+
 def main(argv: list[str] | None = None) -> int:
     import argparse
 
@@ -223,8 +264,11 @@ def run(args) -> int:
     rate = simulation_rate(cells=rate_cells, steps=20 if args.quick else 200)
     text = table(rows, rate, rate_cells)
     print(text)
+    goals = targets(rows, rate, rate_cells)
+    print()
+    print(goals)
     if args.write:
-        _write_report(args.write, text, args)
+        _write_report(args.write, text + "\n\n## Targets (issue 3)\n\n" + goals, args)
     return 0
 
 
