@@ -24,7 +24,14 @@ from ._registry import (
     register_evader,
     register_pursuer,
 )
-from ._scenario import builtin_scenarios, load_scenario
+from ._scenario import (
+    builtin_scenarios,
+    load_scenario,
+    scenario_from_dict,
+    scenario_to_dict,
+    scenario_to_toml,
+    validate_scenario,
+)
 from ._simulate import Result, simulate
 from ._tournament import Table, TournamentTable, load_suite, tournament
 
@@ -60,6 +67,10 @@ __all__ = [
     "make_pursuers",
     "register_evader",
     "register_pursuer",
+    "scenario_from_dict",
+    "scenario_to_dict",
+    "scenario_to_toml",
     "simulate",
     "tournament",
+    "validate_scenario",
 ]
