@@ -61,24 +61,6 @@ def _nb_rbgs(x, b, diag, wx, wy, color):
 
 
 @_jit
-def _nb_rbgs_box(x, b, diag, wx, wy, j0, j1, i0, i1, color):
-    """One colour of Gauss–Seidel on the cells j0 ≤ j < j1, i0 ≤ i < i1 only."""
-    ny, nx = x.shape
-    for j in range(max(j0, 0), min(j1, ny)):
-        for i in range(max(i0, 0) + (j + max(i0, 0) + color) % 2, min(i1, nx), 2):
-            s = b[j, i]
-            if i > 0:
-                s += wx[j, i] * x[j, i - 1]
-            if i < nx - 1:
-                s += wx[j, i + 1] * x[j, i + 1]
-            if j > 0:
-                s += wy[j, i] * x[j - 1, i]
-            if j < ny - 1:
-                s += wy[j + 1, i] * x[j + 1, i]
-            x[j, i] = s / diag[j, i]
-
-
-@_jit
 def _nb_restrict(r, rc):
     ny, nx = r.shape
     nyc, nxc = rc.shape
