@@ -183,14 +183,7 @@ def simulate(
     last = 0
     if not (captured and stop_on_capture):
         for k in range(steps):
-            state = State(
-                t=float(times[k]),
-                step=k,
-                evader=x.copy(),
-                evader_velocity=xv.copy(),
-                pursuers=P.copy(),
-                pursuer_velocities=Pv.copy(),
-            )
+            state = _state(times[k], k, x, xv, P, Pv)
             ve = _velocities(evader.act(state), (2,), "evader", ev_cfg.policy)
             vp = _velocities(team.act(state), (L, 2), "pursuers", pu_cfg.policy)
             N[k] = _equilibrium(evader)
@@ -216,15 +209,7 @@ def simulate(
 
     if hasattr(evader, "equilibrium"):
         # N at the last recorded time: one more look at the final positions
-        state = State(
-            t=float(times[last]),
-            step=last,
-            evader=x.copy(),
-            evader_velocity=xv.copy(),
-            pursuers=P.copy(),
-            pursuer_velocities=Pv.copy(),
-        )
-        evader.act(state)
+        evader.act(_state(times[last], last, x, xv, P, Pv))
         N[last] = _equilibrium(evader)
 
     n = last + 1
@@ -240,6 +225,18 @@ def simulate(
         captured=bool(captured),
         capture_time=capture_time,
         min_distance=float(min(min_dm, float(np.min(dm)))),
+    )
+
+
+def _state(t, step: int, x, xv, P, Pv) -> State:
+    """A snapshot for the policies (copies: a policy may keep it)."""
+    return State(
+        t=float(t),
+        step=int(step),
+        evader=x.copy(),
+        evader_velocity=xv.copy(),
+        pursuers=P.copy(),
+        pursuer_velocities=Pv.copy(),
     )
 
 
