@@ -13,7 +13,7 @@ import sys
 for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_NUM_THREADS"):
     os.environ.setdefault(var, "1")
 
-from evade._bench import main  # noqa: E402  (after the thread pinning above)
+from evade.bench import main  # noqa: E402  (after the thread pinning above)
 
 if __name__ == "__main__":
     sys.exit(main())

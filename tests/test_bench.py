@@ -2,7 +2,7 @@
 
 import math
 
-from evade import _bench
+from evade import bench as _bench
 
 
 def test_bench_tiny_run_reports_a_consistent_row():

@@ -5,7 +5,14 @@ import importlib
 
 import pytest
 
-MODULES = ["evade._geometry", "evade._field", "evade._config", "evade._policies"]
+MODULES = [
+    "evade.geometry.shapes",
+    "evade.geometry.world",
+    "evade.fields.poisson",
+    "evade.fields.harmonic",
+    "evade.sim.config",
+    "evade.policies.builtin",
+]
 
 
 @pytest.mark.parametrize("name", MODULES)
@@ -13,7 +20,7 @@ def test_docstring_examples(name):
     module = importlib.import_module(name)
     failed, tried = doctest.testmod(module, optionflags=doctest.NORMALIZE_WHITESPACE)
     assert failed == 0
-    if name != "evade._policies":
+    if name != "evade.policies.builtin":
         assert tried > 0  # the module does carry examples
 
 

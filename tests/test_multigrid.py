@@ -6,7 +6,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-import evade._multigrid as mg
+import evade.solver.multigrid as mg
 from evade import Circle, EvadeError, PoissonField, Rectangle, SolverError, World
 
 needs_numba = pytest.mark.skipif(not mg.HAVE_NUMBA, reason="Numba (the `fast` extra) missing")
@@ -44,23 +44,23 @@ def random_stencil(rng, ny, nx):
 @needs_numba
 @pytest.mark.parametrize("shape", [(17, 23), (32, 32), (45, 30)])
 def test_compiled_kernels_match_numpy(shape):
-    from evade import _mgkernels as nbk
+    from evade.solver import kernels as nbk
 
     rng = np.random.default_rng(0)
     s = random_stencil(rng, *shape)
     x = rng.random(shape)
     b = rng.random(shape)
     y = np.empty(shape)
-    nbk._nb_matvec(x, s.diag, s.wx, s.wy, y)
-    assert np.allclose(y, mg._np_matvec(x, s.diag, s.wx, s.wy), rtol=1e-14, atol=1e-14)
+    nbk.nb_matvec(x, s.diag, s.wx, s.wy, y)
+    assert np.allclose(y, mg.np_matvec(x, s.diag, s.wx, s.wy), rtol=1e-14, atol=1e-14)
     r1, r2 = np.empty(shape), np.empty(shape)
-    nbk._nb_residual(x, b, s.diag, s.wx, s.wy, r1)
-    mg._np_residual(x, b, s.diag, s.wx, s.wy, r2)
+    nbk.nb_residual(x, b, s.diag, s.wx, s.wy, r1)
+    mg.np_residual(x, b, s.diag, s.wx, s.wy, r2)
     assert np.allclose(r1, r2, atol=1e-14)
     for color in (0, 1):
         x1, x2 = x.copy(), x.copy()
-        nbk._nb_rbgs(x1, b, s.diag, s.wx, s.wy, color)
-        mg._np_rbgs(x2, b, s.diag, s.wx, s.wy, color)
+        nbk.nb_rbgs(x1, b, s.diag, s.wx, s.wy, color)
+        mg.np_rbgs(x2, b, s.diag, s.wx, s.wy, color)
         assert np.allclose(x1, x2, atol=1e-14)
     c1 = mg.build_hierarchy(s, use_numba=True)
     c2 = mg.build_hierarchy(s, use_numba=False)
@@ -75,7 +75,7 @@ def test_coarse_levels_are_spd_and_conserve_robin():
     s = random_stencil(rng, 20, 24)
     levels = mg.build_hierarchy(s, use_numba=False)
     for lv in levels:
-        A = mg._dense(lv)
+        A = mg.dense_matrix(lv)
         assert np.allclose(A, A.T)
         assert np.linalg.eigvalsh(A).min() > 0
 
@@ -220,7 +220,7 @@ def test_multigrid_matches_direct_on_random_clutter(obstacles, pursuers, q):
 
 @needs_numba
 def test_compiled_extension_matches_numpy():
-    from evade._field import _extend
+    from evade.fields.solution import extend as _extend
 
     rng = np.random.default_rng(5)
     for _ in range(5):

@@ -16,6 +16,7 @@ from evade import (
     plotting,
     simulate,
 )
+from evade.viz import new_figure
 
 ROOM = World(obstacles=[Circle((3.0, 3.0), 1.0)])
 
@@ -74,7 +75,7 @@ def test_plot_trajectory(result, captured_result, tmp_path):
 
 
 def test_plot_trajectory_into_given_axes(result):
-    fig = plotting._new_figure((4, 4))
+    fig = new_figure((4, 4))
     ax = fig.add_subplot()
     assert plotting.plot_trajectory(result, ax=ax) is fig
     assert len(ax.lines) >= 2 + result.pursuers.shape[1]
@@ -151,5 +152,5 @@ def test_animate_short_run_uses_every_step(poisson_result, tmp_path):
 
 
 def test_plots_do_not_need_pyplot():
-    fig = plotting._new_figure((2, 2))
+    fig = new_figure((2, 2))
     assert type(fig.canvas).__name__ == "FigureCanvasAgg"

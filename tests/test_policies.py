@@ -18,8 +18,8 @@ from evade import (
     make_evader,
     make_pursuers,
 )
-from evade._policies import room_polygon, voronoi_cell
-from evade._registry import policy_options
+from evade.policies import policy_options
+from evade.policies.builtin import room_polygon, voronoi_cell
 
 
 def ctx_for(world=None, speed=1.0, dt=0.05, seed=0, cells=64, team_size=1, radius=0.3):

@@ -21,7 +21,7 @@ from evade import (
     builtin_scenarios,
     load_scenario,
 )
-from evade._scenario import (
+from evade.scenarios.loader import (
     DEFAULT_SCENARIO,
     scenario_from_dict,
     scenario_to_dict,

@@ -7,7 +7,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from evade._stats import (
+from evade.tournament.stats import (
     kaplan_meier,
     kaplan_meier_reference,
     median_survival,

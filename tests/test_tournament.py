@@ -17,7 +17,7 @@ import pytest
 
 import evade
 from evade import EvadeError, cli, load_scenario
-from evade._scenario import (
+from evade.scenarios.loader import (
     apply_sweep,
     builtin_scenarios,
     scenario_from_dict,
@@ -25,8 +25,7 @@ from evade._scenario import (
     scenario_to_toml,
     sweep_points,
 )
-from evade._stats import kaplan_meier, wilson_interval
-from evade._tournament import (
+from evade.tournament.run import (
     EPISODES,
     MANIFEST,
     Episode,
@@ -34,6 +33,7 @@ from evade._tournament import (
     plan_tournament,
     sample_starts,
 )
+from evade.tournament.stats import kaplan_meier, wilson_interval
 
 RING = """
 name = "tiny-ring"
@@ -247,7 +247,7 @@ def test_ring_starts_draw_the_phase(files):
 
 
 def test_episodes_share_starts_across_policies_and_differ_by_seed(files):
-    from evade._tournament import episode_scenario
+    from evade.tournament.run import episode_scenario
 
     plan = plan_tournament(files[:1], EVADERS, PURSUERS, 3)
     by_seed = {}

@@ -1,22 +1,14 @@
 """evade: evasive navigation among intelligent pursuers with a Poisson potential field.
 
-The public API is re-exported here; everything in a module whose name starts with ``_`` is
-private.
+The public API is re-exported here. The package is layered (``docs/architecture`` in the
+README): core → geometry → discretization → solver → fields → policies → sim → scenarios →
+viz → tournament, bench, testing → cli; each layer imports only the layers below it.
 """
 
-from ._config import (
-    EvaderConfig,
-    FieldConfig,
-    PursuersConfig,
-    Ring,
-    Scenario,
-    SimConfig,
-    Starts,
-)
-from ._errors import EvadeError, SolverError
-from ._field import FieldSolution, HarmonicField, PoissonField
-from ._geometry import Circle, Polygon, Rectangle, Shape, World
-from ._registry import (
+from .core.errors import EvadeError, SolverError
+from .fields import FieldConfig, FieldSolution, HarmonicField, PoissonField
+from .geometry import Circle, Polygon, Rectangle, Shape, World
+from .policies import (
     PolicyContext,
     State,
     make_evader,
@@ -24,7 +16,7 @@ from ._registry import (
     register_evader,
     register_pursuer,
 )
-from ._scenario import (
+from .scenarios import (
     builtin_scenarios,
     load_scenario,
     scenario_from_dict,
@@ -32,8 +24,8 @@ from ._scenario import (
     scenario_to_toml,
     validate_scenario,
 )
-from ._simulate import Result, simulate
-from ._tournament import Table, TournamentTable, load_suite, tournament
+from .sim import EvaderConfig, PursuersConfig, Result, Ring, Scenario, SimConfig, Starts, simulate
+from .tournament import Table, TournamentTable, load_suite, tournament
 
 __version__ = "0.1.0"
 

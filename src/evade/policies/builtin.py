@@ -37,10 +37,11 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.csgraph import dijkstra
 
-from ._errors import EvadeError
-from ._field import HarmonicField, PoissonField
-from ._geometry import Circle, Polygon, Rectangle, World
-from ._registry import PolicyContext, State, register_evader, register_pursuer
+from ..core.errors import EvadeError
+from ..fields import HarmonicField, PoissonField
+from ..geometry import Circle, Polygon, Rectangle, World
+from .base import PolicyContext, State
+from .registry import register_evader, register_pursuer
 
 __all__ = [
     "FleeEvader",

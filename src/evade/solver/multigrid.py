@@ -1,6 +1,6 @@
 """Geometric multigrid for the cut-cell system, used as the preconditioner of CG.
 
-The system is the five-point finite-volume operator of MODEL.md §4 stored as arrays: ``diag``
+The system is the five-point finite-volume operator of docs/model.md §4 stored as arrays: ``diag``
 (ny, nx), ``wx`` (ny, nx+1) the couplings across vertical faces and ``wy`` (ny+1, nx) across
 horizontal ones (``A x = diag·x − Σ w·x_neighbour``). Unused cells have ``diag = 1`` and no
 couplings.
@@ -20,43 +20,27 @@ slow reference the tests compare against.
 
 from __future__ import annotations
 
-import importlib.util
 import math
 from dataclasses import dataclass
 
 import numpy as np
 import scipy.linalg as sla
 
-from ._errors import SolverError
+from ..core.compiled import HAVE_NUMBA
+from ..core.errors import SolverError
+from ..discretization.stencil import Stencil
 
-# Numba is optional (the `fast` extra) and imported only when a kernel is first needed
-HAVE_NUMBA = importlib.util.find_spec("numba") is not None
-
-__all__ = ["HAVE_NUMBA", "MGResult", "Stencil", "mg_pcg"]
+__all__ = ["MGResult", "VCycle", "build_hierarchy", "mg_pcg"]
 
 # coarsen until a level is about this small, then solve it densely
 _COARSEST = 64
-
-
-@dataclass
-class Stencil:
-    """One level of the five-point system, plus which cells are in use."""
-
-    diag: np.ndarray
-    wx: np.ndarray
-    wy: np.ndarray
-    active: np.ndarray  # (ny, nx) uint8
-
-    @property
-    def shape(self) -> tuple[int, int]:
-        return self.diag.shape
 
 
 # ---------------------------------------------------------------------------------------
 # reference kernels (NumPy)
 
 
-def _np_matvec(x, diag, wx, wy):
+def np_matvec(x, diag, wx, wy):
     y = diag * x
     y[:, 1:] -= wx[:, 1:-1] * x[:, :-1]
     y[:, :-1] -= wx[:, 1:-1] * x[:, 1:]
@@ -65,27 +49,27 @@ def _np_matvec(x, diag, wx, wy):
     return y
 
 
-def _np_matvec_dot(p, diag, wx, wy, Ap):
-    Ap[...] = _np_matvec(p, diag, wx, wy)
+def np_matvec_dot(p, diag, wx, wy, Ap):
+    Ap[...] = np_matvec(p, diag, wx, wy)
     return float(np.vdot(p, Ap))
 
 
-def _np_cg_step(x, r, p, Ap, alpha):
+def np_cg_step(x, r, p, Ap, alpha):
     x += alpha * p
     r -= alpha * Ap
     return float(np.vdot(r, r))
 
 
-def _np_direction(p, z, beta):
+def np_direction(p, z, beta):
     p *= beta
     p += z
 
 
-def _np_residual(x, b, diag, wx, wy, r):
-    r[...] = b - _np_matvec(x, diag, wx, wy)
+def np_residual(x, b, diag, wx, wy, r):
+    r[...] = b - np_matvec(x, diag, wx, wy)
 
 
-def _np_rbgs(x, b, diag, wx, wy, color):
+def np_rbgs(x, b, diag, wx, wy, color):
     ny, nx = x.shape
     J, I = np.indices((ny, nx))
     mask = (J + I) % 2 == color
@@ -97,7 +81,7 @@ def _np_rbgs(x, b, diag, wx, wy, color):
     x[mask] = (s / diag)[mask]
 
 
-def _np_restrict(r, rc):
+def np_restrict(r, rc):
     rc[...] = 0.0
     for a in (0, 1):
         for c in (0, 1):
@@ -105,7 +89,7 @@ def _np_restrict(r, rc):
             rc[: part.shape[0], : part.shape[1]] += part
 
 
-def _np_prolong_add(x, ec, active):
+def np_prolong_add(x, ec, active):
     ny, nx = x.shape
     x += np.repeat(np.repeat(ec, 2, axis=0), 2, axis=1)[:ny, :nx] * active
 
@@ -124,14 +108,14 @@ def _pair_sum(f: np.ndarray, axis: int, n: int) -> np.ndarray:
     return out
 
 
-def _np_coarsen(diag, wx, wy, active, dc, wxc, wyc, ac):
+def np_coarsen(diag, wx, wy, active, dc, wxc, wyc, ac):
     nyc, nxc = dc.shape
     act = active.astype(bool)
     robin = np.where(act, diag - (wx[:, :-1] + wx[:, 1:] + wy[:-1, :] + wy[1:, :]), 0.0)
     rc = np.zeros((nyc, nxc))
-    _np_restrict(robin, rc)
+    np_restrict(robin, rc)
     cnt = np.zeros((nyc, nxc))
-    _np_restrict(act.astype(float), cnt)
+    np_restrict(act.astype(float), cnt)
     # interior coarse faces lie on the even fine faces 2, 4, ..., 2(n_c − 1)
     wxc[...] = 0.0
     wxc[:, 1:nxc] = 0.5 * _pair_sum(wx[:, 2 : 2 * nxc - 1 : 2], 0, nyc)
@@ -144,47 +128,47 @@ def _np_coarsen(diag, wx, wy, active, dc, wxc, wyc, ac):
 
 def _kernels(use_numba: bool):
     if use_numba and HAVE_NUMBA:
-        from ._mgkernels import (
-            _nb_cg_step,
-            _nb_coarsen,
-            _nb_direction,
-            _nb_dot,
-            _nb_matvec,
-            _nb_matvec_dot,
-            _nb_prolong_add,
-            _nb_rbgs,
-            _nb_residual,
-            _nb_restrict,
+        from .kernels import (
+            nb_cg_step,
+            nb_coarsen,
+            nb_direction,
+            nb_dot,
+            nb_matvec,
+            nb_matvec_dot,
+            nb_prolong_add,
+            nb_rbgs,
+            nb_residual,
+            nb_restrict,
         )
 
         def matvec(x, diag, wx, wy):
             y = np.empty_like(x)
-            _nb_matvec(x, diag, wx, wy, y)
+            nb_matvec(x, diag, wx, wy, y)
             return y
 
         return dict(
             matvec=matvec,
-            matvec_dot=_nb_matvec_dot,
-            cg_step=_nb_cg_step,
-            direction=_nb_direction,
-            dot=_nb_dot,
-            residual=_nb_residual,
-            rbgs=_nb_rbgs,
-            restrict=_nb_restrict,
-            prolong_add=_nb_prolong_add,
-            coarsen=_nb_coarsen,
+            matvec_dot=nb_matvec_dot,
+            cg_step=nb_cg_step,
+            direction=nb_direction,
+            dot=nb_dot,
+            residual=nb_residual,
+            rbgs=nb_rbgs,
+            restrict=nb_restrict,
+            prolong_add=nb_prolong_add,
+            coarsen=nb_coarsen,
         )
     return dict(
-        matvec=_np_matvec,
-        matvec_dot=_np_matvec_dot,
-        cg_step=_np_cg_step,
-        direction=_np_direction,
+        matvec=np_matvec,
+        matvec_dot=np_matvec_dot,
+        cg_step=np_cg_step,
+        direction=np_direction,
         dot=lambda a, b: float(np.vdot(a, b)),
-        residual=_np_residual,
-        rbgs=_np_rbgs,
-        restrict=_np_restrict,
-        prolong_add=_np_prolong_add,
-        coarsen=_np_coarsen,
+        residual=np_residual,
+        rbgs=np_rbgs,
+        restrict=np_restrict,
+        prolong_add=np_prolong_add,
+        coarsen=np_coarsen,
     )
 
 
@@ -207,7 +191,7 @@ def build_hierarchy(fine: Stencil, use_numba: bool = True) -> list[Stencil]:
     return levels
 
 
-def _dense(lvl: Stencil) -> np.ndarray:
+def dense_matrix(lvl: Stencil) -> np.ndarray:
     ny, nx = lvl.shape
     n = ny * nx
     A = np.diag(lvl.diag.ravel())
@@ -231,7 +215,7 @@ class VCycle:
         self.nu = nu
         self.k = _kernels(use_numba)
         try:
-            self._chol = sla.cho_factor(_dense(levels[-1]))
+            self._chol = sla.cho_factor(dense_matrix(levels[-1]))
         except np.linalg.LinAlgError:
             raise SolverError("multigrid: the coarsest level is not positive definite") from None
         self._x = [np.zeros(lv.shape) for lv in levels]

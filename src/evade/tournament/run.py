@@ -66,8 +66,8 @@ from typing import Any
 
 import numpy as np
 
-from ._config import Ring, Scenario
-from ._errors import EvadeError
+from ..core.errors import EvadeError
+from ..sim import Ring, Scenario
 
 __all__ = [
     "EPISODE_COLUMNS",
@@ -143,13 +143,13 @@ class Table(Sequence):
         return [r.get(name) for r in self.rows]
 
     def to_markdown(self) -> str:
-        from ._io import format_table
+        from ..core.tables import format_table
 
         return format_table(self.rows, self.columns)
 
     def to_csv(self, path) -> Path:
         """Write the table as CSV (atomically)."""
-        from ._io import write_table
+        from ..core.tables import write_table
 
         return write_table(Path(path), self.rows, self.columns)
 
@@ -312,7 +312,7 @@ def sample_starts(scenario: Scenario, rng: np.random.Generator) -> Scenario:
 
 def episode_scenario(ep: Episode) -> Scenario:
     """The concrete scenario an episode simulates: starts drawn, ``sim.seed`` set."""
-    from ._scenario import validate_scenario
+    from ..scenarios import validate_scenario
 
     starts_ss, sim_seed = _seed_sequences(ep)
     s = sample_starts(ep.scenario, np.random.default_rng(starts_ss))
@@ -327,8 +327,8 @@ def _label(ep: Episode) -> str:
 
 def run_episode(ep: Episode) -> list[str]:
     """Run one episode; returns its episodes.csv row (strings)."""
-    from ._errors import SolverError
-    from ._simulate import simulate
+    from ..core.errors import SolverError
+    from ..sim import simulate
 
     t0 = time.perf_counter()
     try:
@@ -378,7 +378,7 @@ class Plan:
         return ["scenario", "evader", "pursuers", *self.params]
 
     def manifest(self) -> dict:
-        from . import __version__
+        from .. import __version__
 
         return {
             "format": _FORMAT,
@@ -394,8 +394,8 @@ class Plan:
 
 
 def _scenario_hash(s: Scenario) -> str:
-    from ._io import jsonable
-    from ._scenario import scenario_to_dict
+    from ..core.files import jsonable
+    from ..scenarios import scenario_to_dict
 
     text = json.dumps(jsonable(scenario_to_dict(s)), sort_keys=True, separators=(",", ":"))
     return hashlib.sha256(text.encode("utf-8")).hexdigest()
@@ -403,11 +403,11 @@ def _scenario_hash(s: Scenario) -> str:
 
 def _names(value, kind: str, flag: str) -> list[str]:
     """A list of policy names from a list, a comma-separated string or ``"all"``."""
-    from ._registry import _table, policy_options
+    from ..policies import policy_names, policy_options
 
     if isinstance(value, str):
         if value.strip() == "all":
-            return sorted(_table(kind))
+            return policy_names(kind)
         value = [t.strip() for t in value.split(",")]
     names = list(value)
     if not names:
@@ -417,7 +417,7 @@ def _names(value, kind: str, flag: str) -> list[str]:
         if not isinstance(n, str) or not n:
             raise EvadeError(f"{flag}: empty or non-text policy name in {value!r}")
         if n == "all":
-            return sorted(_table(kind))
+            return policy_names(kind)
         if n in seen:
             raise EvadeError(f"{flag}: {n!r} is listed twice")
         seen.add(n)
@@ -426,7 +426,7 @@ def _names(value, kind: str, flag: str) -> list[str]:
 
 
 def _scenario_list(value) -> list[Scenario]:
-    from ._scenario import builtin_scenarios, load_scenario
+    from ..scenarios import builtin_scenarios, load_scenario
 
     if isinstance(value, str | Path | Scenario):
         value = [t.strip() for t in value.split(",")] if isinstance(value, str) else [value]
@@ -472,7 +472,7 @@ def _seed_list(seeds) -> list[int]:
 
 
 def _with_policies(s: Scenario, evader: str, pursuers: str, steps: int | None) -> Scenario:
-    from ._scenario import policy_params_for
+    from ..scenarios import policy_params_for
 
     changes: dict[str, Any] = {}
     if evader != s.evader.policy:
@@ -490,7 +490,7 @@ def plan_tournament(
     scenarios, evaders, pursuers, seeds, *, base_seed: int = 0, steps: int | None = None
 ) -> Plan:
     """Resolve and validate the settings; list every episode (seed-major order)."""
-    from ._scenario import _sweep_value, apply_sweep, sweep_points, validate_scenario
+    from ..scenarios import apply_sweep, sweep_points, sweep_value, validate_scenario
 
     scen = _scenario_list(scenarios)
     evs = _names(evaders, "evader", "--evaders")
@@ -514,7 +514,7 @@ def plan_tournament(
     points: list[list[tuple[tuple[str, Any], ...]]] = []
     for i, s in enumerate(scen):
         pts = [
-            tuple((path, _sweep_value(path, v, f"sweep.{path}")) for path, v in point)
+            tuple((path, sweep_value(path, v, f"sweep.{path}")) for path, v in point)
             for point in sweep_points(s)
         ]
         points.append(pts)
@@ -581,10 +581,10 @@ _SUITE_KEYS = (
 
 
 def _suite_files() -> dict[str, Any]:
-    from ._scenario import _builtin_dir
+    from ..scenarios import builtin_dir
 
     out = {}
-    for entry in _builtin_dir().iterdir():
+    for entry in builtin_dir().iterdir():
         n = entry.name
         if n.startswith("suite-") and n.endswith(".toml") and entry.is_file():
             out[n[len("suite-") : -len(".toml")]] = entry
@@ -619,7 +619,7 @@ def load_suite(name_or_path) -> Suite:
     that override the base's (tables merge key by key; in ``pursuers`` a ``starts`` replaces
     the base's ``ring`` and vice versa).
     """
-    from ._scenario import _parse_toml, load_scenario, scenario_from_dict, scenario_to_dict
+    from ..scenarios import load_scenario, parse_toml, scenario_from_dict, scenario_to_dict
 
     files = _suite_files()
     path = Path(name_or_path)
@@ -633,7 +633,7 @@ def load_suite(name_or_path) -> Suite:
             f"--suite: no file {str(name_or_path)!r} and no built-in suite of that name "
             f"(built-ins: {', '.join(files) or 'none'})"
         )
-    doc = _parse_toml(text, source)
+    doc = parse_toml(text, source)
     for key in doc:
         if key not in _SUITE_KEYS:
             raise EvadeError(f"{key}: unknown key in {source} (allowed: {', '.join(_SUITE_KEYS)})")
@@ -760,7 +760,7 @@ class _Log:
         self.path = None
         if out is None:
             return
-        from ._io import write_text
+        from ..core.files import write_text
 
         manifest = plan.manifest()
         had = _check_folder(out, manifest)
@@ -866,9 +866,9 @@ def _warm() -> None:
     global _WARM
     if _WARM:
         return
-    from ._config import FieldConfig, PursuersConfig, SimConfig
-    from ._registry import _table
-    from ._simulate import simulate
+    from ..fields import FieldConfig
+    from ..policies import policy_names
+    from ..sim import PursuersConfig, SimConfig, simulate
 
     s = Scenario(
         field=FieldConfig(cells=24),
@@ -879,7 +879,7 @@ def _warm() -> None:
     )
     with contextlib.suppress(Exception):
         simulate(s.with_(evader={"policy": "poisson"}))
-        for name in sorted(_table("pursuer")):
+        for name in policy_names("pursuer"):
             simulate(s.with_(evader={"policy": "flee"}, pursuers={"policy": name}))
     _WARM = True
 
@@ -972,7 +972,7 @@ def _terminate(pool) -> None:
 
 
 def _run_dask(episodes, on_row, workers: int, address: str) -> None:
-    from ._errors import SolverError
+    from ..core.errors import SolverError
 
     try:
         import logging
@@ -1145,7 +1145,7 @@ def _parse_row(columns: Sequence[str], cells: Sequence[str], params: Sequence[st
 
 def _summarize(plan: Plan, log: _Log) -> tuple[list[dict], list[dict], dict]:
     """(episode rows parsed, summary rows, survival estimates by group key)."""
-    from ._stats import kaplan_meier, wilson_interval
+    from .stats import kaplan_meier, wilson_interval
 
     groups: dict[tuple, dict] = {}
     episodes = []
@@ -1190,7 +1190,7 @@ def _summarize(plan: Plan, log: _Log) -> tuple[list[dict], list[dict], dict]:
 
 def format_summary(summary: Sequence[dict], params: Sequence[str] = ()) -> str:
     """The printed table: capture rate with its interval, median survival, DM."""
-    from ._io import format_table
+    from ..core.tables import format_table
 
     rows = []
     for r in summary:
@@ -1282,7 +1282,7 @@ def tournament(
         capture_rate_lo, capture_rate_hi, median_survival, followup, mean_dm, min_dm,
         mean_min_dm``; ``.episodes`` holds every episode's row.
     """
-    from ._scenario import DEFAULT_SCENARIO
+    from ..scenarios import DEFAULT_SCENARIO
 
     s = load_suite(suite) if suite is not None else None
     plan = plan_tournament(
@@ -1347,11 +1347,11 @@ def tournament(
     episodes, summary, survival = _summarize(plan, log)
     columns = [*plan.group_columns, *SUMMARY_COLUMNS]
     if out_path is not None:
-        from ._io import write_table
+        from ..core.tables import write_table
 
         write_table(out_path / SUMMARY, summary, columns)
         if plots:
-            from . import _tournament_plots as tp
+            from .. import viz as tp
 
             tp.plot_capture_rate(summary, plan.params, out_path / PLOTS[0])
             tp.plot_survival(survival, plan, out_path / PLOTS[1])
@@ -1365,112 +1365,3 @@ def tournament(
     }
     ep_table = Table([*KEY_COLUMNS, *plan.params, *RESULT_COLUMNS], episodes)
     return TournamentTable(columns, summary, episodes=ep_table, out=out_path, info=info)
-
-
-# ---------------------------------------------------------------------------------------------
-# the CLI subcommand (cli.py adds it)
-
-
-def add_arguments(p) -> None:
-    """The options of ``evade tournament``."""
-    from .cli import _nonnegative_int, _positive_int
-
-    p.add_argument("--suite", metavar="NAME_OR_FILE", help="a built-in suite (paper) or a file")
-    p.add_argument(
-        "--evaders", metavar="A,B,...|all", help="evader policies (default: the suite's, or all)"
-    )
-    p.add_argument(
-        "--pursuers",
-        metavar="A,B,...|all",
-        help="pursuer teams (default: the suite's, or all)",
-    )
-    p.add_argument(
-        "--scenarios",
-        metavar="NAME_OR_FILE,...|all",
-        help="scenarios (default: the suite's, or ring-of-eight)",
-    )
-    p.add_argument(
-        "--seeds",
-        type=_positive_int,
-        metavar="N",
-        help="seeds 0..N-1 (default: the suite's, or 10)",
-    )
-    p.add_argument("--steps", type=_positive_int, metavar="N", help="override sim.steps")
-    p.add_argument(
-        "--base-seed", type=_nonnegative_int, metavar="N", help="mixed into every seed (default 0)"
-    )
-    p.add_argument(
-        "--out",
-        required=True,
-        type=Path,
-        metavar="DIR",
-        help="output folder (resumed if it exists)",
-    )
-    p.add_argument(
-        "--workers",
-        type=_nonnegative_int,
-        metavar="N",
-        help="worker processes (default: all cores; 0: in this process)",
-    )
-    p.add_argument(
-        "--dask",
-        metavar="local|ADDRESS",
-        help="run on a Dask LocalCluster or the cluster at ADDRESS (tcp://host:port)",
-    )
-    p.add_argument("--no-plots", action="store_true", help="skip capture_rate.png, survival.png")
-
-
-def _sigterm(signum, frame):
-    raise KeyboardInterrupt
-
-
-def run_cli(args) -> int:
-    """``evade tournament``: run, print the summary table, say what was written.
-
-    Ctrl-C (or SIGTERM) stops the run: every finished episode is already in episodes.csv,
-    and running the same command again resumes.
-    """
-    import signal
-
-    old = None
-    with contextlib.suppress(ValueError):  # (not in the main thread)
-        old = signal.signal(signal.SIGTERM, _sigterm)
-    try:
-        table = tournament(
-            args.scenarios,
-            args.evaders,
-            args.pursuers,
-            args.seeds,
-            suite=args.suite,
-            out=args.out,
-            workers=args.workers,
-            dask=args.dask,
-            steps=args.steps,
-            base_seed=args.base_seed,
-            progress=True,
-            plots=not args.no_plots,
-        )
-    except KeyboardInterrupt:
-        print(
-            f"evade: interrupted; every finished episode is in {args.out}/{EPISODES}; run the "
-            "same command again to resume",
-            file=sys.stderr,
-        )
-        return 130
-    finally:
-        if old is not None:
-            signal.signal(signal.SIGTERM, old)
-    params = [c for c in table.episodes.columns if c not in EPISODE_COLUMNS]
-    print(format_summary(table, params), end="")
-    info = table.info
-    rate = info["ran"] / info["wall_s"] if info["wall_s"] > 0 else 0.0
-    how = {"serial": "in this process", "pool": f"{info['workers']} worker processes"}.get(
-        info["executor"], f"Dask ({args.dask})"
-    )
-    print(
-        f"{len(table.episodes)} episodes: {info['ran']} run now ({how}, {info['wall_s']:.1f} s, "
-        f"{rate:.2f}/s), {info['resumed']} already done"
-    )
-    files = [EPISODES, SUMMARY, *([] if args.no_plots else PLOTS), MANIFEST]
-    print(f"wrote {args.out}/: {' '.join(files)}")
-    return 0

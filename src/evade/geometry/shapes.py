@@ -1,22 +1,18 @@
-"""Shapes and the workspace: signed distances, membership, bounds.
-
-Every shape's ``signed_distance`` is negative inside the shape. A :class:`World` combines an
-outer boundary (the room) with obstacles; its signed distance is negative in the free space.
-"""
+"""Primitive shapes: signed distances (negative inside), membership, bounds, outlines."""
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
-from ._errors import EvadeError
+from ..core.errors import EvadeError
 
-__all__ = ["Circle", "Polygon", "Rectangle", "Shape", "World"]
+__all__ = ["Circle", "Polygon", "Rectangle", "Shape", "as_points"]
 
 
-def _as_points(points) -> np.ndarray:
+def as_points(points) -> np.ndarray:
     P = np.asarray(points, dtype=float)
     if P.ndim == 1:
         P = P.reshape(1, 2)
@@ -81,7 +77,7 @@ class Circle(Shape):
         object.__setattr__(self, "radius", r)
 
     def signed_distance(self, points) -> np.ndarray:
-        P = _as_points(points)
+        P = as_points(points)
         return np.hypot(P[:, 0] - self.center[0], P[:, 1] - self.center[1]) - self.radius
 
     @property
@@ -125,7 +121,7 @@ class Rectangle(Shape):
         object.__setattr__(self, "upper", hi)
 
     def signed_distance(self, points) -> np.ndarray:
-        P = _as_points(points)
+        P = as_points(points)
         c = np.array([(self.lower[0] + self.upper[0]) / 2, (self.lower[1] + self.upper[1]) / 2])
         half = np.array([(self.upper[0] - self.lower[0]) / 2, (self.upper[1] - self.lower[1]) / 2])
         d = np.abs(P - c) - half
@@ -182,7 +178,7 @@ class Polygon(Shape):
         return np.array(self.vertices, dtype=float)
 
     def signed_distance(self, points) -> np.ndarray:
-        P = _as_points(points)
+        P = as_points(points)
         A = self._array
         B = np.roll(A, -1, axis=0)
         E = B - A  # (m, 2)
@@ -234,82 +230,3 @@ def _self_intersects(V: np.ndarray) -> bool:
             if d1 * d2 < 0 and d3 * d4 < 0:
                 return True
     return False
-
-
-@dataclass(frozen=True)
-class World:
-    """The known, stationary workspace: a room (``boundary``) minus ``obstacles``.
-
-    Parameters
-    ----------
-    boundary : Shape
-        The outer wall: a :class:`Rectangle`, :class:`Circle` or :class:`Polygon`.
-    obstacles : sequence of Shape
-        Forbidden regions. They may overlap each other and the wall.
-
-    Examples
-    --------
-    >>> w = World(obstacles=[Circle((5, 5), 1.0)])
-    >>> w.contains([[1.0, 1.0], [5.0, 5.0], [11.0, 1.0]]).tolist()
-    [True, False, False]
-    >>> float(w.signed_distance([[5.0, 2.0]])[0])
-    -2.0
-    """
-
-    boundary: Shape = field(default_factory=lambda: Rectangle((0.0, 0.0), (10.0, 10.0)))
-    obstacles: tuple[Shape, ...] = ()
-
-    def __post_init__(self):
-        if not isinstance(self.boundary, Shape):
-            raise EvadeError(f"world.boundary: expected a shape, got {self.boundary!r}")
-        obs = tuple(self.obstacles)
-        for k, o in enumerate(obs):
-            if not isinstance(o, Shape):
-                raise EvadeError(f"world.obstacles[{k}]: expected a shape, got {o!r}")
-        object.__setattr__(self, "obstacles", obs)
-
-    def signed_distance(self, points) -> np.ndarray:
-        """Level set of the free space: negative inside it, zero on walls and obstacles.
-
-        It is the maximum of the pieces' signed distances, exact near each piece and a lower
-        bound on the distance to the free space elsewhere.
-        """
-        phi = self.boundary.signed_distance(points)
-        for o in self.obstacles:
-            phi = np.maximum(phi, -o.signed_distance(points))
-        return phi
-
-    def contains(self, points) -> np.ndarray:
-        """True for points in the closed free workspace (walls included)."""
-        return self.signed_distance(points) <= 0.0
-
-    def normal(self, points, eps: float | None = None) -> np.ndarray:
-        """Unit gradient of :meth:`signed_distance` (points out of the free space)."""
-        P = _as_points(points)
-        eps = 1e-6 * self.size if eps is None else eps
-        dx = np.array([eps, 0.0])
-        dy = np.array([0.0, eps])
-        g = np.column_stack(
-            [
-                self.signed_distance(P + dx) - self.signed_distance(P - dx),
-                self.signed_distance(P + dy) - self.signed_distance(P - dy),
-            ]
-        )
-        n = np.linalg.norm(g, axis=1, keepdims=True)
-        return np.divide(g, n, out=np.zeros_like(g), where=n > 0)
-
-    @property
-    def bounds(self) -> tuple[float, float, float, float]:
-        """(xmin, ymin, xmax, ymax) of the room."""
-        return tuple(float(b) for b in self.boundary.bounds)
-
-    @property
-    def size(self) -> float:
-        """Length of the room's longer side."""
-        x0, y0, x1, y1 = self.bounds
-        return max(x1 - x0, y1 - y0)
-
-    @property
-    def feature_size(self) -> float:
-        """Thinnest obstacle (or room) scale; moves are checked at a finer spacing."""
-        return min([self.boundary.inradius, *(o.inradius for o in self.obstacles)])

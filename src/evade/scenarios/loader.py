@@ -62,28 +62,26 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
-from ._config import (
-    EvaderConfig,
-    FieldConfig,
-    PursuersConfig,
-    Ring,
-    Scenario,
-    SimConfig,
-    Starts,
-)
-from ._errors import EvadeError
-from ._geometry import Circle, Polygon, Rectangle, Shape, World
+from ..core.errors import EvadeError
+from ..discretization import MIN_RADIUS_CELLS
+from ..fields import FieldConfig
+from ..geometry import Circle, Polygon, Rectangle, Shape, World
+from ..sim import EvaderConfig, PursuersConfig, Ring, Scenario, SimConfig, Starts
 
 __all__ = [
     "DEFAULT_SCENARIO",
     "SWEEPABLE",
     "apply_sweep",
+    "builtin_dir",
     "builtin_scenarios",
     "load_scenario",
+    "parse_toml",
+    "policy_params_for",
     "scenario_from_dict",
     "scenario_to_dict",
     "scenario_to_toml",
     "sweep_points",
+    "sweep_value",
     "validate_scenario",
 ]
 
@@ -92,9 +90,6 @@ DEFAULT_SCENARIO = "ring-of-eight"
 
 #: Fewest grid cells along the room's longer side.
 MIN_CELLS = 4
-
-#: Smallest pursuer radius, in grid cells, that the field grid must resolve.
-MIN_RADIUS_CELLS = 1.5
 
 _TOP_KEYS = (
     "name",
@@ -317,7 +312,7 @@ def _policy_kind(section: str) -> str:
 
 
 def _options_for(section: str, policy: str) -> dict[str, inspect.Parameter]:
-    from ._registry import policy_options
+    from ..policies import policy_options
 
     return policy_options(_policy_kind(section), policy, f"{section}.policy")
 
@@ -586,12 +581,12 @@ def _sweep_from_dict(value) -> tuple[tuple[str, tuple[Any, ...]], ...]:
     for path, v in _flatten_sweep(t, ""):
         values = _list(v, f"sweep.{path}")
         if path in SWEEPABLE:  # unknown paths are reported by validate_scenario
-            values = [_sweep_value(path, x, f"sweep.{path}[{k}]") for k, x in enumerate(values)]
+            values = [sweep_value(path, x, f"sweep.{path}[{k}]") for k, x in enumerate(values)]
         out.append((path, tuple(values)))
     return tuple(out)
 
 
-def _sweep_value(path: str, value, where: str):
+def sweep_value(path: str, value, where: str):
     kind, minimum = SWEEPABLE[path]
     if kind == "int":
         return _integer(value, where, minimum=minimum)
@@ -629,7 +624,7 @@ def apply_sweep(scenario: Scenario, point) -> Scenario:
             raise EvadeError(
                 f"sweep.{path}: not a parameter that can be swept (one of {', '.join(SWEEPABLE)})"
             )
-        value = _sweep_value(path, value, f"sweep.{path}")
+        value = sweep_value(path, value, f"sweep.{path}")
         section, _, key = path.partition(".")
         if path == "pursuers.count":
             if s.starts is not None and s.starts.mode == "uniform":
@@ -715,7 +710,7 @@ def _validate_sweep(s: Scenario) -> None:
         values = _list(values, f"sweep.{path}")
         if not values:
             raise EvadeError(f"sweep.{path}: needs at least one value, got []")
-        checked = [_sweep_value(path, v, f"sweep.{path}[{k}]") for k, v in enumerate(values)]
+        checked = [sweep_value(path, v, f"sweep.{path}[{k}]") for k, v in enumerate(values)]
         if len(set(checked)) != len(checked):
             raise EvadeError(f"sweep.{path}: a value is listed twice in {_show(values)}")
     for point in sweep_points(s):
@@ -963,14 +958,14 @@ def validate_scenario(scenario: Scenario) -> Scenario:
 # loading
 
 
-def _builtin_dir():
-    return resources.files("evade").joinpath("scenarios")
+def builtin_dir():
+    return resources.files(__package__)
 
 
 def _builtin_files() -> dict[str, Any]:
     out = {}
-    for entry in _builtin_dir().iterdir():
-        # suite-*.toml are tournament suites (evade._tournament), not scenarios
+    for entry in builtin_dir().iterdir():
+        # suite-*.toml are tournament suites (evade.tournament), not scenarios
         if (
             entry.name.endswith(".toml")
             and not entry.name.startswith("suite-")
@@ -993,7 +988,7 @@ def builtin_scenarios() -> dict[str, str]:
     return out
 
 
-def _parse_toml(text: str, source: str) -> dict:
+def parse_toml(text: str, source: str) -> dict:
     try:
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
@@ -1023,13 +1018,13 @@ def load_scenario(path_or_name) -> Scenario:
             text = raw.decode("utf-8")
         except UnicodeDecodeError:
             raise EvadeError(f"{path}: not a UTF-8 text file") from None
-        return scenario_from_dict(_parse_toml(text, str(path)), source=str(path))
+        return scenario_from_dict(parse_toml(text, str(path)), source=str(path))
     builtins = _builtin_files()
     name = str(path_or_name)
     if isinstance(path_or_name, str) and name in builtins:
         text = builtins[name].read_text(encoding="utf-8")
         source = f"built-in scenario {name}"
-        doc = _parse_toml(text, source)
+        doc = parse_toml(text, source)
         doc.setdefault("name", name)
         return scenario_from_dict(doc, source=source)
     if path.exists():

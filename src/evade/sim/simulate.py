@@ -14,10 +14,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._config import Scenario
-from ._errors import EvadeError
-from ._geometry import World
-from ._registry import PolicyContext, State, make_evader, make_pursuers
+from ..core.errors import EvadeError
+from ..geometry import World
+from ..policies import PolicyContext, State, make_evader, make_pursuers
+from .config import Scenario
 
 __all__ = ["Result", "simulate"]
 

@@ -57,7 +57,8 @@ def _median_ms(fn, repeats: int, setup=None) -> float:
 
 def workload(scenario=None):
     """(scenario, pursuers before, pursuers after one step, the evader's position)."""
-    from . import load_scenario, simulate
+    from .scenarios import load_scenario
+    from .sim import simulate
 
     sc = load_scenario("ring-of-eight") if scenario is None else scenario
     res = simulate(sc.with_(sim=dict(steps=1)), stop_on_capture=False)
@@ -73,7 +74,7 @@ def measure(cells: int, repeats: int = 5, scenario=None, peers: bool = True) -> 
     """One row of the table for a grid of ``cells`` along the longer side."""
     import scipy.sparse.linalg as spla
 
-    from ._field import PoissonField
+    from .fields import PoissonField
 
     sc, P0, P1, x = workload(scenario)
     cfg = sc.field
@@ -135,7 +136,8 @@ def measure(cells: int, repeats: int = 5, scenario=None, peers: bool = True) -> 
 
 def simulation_rate(cells: int = 256, steps: int = 100) -> float:
     """Steps per second of the default simulation with the field at ``cells``."""
-    from . import load_scenario, simulate
+    from .scenarios import load_scenario
+    from .sim import simulate
 
     sc = load_scenario("ring-of-eight")
     sc = sc.with_(field=dict(cells=cells), sim=dict(steps=steps))
@@ -249,7 +251,7 @@ def main(argv: list[str] | None = None) -> int:
 def run(args) -> int:
     """Run the benchmark for parsed ``args``; print the table (and write it)."""
     if args.cells is not None and any(c < 16 for c in args.cells):
-        from ._errors import EvadeError
+        from .core.errors import EvadeError
 
         raise EvadeError("--cells: every grid needs at least 16 cells")
     if args.quick:
@@ -283,7 +285,7 @@ def _git_rev() -> str:
 
 
 def _write_report(path: str, text: str, args) -> None:
-    from ._multigrid import HAVE_NUMBA
+    from .core.compiled import HAVE_NUMBA
 
     cmd = "python benchmarks/bench_field.py" + (" --quick" if args.quick else "")
     body = f"""# Field solver performance

@@ -11,23 +11,9 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 
+from .common import new_figure, save_figure
+
 __all__ = ["plot_capture_rate", "plot_survival"]
-
-
-def _figure(figsize):
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
-    fig = Figure(figsize=figsize, layout="constrained")
-    FigureCanvasAgg(fig)
-    return fig
-
-
-def _save(fig, path, dpi: int = 110) -> None:
-    from ._io import atomic_path
-
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, dpi=dpi, format="png")
 
 
 def _variant_label(scenario: str, point: Sequence[tuple[str, object]]) -> str:
@@ -72,7 +58,7 @@ def plot_capture_rate(summary: Sequence[Mapping], params: Sequence[str], path=No
     nrows = math.ceil(len(panels) / ncols)
     w = 1.1 + 0.9 * len(teams)
     h = 0.9 + 0.45 * len(evaders)
-    fig = _figure((ncols * w + 1.0, nrows * h + 0.6))
+    fig = new_figure((ncols * w + 1.0, nrows * h + 0.6), agg=True)
     axes = fig.subplots(nrows, ncols, squeeze=False)
     image = None
     for ax, (label, k, n) in zip(axes.flat, panels, strict=False):
@@ -99,7 +85,7 @@ def plot_capture_rate(summary: Sequence[Mapping], params: Sequence[str], path=No
         fig.colorbar(image, ax=axes, label="capture rate", shrink=0.8)
     fig.suptitle("Capture rate (evader × pursuer team)", fontsize=11)
     if path is not None:
-        _save(fig, path)
+        save_figure(fig, path)
     return fig
 
 
@@ -116,7 +102,7 @@ def plot_survival(survival: Mapping[tuple, object], plan, path=None):
         shown = tuple((p, float(c)) for p, c in point)
         rows.setdefault((scenario, point), _variant_label(scenario, shown))
     nrows, ncols = len(rows), len(teams)
-    fig = _figure((0.4 + 3.0 * ncols, 0.6 + 2.1 * nrows))
+    fig = new_figure((0.4 + 3.0 * ncols, 0.6 + 2.1 * nrows), agg=True)
     axes = fig.subplots(nrows, ncols, squeeze=False, sharey=True)
     colors = [f"C{k % 10}" for k in range(len(evaders))]
     for r, ((scenario, point), label) in enumerate(rows.items()):
@@ -153,5 +139,5 @@ def plot_survival(survival: Mapping[tuple, object], plan, path=None):
         fig.legend(handles, labels, loc="outside lower center", ncols=len(handles), fontsize=8)
     fig.suptitle("Kaplan–Meier survival (uncaught episodes censored)", fontsize=11)
     if path is not None:
-        _save(fig, path)
+        save_figure(fig, path)
     return fig

@@ -1,6 +1,6 @@
 """Compiled multigrid kernels (Numba, cached on disk). Imported only when Numba is there.
 
-Each has a NumPy twin in ``_multigrid`` that the tests compare it with.
+Each has a NumPy twin in :mod:`evade.solver.multigrid` that the tests compare it with.
 """
 
 import numba as nb
@@ -10,7 +10,7 @@ _jit = nb.njit(cache=True, nogil=True)
 
 
 @_jit
-def _nb_matvec(x, diag, wx, wy, y):
+def nb_matvec(x, diag, wx, wy, y):
     ny, nx = x.shape
     for j in range(ny):
         for i in range(nx):
@@ -27,7 +27,7 @@ def _nb_matvec(x, diag, wx, wy, y):
 
 
 @_jit
-def _nb_residual(x, b, diag, wx, wy, r):
+def nb_residual(x, b, diag, wx, wy, r):
     ny, nx = x.shape
     for j in range(ny):
         for i in range(nx):
@@ -44,7 +44,7 @@ def _nb_residual(x, b, diag, wx, wy, r):
 
 
 @_jit
-def _nb_rbgs(x, b, diag, wx, wy, color):
+def nb_rbgs(x, b, diag, wx, wy, color):
     ny, nx = x.shape
     for j in range(ny):
         for i in range((j + color) % 2, nx, 2):
@@ -61,7 +61,7 @@ def _nb_rbgs(x, b, diag, wx, wy, color):
 
 
 @_jit
-def _nb_restrict(r, rc):
+def nb_restrict(r, rc):
     ny, nx = r.shape
     nyc, nxc = rc.shape
     for J in range(nyc):
@@ -73,7 +73,7 @@ def _nb_restrict(r, rc):
 
 
 @_jit
-def _nb_prolong_add(x, ec, active):
+def nb_prolong_add(x, ec, active):
     ny, nx = x.shape
     for j in range(ny):
         for i in range(nx):
@@ -82,7 +82,7 @@ def _nb_prolong_add(x, ec, active):
 
 
 @_jit
-def _nb_coarsen(diag, wx, wy, active, dc, wxc, wyc, ac):
+def nb_coarsen(diag, wx, wy, active, dc, wxc, wyc, ac):
     ny, nx = diag.shape
     nyc, nxc = dc.shape
     for J in range(nyc):
@@ -123,7 +123,7 @@ def _nb_coarsen(diag, wx, wy, active, dc, wxc, wyc, ac):
 
 
 @_jit
-def _nb_dot(a, b):
+def nb_dot(a, b):
     s = 0.0
     fa = a.ravel()
     fb = b.ravel()
@@ -133,13 +133,13 @@ def _nb_dot(a, b):
 
 
 @_jit
-def _nb_matvec_dot(p, diag, wx, wy, Ap):
-    _nb_matvec(p, diag, wx, wy, Ap)
-    return _nb_dot(p, Ap)
+def nb_matvec_dot(p, diag, wx, wy, Ap):
+    nb_matvec(p, diag, wx, wy, Ap)
+    return nb_dot(p, Ap)
 
 
 @_jit
-def _nb_cg_step(x, r, p, Ap, alpha):
+def nb_cg_step(x, r, p, Ap, alpha):
     fx, fr, fp, fa = x.ravel(), r.ravel(), p.ravel(), Ap.ravel()
     s = 0.0
     for k in range(fx.size):
@@ -150,14 +150,14 @@ def _nb_cg_step(x, r, p, Ap, alpha):
 
 
 @_jit
-def _nb_direction(p, z, beta):
+def nb_direction(p, z, beta):
     fp, fz = p.ravel(), z.ravel()
     for k in range(fp.size):
         fp[k] = fz[k] + beta * fp[k]
 
 
 @_jit
-def _nb_extend(V, layers):
+def nb_extend(V, layers):
     """Fill NaN cells next to known ones, layer by layer (same rule as ``_field._extend``)."""
     E = V.copy()
     ny, nx = E.shape

@@ -12,33 +12,17 @@ from typing import Any
 
 import numpy as np
 
-from ._geometry import Rectangle, World
+from ..fields.config import FieldConfig
+from ..geometry import Rectangle, World
 
 __all__ = [
     "EvaderConfig",
-    "FieldConfig",
     "PursuersConfig",
     "Ring",
     "Scenario",
     "SimConfig",
     "Starts",
 ]
-
-
-@dataclass(frozen=True)
-class FieldConfig:
-    """The evasion field's BVP (MODEL.md §2) and its grid.
-
-    ``cells`` is the number of cells along the room's longer side. ``pursuer_q`` and
-    ``pursuer_g`` override ``q`` and ``g`` on the pursuer circles (``None``: same as walls).
-    """
-
-    cells: int = 128
-    C: float = 1.0
-    q: float = 1.0
-    g: float = 1.0
-    pursuer_q: float | None = None
-    pursuer_g: float | None = None
 
 
 @dataclass(frozen=True)
@@ -156,7 +140,7 @@ class Scenario:
     #: How a tournament draws the start positions (None: as written).
     starts: Starts | None = None
     #: Parameters a tournament sweeps: ``(("pursuers.count", (2, 4, 8)), ...)``, every
-    #: combination of the values (see ``evade._scenario.SWEEPABLE``).
+    #: combination of the values (see ``evade.scenarios.SWEEPABLE``).
     sweep: tuple[tuple[str, tuple[Any, ...]], ...] = ()
 
     def with_(self, **parts) -> Scenario:

@@ -25,7 +25,8 @@ import tempfile
 import time
 from pathlib import Path
 
-from ._errors import EvadeError, SolverError
+from ..core.errors import EvadeError, SolverError
+from .args import nonnegative_int, positive_int
 
 __all__ = ["main"]
 
@@ -51,32 +52,8 @@ TABLE_COLUMNS = (
 )
 
 
-# ---------------------------------------------------------------------------------------------
-# argument types
-
-
-def _positive_int(text: str) -> int:
-    try:
-        n = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from None
-    if n < 1:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}")
-    return n
-
-
-def _nonnegative_int(text: str) -> int:
-    try:
-        n = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {text!r}") from None
-    if n < 0:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {text!r}")
-    return n
-
-
 def _build_parser() -> argparse.ArgumentParser:
-    from ._scenario import DEFAULT_SCENARIO
+    from ..scenarios import DEFAULT_SCENARIO
 
     parser = argparse.ArgumentParser(
         prog=PROG,
@@ -97,13 +74,13 @@ def _build_parser() -> argparse.ArgumentParser:
             metavar="NAME",
             help=f"pursuer policy, overrides the file ({', '.join(_policy_names('pursuer'))})",
         )
-        p.add_argument("--seed", type=_nonnegative_int, metavar="N", help="random seed")
-        p.add_argument("--steps", type=_positive_int, metavar="N", help="number of steps")
+        p.add_argument("--seed", type=nonnegative_int, metavar="N", help="random seed")
+        p.add_argument("--steps", type=positive_int, metavar="N", help="number of steps")
         p.add_argument("--out", required=True, type=Path, metavar="DIR", help="output folder")
         p.add_argument("--force", action="store_true", help="replace DIR if it exists")
         p.add_argument(
             "--frames",
-            type=_positive_int,
+            type=positive_int,
             default=120,
             metavar="N",
             help="frames of animation.gif (default: 120)",
@@ -144,7 +121,7 @@ def _build_parser() -> argparse.ArgumentParser:
     lst = sub.add_parser("scenarios", help="list the built-in scenarios")
     lst.set_defaults(func=_cmd_scenarios)
 
-    from . import _bench
+    from .. import bench as _bench
 
     bench = sub.add_parser(
         "bench",
@@ -154,7 +131,7 @@ def _build_parser() -> argparse.ArgumentParser:
     _bench.add_arguments(bench)
     bench.set_defaults(func=lambda args: _bench.run(args))
 
-    from . import _tournament
+    from . import tournament as _tournament
 
     tour = sub.add_parser(
         "tournament",
@@ -174,13 +151,13 @@ def _build_parser() -> argparse.ArgumentParser:
 
 
 def _policy_names(kind: str) -> list[str]:
-    from ._registry import _table
+    from ..policies import policy_names
 
-    return sorted(_table(kind))
+    return policy_names(kind)
 
 
 def _check_policy(kind: str, name: str, flag: str) -> str:
-    from ._registry import policy_options
+    from ..policies import policy_options
 
     policy_options(kind, name, flag)  # raises "FLAG: unknown ... policy 'x' (known: ...)"
     return name
@@ -188,7 +165,7 @@ def _check_policy(kind: str, name: str, flag: str) -> str:
 
 def _prepare(args, evader: str | None):
     """Load the scenario and apply the flags; everything validated, nothing written."""
-    from ._scenario import load_scenario, policy_params_for, validate_scenario
+    from ..scenarios import load_scenario, policy_params_for, validate_scenario
 
     scenario = load_scenario(args.scenario)
     changes: dict = {}
@@ -228,7 +205,7 @@ def _check_out(out: Path, force: bool) -> None:
 @contextlib.contextmanager
 def _staging(out: Path, force: bool):
     """A hidden folder next to ``out``; on success it replaces ``out`` in one rename."""
-    from ._io import current_umask
+    from ..core.files import current_umask
 
     out = out.absolute()
     out.parent.mkdir(parents=True, exist_ok=True)
@@ -267,13 +244,13 @@ def _progress(label: str):
 
 def _preflight(scenario) -> None:
     """Build the policies (a zero-step run) so that a bad option fails before the long runs."""
-    from ._simulate import simulate
+    from ..sim import simulate
 
     simulate(scenario.with_(sim={"steps": 0}))
 
 
 def _simulate(scenario, label: str):
-    from ._simulate import simulate
+    from ..sim import simulate
 
     t0 = time.perf_counter()
     progress = _progress(label)
@@ -287,9 +264,10 @@ def _simulate(scenario, label: str):
 
 def _write_run(folder: Path, result, frames: int) -> list[str]:
     """The run outputs of one result into ``folder`` (which exists)."""
-    from . import plotting
-    from ._io import write_metrics, write_text, write_trajectory_csv
-    from ._scenario import scenario_to_toml
+    from .. import plotting
+    from ..core.files import write_metrics, write_text
+    from ..scenarios import scenario_to_toml
+    from ..sim import write_trajectory_csv
 
     write_metrics(folder / "metrics.json", result.metrics())
     write_trajectory_csv(folder / "trajectory.csv", result)
@@ -368,8 +346,8 @@ def _parse_evaders(text: str) -> list[str]:
 
 
 def _cmd_compare(args) -> int:
-    from . import plotting
-    from ._io import format_table, write_table
+    from .. import plotting
+    from ..core.tables import format_table, write_table
 
     names = _parse_evaders(args.evaders)
     scenarios = {n: _prepare(args, n) for n in names}
@@ -407,7 +385,7 @@ def _cmd_compare(args) -> int:
 
 
 def _cmd_scenarios(args) -> int:
-    from ._scenario import DEFAULT_SCENARIO, builtin_scenarios
+    from ..scenarios import DEFAULT_SCENARIO, builtin_scenarios
 
     items = builtin_scenarios()
     width = max(map(len, items), default=0)

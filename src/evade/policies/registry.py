@@ -9,14 +9,10 @@ pass them as extra keys of ``[evader]`` or ``[pursuers]``.
 from __future__ import annotations
 
 import inspect
-from dataclasses import dataclass
 from typing import Any
 
-import numpy as np
-
-from ._config import FieldConfig
-from ._errors import EvadeError
-from ._geometry import World
+from ..core.errors import EvadeError
+from .base import PolicyContext, State
 
 __all__ = [
     "EVADERS",
@@ -25,6 +21,7 @@ __all__ = [
     "State",
     "make_evader",
     "make_pursuers",
+    "policy_names",
     "policy_options",
     "register_evader",
     "register_pursuer",
@@ -32,34 +29,6 @@ __all__ = [
 
 EVADERS: dict[str, type] = {}
 PURSUERS: dict[str, type] = {}
-
-
-@dataclass(frozen=True)
-class State:
-    """What every agent sees at a step: time and everybody's position and last velocity."""
-
-    t: float
-    step: int
-    evader: np.ndarray  # (2,)
-    evader_velocity: np.ndarray  # (2,), the velocity used in the previous step
-    pursuers: np.ndarray  # (L, 2)
-    pursuer_velocities: np.ndarray  # (L, 2)
-
-
-@dataclass(frozen=True)
-class PolicyContext:
-    """What a policy is built with: the map, its speed, the step, its random stream."""
-
-    world: World
-    speed: float
-    dt: float
-    rng: np.random.Generator
-    field: FieldConfig
-    pursuer_radius: float
-    capture_radius: float
-    evader_speed: float
-    pursuer_speed: float
-    team_size: int
 
 
 def _register(table: dict[str, type], kind: str, name: str):
@@ -88,6 +57,11 @@ def _table(kind: str) -> dict[str, type]:
     return EVADERS if kind == "evader" else PURSUERS
 
 
+def policy_names(kind: str) -> list[str]:
+    """The registered names of ``kind`` (``"evader"`` or ``"pursuer"``), sorted."""
+    return sorted(_table(kind))
+
+
 def _lookup(kind: str, name: str, where: str) -> type:
     table = _table(kind)
     if name not in table:
@@ -114,4 +88,4 @@ def make_pursuers(name: str, ctx: PolicyContext, options: dict[str, Any] | None 
 
 
 def _load_builtins() -> None:
-    from . import _policies  # noqa: F401  (registers the built-in policies)
+    from . import builtin  # noqa: F401  (registers the built-in policies)

@@ -1,0 +1,211 @@
+"""The evasion field (docs/model.md §2) on cut cells (§4).
+
+A field object owns the grid and the static geometry (walls and obstacles, set up once);
+``solve`` takes the moving parts (pursuer discs) and returns a small :class:`FieldSolution`.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..discretization.assembly import Discs, Workspace, min_distance
+from ..discretization.cutcell import corners, edge_fraction, interface_length, polygon_measures
+from ..discretization.stencil import Stencil, stencil_matrix
+from ..geometry import World
+from .base import CutCellField, positive, pursuer_array
+from .config import FieldConfig
+from .solution import FieldSolution
+
+__all__ = ["PoissonField"]
+
+
+class PoissonField(CutCellField):
+    """The evasion field: ∇²V = −C in Ω', ∂V/∂n + qV = g on every boundary (MODEL.md §2).
+
+    Set up once for a world (grid, obstacle geometry); :meth:`solve` for the pursuers of the
+    moment. ``V`` has its maximum inside and its minimum on the boundary; the evader climbs
+    ∇V.
+
+    Parameters
+    ----------
+    world : World
+    cells : int
+        Cells along the room's longer side (square cells of size ``h``).
+    C, q, g : float
+        Source, Robin coefficient and Robin data (all > 0) on walls and obstacles.
+    pursuer_q, pursuer_g : float, optional
+        Robin coefficient and data on the pursuer circles (default: ``q`` and ``g``).
+
+    Examples
+    --------
+    >>> from evade import PoissonField, World
+    >>> field = PoissonField(World(), cells=32)
+    >>> sol = field.solve(pursuers=[(2.0, 2.0)], radius=0.5)
+    >>> bool(sol.value([[7.0, 7.0]])[0] > sol.value([[2.6, 2.6]])[0])
+    True
+    """
+
+    def __init__(
+        self,
+        world: World,
+        cells: int = 128,
+        C: float = 1.0,
+        q: float = 1.0,
+        g: float = 1.0,
+        pursuer_q: float | None = None,
+        pursuer_g: float | None = None,
+    ):
+        super().__init__(world, cells)
+        self.C = positive(C, "field.C")
+        self.q = positive(q, "field.q")
+        self.g = positive(g, "field.g", allow_zero=True)
+        self.pursuer_q = self.q if pursuer_q is None else positive(pursuer_q, "field.pursuer_q")
+        self.pursuer_g = (
+            self.g if pursuer_g is None else positive(pursuer_g, "field.pursuer_g", True)
+        )
+        st, b, area, _, phi_c = self._reference_system()
+        self._static_ws = Workspace(area, phi_c, st.diag, b, st.active, st.wx, st.wy)
+        self._ws = self._static_ws.copy()
+
+    @classmethod
+    def from_config(cls, world: World, config: FieldConfig) -> PoissonField:
+        """Build from a :class:`FieldConfig`."""
+        return cls(
+            world,
+            cells=config.cells,
+            C=config.C,
+            q=config.q,
+            g=config.g,
+            pursuer_q=config.pursuer_q,
+            pursuer_g=config.pursuer_g,
+        )
+
+    def system(self, pursuers=(), radius: float | None = None):
+        """The discrete system ``(A, b)`` for these pursuers: a CSR matrix and a vector.
+
+        Reference solvers and benchmarks use it to solve the very same system as
+        :meth:`solve`; cells are numbered row by row (``k = j·nx + i``).
+        """
+        st, b, *_ = self._system(pursuers, radius)
+        return stencil_matrix(st), b.ravel()
+
+    def _reference_system(self, pursuers=(), radius: float | None = None):
+        """The system rebuilt from scratch over the whole grid (the incremental path's check)."""
+        groups = self._groups(pursuers, radius)
+        geo, _, shares = self.geometry(groups)
+        phi_c = self._centre_phi(groups)
+        ell_p = shares.get("pursuers", np.zeros(self.shape))
+        ell_w = self._robin_lengths(geo.ell - ell_p, self.q, phi_c)
+        ell_p = self._robin_lengths(ell_p, self.pursuer_q, phi_c)
+        robin = self.q * ell_w + self.pursuer_q * ell_p
+        source = self.C * geo.area + self.g * ell_w + self.pursuer_g * ell_p
+        st, b = self._assemble(geo, robin, source)
+        return st, b, geo.area, groups, phi_c
+
+    def _system(self, pursuers=(), radius: float | None = None):
+        """The system for these pursuers, updated in place from the previous one.
+
+        Walls and obstacles were set up once; only the cells in boxes around the discs of
+        the last solve (put back to the static values) and of this one (recomputed) change.
+        The arrays returned are the workspace's and change with the next call.
+        """
+        groups = self._groups(pursuers, radius)
+        ws = self._ws
+        stat = self._static_ws
+        for cj, ci in ws.boxes:
+            for name in ("area", "phi_c", "diag", "b", "active"):
+                getattr(ws, name)[cj, ci] = getattr(stat, name)[cj, ci]
+            fx = slice(ci.start, ci.stop + 1)
+            fy = slice(cj.start, cj.stop + 1)
+            ws.wx[cj, fx] = stat.wx[cj, fx]
+            ws.wy[fy, ci] = stat.wy[fy, ci]
+        ws.boxes = []
+        if groups:
+            grp = groups[0]
+            for c in grp.centres:
+                self._update_box(ws, grp, c)
+        st = Stencil(ws.diag, ws.wx, ws.wy, ws.active)
+        return st, ws.b, ws.area, groups, ws.phi_c
+
+    def _update_box(self, ws, grp: Discs, centre) -> None:
+        nj, ni = self._node_box(centre, grp.radius, margin=2)
+        cj = slice(nj.start, nj.stop - 1)
+        ci = slice(ni.start, ni.stop - 1)
+        if cj.start >= cj.stop or ci.start >= ci.stop:
+            return
+        if self.use_numba:
+            from ..discretization.boxkernel import update_box
+
+            update_box(
+                nj.start, nj.stop, ni.start, ni.stop, self.phi_nodes, self.phi_centres,
+                self.static.ell, self.origin[0], self.origin[1], self.h, grp.centres,
+                grp.radius, self.q, self.pursuer_q, self.C, self.g, self.pursuer_g,
+                ws.area, ws.phi_c, ws.wx, ws.wy, ws.active, ws.diag, ws.b,
+            )  # fmt: skip
+            ws.boxes.append((cj, ci))
+            return
+        h, r = self.h, grp.radius
+        # every disc counts inside the box, so overlapping boxes agree
+        X, Y = np.meshgrid(self.xn[ni], self.yn[nj])
+        dphi = r - min_distance(X, Y, grp.centres)
+        phi = np.maximum(self.phi_nodes[nj, ni], dphi)
+        m, n = phi.shape[0] - 1, phi.shape[1] - 1
+        jj, ii = np.divmod(np.arange(m * n), n)
+        area, perim = polygon_measures(corners(phi, jj, ii), h)
+        ax = edge_fraction(phi[:-1, :], phi[1:, :])
+        ay = edge_fraction(phi[:, :-1], phi[:, 1:])
+        if ni.start == 0:
+            ax[:, 0] = 0.0
+        if ni.stop == self.nx + 1:
+            ax[:, -1] = 0.0
+        if nj.start == 0:
+            ay[0, :] = 0.0
+        if nj.stop == self.ny + 1:
+            ay[-1, :] = 0.0
+        area = area.reshape(m, n)
+        fsum = ax[:, :-1] + ax[:, 1:] + ay[:-1, :] + ay[1:, :]
+        ell = np.maximum(perim.reshape(m, n) - h * fsum, 0.0)
+        # split ℓ between walls and discs by their own interface lengths
+        own_w = self.static.ell[cj, ci]
+        own_d = interface_length(corners(dphi, jj, ii), h).reshape(m, n)
+        tot = own_w + own_d
+        with np.errstate(divide="ignore", invalid="ignore"):
+            fd = np.where(tot > 0, own_d / tot, 0.0)
+        XC, YC = np.meshgrid(self.xc[ci], self.yc[cj])
+        phi_c = np.maximum(self.phi_centres[cj, ci], r - min_distance(XC, YC, grp.centres))
+        ell_p = self._robin_lengths(ell * fd, self.pursuer_q, phi_c)
+        ell_w = self._robin_lengths(ell * (1.0 - fd), self.q, phi_c)
+        active = area > 0.0
+        ws.area[cj, ci] = area
+        ws.phi_c[cj, ci] = phi_c
+        ws.wx[cj, ni] = ax
+        ws.wy[nj, ci] = ay
+        ws.active[cj, ci] = active
+        ws.diag[cj, ci] = np.where(active, fsum + self.q * ell_w + self.pursuer_q * ell_p, 1.0)
+        src = self.C * area + self.g * ell_w + self.pursuer_g * ell_p
+        ws.b[cj, ci] = np.where(active, src, 0.0)
+        ws.boxes.append((cj, ci))
+
+    def _groups(self, pursuers, radius) -> list[Discs]:
+        P = pursuer_array(pursuers)
+        if len(P) == 0:
+            return []
+        r = self._check_radius(radius, "pursuers.radius")
+        return [Discs(P, r, "pursuers")]
+
+    def solve(
+        self,
+        pursuers=(),
+        radius: float | None = None,
+        *,
+        x0: FieldSolution | np.ndarray | None = None,
+        tol: float = 1e-8,
+        method: str = "multigrid",
+    ) -> FieldSolution:
+        """Solve for pursuers at ``pursuers`` (L, 2), each a disc of radius ``radius`` (δ).
+
+        ``x0`` (a previous solution or a cell array) is a warm start for iterative methods.
+        """
+        st, b, area, groups, phi_c = self._system(pursuers, radius)
+        V, res, its = self._solve_linear(st, b, method, tol, x0)
+        return FieldSolution(self, V, area, phi_c, groups, res, its, method)

@@ -1,0 +1,225 @@
+"""A solved field: values, gradients, the equilibrium N and the grid for plots."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..core.compiled import HAVE_NUMBA
+from ..geometry import as_points
+
+__all__ = ["FieldGrid", "FieldSolution", "extend"]
+
+# layers of cells outside the free region that get extrapolated values (for interpolation)
+_EXTENSION_LAYERS = 3
+# up to this many points, value/gradient work on windows of ±_WINDOW cells around each
+# (wide enough that the extension and the differences inside match the whole-grid ones)
+_LOCAL_POINTS = 16
+_WINDOW = 10
+
+
+@dataclass(frozen=True)
+class FieldGrid:
+    """Cell-centre coordinates and values of a solved field, for plotting.
+
+    ``V`` is NaN in cells with no free area; ``area_fraction`` is each cell's free fraction.
+    """
+
+    x: np.ndarray  # (nx,)
+    y: np.ndarray  # (ny,)
+    V: np.ndarray  # (ny, nx)
+    area_fraction: np.ndarray  # (ny, nx)
+    h: float
+
+    @property
+    def extent(self) -> tuple[float, float, float, float]:
+        """(xmin, xmax, ymin, ymax) of the grid, as matplotlib's ``imshow`` wants it."""
+        h2 = self.h / 2
+        return (self.x[0] - h2, self.x[-1] + h2, self.y[0] - h2, self.y[-1] + h2)
+
+
+class FieldSolution:
+    """One solved field: interpolation of V and ∇V, the equilibrium, diagnostics.
+
+    Attributes
+    ----------
+    V : ndarray (ny, nx)
+        Cell values, NaN where a cell has no free area.
+    residual_history : list of float
+        Relative residuals ``|b − A V| / |b|`` (one per iteration of an iterative solver).
+    iterations : int
+    method : str
+    """
+
+    def __init__(self, owner, V, area, phi_centres, groups, residuals, iterations, method):
+        self._owner = owner
+        active = area > 0.0
+        self.V = np.where(active, V, np.nan)
+        self.active = active
+        self._area_fraction = (area / owner.h**2).astype(np.float32)
+        # cells whose centre is in the free region: candidates for the equilibrium
+        self._free_centre = active & (phi_centres < 0)
+        self._groups = groups
+        self.residual_history = list(residuals)
+        self.iterations = int(iterations)
+        self.method = method
+        self._full = None  # extended V and its gradient on the whole grid, made on demand
+
+    @property
+    def residual(self) -> float:
+        """Final relative residual."""
+        return self.residual_history[-1]
+
+    @property
+    def grid(self) -> FieldGrid:
+        o = self._owner
+        frac = self._area_fraction.astype(float)
+        return FieldGrid(o.xc.copy(), o.yc.copy(), self.V.copy(), frac, o.h)
+
+    @property
+    def _Vext(self) -> np.ndarray:
+        return self._extended()[0]
+
+    def _extended(self):
+        if self._full is None:
+            E = extend(self.V, _EXTENSION_LAYERS)
+            gy, gx = np.gradient(E, self._owner.h)
+            self._full = (E, gx, gy)
+        return self._full
+
+    def _locate(self, P: np.ndarray):
+        o = self._owner
+        fx = np.clip((P[:, 0] - o.origin[0]) / o.h - 0.5, 0.0, o.nx - 1.0)
+        fy = np.clip((P[:, 1] - o.origin[1]) / o.h - 0.5, 0.0, o.ny - 1.0)
+        i0 = np.minimum(np.floor(fx).astype(int), max(o.nx - 2, 0))
+        j0 = np.minimum(np.floor(fy).astype(int), max(o.ny - 2, 0))
+        return i0, j0, fx - i0, fy - j0
+
+    def _sample(self, points, which: tuple[int, ...]) -> list[np.ndarray]:
+        """Bilinear samples of the extended V (0), ∂V/∂x (1) and ∂V/∂y (2) at points.
+
+        A few points (the controller's case) are served from small windows around them, so
+        a step costs O(1) instead of a pass over the grid; the result is the same.
+        """
+        P = as_points(points)
+        i0, j0, tx, ty = self._locate(P)
+        o = self._owner
+        if self._full is not None or len(P) > _LOCAL_POINTS:
+            F = self._extended()
+            return [_bilinear(F[w], j0, i0, tx, ty, o) for w in which]
+        out = [np.empty(len(P)) for _ in which]
+        W = _WINDOW
+        for k in range(len(P)):
+            ja, jb = max(j0[k] - W, 0), min(j0[k] + W + 2, o.ny)
+            ia, ib = max(i0[k] - W, 0), min(i0[k] + W + 2, o.nx)
+            E = extend(self.V[ja:jb, ia:ib], _EXTENSION_LAYERS)
+            fields = [E]
+            if 1 in which or 2 in which:
+                gy, gx = np.gradient(E, o.h) if min(E.shape) > 1 else (E * 0, E * 0)
+                fields += [gx, gy]
+            jj, ii = np.array([j0[k] - ja]), np.array([i0[k] - ia])
+            for n, w in enumerate(which):
+                out[n][k] = _bilinear(fields[w], jj, ii, tx[k : k + 1], ty[k : k + 1], o)[0]
+        return out
+
+    def value(self, points) -> np.ndarray:
+        """V at ``points`` (n, 2), bilinear in the cell values."""
+        return self._sample(points, (0,))[0]
+
+    def gradient(self, points) -> np.ndarray:
+        """∇V at ``points`` (n, 2): central differences, bilinearly interpolated.
+
+        The interpolant is continuous in the point, so a heading taken from it does not jump
+        at cell edges.
+        """
+        gx, gy = self._sample(points, (1, 2))
+        return np.column_stack([gx, gy])
+
+    def inside(self, points) -> np.ndarray:
+        """Points in this solve's free region (outside obstacles and every disc)."""
+        P = as_points(points)
+        phi = self._owner.world.signed_distance(P)
+        for grp in self._groups:
+            phi = np.maximum(phi, grp.phi(P))
+        return phi < 0.0
+
+    def equilibrium(self) -> np.ndarray:
+        """The emergent equilibrium N: the maximum of V over the free region, shape (2,).
+
+        The best cell is refined by a parabola through its neighbours in x and in y.
+        """
+        o = self._owner
+        ok = self._free_centre
+        if not np.any(ok):
+            ok = self.active
+        Vm = np.where(ok, self.V, -np.inf)
+        j, i = np.unravel_index(int(np.argmax(Vm)), Vm.shape)
+        x, y = o.xc[i], o.yc[j]
+        dx = _vertex(Vm, j, i, axis=1)
+        dy = _vertex(Vm, j, i, axis=0)
+        return np.array([x + dx * o.h, y + dy * o.h])
+
+
+def _bilinear(F, j0, i0, tx, ty, o) -> np.ndarray:
+    j1 = np.minimum(j0 + 1, F.shape[0] - 1)
+    i1 = np.minimum(i0 + 1, F.shape[1] - 1)
+    return (
+        F[j0, i0] * (1 - tx) * (1 - ty)
+        + F[j0, i1] * tx * (1 - ty)
+        + F[j1, i0] * (1 - tx) * ty
+        + F[j1, i1] * tx * ty
+    )
+
+
+def _vertex(Vm: np.ndarray, j: int, i: int, axis: int) -> float:
+    n = Vm.shape[axis]
+    k = i if axis == 1 else j
+    if k == 0 or k == n - 1:
+        return 0.0
+    if axis == 1:
+        a, b, c = Vm[j, i - 1], Vm[j, i], Vm[j, i + 1]
+    else:
+        a, b, c = Vm[j - 1, i], Vm[j, i], Vm[j + 1, i]
+    if not (np.isfinite(a) and np.isfinite(c)):
+        return 0.0
+    den = a - 2 * b + c
+    if den >= 0:
+        return 0.0
+    return float(np.clip(0.5 * (a - c) / den, -0.5, 0.5))
+
+
+def extend(V: np.ndarray, layers: int, use_numba: bool = HAVE_NUMBA) -> np.ndarray:
+    """Fill NaN cells near the data by linear extrapolation (constant where only one layer).
+
+    Each missing cell next to known ones takes the mean, over its known neighbours n1, of
+    2·V(n1) − V(n2) (n2 the next cell the same way) or of V(n1) where n2 is unknown.
+    """
+    if use_numba:
+        from ..solver.kernels import nb_extend
+
+        E = nb_extend(np.ascontiguousarray(V, dtype=float), layers)
+        if not np.isfinite(E).all():
+            E[~np.isfinite(E)] = np.nanmin(V)
+        return E
+    E = V.copy()
+    ny, nx = E.shape
+    for _ in range(layers):
+        known = np.isfinite(E)
+        if known.all():
+            break
+        acc = np.zeros_like(E)
+        cnt = np.zeros_like(E)
+        P = np.pad(E, 2, constant_values=np.nan)
+        for dj, di in ((0, 1), (0, -1), (1, 0), (-1, 0)):
+            v1 = P[2 + dj : 2 + dj + ny, 2 + di : 2 + di + nx]
+            v2 = P[2 + 2 * dj : 2 + 2 * dj + ny, 2 + 2 * di : 2 + 2 * di + nx]
+            lin = np.where(np.isfinite(v2), 2 * v1 - v2, v1)
+            ok = np.isfinite(v1)
+            acc += np.where(ok, lin, 0.0)
+            cnt += ok
+        new = ~known & (cnt > 0)
+        E[new] = acc[new] / cnt[new]
+    if not np.isfinite(E).all():
+        E[~np.isfinite(E)] = np.nanmin(V)
+    return E

@@ -1,0 +1,20 @@
+"""Pictures: trajectories, DM(t), the evasion field, animations and tournament plots.
+
+matplotlib is imported inside each function, so importing this package stays light.
+"""
+
+from .common import new_figure, save_figure
+from .plots import animate, plot_dm, plot_field, plot_trajectories, plot_trajectory
+from .tournament import plot_capture_rate, plot_survival
+
+__all__ = [
+    "animate",
+    "new_figure",
+    "plot_capture_rate",
+    "plot_dm",
+    "plot_field",
+    "plot_survival",
+    "plot_trajectories",
+    "plot_trajectory",
+    "save_figure",
+]

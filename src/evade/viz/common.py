@@ -1,0 +1,36 @@
+"""The figure helpers every picture uses: a new figure, and an atomic save."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+__all__ = ["new_figure", "save_figure"]
+
+
+def new_figure(figsize, *, agg: bool = False):
+    """A new Figure: a pyplot one in an interactive pyplot session, else a bare Agg one."""
+    import matplotlib
+
+    if not agg and "matplotlib.pyplot" in sys.modules and matplotlib.is_interactive():
+        import matplotlib.pyplot as plt
+
+        return plt.figure(figsize=figsize, layout="constrained")
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=figsize, layout="constrained")
+    FigureCanvasAgg(fig)
+    return fig
+
+
+def save_figure(fig, path, dpi: int = 110) -> None:
+    """Save ``fig`` to ``path`` (format from its suffix) atomically; nothing if it is None."""
+    if path is None:
+        return
+    from ..core.files import atomic_path
+
+    path = Path(path)
+    fmt = path.suffix.lstrip(".").lower() or "png"
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=dpi, format=fmt)
