@@ -21,7 +21,7 @@ from evade import (
     builtin_scenarios,
     load_scenario,
 )
-from evade.scenarios.loader import (
+from evade.scenarios import (
     DEFAULT_SCENARIO,
     scenario_from_dict,
     scenario_to_dict,

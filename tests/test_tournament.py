@@ -17,7 +17,7 @@ import pytest
 
 import evade
 from evade import EvadeError, cli, load_scenario
-from evade.scenarios.loader import (
+from evade.scenarios import (
     apply_sweep,
     builtin_scenarios,
     scenario_from_dict,
@@ -25,10 +25,11 @@ from evade.scenarios.loader import (
     scenario_to_toml,
     sweep_points,
 )
-from evade.tournament.run import (
+from evade.tournament import (
     EPISODES,
     MANIFEST,
     Episode,
+    episode_scenario,
     load_suite,
     plan_tournament,
     sample_starts,
@@ -247,8 +248,6 @@ def test_ring_starts_draw_the_phase(files):
 
 
 def test_episodes_share_starts_across_policies_and_differ_by_seed(files):
-    from evade.tournament.run import episode_scenario
-
     plan = plan_tournament(files[:1], EVADERS, PURSUERS, 3)
     by_seed = {}
     for ep in plan.episodes:

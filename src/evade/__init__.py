@@ -6,9 +6,11 @@ viz → tournament, bench, testing → cli; each layer imports only the layers b
 """
 
 from .core.errors import EvadeError, SolverError
+from .core.version import __version__
 from .fields import FieldConfig, FieldSolution, HarmonicField, PoissonField
 from .geometry import Circle, Polygon, Rectangle, Shape, World
 from .policies import (
+    Policy,
     PolicyContext,
     State,
     make_evader,
@@ -24,19 +26,30 @@ from .scenarios import (
     scenario_to_toml,
     validate_scenario,
 )
-from .sim import EvaderConfig, PursuersConfig, Result, Ring, Scenario, SimConfig, Starts, simulate
+from .sim import (
+    Engine,
+    EvaderConfig,
+    PursuersConfig,
+    Result,
+    Ring,
+    Scenario,
+    SimConfig,
+    Starts,
+    simulate,
+)
 from .tournament import Table, TournamentTable, load_suite, tournament
 
-__version__ = "0.1.0"
 
 __all__ = [
     "Circle",
+    "Engine",
     "EvadeError",
     "EvaderConfig",
     "FieldConfig",
     "FieldSolution",
     "HarmonicField",
     "PoissonField",
+    "Policy",
     "PolicyContext",
     "Polygon",
     "PursuersConfig",

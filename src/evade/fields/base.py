@@ -9,6 +9,7 @@ import scipy.sparse.linalg as spla
 
 from ..core.compiled import HAVE_NUMBA
 from ..core.errors import EvadeError, SolverError
+from ..core.validate import number
 from ..discretization.assembly import CutCellGrid
 from ..discretization.stencil import Stencil, stencil_matrix
 from ..solver.multigrid import mg_pcg
@@ -28,7 +29,7 @@ class CutCellField(CutCellGrid):
     #: use the compiled kernels (False: the NumPy reference path)
     use_numba = HAVE_NUMBA
 
-    def _solve_linear(self, st: Stencil, b: np.ndarray, method: str, tol: float, x0):
+    def _solve_linear(self, st: Stencil, b: np.ndarray, method: str, tol: float, x0, solver=None):
         tol = float(tol)
         if not (math.isfinite(tol) and 0 < tol < 1):
             raise EvadeError(f"tol: must be a number in (0, 1), got {tol!r}")
@@ -42,14 +43,21 @@ class CutCellField(CutCellGrid):
             return x.reshape(self.shape), [res], 1
         if method == "multigrid":
             if isinstance(x0, FieldSolution):
-                x0 = self._warm_start(x0, st) if x0._owner is self else None
+                x0 = self._warm_start(x0, st) if x0.field is self else None
             elif x0 is not None:
                 x0 = np.asarray(x0, dtype=float)
                 if x0.shape != self.shape or not np.all(np.isfinite(x0)):
                     raise EvadeError(f"x0: expected finite cell values of shape {self.shape}")
-            out = mg_pcg(st, b, x0, tol=tol, maxiter=self.maxiter, use_numba=self.use_numba)
+            if solver is None:
+                out = mg_pcg(st, b, x0, tol=tol, maxiter=self.maxiter, use_numba=self.use_numba)
+            else:
+                out = solver.solve(b, x0, tol=tol, maxiter=self.maxiter)
             return out.x, out.residuals, out.iterations
         raise EvadeError(f"method: unknown solver {method!r} (known: multigrid, direct)")
+
+    def changed_boxes(self) -> list[tuple[slice, slice]] | None:
+        """The cell boxes the last system update changed (None: unknown, assume all)."""
+        return None
 
     def _warm_start(self, prev: FieldSolution, st: Stencil) -> np.ndarray:
         """The previous V, with the cells a disc has just uncovered filled by extrapolation.
@@ -57,9 +65,9 @@ class CutCellField(CutCellGrid):
         Only the boxes around the discs can hold such cells, so only they are extended.
         """
         x = np.where(prev.active, prev.V, 0.0)
-        boxes = getattr(getattr(self, "_ws", None), "boxes", None)
+        boxes = self.changed_boxes()
         if boxes is None:  # no incremental workspace: extend everywhere
-            return np.where(st.active > 0, prev._Vext, 0.0)
+            return np.where(st.active > 0, prev.extended_values(), 0.0)
         m = _WARM_LAYERS
         for cj, ci in boxes:
             wj = slice(max(cj.start - m, 0), min(cj.stop + m, self.ny))
@@ -72,13 +80,8 @@ class CutCellField(CutCellGrid):
 
 
 def positive(value, what: str, allow_zero: bool = False) -> float:
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise EvadeError(f"{what}: expected a number, got {value!r}") from None
-    if not math.isfinite(v) or v < 0 or (v == 0 and not allow_zero):
-        raise EvadeError(f"{what}: must be a positive number, got {value!r}")
-    return v
+    """A finite number > 0 (>= 0 with ``allow_zero``): :func:`evade.core.validate.number`."""
+    return number(value, what, positive=not allow_zero, nonnegative=allow_zero)
 
 
 def pursuer_array(pursuers) -> np.ndarray:

@@ -12,6 +12,7 @@ from ..discretization.assembly import Discs, Workspace, min_distance
 from ..discretization.cutcell import corners, edge_fraction, interface_length, polygon_measures
 from ..discretization.stencil import Stencil, stencil_matrix
 from ..geometry import World
+from ..solver import MultilevelSolver, multilevel_solver
 from .base import CutCellField, positive, pursuer_array
 from .config import FieldConfig
 from .solution import FieldSolution
@@ -66,6 +67,9 @@ class PoissonField(CutCellField):
         st, b, area, _, phi_c = self._reference_system()
         self._static_ws = Workspace(area, phi_c, st.diag, b, st.active, st.wx, st.wy)
         self._ws = self._static_ws.copy()
+        # the multigrid set-up on the workspace's arrays, and the boxes changed since
+        self._solver: MultilevelSolver | None = None
+        self._pending: list | None = []
 
     @classmethod
     def from_config(cls, world: World, config: FieldConfig) -> PoissonField:
@@ -79,6 +83,10 @@ class PoissonField(CutCellField):
             pursuer_q=config.pursuer_q,
             pursuer_g=config.pursuer_g,
         )
+
+    def changed_boxes(self) -> list[tuple[slice, slice]]:
+        """The cell boxes around the discs of the last system update."""
+        return self._ws.boxes
 
     def system(self, pursuers=(), radius: float | None = None):
         """The discrete system ``(A, b)`` for these pursuers: a CSR matrix and a vector.
@@ -119,11 +127,14 @@ class PoissonField(CutCellField):
             fy = slice(cj.start, cj.stop + 1)
             ws.wx[cj, fx] = stat.wx[cj, fx]
             ws.wy[fy, ci] = stat.wy[fy, ci]
+        old = ws.boxes
         ws.boxes = []
         if groups:
             grp = groups[0]
             for c in grp.centres:
                 self._update_box(ws, grp, c)
+        if self._pending is not None:
+            self._pending += old + ws.boxes
         st = Stencil(ws.diag, ws.wx, ws.wy, ws.active)
         return st, ws.b, ws.area, groups, ws.phi_c
 
@@ -207,5 +218,21 @@ class PoissonField(CutCellField):
         ``x0`` (a previous solution or a cell array) is a warm start for iterative methods.
         """
         st, b, area, groups, phi_c = self._system(pursuers, radius)
-        V, res, its = self._solve_linear(st, b, method, tol, x0)
+        solver = self._hierarchy(st) if method == "multigrid" else None
+        V, res, its = self._solve_linear(st, b, method, tol, x0, solver)
         return FieldSolution(self, V, area, phi_c, groups, res, its, method)
+
+    @property
+    def hierarchy(self) -> MultilevelSolver | None:
+        """The multigrid set-up of the last multigrid solve (None before the first)."""
+        return self._solver
+
+    def _hierarchy(self, st: Stencil) -> MultilevelSolver:
+        """The multigrid hierarchy of the workspace's system, set up once and then updated
+        above the boxes the moving discs changed (not rebuilt)."""
+        if self._solver is None or self._solver.use_numba != self.use_numba:
+            self._solver = multilevel_solver(st, use_numba=self.use_numba)
+        else:
+            self._solver.update(self._pending)
+        self._pending = []
+        return self._solver

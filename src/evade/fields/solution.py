@@ -7,6 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..core.compiled import HAVE_NUMBA
+from ..core.numeric import parabola_offset
 from ..geometry import as_points
 
 __all__ = ["FieldGrid", "FieldSolution", "extend"]
@@ -59,12 +60,18 @@ class FieldSolution:
         self.active = active
         self._area_fraction = (area / owner.h**2).astype(np.float32)
         # cells whose centre is in the free region: candidates for the equilibrium
-        self._free_centre = active & (phi_centres < 0)
+        self._free = active & (phi_centres < 0)
         self._groups = groups
         self.residual_history = list(residuals)
         self.iterations = int(iterations)
         self.method = method
         self._full = None  # extended V and its gradient on the whole grid, made on demand
+
+    @property
+    def free(self) -> np.ndarray:
+        """(ny, nx) bool: the cells whose centre lies in this solve's free region (outside
+        every obstacle and disc); the candidates for the equilibrium N."""
+        return self._free
 
     @property
     def residual(self) -> float:
@@ -78,7 +85,12 @@ class FieldSolution:
         return FieldGrid(o.xc.copy(), o.yc.copy(), self.V.copy(), frac, o.h)
 
     @property
-    def _Vext(self) -> np.ndarray:
+    def field(self):
+        """The field object that solved this (its grid: ``h``, ``xc``, ``yc``, ``shape``)."""
+        return self._owner
+
+    def extended_values(self) -> np.ndarray:
+        """V on the whole grid, extrapolated a few cells past the free region's edge."""
         return self._extended()[0]
 
     def _extended(self):
@@ -150,7 +162,7 @@ class FieldSolution:
         The best cell is refined by a parabola through its neighbours in x and in y.
         """
         o = self._owner
-        ok = self._free_centre
+        ok = self._free
         if not np.any(ok):
             ok = self.active
         Vm = np.where(ok, self.V, -np.inf)
@@ -173,20 +185,14 @@ def _bilinear(F, j0, i0, tx, ty, o) -> np.ndarray:
 
 
 def _vertex(Vm: np.ndarray, j: int, i: int, axis: int) -> float:
+    """The parabola vertex's offset (in cells) from cell (j, i) along ``axis``."""
     n = Vm.shape[axis]
     k = i if axis == 1 else j
     if k == 0 or k == n - 1:
         return 0.0
     if axis == 1:
-        a, b, c = Vm[j, i - 1], Vm[j, i], Vm[j, i + 1]
-    else:
-        a, b, c = Vm[j - 1, i], Vm[j, i], Vm[j + 1, i]
-    if not (np.isfinite(a) and np.isfinite(c)):
-        return 0.0
-    den = a - 2 * b + c
-    if den >= 0:
-        return 0.0
-    return float(np.clip(0.5 * (a - c) / den, -0.5, 0.5))
+        return parabola_offset(Vm[j, i - 1], Vm[j, i], Vm[j, i + 1])
+    return parabola_offset(Vm[j - 1, i], Vm[j, i], Vm[j + 1, i])
 
 
 def extend(V: np.ndarray, layers: int, use_numba: bool = HAVE_NUMBA) -> np.ndarray:

@@ -2,12 +2,12 @@
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from ..core.errors import EvadeError
+from ..core.validate import number, point
 
 __all__ = ["Circle", "Polygon", "Rectangle", "Shape", "as_points"]
 
@@ -19,16 +19,6 @@ def as_points(points) -> np.ndarray:
     if P.ndim != 2 or P.shape[1] != 2:
         raise ValueError(f"points must have shape (n, 2), got {np.shape(points)}")
     return P
-
-
-def _point(value, name: str) -> tuple[float, float]:
-    try:
-        x, y = (float(v) for v in value)
-    except (TypeError, ValueError):
-        raise EvadeError(f"{name}: expected a point [x, y], got {value!r}") from None
-    if not (math.isfinite(x) and math.isfinite(y)):
-        raise EvadeError(f"{name}: coordinates must be finite, got {value!r}")
-    return (x, y)
 
 
 class Shape:
@@ -70,11 +60,8 @@ class Circle(Shape):
     radius: float
 
     def __post_init__(self):
-        object.__setattr__(self, "center", _point(self.center, "circle.center"))
-        r = float(self.radius)
-        if not (math.isfinite(r) and r > 0):
-            raise EvadeError(f"circle.radius: must be a positive number, got {self.radius!r}")
-        object.__setattr__(self, "radius", r)
+        object.__setattr__(self, "center", point(self.center, "circle.center", dim=2))
+        object.__setattr__(self, "radius", number(self.radius, "circle.radius", positive=True))
 
     def signed_distance(self, points) -> np.ndarray:
         P = as_points(points)
@@ -111,8 +98,8 @@ class Rectangle(Shape):
     upper: tuple[float, float]
 
     def __post_init__(self):
-        a = _point(self.lower, "rectangle corner")
-        b = _point(self.upper, "rectangle corner")
+        a = point(self.lower, "rectangle corner", dim=2)
+        b = point(self.upper, "rectangle corner", dim=2)
         lo = (min(a[0], b[0]), min(a[1], b[1]))
         hi = (max(a[0], b[0]), max(a[1], b[1]))
         if hi[0] - lo[0] <= 0 or hi[1] - lo[1] <= 0:
@@ -157,7 +144,7 @@ class Polygon(Shape):
 
     def __post_init__(self):
         try:
-            verts = [_point(v, "polygon vertex") for v in self.vertices]
+            verts = [point(v, "polygon vertex", dim=2) for v in self.vertices]
         except TypeError:
             msg = f"polygon: expected a list of [x, y] vertices, got {self.vertices!r}"
             raise EvadeError(msg) from None

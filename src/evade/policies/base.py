@@ -2,14 +2,16 @@
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
+from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
 from ..fields.config import FieldConfig
 from ..geometry import World
 
-__all__ = ["PolicyContext", "State"]
+__all__ = ["Policy", "PolicyBase", "PolicyContext", "State"]
 
 
 @dataclass(frozen=True)
@@ -38,3 +40,57 @@ class PolicyContext:
     evader_speed: float
     pursuer_speed: float
     team_size: int
+
+
+@runtime_checkable
+class Policy(Protocol):
+    """The interface every evader and pursuer team implements.
+
+    A policy class is built as ``Cls(ctx, **options)`` (options keyword-only, with defaults)
+    and then called once per step. :func:`evade.testing.check_policy` checks a policy against
+    this contract.
+    """
+
+    def act(self, state: State) -> np.ndarray:
+        """The velocity wanted now: shape (d,) for an evader, (L, d) for a team of L.
+
+        Finite, no faster than ``ctx.speed`` (the simulator caps it anyway), a function of
+        the state and of ``ctx.rng`` only (so a run is fixed by its seed); ``state`` is not
+        modified.
+        """
+        ...
+
+    def info(self) -> Mapping[str, Any]:
+        """What the policy computed at its last ``act``, for plots, logs and observers.
+
+        Keys are the policy's own (e.g. the Poisson evader's ``equilibrium``, ``target`` and
+        ``path``); an empty mapping when there is nothing to tell.
+        """
+        ...
+
+
+class PolicyBase:
+    """A convenient base class: keeps ``ctx`` and has an empty :meth:`info`.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> class Still(PolicyBase):
+    ...     def act(self, state):
+    ...         return np.zeros(2)
+    >>> isinstance(Still(None), Policy)
+    True
+    """
+
+    #: The registered name (set by the registry when the class is loaded).
+    name: str = ""
+
+    def __init__(self, ctx: PolicyContext):
+        self.ctx = ctx
+
+    def act(self, state: State) -> np.ndarray:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def info(self) -> dict[str, Any]:
+        """Nothing to tell (override to report what ``act`` computed)."""
+        return {}

@@ -1,17 +1,23 @@
 """The simulator: scenarios as frozen configuration, fixed-step kinematics, results."""
 
 from .config import EvaderConfig, PursuersConfig, Ring, Scenario, SimConfig, Starts
+from .engine import Engine, StepInfo
+from .mover import Mover
 from .output import trajectory_columns, write_trajectory_csv
-from .simulate import Result, simulate
+from .result import Result
+from .simulate import simulate
 
 __all__ = [
+    "Engine",
     "EvaderConfig",
+    "Mover",
     "PursuersConfig",
     "Result",
     "Ring",
     "Scenario",
     "SimConfig",
     "Starts",
+    "StepInfo",
     "simulate",
     "trajectory_columns",
     "write_trajectory_csv",

@@ -1,5 +1,28 @@
-"""Solvers of the field's linear system: multigrid-preconditioned CG."""
+"""Solvers of the field's linear system: multigrid-preconditioned CG, set up once.
 
-from .multigrid import MGResult, VCycle, build_hierarchy, mg_pcg
+:func:`multilevel_solver` builds a :class:`MultilevelSolver` (the hierarchy and the factorised
+coarsest level); its ``solve(b, x0, tol)`` runs CG preconditioned by one V-cycle, ``update``
+refreshes the hierarchy above changed boxes of the fine system, and ``aspreconditioner()``
+hands the V-cycle to SciPy's Krylov solvers. The sparse direct solve of the same system is
+the reference (``method="direct"`` of the fields).
+"""
 
-__all__ = ["MGResult", "VCycle", "build_hierarchy", "mg_pcg"]
+from .multigrid import (
+    MGResult,
+    MultilevelSolver,
+    VCycle,
+    build_hierarchy,
+    coarsen_box,
+    mg_pcg,
+    multilevel_solver,
+)
+
+__all__ = [
+    "MGResult",
+    "MultilevelSolver",
+    "VCycle",
+    "build_hierarchy",
+    "coarsen_box",
+    "mg_pcg",
+    "multilevel_solver",
+]

@@ -30,7 +30,15 @@ from ..core.compiled import HAVE_NUMBA
 from ..core.errors import SolverError
 from ..discretization.stencil import Stencil
 
-__all__ = ["MGResult", "VCycle", "build_hierarchy", "mg_pcg"]
+__all__ = [
+    "MGResult",
+    "MultilevelSolver",
+    "VCycle",
+    "build_hierarchy",
+    "coarsen_box",
+    "mg_pcg",
+    "multilevel_solver",
+]
 
 # coarsen until a level is about this small, then solve it densely
 _COARSEST = 64
@@ -172,23 +180,57 @@ def _kernels(use_numba: bool):
     )
 
 
+def _coarse_like(f: Stencil) -> Stencil:
+    ny, nx = f.shape
+    nyc, nxc = (ny + 1) // 2, (nx + 1) // 2
+    return Stencil(
+        np.empty((nyc, nxc)),
+        np.empty((nyc, nxc + 1)),
+        np.empty((nyc + 1, nxc)),
+        np.empty((nyc, nxc), dtype=np.uint8),
+    )
+
+
 def build_hierarchy(fine: Stencil, use_numba: bool = True) -> list[Stencil]:
     """Coarse levels of ``fine`` down to about :data:`_COARSEST` cells."""
     k = _kernels(use_numba)
     levels = [fine]
     while levels[-1].diag.size > _COARSEST and min(levels[-1].shape) > 2:
         f = levels[-1]
-        ny, nx = f.shape
-        nyc, nxc = (ny + 1) // 2, (nx + 1) // 2
-        c = Stencil(
-            np.empty((nyc, nxc)),
-            np.empty((nyc, nxc + 1)),
-            np.empty((nyc + 1, nxc)),
-            np.empty((nyc, nxc), dtype=np.uint8),
-        )
+        c = _coarse_like(f)
         k["coarsen"](f.diag, f.wx, f.wy, f.active, c.diag, c.wx, c.wy, c.active)
         levels.append(c)
     return levels
+
+
+def coarsen_box(f: Stencil, c: Stencil, J0: int, J1: int, I0: int, I1: int, kernels) -> None:
+    """Recompute the coarse cells ``[J0:J1, I0:I1]`` of ``c`` (and the faces between and
+    around them) from the fine level ``f``, exactly as :func:`build_hierarchy` would.
+
+    The kernel runs on a block one coarse cell wider on every side (so that the faces on the
+    box's edge are interior faces of the block), and only the box is written back.
+    """
+    nyc, nxc = c.shape
+    ny, nx = f.shape
+    a0, a1 = max(J0 - 1, 0), min(J1 + 1, nyc)
+    b0, b1 = max(I0 - 1, 0), min(I1 + 1, nxc)
+    fj = slice(2 * a0, min(2 * a1, ny))
+    fi = slice(2 * b0, min(2 * b1, nx))
+    sub = Stencil(
+        np.ascontiguousarray(f.diag[fj, fi]),
+        np.ascontiguousarray(f.wx[fj, fi.start : fi.stop + 1]),
+        np.ascontiguousarray(f.wy[fj.start : fj.stop + 1, fi]),
+        np.ascontiguousarray(f.active[fj, fi]),
+    )
+    out = _coarse_like(sub)
+    kernels["coarsen"](sub.diag, sub.wx, sub.wy, sub.active, out.diag, out.wx, out.wy, out.active)
+    # write back the box; its outer faces only where they are interior to the block (or are
+    # the domain's own edge, where the block's zero is right)
+    lj, li = slice(J0 - a0, J1 - a0), slice(I0 - b0, I1 - b0)
+    c.diag[J0:J1, I0:I1] = out.diag[lj, li]
+    c.active[J0:J1, I0:I1] = out.active[lj, li]
+    c.wx[J0:J1, I0 : I1 + 1] = out.wx[lj, I0 - b0 : I1 - b0 + 1]
+    c.wy[J0 : J1 + 1, I0:I1] = out.wy[J0 - a0 : J1 - a0 + 1, li]
 
 
 def dense_matrix(lvl: Stencil) -> np.ndarray:
@@ -214,13 +256,17 @@ class VCycle:
         self.levels = levels
         self.nu = nu
         self.k = _kernels(use_numba)
-        try:
-            self._chol = sla.cho_factor(dense_matrix(levels[-1]))
-        except np.linalg.LinAlgError:
-            raise SolverError("multigrid: the coarsest level is not positive definite") from None
+        self.factorize()
         self._x = [np.zeros(lv.shape) for lv in levels]
         self._b = [np.zeros(lv.shape) for lv in levels]
         self._r = [np.zeros(lv.shape) for lv in levels]
+
+    def factorize(self) -> None:
+        """(Re)factorise the coarsest level (after its coefficients changed)."""
+        try:
+            self._chol = sla.cho_factor(dense_matrix(self.levels[-1]))
+        except np.linalg.LinAlgError:
+            raise SolverError("multigrid: the coarsest level is not positive definite") from None
 
     def __call__(self, r: np.ndarray) -> np.ndarray:
         """Apply the cycle to ``r``; the returned array is reused by the next call."""
@@ -256,6 +302,106 @@ class MGResult:
     iterations: int
 
 
+class MultilevelSolver:
+    """Set up once, solve many times: a multigrid hierarchy and its preconditioned CG.
+
+    Built by :func:`multilevel_solver` (the set-up: coarse levels from the fine
+    coefficients, the coarsest level factorised). The fine :class:`Stencil`'s arrays may be
+    patched in place between solves (the field does so around the moving discs); then
+    :meth:`update` with the changed cell boxes recomputes only the coarse cells above them
+    and refactors the small coarsest level, which gives the very hierarchy a fresh set-up
+    would.
+
+    Attributes
+    ----------
+    levels : list of Stencil
+        ``levels[0]`` is the fine system; each next level merges 2×2 cells.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from evade.discretization import Stencil
+    >>> n = 16
+    >>> wx = np.ones((n, n + 1)); wx[:, [0, -1]] = 0
+    >>> wy = np.ones((n + 1, n)); wy[[0, -1], :] = 0
+    >>> diag = wx[:, :-1] + wx[:, 1:] + wy[:-1, :] + wy[1:, :] + 0.1
+    >>> ml = multilevel_solver(Stencil(diag, wx, wy, np.ones((n, n), np.uint8)))
+    >>> out = ml.solve(np.ones((n, n)), tol=1e-10)
+    >>> bool(out.residuals[-1] <= 1e-10), len(ml.levels)
+    (True, 2)
+    """
+
+    def __init__(self, levels: list[Stencil], nu: int = 2, use_numba: bool = True):
+        self.levels = levels
+        self.nu = int(nu)
+        self.use_numba = bool(use_numba)
+        self._k = _kernels(use_numba)
+        self._cycle = VCycle(levels, nu=self.nu, use_numba=use_numba)
+
+    @property
+    def fine(self) -> Stencil:
+        return self.levels[0]
+
+    def update(self, boxes=None) -> None:
+        """Bring the coarse levels up to date with the fine level's coefficients.
+
+        ``boxes`` lists the fine cell boxes ``(slice_y, slice_x)`` whose coefficients (their
+        diagonal, activity, or any face of theirs) changed since the set-up or the last
+        update; ``None`` recomputes every level.
+        """
+        k = self._k
+        if boxes is None:
+            for f, c in zip(self.levels[:-1], self.levels[1:], strict=True):
+                k["coarsen"](f.diag, f.wx, f.wy, f.active, c.diag, c.wx, c.wy, c.active)
+        else:
+            # a fine box [j0, j1) covers the coarse cells [j0 // 2, ceil(j1 / 2))
+            cur = [(b[0].start, b[0].stop, b[1].start, b[1].stop) for b in boxes]
+            for f, c in zip(self.levels[:-1], self.levels[1:], strict=True):
+                nyc, nxc = c.shape
+                nxt = []
+                for j0, j1, i0, i1 in cur:
+                    J0, J1 = max(j0 // 2, 0), min((j1 + 1) // 2, nyc)
+                    I0, I1 = max(i0 // 2, 0), min((i1 + 1) // 2, nxc)
+                    if J0 < J1 and I0 < I1:
+                        coarsen_box(f, c, J0, J1, I0, I1, k)
+                        nxt.append((J0, J1, I0, I1))
+                cur = nxt
+            if not cur and len(self.levels) > 1:
+                return  # nothing reached the coarsest level
+        self._cycle.factorize()
+
+    def cycle(self, r: np.ndarray) -> np.ndarray:
+        """One symmetric V-cycle applied to ``r`` (``≈ A⁻¹ r``); the array is reused."""
+        return self._cycle(r)
+
+    def aspreconditioner(self):
+        """The V-cycle as a SciPy ``LinearOperator`` on flat vectors (for scipy's Krylov
+        solvers)."""
+        from scipy.sparse.linalg import LinearOperator
+
+        shape = self.fine.shape
+        n = shape[0] * shape[1]
+        return LinearOperator(
+            (n, n), matvec=lambda r: self.cycle(np.reshape(r, shape)).ravel().copy()
+        )
+
+    def solve(
+        self, b: np.ndarray, x0: np.ndarray | None = None, *, tol: float = 1e-8, maxiter: int = 100
+    ) -> MGResult:
+        """Solve ``A x = b`` by CG preconditioned with one V-cycle per iteration.
+
+        Stops when ``|b − A x| / |b| ≤ tol`` (confirmed on the true residual); raises
+        :class:`SolverError` when ``maxiter`` iterations do not get there or the iteration
+        breaks down.
+        """
+        return _pcg(self.fine, self._cycle, self._k, b, x0, tol, maxiter)
+
+
+def multilevel_solver(fine: Stencil, nu: int = 2, use_numba: bool = True) -> MultilevelSolver:
+    """The set-up: the hierarchy of ``fine`` and the factorised coarsest level."""
+    return MultilevelSolver(build_hierarchy(fine, use_numba), nu=nu, use_numba=use_numba)
+
+
 def mg_pcg(
     fine: Stencil,
     b: np.ndarray,
@@ -271,9 +417,12 @@ def mg_pcg(
     Stops when ``|b − A x| / |b| ≤ tol``; raises :class:`SolverError` when ``maxiter``
     iterations do not get there or the iteration breaks down.
     """
-    k = _kernels(use_numba)
-    levels = build_hierarchy(fine, use_numba)
-    M = VCycle(levels, nu=nu, use_numba=use_numba)
+    return multilevel_solver(fine, nu=nu, use_numba=use_numba).solve(
+        b, x0, tol=tol, maxiter=maxiter
+    )
+
+
+def _pcg(fine: Stencil, M, k, b, x0, tol: float, maxiter: int) -> MGResult:
     x = np.zeros(fine.shape) if x0 is None else np.array(x0, dtype=float).reshape(fine.shape)
     x *= fine.active  # unused cells are exactly zero
     bn = math.sqrt(k["dot"](b, b)) or 1.0

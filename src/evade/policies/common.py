@@ -1,0 +1,61 @@
+"""Helpers the built-in policies share: fleeing the nearest pursuer, option checks, a line
+search along a heading."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..core.errors import EvadeError
+from ..core.numeric import unit
+
+__all__ = ["flee_nearest", "line_search_step", "nonnegative", "point_option"]
+
+
+def flee_nearest(x: np.ndarray, pursuers: np.ndarray, speed: float) -> np.ndarray:
+    """Full speed straight away from the nearest pursuer (zero when there is none)."""
+    if len(pursuers) == 0:
+        return np.zeros(2)
+    r = x - pursuers
+    k = int(np.argmin(np.einsum("ij,ij->i", r, r)))
+    return speed * unit(r[k])
+
+
+def point_option(value, where: str) -> np.ndarray:
+    try:
+        p = np.asarray(value, dtype=float).reshape(2)
+    except (TypeError, ValueError):
+        raise EvadeError(f"{where}: expected a point [x, y], got {value!r}") from None
+    if not np.all(np.isfinite(p)):
+        raise EvadeError(f"{where}: coordinates must be finite, got {value!r}")
+    return p
+
+
+def nonnegative(value, where: str) -> float:
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise EvadeError(f"{where}: expected a number, got {value!r}") from None
+    if not (math.isfinite(v) and v >= 0):
+        raise EvadeError(f"{where}: must be a non-negative number, got {value!r}")
+    return v
+
+
+def line_search_step(sol, x: np.ndarray, d: np.ndarray, s: float, sign: float) -> float:
+    """Step length along the unit heading ``d`` that stops at the extremum of ``sign·V``.
+
+    ``D(s) = sign·∇V(x + s d)·d`` is the directional derivative along the heading. ``D(0) > 0``
+    (the heading is the ascent direction of ``sign·V``); if ``D(s) < 0`` the extremum along the
+    line lies within the step, and the secant root ``s·D(0)/(D(0) − D(s))`` is returned.
+    """
+    D0 = sign * float(sol.gradient(x)[0] @ d)
+    if D0 <= 0.0:
+        return 0.0
+    x1 = x + s * d
+    if not bool(sol.inside(x1)[0]):
+        return s  # the simulator stops the move at the wall; beyond it V is extrapolated
+    D1 = sign * float(sol.gradient(x1)[0] @ d)
+    if D1 < 0.0:
+        return s * D0 / (D0 - D1)
+    return s

@@ -1,0 +1,1 @@
+"""The built-in evaders (each loaded by the registry only when it is first used)."""

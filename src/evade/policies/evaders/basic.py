@@ -1,0 +1,114 @@
+"""Baseline evaders: random walk, flee (an artificial potential), straight line."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ...core.errors import EvadeError
+from ...core.numeric import TINY, unit
+from ..base import PolicyBase, PolicyContext, State
+from ..common import flee_nearest, nonnegative
+
+__all__ = ["FleeEvader", "RandomWalkEvader", "StraightEvader"]
+
+
+class RandomWalkEvader(PolicyBase):
+    r"""Random walk (paper Fig. 12): independent uniform increments in x and y each step.
+
+    .. math:: \dot x = (u_1, u_2), \qquad u_k \sim U(-a, a)\ \text{i.i.d.},
+              \qquad a = v_e/\sqrt 2,
+
+    so each step moves by :math:`\dot x\,dt` and :math:`|\dot x| \le v_e`: the speed cap is
+    never hit and the increments stay exactly uniform. The draws use ``ctx.rng`` only, so a
+    run is fixed by the scenario's seed.
+
+    Parameters
+    ----------
+    ctx : PolicyContext
+    """
+
+    def __init__(self, ctx: PolicyContext):
+        self.ctx = ctx
+        self.amplitude = ctx.speed / math.sqrt(2.0)
+
+    def act(self, state: State) -> np.ndarray:
+        a = self.amplitude
+        return self.ctx.rng.uniform(-a, a, size=2)
+
+
+class FleeEvader(PolicyBase):
+    r"""Khatib-style artificial potential field: run from every pursuer and from the walls.
+
+    .. math:: F = \sum_i \frac{x - x_{p_i}}{|x - x_{p_i}|^3}
+              \;-\; w\,\Big(\frac1d - \frac1{d_0}\Big)\frac{n(x)}{d^2}\,[d < d_0],
+              \qquad \dot x = v_e\,F/|F|,
+
+    the first sum being unit vectors away from each pursuer weighted by :math:`1/D_i^2`, and
+    the second Khatib's FIRAS obstacle term with :math:`d = -\phi(x)` the distance to the
+    nearest wall or obstacle (``world.signed_distance``), :math:`n` the unit normal pointing
+    out of the free space (``world.normal``) and :math:`d_0` the influence distance. It has
+    local minima in clutter (MODEL.md §7): where :math:`F = 0` the evader stands still.
+
+    Parameters
+    ----------
+    ctx : PolicyContext
+    influence : float, default 1.0
+        :math:`d_0`, the distance within which walls and obstacles repel (0 switches it off).
+    wall_gain : float, default 1.0
+        :math:`w`, the weight of the wall term relative to the pursuers'.
+    """
+
+    def __init__(self, ctx: PolicyContext, *, influence: float = 1.0, wall_gain: float = 1.0):
+        self.ctx = ctx
+        self.influence = nonnegative(influence, "evader.influence")
+        self.wall_gain = nonnegative(wall_gain, "evader.wall_gain")
+
+    def act(self, state: State) -> np.ndarray:
+        ctx = self.ctx
+        x = np.asarray(state.evader, dtype=float)
+        P = np.asarray(state.pursuers, dtype=float).reshape(-1, 2)
+        F = np.zeros(2)
+        if len(P):
+            r = x - P
+            d = np.linalg.norm(r, axis=1)
+            ok = d > TINY
+            F += np.sum(r[ok] / d[ok, None] ** 3, axis=0)
+        d0 = self.influence
+        if d0 > 0 and self.wall_gain > 0:
+            d = max(-float(ctx.world.signed_distance(x)[0]), 1e-9 * ctx.world.size)
+            if d < d0:
+                n = ctx.world.normal(x)[0]
+                F -= self.wall_gain * (1.0 / d - 1.0 / d0) / d**2 * n
+        if np.linalg.norm(F) <= TINY:
+            return np.zeros(2) if len(P) == 0 else flee_nearest(x, P, ctx.speed)
+        return ctx.speed * unit(F)
+
+
+class StraightEvader(PolicyBase):
+    r"""Constant velocity :math:`v_e(\cos\psi, \sin\psi)` at the heading ψ.
+
+    Useful to test pursuit against the closed form of MODEL.md §8. At a wall the simulator
+    makes it slide along it.
+
+    Parameters
+    ----------
+    ctx : PolicyContext
+    heading : float, default 0.0
+        ψ in degrees, counter-clockwise from the +x axis.
+    """
+
+    def __init__(self, ctx: PolicyContext, *, heading: float = 0.0):
+        self.ctx = ctx
+        try:
+            self.heading = float(heading)
+        except (TypeError, ValueError):
+            raise EvadeError(f"evader.heading: expected degrees, got {heading!r}") from None
+        if not math.isfinite(self.heading):
+            raise EvadeError(f"evader.heading: must be finite, got {heading!r}")
+        psi = math.radians(self.heading)
+        self.velocity = ctx.speed * np.array([math.cos(psi), math.sin(psi)])
+
+    def act(self, state: State) -> np.ndarray:
+        return self.velocity.copy()

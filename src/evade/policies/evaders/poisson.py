@@ -1,0 +1,266 @@
+"""The Poisson evader: follows the evasion field's equilibrium N(t), or climbs ∇V."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ...core.errors import EvadeError
+from ...core.numeric import TINY, unit
+from ...fields import PoissonField
+from ..base import PolicyBase, PolicyContext, State
+from ..common import flee_nearest, line_search_step, nonnegative
+from .cellgraph import CellGraph, lookahead_point
+
+__all__ = ["PoissonEvader"]
+
+
+class PoissonEvader(PolicyBase):
+    r"""Follow the Poisson evasion field's equilibrium N(t) (paper Fig. 7), or climb ∇V.
+
+    At every step the field of MODEL.md §2 is solved for the pursuers where they are now,
+
+    .. math:: \nabla^2 V = -C \ \text{in}\ \Omega', \qquad
+              \partial V/\partial n + qV = g \ \text{on}\ \partial\Omega',
+
+    with :math:`\Omega'` the room minus the obstacles and the pursuer discs
+    :math:`|x - x_{p_i}| < \delta` (``δ = pursuers.radius``). The field and its grid come from
+    the scenario's ``[field]`` section and are set up once; each solve is warm-started from
+    the previous one.
+
+    ``mode="gradient"`` — pure ascent, :math:`\dot x = v_e\,\nabla V/|\nabla V|`. The step
+    length :math:`s = v_e\,dt` is shortened near a maximum so that the evader does not
+    overshoot and chatter: with :math:`D(\sigma) = \nabla V(x + \sigma d)\cdot d`, if
+    :math:`D(s) < 0` the maximum of :math:`V` along the heading is inside the step and the
+    step becomes the secant root :math:`s\,D(0)/(D(0) - D(s))`. Plain ascent stops at the
+    *local* maximum of the basin it starts in, which may be a trap (inside a ring of
+    pursuers, say) while the global maximum lies elsewhere.
+
+    ``mode="equilibrium"`` (default) — track the global maximum N(t), the controller output
+    of the paper's Fig. 7, along the path that stays as high in V as possible (the maximin
+    or *widest* path: it maximises the smallest V along it, so it crosses the highest saddle,
+    the widest gap between the pursuers, away from walls):
+
+    1. The free cells (centre outside every obstacle and disc) are split into the basins of
+       the local maxima of V by steepest ascent on the 8-neighbour grid.
+    2. Target: the maximum tracked so far (the local maximum whose basin holds the last
+       target's position; at the start N itself). It is replaced by N when N is higher by
+       more than ``switch_margin·(max V − min V)`` over the free cells (hysteresis: two
+       maxima of nearly equal height do not make the evader flip between them).
+    3. If the evader's cell lies in the target's basin it climbs ∇V as in the gradient mode
+       (with the secant step, so it settles at the maximum without chatter). Just past a
+       pass, where the grid's basins and the continuous field's differ by a cell and ∇V may
+       still point back, it follows the grid's steepest-ascent chain instead until ∇V agrees.
+    4. Otherwise it leaves its basin through a pass on the maximin path to the target. The
+       pass between two neighbouring basins is their highest common edge (4-neighbour,
+       weight :math:`\min(V_a, V_b)`); a widest-path (bottleneck) search on the small graph
+       of basins and passes rates every edge out of the evader's basin by the smallest V on
+       the best route through it to the target. (Every maximin path of the cell grid
+       crosses the same passes, since any cell climbs to its basin's maximum without going
+       lower; this replaces a maximum spanning tree of the whole grid.) The evader takes the
+       widest way out (ways within ``switch_margin`` of it count as equal, and the shortest
+       of those is taken) and keeps it, followed as it moves with the pursuers, until
+       another is wider by ``pass_margin·(max V − min V)`` or it closes.
+    5. The path: the shortest 8-neighbour path of cells inside its basin from its cell to
+       the pass that never goes below ``min(V(x), V(pass))``, continued through the pass and
+       ``lookahead`` cells up the next basin. The evader heads at full speed for the
+       farthest point of that path it sees along a straight segment over cells no lower than
+       that level (so it moves at any angle, not along the grid's staircase).
+
+    A path step that would end inside a pursuer's disc is halved (up to six times, then
+    replaced by the gradient step). When the evader is not in the free region of the solve
+    (inside a pursuer's disc) the field says nothing useful there, and it flees straight
+    away from the nearest pursuer at full speed.
+
+    Parameters
+    ----------
+    ctx : PolicyContext
+    mode : {"equilibrium", "gradient"}, default "equilibrium"
+        Track the global equilibrium N(t) along the maximin path, or climb ∇V only.
+    line_search : bool, default True
+        Shorten the gradient step at a maximum as above. ``False`` always moves at full speed
+        (it chatters around the equilibrium, as a plain gradient follower does).
+    lookahead : float, default 4.0
+        In cells (≥ 1): how far the path goes on past the pass, the radius of the fallback
+        look-ahead circle when no point of the path is in straight sight, and the distance
+        from the target's maximum inside which the evader always climbs ∇V.
+    switch_margin : float, default 0.05
+        Hysteresis of the target: the fraction of the field's range ``max V − min V`` by which
+        another maximum must be higher than the current target to replace it; also the
+        tolerance within which two ways out count as equally wide.
+    pass_margin : float, default 0.3
+        Hysteresis of the way out: the fraction of the range by which another pass must be
+        wider (on its best route to the target) than the one taken to replace it. The
+        pursuers close the gap the evader runs for, so a small margin makes it turn back and
+        forth inside the ring.
+
+    Attributes
+    ----------
+    solution : FieldSolution or None
+        The last field solved.
+    equilibrium : ndarray (2,) or None
+        Its global maximum, the paper's emergent equilibrium N(t).
+    target : ndarray (2,) or None
+        The maximum being tracked (equilibrium mode; it is N(t) unless the hysteresis keeps
+        a maximum of nearly equal height).
+    path : ndarray (m, 2) or None
+        Cell centres of the last path followed toward a pass (None when the evader climbed
+        ∇V in the target's basin).
+    """
+
+    _MODES = ("equilibrium", "gradient")
+
+    def __init__(
+        self,
+        ctx: PolicyContext,
+        *,
+        mode: str = "equilibrium",
+        line_search: bool = True,
+        lookahead: float = 4.0,
+        switch_margin: float = 0.05,
+        pass_margin: float = 0.3,
+    ):
+        if mode not in self._MODES:
+            raise EvadeError(
+                f"evader.mode: unknown mode {mode!r} (known: {', '.join(self._MODES)})"
+            )
+        self.ctx = ctx
+        self.mode = mode
+        self.line_search = bool(line_search)
+        self.lookahead = nonnegative(lookahead, "evader.lookahead")
+        if self.lookahead < 1.0:
+            raise EvadeError(f"evader.lookahead: must be at least 1 cell, got {lookahead!r}")
+        self.switch_margin = nonnegative(switch_margin, "evader.switch_margin")
+        self.pass_margin = nonnegative(pass_margin, "evader.pass_margin")
+        self.field = PoissonField.from_config(ctx.world, ctx.field)
+        self.solution = None
+        self.equilibrium = None
+        self.target = None
+        self.path = None
+        self._pass = None  # the pass the evader is heading for
+        # a pass moves by about a step of the pursuers' per step: look for it that far
+        self._keep_radius = max(3.0 * self.field.h, 3.0 * (ctx.speed + ctx.pursuer_speed) * ctx.dt)
+        self._grid = None if mode == "gradient" else CellGraph(self.field)
+
+    def info(self) -> dict:
+        """``equilibrium`` (N(t)), ``target``, ``path`` (None where not computed), ``solution``."""
+        return {
+            "equilibrium": self.equilibrium,
+            "target": self.target,
+            "path": self.path,
+            "solution": self.solution,
+        }
+
+    def act(self, state: State) -> np.ndarray:
+        ctx = self.ctx
+        x = np.asarray(state.evader, dtype=float)
+        P = np.asarray(state.pursuers, dtype=float).reshape(-1, 2)
+        sol = self.field.solve(pursuers=P, radius=ctx.pursuer_radius, x0=self.solution)
+        self.solution = sol
+        self.equilibrium = np.asarray(sol.equilibrium(), dtype=float)
+        self.path = None
+        if not bool(sol.inside(x)[0]):
+            return flee_nearest(x, P, ctx.speed)
+        if self.mode == "equilibrium":
+            v = self._track(sol, x)
+            if v is not None:
+                return v
+        return self._ascent(sol, x)
+
+    def _ascent(self, sol, x: np.ndarray) -> np.ndarray:
+        """The gradient mode's step: up ∇V, secant-shortened at the maximum."""
+        ctx = self.ctx
+        g = sol.gradient(x)[0]
+        if np.linalg.norm(g) <= TINY:
+            return np.zeros(2)
+        d = unit(g)
+        s = ctx.speed * ctx.dt
+        if self.line_search:
+            s = line_search_step(sol, x, d, s, sign=1.0)
+        return (s / ctx.dt) * d
+
+    def _track(self, sol, x: np.ndarray) -> np.ndarray | None:
+        """The equilibrium mode's step, or None to take the gradient step instead."""
+        G = self._grid
+        free = sol.free
+        if not np.any(free):
+            return None
+        Vf = np.where(free, sol.V, -np.inf).ravel()
+        up, roots = G.basins(Vf)
+        e = G.evader_cell(x, Vf)
+        if e is None:
+            return None
+        top = int(np.argmax(Vf))
+        cur = top
+        if self.target is not None:
+            k = G.cell(self.target)
+            if np.isfinite(Vf[k]):
+                cur = int(roots[k])
+        span = Vf[top] - float(np.min(Vf[np.isfinite(Vf)]))
+        if cur != top and Vf[top] - Vf[cur] > self.switch_margin * span:
+            cur = top
+        self.target = self.equilibrium.copy() if cur == top else G.refine_max(Vf, cur)
+        own = int(roots[e])
+        radius = self.lookahead * G.h
+        if own == cur:
+            # in the target's basin: climb ∇V, unless ∇V still points back over the pass
+            # just crossed (the grid's basins and the continuous field's differ by a cell
+            # there): then follow the grid's steepest-ascent chain, until near the maximum
+            self._pass = None
+            if np.linalg.norm(G.centres[cur] - x) <= radius:
+                return None
+            chain = G.ascent(up, e, math.ceil(self.lookahead) + 1)
+            aim = lookahead_point(G.centres[chain], x, radius)
+            d = unit(aim - x)
+            if float(sol.gradient(x)[0] @ d) >= 0.0:
+                return None
+            self.path = G.centres[chain]
+            return self._safe_step(sol, x, d)
+        value, inner, outer = G.exits(Vf, roots, own, cur)
+        if value.size == 0:
+            return None
+        widest = float(np.max(value))
+        k = -1
+        if self._pass is not None:
+            # keep the pass taken so far unless the widest is wider by the margin
+            near = np.flatnonzero(
+                np.linalg.norm(G.centres[inner] - self._pass, axis=1) <= self._keep_radius
+            )
+            if near.size:
+                kk = int(near[np.argmax(value[near])])
+                if value[kk] >= widest - self.pass_margin * span:
+                    k = kk
+        if k < 0:
+            # a new pass: the widest, near-ties (within switch_margin) by the shortest way
+            good = np.flatnonzero(value >= widest - self.switch_margin * span)
+            mid = 0.5 * (G.centres[inner[good]] + G.centres[outer[good]])
+            length = np.linalg.norm(mid - x, axis=1) + np.linalg.norm(mid - self.target, axis=1)
+            k = int(good[np.argmin(length)])
+        s_in, s_out = int(inner[k]), int(outer[k])
+        self._pass = 0.5 * (G.centres[s_in] + G.centres[s_out])
+        cells = G.geodesic(Vf, roots == own, e, s_in, min(Vf[e], Vf[s_in]))
+        if cells is None:
+            return None
+        pts = G.centres[
+            np.concatenate([cells, G.ascent(up, s_out, math.ceil(self.lookahead) + 1)])
+        ]
+        self.path = pts
+        # head for the farthest point of the path in straight sight, i.e. with the segment
+        # to it in cells no lower than the path's level (any-angle: no grid staircase)
+        level = min(Vf[e], Vf[s_in], Vf[s_out])
+        k = G.farthest_visible(pts, x, Vf >= level)
+        aim = pts[k] if k > 0 else lookahead_point(pts, x, radius)
+        return self._safe_step(sol, x, unit(aim - x))
+
+    def _safe_step(self, sol, x: np.ndarray, d: np.ndarray) -> np.ndarray | None:
+        """Full speed along ``d``, the step halved while it would end in a pursuer's disc."""
+        ctx = self.ctx
+        if np.linalg.norm(d) <= TINY:
+            return None
+        s = ctx.speed * ctx.dt
+        for _ in range(7):
+            if bool(np.all(sol.inside(np.array([x + 0.5 * s * d, x + s * d])))):
+                return (s / ctx.dt) * d
+            s *= 0.5
+        return None

@@ -1,0 +1,102 @@
+"""Pursuer teams that head for the evader: pure pursuit, and the paper's surround-and-block."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ...core.numeric import cap_speed, unit
+from ..base import PolicyBase, PolicyContext, State
+from ..common import nonnegative
+
+__all__ = ["PurePursuit", "SurroundBlock"]
+
+
+class PurePursuit(PolicyBase):
+    r"""Pure pursuit: :math:`\dot x_{p_i} = v_p\,(x - x_{p_i})/|x - x_{p_i}|`.
+
+    Parameters
+    ----------
+    ctx : PolicyContext
+    """
+
+    def __init__(self, ctx: PolicyContext):
+        self.ctx = ctx
+
+    def act(self, state: State) -> np.ndarray:
+        P = np.asarray(state.pursuers, dtype=float).reshape(-1, 2)
+        return self.ctx.speed * unit(np.asarray(state.evader, dtype=float) - P)
+
+
+class SurroundBlock(PolicyBase):
+    r"""Cooperative surround and block (paper eq. 10, MODEL.md §6).
+
+    In the polar frame centred on the evader, pursuer *i* at distance :math:`\rho_i` and angle
+    :math:`\theta_i` (unit vectors :math:`e_{r,i}` away from the evader and
+    :math:`e_{t,i}` toward increasing :math:`\theta_i`) moves by
+
+    .. math:: \dot\rho_i = -c, \qquad
+              \dot\theta_i = k\,\mathrm{sgn}(\dot x\cdot e_{t,i}),
+
+    i.e. with the velocity relative to the evader
+    :math:`w_i = -c\,e_{r,i} + \rho_i k\,\mathrm{sgn}(\dot x\cdot e_{t,i})\,e_{t,i}`. Since
+    :math:`\dot x\cdot e_{t,i} = |\dot x|\sin(\varphi - \theta_i)`, with φ the evader's heading,
+    every pursuer slides round the ring toward the side the evader runs to, and the ring
+    closes. :math:`\dot x` is the evader's velocity over the last step (``state``). In
+    discrete time the turn is limited so as not to pass the heading within one step,
+    :math:`|\dot\theta_i| = \min(k, |\varphi - \theta_i|/dt)`, and sgn is 0 for
+    :math:`|\sin(\varphi - \theta_i)| \le 10^{-9}` (so a pursuer dead ahead or behind stays
+    there instead of chattering across the heading). With
+    ``feedforward`` the pursuer adds :math:`\dot x` so that :math:`w_i` is its velocity in the
+    evader's frame; the sum is scaled down to the pursuer's maximum speed :math:`v_p` if it
+    exceeds it.
+
+    Parameters
+    ----------
+    ctx : PolicyContext
+    closing_speed : float, optional
+        c, the radial closing speed (default: half the pursuer speed).
+    turn_rate : float, default 0.5
+        k, the angular speed round the evader in rad/s.
+    feedforward : bool, default False
+        Add the evader's last velocity to every pursuer's, so that eq. 10 holds in the
+        evader's moving frame. Off by default, as MODEL.md §6 composes only the radial and
+        tangential parts; with it on and equal speeds the ring ahead of a running evader
+        closes at ``c`` whatever the evader does.
+    """
+
+    def __init__(
+        self,
+        ctx: PolicyContext,
+        *,
+        closing_speed: float | None = None,
+        turn_rate: float = 0.5,
+        feedforward: bool = False,
+    ):
+        self.ctx = ctx
+        self.closing_speed = (
+            0.5 * ctx.speed
+            if closing_speed is None
+            else nonnegative(closing_speed, "pursuers.closing_speed")
+        )
+        self.turn_rate = nonnegative(turn_rate, "pursuers.turn_rate")
+        self.feedforward = bool(feedforward)
+
+    def act(self, state: State) -> np.ndarray:
+        x = np.asarray(state.evader, dtype=float)
+        xdot = np.asarray(state.evader_velocity, dtype=float).reshape(2)
+        P = np.asarray(state.pursuers, dtype=float).reshape(-1, 2)
+        r = P - x
+        rho = np.linalg.norm(r, axis=1)
+        er = unit(r)
+        et = np.column_stack([-er[:, 1], er[:, 0]])
+        speed_e = float(np.linalg.norm(xdot))
+        sin_gap = et @ xdot  # |ẋ| sin(φ − θ_i)
+        cos_gap = er @ xdot  # |ẋ| cos(φ − θ_i)
+        side = np.where(np.abs(sin_gap) > 1e-9 * speed_e, np.sign(sin_gap), 0.0)
+        # the discrete sgn: never turn past the heading within one step
+        gap = np.abs(np.arctan2(sin_gap, cos_gap))
+        omega = np.minimum(self.turn_rate, gap / self.ctx.dt)
+        W = -self.closing_speed * er + (rho * omega * side)[:, None] * et
+        if self.feedforward:
+            W = W + xdot
+        return cap_speed(W, self.ctx.speed)

@@ -1,0 +1,220 @@
+"""The semantic checks of a scenario: :func:`validate_scenario`.
+
+Every problem raises :class:`~evade.EvadeError` with one line that starts with the offending
+field, e.g. ``pursuers.radius: must be positive, got -0.3``.
+
+Rules checked by :func:`validate_scenario` (also for scenarios built in Python):
+
+* ``field.cells`` is an integer >= 4, ``sim.steps`` a positive integer, ``sim.seed`` an
+  integer >= 0;
+* ``field.C``, ``q`` (and ``pursuer_q`` when given), ``evader.speed``, ``pursuers.radius``,
+  ``pursuers.capture_radius``, ``sim.dt`` and ``ring.radius`` are finite and positive;
+  ``field.g`` and ``pursuer_g`` are finite and not negative (the paper takes g > 0; g = 0 is
+  still a well-posed problem);
+* ``pursuers.speed`` may be zero (pursuers that stand still: a static test case), never
+  negative;
+* there is at least one pursuer, given either by ``starts`` or by ``ring``, not both;
+* every agent starts strictly inside the free space (inside the boundary, outside every
+  obstacle), and no pursuer starts within the capture radius of the evader;
+* the field grid resolves the pursuer circles: ``pursuers.radius >= 1.5 h`` with
+  ``h = world.size / field.cells``;
+* the policies exist and their options are known and of the annotated type;
+* ``[starts]``: ``mode`` is ``"ring"`` (needs ``pursuers.ring``) or ``"uniform"``;
+  ``min_separation`` is positive and larger than ``pursuers.capture_radius``, ``clearance``
+  (default ``pursuers.radius``) zero or positive, ``count`` (uniform only) a positive integer;
+* ``[sweep]``: every key is one of :data:`~.sweep.SWEEPABLE`, every value a non-empty list of
+  distinct valid values, and every combination of them is a valid scenario.
+  ``pursuers.count`` needs a ring or ``[starts] mode = "uniform"``; ``pursuers.ring.radius`` a
+  ring; ``starts.*`` a ``[starts]`` section.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..core.errors import EvadeError
+from ..core.validate import integer, number, point, sequence, show, string
+from ..discretization import MIN_RADIUS_CELLS
+from ..geometry import World
+from ..sim import Scenario, Starts
+from .options import check_params
+from .schema import EVADER_KEYS, MIN_CELLS, PURSUER_KEYS, STARTS_MODES
+from .shapes import shape_label
+from .sweep import SWEEPABLE, apply_sweep, not_sweepable, sweep_points, sweep_value
+
+__all__ = ["validate_scenario"]
+
+
+def _where_is(world: World, at_point, where: str) -> None:
+    """Raise unless ``at_point`` lies strictly inside the free space."""
+    P = np.asarray([at_point], dtype=float)
+    x, y = (float(v) for v in at_point)
+    at = f"({x:g}, {y:g})"
+    if world.boundary.signed_distance(P)[0] >= 0.0:
+        raise EvadeError(f"{where}: {at} is outside the boundary (or on the wall)")
+    for k, obstacle in enumerate(world.obstacles):
+        if obstacle.signed_distance(P)[0] <= 0.0:
+            raise EvadeError(
+                f"{where}: {at} is inside world.obstacles[{k}] ({shape_label(obstacle)})"
+            )
+
+
+def validate_scenario(scenario: Scenario) -> Scenario:
+    """Check a scenario's values and geometry; return it unchanged or raise EvadeError.
+
+    Used by :func:`~evade.load_scenario` and by the CLI for scenarios changed by flags; call it
+    on scenarios built in Python before a long run. The rules are listed in this module's
+    docstring.
+    """
+    s = scenario
+    if not isinstance(s, Scenario):
+        raise EvadeError(f"scenario: expected a Scenario, got {type(s).__name__}")
+    string(s.name, "name")
+    string(s.description, "description")
+    if not isinstance(s.world, World):
+        raise EvadeError(f"world: expected a World, got {type(s.world).__name__}")
+
+    f = s.field
+    integer(f.cells, "field.cells", minimum=MIN_CELLS)
+    for key in ("C", "q", "g", "pursuer_q", "pursuer_g"):
+        value = getattr(f, key)
+        if value is not None or key in ("C", "q", "g"):
+            g_like = key.endswith("g")
+            number(value, f"field.{key}", positive=not g_like, nonnegative=g_like)
+
+    e = s.evader
+    string(e.policy, "evader.policy")
+    start = point(e.start, "evader.start", dim=2)
+    number(e.speed, "evader.speed", positive=True)
+    if not isinstance(e.params, dict):
+        raise EvadeError("evader: params must be a dict of policy options")
+    check_params("evader", e.policy, e.params, EVADER_KEYS)
+
+    p = s.pursuers
+    string(p.policy, "pursuers.policy")
+    number(p.speed, "pursuers.speed", nonnegative=True)
+    radius = number(p.radius, "pursuers.radius", positive=True)
+    capture = number(p.capture_radius, "pursuers.capture_radius", positive=True)
+    if not isinstance(p.params, dict):
+        raise EvadeError("pursuers: params must be a dict of policy options")
+    check_params("pursuers", p.policy, p.params, PURSUER_KEYS)
+
+    if p.starts is not None and p.ring is not None:
+        raise EvadeError("pursuers.ring: give either pursuers.starts or pursuers.ring, not both")
+    if p.ring is not None:
+        integer(p.ring.count, "pursuers.ring.count", minimum=1)
+        number(p.ring.radius, "pursuers.ring.radius", positive=True)
+        number(p.ring.phase, "pursuers.ring.phase")
+        labels = [f"pursuers.ring member {k}" for k in range(p.ring.count)]
+        positions = p.ring.positions(start)
+    elif p.starts is not None:
+        starts = sequence(p.starts, "pursuers.starts")
+        if not starts:
+            raise EvadeError("pursuers.starts: needs at least one pursuer, got []")
+        positions = np.array(
+            [point(q, f"pursuers.starts[{k}]", dim=2) for k, q in enumerate(starts)]
+        )
+        labels = [f"pursuers.starts[{k}]" for k in range(len(starts))]
+    else:
+        raise EvadeError("pursuers: no pursuers; give pursuers.starts or pursuers.ring")
+
+    s_ = s.sim
+    number(s_.dt, "sim.dt", positive=True)
+    integer(s_.steps, "sim.steps", minimum=1)
+    integer(s_.seed, "sim.seed", minimum=0)
+
+    _where_is(s.world, start, "evader.start")
+    for label, q in zip(labels, positions, strict=True):
+        _where_is(s.world, q, label)
+        d = math.hypot(q[0] - start[0], q[1] - start[1])
+        if d <= capture:
+            raise EvadeError(
+                f"{label}: starts {d:.3g} from the evader, within "
+                f"pursuers.capture_radius = {capture:g}"
+            )
+
+    h = s.world.size / f.cells
+    if radius < MIN_RADIUS_CELLS * h * (1 - 1e-12):
+        need = math.ceil(MIN_RADIUS_CELLS * s.world.size / radius)
+        raise EvadeError(
+            f"pursuers.radius: {radius:g} is too small for the field grid (h = world size "
+            f"{s.world.size:g} / field.cells {f.cells} = {h:.3g}; need radius >= "
+            f"{MIN_RADIUS_CELLS:g}·h = {MIN_RADIUS_CELLS * h:.3g}); use field.cells >= {need} "
+            "or a larger radius"
+        )
+    if getattr(s, "starts", None) is not None:
+        _validate_starts(s)
+    if getattr(s, "sweep", ()):
+        _validate_sweep(s)
+    return s
+
+
+def _validate_starts(s: Scenario) -> None:
+    st = s.starts
+    if not isinstance(st, Starts):
+        raise EvadeError(f"starts: expected a Starts, got {type(st).__name__}")
+    mode = string(st.mode, "starts.mode")
+    if mode not in STARTS_MODES:
+        raise EvadeError(
+            f"starts.mode: unknown mode {show(mode)} (one of {', '.join(map(show, STARTS_MODES))})"
+        )
+    capture = float(s.pursuers.capture_radius)
+    sep = number(st.min_separation, "starts.min_separation", positive=True)
+    if st.clearance is not None:
+        clearance = number(st.clearance, "starts.clearance", nonnegative=True)
+        if clearance >= s.world.size / 2:
+            raise EvadeError(
+                f"starts.clearance: {clearance:g} leaves no room in a world of size "
+                f"{s.world.size:g}"
+            )
+    if mode == "ring":
+        if s.pursuers.ring is None:
+            raise EvadeError('starts.mode: "ring" needs pursuers.ring (a count and a radius)')
+        if st.count is not None:
+            raise EvadeError(
+                'starts.count: only for mode = "uniform" (a ring has pursuers.ring.count)'
+            )
+        return
+    if st.count is not None:
+        integer(st.count, "starts.count", minimum=1)
+    if sep <= capture:
+        raise EvadeError(
+            f"starts.min_separation: {sep:g} must exceed pursuers.capture_radius = {capture:g}"
+        )
+    x0, y0, x1, y1 = s.world.bounds
+    if sep >= math.hypot(x1 - x0, y1 - y0):
+        raise EvadeError(
+            f"starts.min_separation: {sep:g} is more than the room's diagonal "
+            f"{math.hypot(x1 - x0, y1 - y0):.3g}"
+        )
+
+
+def _validate_sweep(s: Scenario) -> None:
+    sweep = s.sweep
+    if not isinstance(sweep, tuple | list):
+        raise EvadeError(f"sweep: expected pairs (path, values), got {type(sweep).__name__}")
+    seen = set()
+    for item in sweep:
+        if not isinstance(item, tuple | list) or len(item) != 2:
+            raise EvadeError(f"sweep: expected pairs (path, values), got {show(item)}")
+        path, values = item
+        path = string(path, "sweep")
+        if path not in SWEEPABLE:
+            raise not_sweepable(path)
+        if path in seen:
+            raise EvadeError(f"sweep.{path}: listed twice")
+        seen.add(path)
+        values = sequence(values, f"sweep.{path}")
+        if not values:
+            raise EvadeError(f"sweep.{path}: needs at least one value, got []")
+        checked = [sweep_value(path, v, f"sweep.{path}[{k}]") for k, v in enumerate(values)]
+        if len(set(checked)) != len(checked):
+            raise EvadeError(f"sweep.{path}: a value is listed twice in {show(values)}")
+    for combo in sweep_points(s):
+        try:
+            validate_scenario(apply_sweep(s, combo))
+        except EvadeError as exc:
+            at = ", ".join(f"{p} = {show(v)}" for p, v in combo)
+            raise EvadeError(f"sweep ({at}): {exc}") from None

@@ -1,0 +1,138 @@
+"""Writing: a :class:`~evade.Scenario` to the TOML-shaped dict and to TOML text."""
+
+from __future__ import annotations
+
+import json
+import math
+from typing import Any
+
+from ..core.errors import EvadeError
+from ..core.validate import is_integer, is_number
+from ..sim import Scenario
+from .shapes import shape_to_dict
+
+__all__ = ["scenario_to_dict", "scenario_to_toml"]
+
+
+def _plain(value):
+    """Option values as TOML-friendly Python values."""
+    if type(value).__module__ == "numpy" and getattr(value, "ndim", 0) >= 1:
+        value = value.tolist()
+    if isinstance(value, tuple | list):
+        return [_plain(v) for v in value]
+    if is_integer(value):
+        return int(value)
+    if is_number(value):
+        return float(value)
+    return value
+
+
+def scenario_to_dict(scenario: Scenario) -> dict:
+    """The TOML-shaped dict of a scenario; ``scenario_from_dict`` reads it back unchanged."""
+    s = scenario
+    field = {"cells": int(s.field.cells)}
+    for key in ("C", "q", "g", "pursuer_q", "pursuer_g"):
+        if getattr(s.field, key) is not None:
+            field[key] = float(getattr(s.field, key))
+    evader = {
+        "policy": s.evader.policy,
+        "start": _plain(s.evader.start),
+        "speed": float(s.evader.speed),
+    }
+    evader.update({k: _plain(v) for k, v in s.evader.params.items()})
+    pursuers: dict[str, Any] = {"policy": s.pursuers.policy}
+    if s.pursuers.ring is not None:
+        ring = s.pursuers.ring
+        pursuers["ring"] = {
+            "count": int(ring.count),
+            "radius": float(ring.radius),
+            "phase": float(ring.phase),
+        }
+    elif s.pursuers.starts is not None:
+        pursuers["starts"] = [_plain(p) for p in s.pursuers.starts]
+    pursuers.update(
+        speed=float(s.pursuers.speed),
+        radius=float(s.pursuers.radius),
+        capture_radius=float(s.pursuers.capture_radius),
+    )
+    pursuers.update({k: _plain(v) for k, v in s.pursuers.params.items()})
+    return {
+        "name": s.name,
+        "description": s.description,
+        "world": {
+            "boundary": shape_to_dict(s.world.boundary),
+            "obstacles": [shape_to_dict(o) for o in s.world.obstacles],
+        },
+        "field": field,
+        "evader": evader,
+        "pursuers": pursuers,
+        "sim": {"dt": float(s.sim.dt), "steps": int(s.sim.steps), "seed": int(s.sim.seed)},
+        **_extras_to_dict(s),
+    }
+
+
+def _extras_to_dict(s: Scenario) -> dict:
+    """The optional ``starts`` and ``sweep`` sections (left out when not set)."""
+    out: dict[str, Any] = {}
+    if s.starts is not None:
+        starts: dict[str, Any] = {
+            "mode": s.starts.mode,
+            "min_separation": float(s.starts.min_separation),
+        }
+        if s.starts.clearance is not None:
+            starts["clearance"] = float(s.starts.clearance)
+        if s.starts.count is not None:
+            starts["count"] = int(s.starts.count)
+        out["starts"] = starts
+    if s.sweep:
+        out["sweep"] = {path: [_plain(v) for v in values] for path, values in s.sweep}
+    return out
+
+
+def _toml_value(value) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, str):
+        return json.dumps(value, ensure_ascii=False)
+    if isinstance(value, int):
+        return str(value)
+    if isinstance(value, float):
+        if math.isfinite(value):
+            return repr(value)
+        return "nan" if value != value else ("inf" if value > 0 else "-inf")
+    if isinstance(value, dict):
+        inner = ", ".join(f"{_toml_key(k)} = {_toml_value(v)}" for k, v in value.items())
+        return "{ " + inner + " }" if inner else "{}"
+    if isinstance(value, list | tuple):
+        return "[" + ", ".join(_toml_value(v) for v in value) + "]"
+    raise EvadeError(f"scenario: cannot write {value!r} to TOML")
+
+
+def _toml_key(key: str) -> str:
+    bare = key.replace("-", "").replace("_", "").isalnum() and key.isascii()
+    return key if bare else json.dumps(key)
+
+
+def scenario_to_toml(scenario: Scenario) -> str:
+    """The scenario as a TOML document that :func:`~evade.load_scenario` reads back unchanged.
+
+    Options set to ``None`` (which TOML cannot hold) are left out.
+    """
+    d = scenario_to_dict(scenario)
+    lines = [f"name = {_toml_value(d['name'])}", f"description = {_toml_value(d['description'])}"]
+    lines += ["", "[world]", f"boundary = {_toml_value(d['world']['boundary'])}"]
+    obstacles = d["world"]["obstacles"]
+    if obstacles:
+        lines.append("obstacles = [")
+        lines += [f"    {_toml_value(o)}," for o in obstacles]
+        lines.append("]")
+    else:
+        lines.append("obstacles = []")
+    for section in ("field", "evader", "pursuers", "sim", "starts", "sweep"):
+        if section not in d:
+            continue
+        lines += ["", f"[{section}]"]
+        lines += [
+            f"{_toml_key(k)} = {_toml_value(v)}" for k, v in d[section].items() if v is not None
+        ]
+    return "\n".join(lines) + "\n"

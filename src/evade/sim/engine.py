@@ -1,0 +1,328 @@
+"""The stepping engine: it owns the state of one simulation and advances it a step at a time.
+
+:func:`evade.simulate`, the tournament and (later) the RL environments are thin loops over an
+:class:`Engine`. Every step both policies act on the same :class:`~evade.State`; each velocity
+is capped at the agent's maximum speed and each move is kept in the free space (cut at the
+first wall it meets, then slid along the wall). Capture is ``DM ≤ capture_radius`` (paper
+eq. 12, docs/model.md §1), looked for also inside each step.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..core.errors import EvadeError
+from ..core.numeric import cap_speed
+from ..geometry import World
+from ..policies import PolicyContext, State, make_evader, make_pursuers
+from .capture import closest_approach
+from .config import Scenario
+from .mover import Mover
+from .result import Result
+
+__all__ = ["Engine", "StepInfo"]
+
+
+@dataclass(frozen=True)
+class StepInfo:
+    """What one :meth:`Engine.step` did.
+
+    Attributes
+    ----------
+    state : State
+        The state after the step.
+    evader_velocity, pursuer_velocities : ndarray
+        The velocities asked for (after the speed cap), shapes (d,) and (L, d).
+    dm : float
+        DM at the end of the step.
+    closest : float
+        The smallest evader–pursuer distance within the step.
+    captured : bool
+        Whether the evader has been caught (in this step or before).
+    done : bool
+        Whether the run is over (the step limit, or capture with ``stop_on_capture``).
+    """
+
+    state: State
+    evader_velocity: np.ndarray
+    pursuer_velocities: np.ndarray
+    dm: float
+    closest: float
+    captured: bool
+    done: bool
+
+
+class Engine:
+    """One simulation, stepped: ``reset(seed)`` then ``step()`` until ``done``.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The world, the agents and their policies, ``sim.dt`` and ``sim.steps``.
+    stop_on_capture : bool, default True
+        The run is ``done`` at the step in which the evader is caught.
+
+    Notes
+    -----
+    Every random choice flows from the seed given to :meth:`reset` (default
+    ``scenario.sim.seed``): one ``np.random.default_rng(seed)`` spawns independent streams for
+    the evader and the pursuer team.
+
+    A move from ``x`` by ``d = v·dt`` (``|v|`` capped at the agent's speed) is sampled at a
+    spacing under ``world.feature_size / 2``; at the first sample outside the free space the
+    move is cut, by bisection, just inside the wall, and what is left of ``d`` is slid along
+    the wall (its component along ``world.normal`` removed) and cut again. Capture is
+    detected on the linear relative motion over each step: the first ``τ ∈ [0, dt]`` with
+    ``|r₀ + τ(r₁ − r₀)/dt| = ε``.
+
+    Examples
+    --------
+    >>> from evade import Engine, load_scenario
+    >>> eng = Engine(load_scenario("open-square").with_(sim=dict(steps=3)))
+    >>> state = eng.reset(seed=1)
+    >>> while not eng.done:
+    ...     info = eng.step()
+    >>> eng.result().steps
+    3
+    """
+
+    def __init__(self, scenario: Scenario, *, stop_on_capture: bool = True):
+        sim = scenario.sim
+        self.scenario = scenario
+        self.world: World = scenario.world
+        self.dt = float(sim.dt)
+        self.max_steps = int(sim.steps)
+        if not (math.isfinite(self.dt) and self.dt > 0):
+            raise EvadeError(f"sim.dt: must be a positive number, got {sim.dt!r}")
+        if self.max_steps < 0:
+            raise EvadeError(f"sim.steps: must be a non-negative integer, got {sim.steps!r}")
+        self.stop_on_capture = bool(stop_on_capture)
+        self.capture_radius = float(scenario.pursuers.capture_radius)
+        self.evader_speed = float(scenario.evader.speed)
+        self.pursuer_speed = float(scenario.pursuers.speed)
+        self._x0 = _start(self.world, scenario.evader.start, "evader.start")
+        P0 = np.asarray(scenario.pursuer_starts, dtype=float).reshape(-1, self._x0.size)
+        if len(P0) == 0:
+            raise EvadeError("pursuers: the team is empty; give `starts` or a `ring`")
+        self._P0 = np.array(
+            [_start(self.world, p, f"pursuers.starts[{i}]") for i, p in enumerate(P0)]
+        )
+        self._mover = Mover(self.world)
+        self.evader = None
+        self.pursuers = None
+        self._seed = None
+
+    # -- the state ------------------------------------------------------------------------
+
+    @property
+    def dim(self) -> int:
+        """The workspace's dimension d."""
+        return int(self._x0.size)
+
+    @property
+    def team_size(self) -> int:
+        return len(self._P0)
+
+    @property
+    def step_count(self) -> int:
+        """Steps taken since the last :meth:`reset`."""
+        return self._k
+
+    @property
+    def t(self) -> float:
+        return self._k * self.dt
+
+    @property
+    def state(self) -> State:
+        """The current state (a copy: a policy or a caller may keep it)."""
+        return _state(self.t, self._k, self._x, self._xv, self._P, self._Pv)
+
+    @property
+    def captured(self) -> bool:
+        return self._captured
+
+    @property
+    def capture_time(self) -> float | None:
+        return self._capture_time
+
+    @property
+    def done(self) -> bool:
+        """The step limit is reached, or the evader is caught and ``stop_on_capture``."""
+        return self._k >= self.max_steps or (self._captured and self.stop_on_capture)
+
+    @property
+    def dm(self) -> float:
+        """DM now: the distance from the evader to the nearest pursuer."""
+        return float(np.min(np.linalg.norm(self._P - self._x, axis=1)))
+
+    # -- running --------------------------------------------------------------------------
+
+    def reset(self, seed: int | None = None) -> State:
+        """Put the agents at their starts and build fresh policies; returns the first state.
+
+        ``seed`` (default ``scenario.sim.seed``) seeds every random stream of the run.
+        """
+        s = self.scenario
+        self._seed = int(s.sim.seed if seed is None else seed)
+        root = np.random.default_rng(self._seed)
+        ev_rng, pu_rng = root.spawn(2)
+        common = dict(
+            world=self.world,
+            dt=self.dt,
+            field=s.field,
+            pursuer_radius=float(s.pursuers.radius),
+            capture_radius=self.capture_radius,
+            evader_speed=self.evader_speed,
+            pursuer_speed=self.pursuer_speed,
+            team_size=self.team_size,
+        )
+        self.evader = make_evader(
+            s.evader.policy,
+            PolicyContext(speed=self.evader_speed, rng=ev_rng, **common),
+            dict(s.evader.params),
+        )
+        self.pursuers = make_pursuers(
+            s.pursuers.policy,
+            PolicyContext(speed=self.pursuer_speed, rng=pu_rng, **common),
+            dict(s.pursuers.params),
+        )
+        d = self.dim
+        self._k = 0
+        self._x = self._x0.copy()
+        self._P = self._P0.copy()
+        self._xv = np.zeros(d)
+        self._Pv = np.zeros((self.team_size, d))
+        d0 = self.dm
+        self._min_dm = d0
+        self._captured = d0 <= self.capture_radius
+        self._capture_time = 0.0 if self._captured else None
+        self._X = [self._x.copy()]
+        self._XP = [self._P.copy()]
+        self._N = [np.full(d, np.nan)]
+        self._final_look = None
+        return self.state
+
+    def step(self, evader_velocity=None, pursuer_velocities=None) -> StepInfo:
+        """Advance one step of ``dt``.
+
+        Both policies act on the current state; a velocity given here replaces the policy's
+        (an externally controlled agent, e.g. a learner). Velocities are capped at the
+        agent's speed; moves stop at walls and slide along them.
+        """
+        if self.evader is None:
+            raise RuntimeError("Engine.step: call reset() first")
+        if self.done:
+            raise RuntimeError("Engine.step: the run is over (done); call reset()")
+        s = self.scenario
+        d, L = self.dim, self.team_size
+        state = self.state
+        ve = _velocities(self.evader.act(state), (d,), "evader", s.evader.policy)
+        vp = _velocities(self.pursuers.act(state), (L, d), "pursuers", s.pursuers.policy)
+        self._N[-1] = _equilibrium(self.evader, d)
+        if evader_velocity is not None:
+            ve = _velocities(evader_velocity, (d,), "evader", "the given action")
+        if pursuer_velocities is not None:
+            vp = _velocities(pursuer_velocities, (L, d), "pursuers", "the given action")
+        ve = cap_speed(ve[None, :], self.evader_speed)[0]
+        vp = cap_speed(vp, self.pursuer_speed)
+        x, P = self._x, self._P
+        moved = self._mover.move(np.vstack([x, P]), np.vstack([ve, vp]) * self.dt)
+        x1, P1 = moved[0], moved[1:]
+
+        tau, closest = closest_approach(x - P, x1 - P1, self.capture_radius)
+        self._min_dm = min(self._min_dm, closest)
+        if tau is not None and not self._captured:
+            self._captured = True
+            self._capture_time = float(self._k * self.dt + tau * self.dt)
+
+        self._xv, self._Pv = (x1 - x) / self.dt, (P1 - P) / self.dt
+        self._x, self._P = x1, P1
+        self._k += 1
+        self._X.append(x1.copy())
+        self._XP.append(P1.copy())
+        self._N.append(np.full(d, np.nan))
+        self._final_look = None
+        return StepInfo(
+            state=self.state,
+            evader_velocity=ve,
+            pursuer_velocities=vp,
+            dm=self.dm,
+            closest=float(closest),
+            captured=self._captured,
+            done=self.done,
+        )
+
+    def result(self) -> Result:
+        """The run so far as a :class:`~evade.Result`.
+
+        For an evader with a field (its ``info()`` has ``equilibrium``) the policy takes one
+        more look at the final positions, so that N(t) is known at the last recorded time too.
+        """
+        if self.evader is None:
+            raise RuntimeError("Engine.result: call reset() first")
+        d = self.dim
+        if "equilibrium" in self.evader.info() and self._final_look != self._k:
+            self.evader.act(self.state)
+            self._N[-1] = _equilibrium(self.evader, d)
+            self._final_look = self._k
+        n = self._k + 1
+        X = np.array(self._X).reshape(n, d)
+        XP = np.array(self._XP).reshape(n, self.team_size, d)
+        N = np.array(self._N).reshape(n, d)
+        dm = np.min(np.linalg.norm(XP - X[:, None, :], axis=2), axis=1)
+        times = np.arange(self.max_steps + 1)[:n] * self.dt
+        return Result(
+            scenario=self.scenario,
+            times=times,
+            evader=X,
+            pursuers=XP,
+            dm=dm,
+            equilibrium=N,
+            captured=bool(self._captured),
+            capture_time=self._capture_time,
+            min_distance=float(min(self._min_dm, float(np.min(dm)))),
+        )
+
+
+def _state(t, step: int, x, xv, P, Pv) -> State:
+    """A snapshot for the policies (copies: a policy may keep it)."""
+    return State(
+        t=float(t),
+        step=int(step),
+        evader=x.copy(),
+        evader_velocity=xv.copy(),
+        pursuers=P.copy(),
+        pursuer_velocities=Pv.copy(),
+    )
+
+
+def _start(world: World, p, where: str) -> np.ndarray:
+    x = np.asarray(p, dtype=float).ravel()
+    if x.size not in (2, 3) or not np.all(np.isfinite(x)):
+        raise EvadeError(f"{where}: coordinates must be finite, got {p!r}")
+    if not bool(world.contains(x)[0]):
+        coords = ", ".join(f"{v:g}" for v in x)
+        raise EvadeError(f"{where}: ({coords}) is inside an obstacle or outside the room")
+    return x
+
+
+def _velocities(v, shape: tuple[int, ...], who: str, name: str) -> np.ndarray:
+    try:
+        a = np.asarray(v, dtype=float).reshape(shape)
+    except (TypeError, ValueError):
+        raise EvadeError(
+            f"{who}.policy: {name!r} returned {np.shape(v)}, expected shape {shape}"
+        ) from None
+    if not np.all(np.isfinite(a)):
+        raise EvadeError(f"{who}.policy: {name!r} returned a non-finite velocity")
+    return a
+
+
+def _equilibrium(policy, d: int) -> np.ndarray:
+    e = policy.info().get("equilibrium")
+    if e is None:
+        return np.full(d, np.nan)
+    return np.asarray(e, dtype=float).reshape(d)

@@ -1,0 +1,122 @@
+"""The multigrid set-up is separate from the solve, and an updated hierarchy is exact."""
+
+import numpy as np
+import pytest
+import scipy.sparse.linalg as spla
+
+from evade import Circle, PoissonField, Rectangle, World
+from evade.core.compiled import HAVE_NUMBA
+from evade.discretization import Stencil, stencil_matrix
+from evade.solver import build_hierarchy, multilevel_solver
+
+KERNELS = [False, True] if HAVE_NUMBA else [False]
+
+
+def _random_stencil(rng, ny, nx):
+    wx = rng.uniform(0.2, 1.0, (ny, nx + 1))
+    wy = rng.uniform(0.2, 1.0, (ny + 1, nx))
+    wx[:, [0, -1]] = 0.0
+    wy[[0, -1], :] = 0.0
+    active = (rng.random((ny, nx)) > 0.1).astype(np.uint8)
+    # an inactive cell has no couplings and an identity row
+    off = active == 0
+    wx[:, :-1][off] = 0.0
+    wx[:, 1:][off] = 0.0
+    wy[:-1, :][off] = 0.0
+    wy[1:, :][off] = 0.0
+    faces = wx[:, :-1] + wx[:, 1:] + wy[:-1, :] + wy[1:, :]
+    diag = np.where(active > 0, faces + rng.uniform(0.01, 0.5, (ny, nx)), 1.0)
+    return Stencil(diag, wx, wy, active)
+
+
+@pytest.mark.parametrize("use_numba", KERNELS)
+def test_solve_matches_a_sparse_direct_solve(use_numba):
+    rng = np.random.default_rng(3)
+    st = _random_stencil(rng, 37, 50)
+    b = rng.random(st.shape) * st.active
+    ml = multilevel_solver(st, use_numba=use_numba)
+    out = ml.solve(b, tol=1e-11)
+    ref = spla.spsolve(stencil_matrix(st).tocsc(), b.ravel()).reshape(st.shape)
+    assert out.residuals[-1] <= 1e-11
+    assert np.max(np.abs(out.x - ref)) <= 1e-8 * np.max(np.abs(ref))
+    # the residual history falls at a multigrid rate, not CG's plain one
+    rates = np.array(out.residuals[1:]) / np.array(out.residuals[:-1])
+    assert np.exp(np.mean(np.log(rates))) < 0.3
+
+
+def test_aspreconditioner_accelerates_scipy_cg():
+    rng = np.random.default_rng(4)
+    st = _random_stencil(rng, 64, 64)
+    A = stencil_matrix(st)
+    b = (rng.random(st.shape) * st.active).ravel()
+    ml = multilevel_solver(st, use_numba=False)
+    counts = {}
+    for name, M in (("plain", None), ("mg", ml.aspreconditioner())):
+        n = [0]
+
+        def cb(xk, n=n):
+            n[0] += 1
+
+        x, info = spla.cg(A, b, rtol=1e-8, M=M, callback=cb, maxiter=2000)
+        assert info == 0
+        assert np.linalg.norm(b - A @ x) <= 1e-8 * np.linalg.norm(b) * 1.01
+        counts[name] = n[0]
+    assert counts["mg"] * 4 < counts["plain"]
+
+
+@pytest.mark.parametrize("use_numba", KERNELS)
+def test_updating_boxes_gives_the_hierarchy_a_fresh_setup_gives(use_numba):
+    rng = np.random.default_rng(5)
+    st = _random_stencil(rng, 45, 61)
+    ml = multilevel_solver(st, use_numba=use_numba)
+    for _ in range(6):
+        boxes = []
+        for _ in range(3):
+            j0, i0 = rng.integers(0, 40), rng.integers(0, 55)
+            cj, ci = slice(j0, j0 + rng.integers(1, 6)), slice(i0, i0 + rng.integers(1, 7))
+            cj = slice(cj.start, min(cj.stop, 45))
+            ci = slice(ci.start, min(ci.stop, 61))
+            # new coefficients inside the box (its outer faces are kept, as the field's boxes
+            # keep them), consistent diagonal
+            inner_x = slice(ci.start + 1, ci.stop)
+            inner_y = slice(cj.start + 1, cj.stop)
+            st.wx[cj, inner_x] = rng.uniform(0.0, 1.0, st.wx[cj, inner_x].shape)
+            st.wy[inner_y, ci] = rng.uniform(0.0, 1.0, st.wy[inner_y, ci].shape)
+            faces = st.wx[:, :-1] + st.wx[:, 1:] + st.wy[:-1, :] + st.wy[1:, :]
+            st.active[cj, ci] = 1
+            st.diag[cj, ci] = faces[cj, ci] + rng.uniform(0.01, 0.5, faces[cj, ci].shape)
+            boxes.append((cj, ci))
+        ml.update(boxes)
+        fresh = build_hierarchy(
+            Stencil(st.diag.copy(), st.wx.copy(), st.wy.copy(), st.active.copy()), use_numba
+        )
+        assert len(fresh) == len(ml.levels)
+        for a, f in zip(ml.levels[1:], fresh[1:], strict=True):
+            for name in ("diag", "wx", "wy", "active"):
+                assert np.array_equal(getattr(a, name), getattr(f, name)), name
+
+
+def test_the_field_updates_its_hierarchy_instead_of_rebuilding_it():
+    world = World(
+        boundary=Rectangle((0, 0), (10, 8)),
+        obstacles=[Circle((3, 3), 1.0), Rectangle((6, 1), (7, 4))],
+    )
+    field = PoissonField(world, cells=96)
+    rng = np.random.default_rng(6)
+    P = np.array([[2.0, 6.0], [8.0, 6.5], [5.0, 1.2]])
+    sol = None
+    ml = None
+    for _ in range(8):
+        P = P + rng.normal(0.0, 0.15, P.shape)
+        sol = field.solve(P, radius=0.35, x0=sol)
+        if ml is None:
+            ml = field.hierarchy
+        assert field.hierarchy is ml  # set up once, then updated
+        A, b = field.system(P, radius=0.35)  # the same system, assembled again
+        fresh = build_hierarchy(ml.fine, ml.use_numba)
+        for a, f in zip(ml.levels, fresh, strict=True):
+            for name in ("diag", "wx", "wy", "active"):
+                assert np.array_equal(getattr(a, name), getattr(f, name)), name
+        ref = spla.spsolve(A.tocsc(), b).reshape(field.shape)
+        ok = sol.active
+        assert np.max(np.abs(sol.V[ok] - ref[ok])) <= 1e-6 * np.max(np.abs(ref[ok]))
