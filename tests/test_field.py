@@ -6,38 +6,19 @@ import numpy as np
 import pytest
 
 from evade import Circle, EvadeError, HarmonicField, PoissonField, Rectangle, World
+from evade.testing.convergence import (
+    annulus_solution,
+    disc_dirichlet_solution,
+    disc_gradient,
+    disc_solution,
+    free_cell_error,
+    free_cells,
+    measure_convergence,
+    observed_order,
+    slab_solution,
+)
 
 C, Q, G = 1.0, 1.0, 1.0
-
-
-def observed_order(hs, errs):
-    """Slope of log(err) against log(h), least squares over all grids."""
-    return np.polyfit(np.log(hs), np.log(errs), 1)[0]
-
-
-def cell_error(field, sol, exact, mask=None):
-    """Max error over cells whose centre lies in the free region.
-
-    Centres outside it carry the extension of V the scheme needs, not a value of V.
-    """
-    X, Y = np.meshgrid(field.xc, field.yc)
-    m = sol.active & sol.inside(np.column_stack([X.ravel(), Y.ravel()])).reshape(X.shape)
-    if mask is not None:
-        m &= mask(X, Y)
-    return np.max(np.abs(sol.V - exact(X, Y))[m])
-
-
-def disc_exact(R, C=C, q=Q, g=G):
-    B = (g + C * R / 2) / q + C * R**2 / 4
-    return lambda X, Y: -C * (X**2 + Y**2) / 4 + B
-
-
-def annulus_coefficients(r1, r2, C=C, q=Q, g=G):
-    # rows: the Robin conditions at r1 (n = −e_r) and r2 (n = +e_r), unknowns (A, B)
-    M = np.array([[-1 / r1 + q * np.log(r1), q], [1 / r2 + q * np.log(r2), q]])
-    rhs = np.array([g - C * r1 / 2 + q * C * r1**2 / 4, g + C * r2 / 2 + q * C * r2**2 / 4])
-    return np.linalg.solve(M, rhs)
-
 
 GRIDS = [16, 32, 64, 128]
 
@@ -45,33 +26,27 @@ GRIDS = [16, 32, 64, 128]
 def test_disc_second_order():
     R = 1.0
     world = World(boundary=Circle((0.0, 0.0), R))
-    hs, errs = [], []
-    for cells in GRIDS:
+
+    def case(cells):
         f = PoissonField(world, cells=cells, C=C, q=Q, g=G)
-        sol = f.solve()
-        hs.append(f.h)
-        errs.append(cell_error(f, sol, disc_exact(R)))
-    order = observed_order(hs, errs)
-    assert order > 1.8, (order, errs)
+        return f.h, free_cell_error(f, f.solve(), disc_solution(R, C, Q, G))
+
+    study = measure_convergence(case, GRIDS)
+    assert study.order > 1.8, study
     # the tolerance scales with h²: a constant that holds on every grid
-    assert all(e < 0.5 * h**2 for e, h in zip(errs, hs, strict=True)), errs
+    assert all(e < 0.5 * h**2 for e, h in zip(study.errors, study.h, strict=True)), study
 
 
 def test_annulus_pursuer_at_centre_second_order():
     r1, r2 = 0.3, 1.0
-    A, B = annulus_coefficients(r1, r2)
+    exact = annulus_solution(r1, r2, C, Q, G)
     world = World(boundary=Circle((0.0, 0.0), r2))
-
-    def exact(X, Y):
-        r = np.maximum(np.hypot(X, Y), 1e-12)
-        return -C * r**2 / 4 + A * np.log(r) + B
-
     hs, errs = [], []
     for cells in GRIDS:
         f = PoissonField(world, cells=cells, C=C, q=Q, g=G)
         sol = f.solve(pursuers=[(0.0, 0.0)], radius=r1)
         hs.append(f.h)
-        errs.append(cell_error(f, sol, exact))
+        errs.append(free_cell_error(f, sol, exact))
     assert observed_order(hs, errs) > 1.8, errs
     # V at a point between the circles, interpolated
     pt = np.array([[0.45, 0.4]])
@@ -86,9 +61,7 @@ def test_slab_with_cut_walls_second_order():
         boundary=Rectangle((-0.37, 0.0), (L + 0.41, H)),
         obstacles=[Rectangle((-1.0, -1.0), (0.0, H + 1)), Rectangle((L, -1.0), (L + 1, H + 1))],
     )
-
-    def exact(X, Y):
-        return -C * X**2 / 2 + C * L * X / 2 + (G + C * L / 2) / q
+    exact = slab_solution(L, C, q, G)
 
     def middle(X, Y):
         return np.abs(Y - H / 2) < 1.0
@@ -98,7 +71,7 @@ def test_slab_with_cut_walls_second_order():
         f = PoissonField(world, cells=cells, C=C, q=q, g=G)
         sol = f.solve()
         hs.append(f.h)
-        errs.append(cell_error(f, sol, exact, middle))
+        errs.append(free_cell_error(f, sol, exact, middle))
     assert observed_order(hs, errs) > 1.8, errs
     # the maximum sits at L/2
     band = (np.abs(f.yc - H / 2) < 0.5)[:, None] & sol.active
@@ -118,34 +91,46 @@ def test_gradient_converges_inside():
         f = PoissonField(world, cells=cells)
         g = f.solve().gradient(P)
         hs.append(f.h)
-        errs.append(np.max(np.abs(g - (-C * P / 2))))
+        errs.append(np.max(np.abs(g - disc_gradient(P, C))))
     # first order is all a cut-cell scheme promises near walls (Bochkov & Gibou); away from
     # them central differences of a second-order V do better (≈ 2.2 observed)
     assert observed_order(hs, errs) > 1.5, errs
 
 
+def test_robin_solution_sits_cr_over_2q_above_the_dirichlet_one():
+    # Exactly, V_q − V_D = C R / (2q) at every point of the disc, V_D being the Dirichlet
+    # solution with V = g/q on the wall. The scheme must reproduce that gap cell by cell, to
+    # 1 % of the gap, while the gap falls by a factor 30 (a scheme that mis-scales the Robin
+    # term, or pins V to g/q on the wall, is off by far more), and its error against the
+    # Robin closed form must stay second-order small at every q.
+    R, cells = 1.0, 64
+    world = World(boundary=Circle((0.0, 0.0), R))
+    qs = [1.0, 3.0, 10.0, 30.0]
+    means = []
+    for q in qs:
+        f = PoissonField(world, cells=cells, C=C, q=q, g=G)
+        sol = f.solve(method="direct")
+        X, Y = np.meshgrid(f.xc, f.yc)
+        m = free_cells(f, sol)
+        diff = (sol.V - disc_dirichlet_solution(R, C, wall_value=G / q)(X, Y))[m]
+        gap = C * R / (2 * q)
+        assert np.all(np.abs(diff - gap) <= 0.01 * gap), (q, diff.min(), diff.max(), gap)
+        means.append(diff.mean())
+        assert free_cell_error(f, sol, disc_solution(R, C, q, G)) < 0.2 * f.h**2, q
+    # the gap falls as 1/q
+    slope = np.polyfit(np.log(qs), np.log(means), 1)[0]
+    assert slope == pytest.approx(-1.0, abs=0.01), means
+    # and the solutions themselves approach the Dirichlet closed form monotonically
+    errs = []
+    for q in [1.0, 1e1, 1e2, 1e3]:
+        fq = PoissonField(world, cells=cells, C=C, q=q, g=G)
+        errs.append(free_cell_error(fq, fq.solve(), disc_dirichlet_solution(R, C, G / q)))
+    assert all(b < a for a, b in itertools.pairwise(errs)), errs
+
+
 def test_q_to_infinity_is_dirichlet():
     R = 1.0
     world = World(boundary=Circle((0.0, 0.0), R))
-    f = PoissonField(world, cells=64, C=C, q=1.0, g=1.0)
-
-    def dirichlet(q):
-        # V = g/q on the wall
-        return lambda X, Y: C * (R**2 - X**2 - Y**2) / 4 + G / q
-
-    errs, robin = [], []
-    for q in [1.0, 1e1, 1e2, 1e3]:
-        fq = PoissonField(world, cells=64, C=C, q=q, g=G)
-        sol = fq.solve()
-        errs.append(cell_error(fq, sol, dirichlet(q)))
-        robin.append(cell_error(fq, sol, disc_exact(R, q=q)))
-    # the Robin solution tends to the Dirichlet one as q grows, the gap being C R / (2q) ...
-    assert all(b < a for a, b in itertools.pairwise(errs)), errs
-    gap = np.array([C * R / (2 * q) for q in [1.0, 1e1, 1e2, 1e3]])
-    assert np.all(np.abs(np.array(errs) - gap) <= np.array(robin) + 1e-12)
-    # ... while the scheme stays accurate for the Robin problem at every q (error ≤ C·h)
-    assert max(robin) < fq.h
-    # and in the limit, the scheme converges to the Dirichlet solution
     hs, lim = [], []
     for cells in GRIDS:
         fq = PoissonField(world, cells=cells, C=C, q=1e8, g=1e8)
@@ -153,11 +138,12 @@ def test_q_to_infinity_is_dirichlet():
         # a property of the discretization: solve it exactly (a plain relative residual of
         # 1e-8 says little about V when the rows carry q = 1e8)
         sol = fq.solve(method="direct")
-        lim.append(cell_error(fq, sol, lambda X, Y: C * (R**2 - X**2 - Y**2) / 4 + 1))
+        lim.append(free_cell_error(fq, sol, disc_dirichlet_solution(R, C, wall_value=1.0)))
     # values are pinned at cell centres just outside the wall there: first order at best
     # (≈ 0.75 observed on these grids), and within one cell's worth of error
     assert observed_order(hs, lim) > 0.6, lim
     assert all(e < h for e, h in zip(lim, hs, strict=True)), lim
+    f = PoissonField(world, cells=64, C=C, q=1.0, g=1.0)
     assert f.solve(method="direct").residual < 1e-10
     assert f.solve().residual <= 1e-8
 

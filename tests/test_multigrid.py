@@ -74,6 +74,7 @@ def test_coarse_levels_are_spd_and_conserve_robin():
     rng = np.random.default_rng(1)
     s = random_stencil(rng, 20, 24)
     levels = mg.build_hierarchy(s, use_numba=False)
+    assert len(levels) >= 3  # 20×24 coarsens to 10×12, 5×6, …: the checks below compare levels
     for lv in levels:
         A = mg.dense_matrix(lv)
         assert np.allclose(A, A.T)
@@ -187,6 +188,7 @@ def test_local_sampling_equals_whole_grid():
     rng = np.random.default_rng(4)
     pts = rng.uniform(0.0, 10.0, (40, 2))
     pts = pts[sol.inside(pts)][:12]  # V and ∇V are defined in the free region
+    assert len(pts) == 12
     g_local = sol.gradient(pts)
     v_local = sol.value(pts)
     many = np.vstack([pts, rng.uniform(0, 10, (40, 2))])  # more points: whole-grid path
@@ -214,6 +216,7 @@ def test_multigrid_matches_direct_on_random_clutter(obstacles, pursuers, q):
     f = PoissonField(world, cells=48, q=q)
     a = f.solve(pursuers, 0.4)
     d = f.solve(pursuers, 0.4, method="direct")
+    assert (a.method, d.method) == ("multigrid", "direct")  # two solvers, not one twice
     m = d.active
     assert np.max(np.abs(a.V[m] - d.V[m])) <= 1e-6 * np.max(np.abs(d.V[m]))
 

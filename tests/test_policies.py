@@ -1,5 +1,6 @@
 """Unit tests of the built-in policies, one ``act`` at a time (no simulator)."""
 
+import dataclasses
 import math
 
 import numpy as np
@@ -19,7 +20,7 @@ from evade import (
     make_pursuers,
 )
 from evade.policies import policy_options
-from evade.policies.builtin import room_polygon, voronoi_cell
+from evade.policies.pursuers.voronoi import room_polygon, voronoi_cell
 
 
 def ctx_for(world=None, speed=1.0, dt=0.05, seed=0, cells=64, team_size=1, radius=0.3):
@@ -208,21 +209,34 @@ def _ring_ctx():
     )
 
 
-def test_poisson_gradient_mode_is_plain_ascent_with_the_secant_step():
-    ctx = _ring_ctx()
+def test_poisson_gradient_mode_is_plain_ascent_stopping_at_the_maximum_along_its_heading():
+    # An independent check of the step, not the secant formula again: the heading is ∇V's,
+    # and the step ends where V stops rising along it, found by brute force (the first sign
+    # change of the directional derivative on a fine sampling of the full step), or is the
+    # full step when V rises all the way. A long step (dt = 0.5) makes both cases occur.
+    ctx = dataclasses.replace(_ring_ctx(), dt=0.5)
     P = _ring()
     sol = PoissonField.from_config(ctx.world, ctx.field).solve(pursuers=P, radius=0.4)
-    for x in ([5.3, 4.8], [4.9, 5.05], [5.0, 5.6]):
+    full = ctx.speed * ctx.dt
+    kinds = set()
+    for x in ([5.3, 4.8], [4.9, 5.05], [5.0, 5.6], [5.1, 5.1], [5.02, 4.97]):
         x = np.array(x)
         v = make_evader("poisson", ctx, {"mode": "gradient"}).act(state_for(x, P))
         g = sol.gradient(x)[0]
+        np.testing.assert_allclose(v / np.linalg.norm(v), g / np.linalg.norm(g), atol=1e-9)
+        s = float(np.linalg.norm(v)) * ctx.dt
         d = g / np.linalg.norm(g)
-        s = ctx.speed * ctx.dt
-        D0 = float(sol.gradient(x)[0] @ d)
-        D1 = float(sol.gradient(x + s * d)[0] @ d)
-        if D1 < 0:
-            s = s * D0 / (D0 - D1)
-        np.testing.assert_allclose(v, (s / ctx.dt) * d, rtol=1e-6, atol=1e-9)
+        sigma = np.linspace(0.0, full, 4001)
+        D = sol.gradient(x + sigma[:, None] * d) @ d
+        falls = np.flatnonzero(D < 0)
+        if len(falls) == 0:
+            kinds.add("full")
+            assert s == pytest.approx(full, rel=1e-12), x
+        else:
+            kinds.add("stopped")
+            peak = sigma[falls[0]]
+            assert s < full and abs(s - peak) < 0.01 * full, (x, s, peak)
+    assert kinds == {"full", "stopped"}
 
 
 def test_poisson_equilibrium_mode_heads_for_a_gap_and_climbs_like_gradient_at_n():
@@ -323,10 +337,14 @@ def test_surround_block_law_in_the_evader_frame():
         {"closing_speed": c, "turn_rate": k, "feedforward": True},
     )
     V = team.act(state_for(x, P, evader_velocity=xdot))
-    raw = expect + xdot
-    n = np.linalg.norm(raw, axis=1, keepdims=True)
-    np.testing.assert_allclose(V, raw * np.minimum(1.0, 1.0 / n), atol=1e-12)
-    assert np.all(np.linalg.norm(V, axis=1) <= 1.0 + 1e-12)
+    # by hand: ẋ = (0, 1) added to each row, then rows faster than 1 scaled down to 1,
+    # keeping their direction: (∓c, 2k + 1) → unit vectors, (0, 1 − c) kept (c = 0.3),
+    # (0, 1 + c) → (0, 1)
+    u = np.array([-c, 2 * k + 1]) / math.hypot(c, 2 * k + 1)
+    np.testing.assert_allclose(V[0], u, atol=1e-12)
+    np.testing.assert_allclose(V[1], [0.0, 1 - c], atol=1e-12)
+    np.testing.assert_allclose(V[2], u * [-1, 1], atol=1e-12)
+    np.testing.assert_allclose(V[3], [0.0, 1.0], atol=1e-12)
 
 
 def test_surround_block_default_closing_speed_is_half_the_speed():

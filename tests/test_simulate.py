@@ -4,7 +4,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
 from evade import (
@@ -35,6 +35,9 @@ class _Still:
 
     def act(self, state):
         return np.zeros((self.n, 2))
+
+    def info(self):
+        return {}
 
 
 def chase(r0, theta0_deg, v_e, v_p, eps, dt, steps):
@@ -212,8 +215,8 @@ def layouts(draw):
     cand = np.column_stack([rng.uniform(x0, x1, 400), rng.uniform(y0, y1, 400)])
     free = cand[world.signed_distance(cand) < -0.05]
     n_p = draw(st.integers(1, 4))
-    if len(free) < n_p + 1:
-        return None
+    # a room too cluttered for the agents is no case: rejected, not silently passed
+    assume(len(free) >= n_p + 1)
     return world, free[: n_p + 1], seed
 
 
@@ -237,8 +240,6 @@ CHEAP_PURSUERS = ["pure-pursuit", "surround-block", "voronoi"]
 def test_no_agent_ever_enters_an_obstacle_or_leaves_the_room(
     layout, evader, pursuers, heading, speed, dt
 ):
-    if layout is None:
-        return
     world, starts, seed = layout
     params = {"heading": heading} if evader == "straight" else {}
     s = Scenario(
@@ -366,6 +367,8 @@ def test_result_shapes_and_metrics():
     assert m["final_distance"] == pytest.approx(res.dm[-1])
     assert m["min_distance"] <= res.dm.min() + 1e-12
     assert m["captured"] is False and m["capture_time"] is None
+    # not caught: then no approach, not even one inside a step, reached the capture radius
+    assert m["min_distance"] > res.scenario.pursuers.capture_radius
     calls = []
     simulate(_walk(3, steps=7), progress=lambda k, n: calls.append((k, n)))
     assert calls == [(k, 7) for k in range(1, 8)]

@@ -6,7 +6,7 @@ viz → tournament, bench, testing → cli; each layer imports only the layers b
 """
 
 from .core.errors import EvadeError, SolverError
-from .core.version import __version__
+from .core.version import __version__ as __version__
 from .fields import FieldConfig, FieldSolution, HarmonicField, PoissonField
 from .geometry import Circle, Polygon, Rectangle, Shape, World
 from .policies import (
@@ -38,7 +38,6 @@ from .sim import (
     simulate,
 )
 from .tournament import Table, TournamentTable, load_suite, tournament
-
 
 __all__ = [
     "Circle",

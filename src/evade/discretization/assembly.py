@@ -13,6 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..core import validate
 from ..core.errors import EvadeError
 from ..geometry import World
 from .cutcell import CutGeometry, corners, interface_length
@@ -76,8 +77,7 @@ class CutCellGrid:
     def __init__(self, world: World, cells: int):
         if not isinstance(world, World):
             raise EvadeError(f"world: expected an evade.World, got {type(world).__name__}")
-        if isinstance(cells, bool) or not isinstance(cells, (int, np.integer)) or cells < 4:
-            raise EvadeError(f"field.cells: must be an integer ≥ 4, got {cells!r}")
+        cells = validate.integer(cells, "field.cells", minimum=4)
         self.world = world
         self.cells = int(cells)
         x0, y0, x1, y1 = world.bounds
@@ -106,9 +106,7 @@ class CutCellGrid:
         return (self.ny, self.nx)
 
     def _check_radius(self, radius, what: str) -> float:
-        r = float(radius)
-        if not (math.isfinite(r) and r > 0):
-            raise EvadeError(f"{what}: must be a positive number, got {radius!r}")
+        r = validate.number(radius, what, positive=True)
         if r < MIN_RADIUS_CELLS * self.h:
             need = math.ceil(MIN_RADIUS_CELLS * self.world.size / r)
             raise EvadeError(

@@ -1,4 +1,4 @@
-"""Cut-cell geometry on a Cartesian grid (MODEL.md §4).
+"""Cut-cell geometry on a Cartesian grid (docs/model.md §4).
 
 The free region is ``φ < 0`` for a level set φ sampled at the grid nodes and taken as linear
 along each cell edge. For every cell we need its free area ``a``, the open fraction ``α`` of

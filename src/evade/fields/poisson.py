@@ -21,7 +21,7 @@ __all__ = ["PoissonField"]
 
 
 class PoissonField(CutCellField):
-    """The evasion field: ∇²V = −C in Ω', ∂V/∂n + qV = g on every boundary (MODEL.md §2).
+    """The evasion field: ∇²V = −C in Ω', ∂V/∂n + qV = g on every boundary (docs/model.md §2).
 
     Set up once for a world (grid, obstacle geometry); :meth:`solve` for the pursuers of the
     moment. ``V`` has its maximum inside and its minimum on the boundary; the evader climbs

@@ -3,11 +3,9 @@ search along a heading."""
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
-from ..core.errors import EvadeError
+from ..core import validate
 from ..core.numeric import unit
 
 __all__ = ["flee_nearest", "line_search_step", "nonnegative", "point_option"]
@@ -22,24 +20,16 @@ def flee_nearest(x: np.ndarray, pursuers: np.ndarray, speed: float) -> np.ndarra
     return speed * unit(r[k])
 
 
-def point_option(value, where: str) -> np.ndarray:
-    try:
-        p = np.asarray(value, dtype=float).reshape(2)
-    except (TypeError, ValueError):
-        raise EvadeError(f"{where}: expected a point [x, y], got {value!r}") from None
-    if not np.all(np.isfinite(p)):
-        raise EvadeError(f"{where}: coordinates must be finite, got {value!r}")
-    return p
+def point_option(value, where: str, dim: int = 2) -> np.ndarray:
+    """A point option (``dim`` finite coordinates) as an array; see :func:`validate.point`."""
+    if isinstance(value, np.ndarray):
+        value = value.tolist()
+    return np.array(validate.point(value, where, dim=dim), dtype=float)
 
 
 def nonnegative(value, where: str) -> float:
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise EvadeError(f"{where}: expected a number, got {value!r}") from None
-    if not (math.isfinite(v) and v >= 0):
-        raise EvadeError(f"{where}: must be a non-negative number, got {value!r}")
-    return v
+    """A finite number ≥ 0; see :func:`validate.number`."""
+    return validate.number(value, where, nonnegative=True)
 
 
 def line_search_step(sol, x: np.ndarray, d: np.ndarray, s: float, sign: float) -> float:

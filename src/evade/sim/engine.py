@@ -9,11 +9,11 @@ eq. 12, docs/model.md §1), looked for also inside each step.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 
+from ..core import validate
 from ..core.errors import EvadeError
 from ..core.numeric import cap_speed
 from ..geometry import World
@@ -93,12 +93,8 @@ class Engine:
         sim = scenario.sim
         self.scenario = scenario
         self.world: World = scenario.world
-        self.dt = float(sim.dt)
-        self.max_steps = int(sim.steps)
-        if not (math.isfinite(self.dt) and self.dt > 0):
-            raise EvadeError(f"sim.dt: must be a positive number, got {sim.dt!r}")
-        if self.max_steps < 0:
-            raise EvadeError(f"sim.steps: must be a non-negative integer, got {sim.steps!r}")
+        self.dt = validate.number(sim.dt, "sim.dt", positive=True)
+        self.max_steps = validate.integer(sim.steps, "sim.steps", minimum=0)
         self.stop_on_capture = bool(stop_on_capture)
         self.capture_radius = float(scenario.pursuers.capture_radius)
         self.evader_speed = float(scenario.evader.speed)
@@ -300,9 +296,7 @@ def _state(t, step: int, x, xv, P, Pv) -> State:
 
 
 def _start(world: World, p, where: str) -> np.ndarray:
-    x = np.asarray(p, dtype=float).ravel()
-    if x.size not in (2, 3) or not np.all(np.isfinite(x)):
-        raise EvadeError(f"{where}: coordinates must be finite, got {p!r}")
+    x = np.asarray(validate.point(p, where), dtype=float)
     if not bool(world.contains(x)[0]):
         coords = ", ".join(f"{v:g}" for v in x)
         raise EvadeError(f"{where}: ({coords}) is inside an obstacle or outside the room")

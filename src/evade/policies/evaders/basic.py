@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 
-from ...core.errors import EvadeError
+from ...core import validate
 from ...core.numeric import TINY, unit
 from ..base import PolicyBase, PolicyContext, State
 from ..common import flee_nearest, nonnegative
@@ -49,7 +49,7 @@ class FleeEvader(PolicyBase):
     the second Khatib's FIRAS obstacle term with :math:`d = -\phi(x)` the distance to the
     nearest wall or obstacle (``world.signed_distance``), :math:`n` the unit normal pointing
     out of the free space (``world.normal``) and :math:`d_0` the influence distance. It has
-    local minima in clutter (MODEL.md §7): where :math:`F = 0` the evader stands still.
+    local minima in clutter (docs/model.md §7): where :math:`F = 0` the evader stands still.
 
     Parameters
     ----------
@@ -89,7 +89,7 @@ class FleeEvader(PolicyBase):
 class StraightEvader(PolicyBase):
     r"""Constant velocity :math:`v_e(\cos\psi, \sin\psi)` at the heading ψ.
 
-    Useful to test pursuit against the closed form of MODEL.md §8. At a wall the simulator
+    Useful to test pursuit against the closed form of docs/model.md §8. At a wall the simulator
     makes it slide along it.
 
     Parameters
@@ -101,12 +101,7 @@ class StraightEvader(PolicyBase):
 
     def __init__(self, ctx: PolicyContext, *, heading: float = 0.0):
         self.ctx = ctx
-        try:
-            self.heading = float(heading)
-        except (TypeError, ValueError):
-            raise EvadeError(f"evader.heading: expected degrees, got {heading!r}") from None
-        if not math.isfinite(self.heading):
-            raise EvadeError(f"evader.heading: must be finite, got {heading!r}")
+        self.heading = validate.number(heading, "evader.heading")
         psi = math.radians(self.heading)
         self.velocity = ctx.speed * np.array([math.cos(psi), math.sin(psi)])
 

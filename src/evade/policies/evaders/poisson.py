@@ -19,7 +19,7 @@ __all__ = ["PoissonEvader"]
 class PoissonEvader(PolicyBase):
     r"""Follow the Poisson evasion field's equilibrium N(t) (paper Fig. 7), or climb ∇V.
 
-    At every step the field of MODEL.md §2 is solved for the pursuers where they are now,
+    At every step the field of docs/model.md §2 is solved for the pursuers where they are now,
 
     .. math:: \nabla^2 V = -C \ \text{in}\ \Omega', \qquad
               \partial V/\partial n + qV = g \ \text{on}\ \partial\Omega',

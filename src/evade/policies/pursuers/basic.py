@@ -28,7 +28,7 @@ class PurePursuit(PolicyBase):
 
 
 class SurroundBlock(PolicyBase):
-    r"""Cooperative surround and block (paper eq. 10, MODEL.md §6).
+    r"""Cooperative surround and block (paper eq. 10, docs/model.md §6).
 
     In the polar frame centred on the evader, pursuer *i* at distance :math:`\rho_i` and angle
     :math:`\theta_i` (unit vectors :math:`e_{r,i}` away from the evader and
@@ -59,7 +59,7 @@ class SurroundBlock(PolicyBase):
         k, the angular speed round the evader in rad/s.
     feedforward : bool, default False
         Add the evader's last velocity to every pursuer's, so that eq. 10 holds in the
-        evader's moving frame. Off by default, as MODEL.md §6 composes only the radial and
+        evader's moving frame. Off by default, as docs/model.md §6 composes only the radial and
         tangential parts; with it on and equal speeds the ring ahead of a running evader
         closes at ``c`` whatever the evader does.
     """

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ...core.errors import EvadeError
+from ...core import validate
 from ...core.numeric import TINY, unit
 from ...geometry import Circle, Polygon, Rectangle, World
 from ..base import PolicyBase, PolicyContext, State
@@ -112,11 +112,8 @@ class VoronoiPursuit(PolicyBase):
     def __init__(self, ctx: PolicyContext, *, min_edge: float = 1e-6, circle_sides: int = 64):
         self.ctx = ctx
         self.min_edge = nonnegative(min_edge, "pursuers.min_edge") * ctx.world.size
-        if int(circle_sides) != circle_sides or circle_sides < 8:
-            raise EvadeError(
-                f"pursuers.circle_sides: must be an integer ≥ 8, got {circle_sides!r}"
-            )
-        self.room = room_polygon(ctx.world, int(circle_sides))
+        sides = validate.integer(circle_sides, "pursuers.circle_sides", minimum=8)
+        self.room = room_polygon(ctx.world, sides)
         self.targets = None
 
     def info(self) -> dict:

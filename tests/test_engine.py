@@ -1,0 +1,158 @@
+"""The stepping engine owns the state; simulate() is a loop over it; the registry is lazy."""
+
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from evade import Engine, EvadeError, load_scenario, simulate
+from evade.policies import (
+    Policy,
+    PolicyBase,
+    entry_point,
+    make_evader,
+    policy_class,
+    policy_names,
+    register_evader,
+    unregister,
+)
+
+
+def _small(name="two-in-clutter", steps=40, **sim):
+    s = load_scenario(name)
+    return s.with_(field=dict(cells=64), sim=dict(steps=steps, **sim))
+
+
+@pytest.mark.parametrize("evader", ["poisson", "random-walk"])
+def test_stepping_by_hand_gives_simulate(evader):
+    s = _small().with_(evader=dict(policy=evader))
+    ref = simulate(s)
+    eng = Engine(s)
+    eng.reset()
+    while not eng.done:
+        info = eng.step()
+        assert info.state.step == eng.step_count
+        assert np.allclose(info.state.evader, eng.state.evader)
+    got = eng.result()
+    assert np.array_equal(got.evader, ref.evader)
+    assert np.array_equal(got.pursuers, ref.pursuers)
+    assert np.array_equal(got.equilibrium, ref.equilibrium, equal_nan=True)
+    assert got.metrics() == ref.metrics()
+
+
+def test_reset_with_a_seed_replays_and_another_seed_differs():
+    s = _small().with_(evader=dict(policy="random-walk"))
+    eng = Engine(s)
+    runs = []
+    for seed in (3, 3, 4):
+        eng.reset(seed)
+        while not eng.done:
+            eng.step()
+        runs.append(eng.result().evader)
+    assert np.array_equal(runs[0], runs[1])
+    assert not np.array_equal(runs[0], runs[2])
+    # the default seed is the scenario's
+    eng.reset()
+    while not eng.done:
+        eng.step()
+    assert np.array_equal(eng.result().evader, simulate(s).evader)
+
+
+def test_a_given_velocity_replaces_the_policy_and_is_capped():
+    s = _small(steps=5).with_(evader=dict(policy="flee"))
+    eng = Engine(s)
+    x0 = eng.reset().evader
+    info = eng.step(evader_velocity=[10.0, 0.0])  # ten times the speed: capped to 1
+    assert np.allclose(info.evader_velocity, [1.0, 0.0])
+    assert np.allclose(info.state.evader - x0, [s.sim.dt, 0.0], atol=1e-12) or (
+        # or the move was cut at a wall, never beyond it
+        np.linalg.norm(info.state.evader - x0) <= s.sim.dt + 1e-12
+    )
+    with pytest.raises(EvadeError, match="evader.policy"):
+        eng.step(evader_velocity=[np.nan, 0.0])
+    with pytest.raises(EvadeError, match="expected shape"):
+        eng.step(pursuer_velocities=np.zeros(3))
+
+
+def test_the_engine_refuses_to_run_past_the_end_or_before_reset():
+    eng = Engine(_small(steps=1))
+    with pytest.raises(RuntimeError, match="reset"):
+        eng.step()
+    eng.reset()
+    eng.step()
+    assert eng.done
+    with pytest.raises(RuntimeError, match="done"):
+        eng.step()
+
+
+def test_capture_ends_the_run_at_the_capture_step():
+    s = load_scenario("open-square").with_(field=dict(cells=64), sim=dict(steps=2000))
+    eng = Engine(s)
+    eng.reset()
+    while not eng.done:
+        info = eng.step()
+    assert info.captured and eng.captured
+    assert eng.step_count < 2000
+    assert eng.capture_time <= eng.t + 1e-12
+    assert eng.capture_time > eng.t - s.sim.dt - 1e-12
+
+
+def test_policies_follow_the_protocol_and_report_info():
+    eng = Engine(_small(steps=2))
+    eng.reset()
+    eng.step()
+    assert isinstance(eng.evader, Policy) and isinstance(eng.pursuers, Policy)
+    info = eng.evader.info()
+    assert set(info) >= {"equilibrium", "target", "path"}
+    assert eng.evader.info()["equilibrium"].shape == (2,)
+
+
+def test_listing_policies_imports_none_of_them():
+    code = (
+        "import sys, evade\n"
+        "from evade.policies import policy_names\n"
+        "names = policy_names('evader') + policy_names('pursuer')\n"
+        "assert 'poisson' in names and 'voronoi' in names\n"
+        "loaded = [m for m in sys.modules if m.startswith('evade.policies.evaders.')\n"
+        "          or m.startswith('evade.policies.pursuers.')]\n"
+        "assert loaded == [], loaded\n"
+        "heavy = [m for m in ('matplotlib', 'numba', 'dask') if m in sys.modules]\n"
+        "assert heavy == [], heavy\n"
+    )
+    subprocess.run([sys.executable, "-c", code], check=True)
+
+
+def test_entry_points_load_on_first_use_and_names_are_unique():
+    register_evader("test-lazy-flee", "evade.policies.evaders.basic:FleeEvader")
+    try:
+        assert entry_point("evader", "test-lazy-flee") == "evade.policies.evaders.basic:FleeEvader"
+        cls = policy_class("evader", "test-lazy-flee")
+        assert cls.__name__ == "FleeEvader"
+        with pytest.raises(ValueError, match="already registered"):
+            register_evader("test-lazy-flee", "evade.policies.evaders.basic:StraightEvader")
+    finally:
+        unregister("evader", "test-lazy-flee")
+    assert "test-lazy-flee" not in policy_names("evader")
+    register_evader("test-broken", "evade.policies.evaders.basic:NoSuchClass")
+    try:
+        with pytest.raises(EvadeError, match="cannot load"):
+            policy_class("evader", "test-broken")
+    finally:
+        unregister("evader", "test-broken")
+    with pytest.raises(EvadeError, match=r"^evader\.policy: unknown evader policy 'nope'"):
+        make_evader("nope", None)
+
+
+def test_a_class_registered_by_decorator_runs_in_the_engine():
+    @register_evader("test-still")
+    class Still(PolicyBase):
+        def act(self, state):
+            return np.zeros(2)
+
+    try:
+        s = _small(steps=3).with_(evader=dict(policy="test-still"))
+        r = simulate(s)
+        assert np.allclose(r.evader, r.evader[0])
+    finally:
+        unregister("evader", "test-still")
