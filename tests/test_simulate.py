@@ -22,11 +22,11 @@ from evade import (
     register_pursuer,
     simulate,
 )
+from evade.policies import unregister
 
 BIG = World(boundary=Rectangle((-100.0, -100.0), (100.0, 100.0)))
 
 
-@register_pursuer("test-simulate-still")
 class _Still:
     """A team that never moves (test only)."""
 
@@ -38,6 +38,14 @@ class _Still:
 
     def info(self):
         return {}
+
+
+@pytest.fixture(autouse=True, scope="module")
+def _still_team():
+    """The standing team is registered for this module's tests only."""
+    register_pursuer("test-simulate-still", _Still)
+    yield
+    unregister("pursuer", "test-simulate-still")
 
 
 def chase(r0, theta0_deg, v_e, v_p, eps, dt, steps):

@@ -133,11 +133,7 @@ def _registered(kind, name, cls):
     try:
         yield name
     finally:
-        unregister = getattr(policies, "unregister", None)
-        if unregister is not None:
-            unregister(kind, name)
-        else:  # a registry without `unregister`: its tables are public
-            (policies.EVADERS if kind == "evader" else policies.PURSUERS).pop(name, None)
+        policies.unregister(kind, name)
     assert name not in policy_names(kind)
 
 

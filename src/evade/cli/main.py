@@ -165,26 +165,14 @@ def _check_policy(kind: str, name: str, flag: str) -> str:
 
 def _prepare(args, evader: str | None):
     """Load the scenario and apply the flags; everything validated, nothing written."""
-    from ..scenarios import load_scenario, policy_params_for, validate_scenario
+    from ..scenarios import load_scenario, validate_scenario, with_policies
 
     scenario = load_scenario(args.scenario)
-    changes: dict = {}
-    if evader is not None and evader != scenario.evader.policy:
-        params = policy_params_for("evader", evader, scenario.evader.params)
-        changes["evader"] = {"policy": evader, "params": params}
-    if args.pursuers is not None and args.pursuers != scenario.pursuers.policy:
+    if args.pursuers is not None:
         _check_policy("pursuer", args.pursuers, "--pursuers")
-        params = policy_params_for("pursuers", args.pursuers, scenario.pursuers.params)
-        changes["pursuers"] = {"policy": args.pursuers, "params": params}
-    sim = {}
-    if args.seed is not None:
-        sim["seed"] = args.seed
-    if args.steps is not None:
-        sim["steps"] = args.steps
-    if sim:
-        changes["sim"] = sim
-    if changes:
-        scenario = scenario.with_(**changes)
+    scenario = with_policies(
+        scenario, evader=evader, pursuers=args.pursuers, steps=args.steps, seed=args.seed
+    )
     return validate_scenario(scenario)
 
 
@@ -333,16 +321,9 @@ def _cmd_run(args) -> int:
 
 
 def _parse_evaders(text: str) -> list[str]:
-    names = [t.strip() for t in text.split(",")]
-    if any(not n for n in names):
-        raise EvadeError(f"--evaders: empty name in {text!r} (give e.g. poisson,random-walk)")
-    seen = set()
-    for n in names:
-        if n in seen:
-            raise EvadeError(f"--evaders: {n!r} is listed twice")
-        seen.add(n)
-        _check_policy("evader", n, "--evaders")
-    return names
+    from ..policies import parse_policy_names
+
+    return parse_policy_names(text, "evader", "--evaders", allow_all=False)
 
 
 def _cmd_compare(args) -> int:

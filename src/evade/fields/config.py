@@ -13,6 +13,13 @@ class FieldConfig:
 
     ``cells`` is the number of cells along the room's longer side. ``pursuer_q`` and
     ``pursuer_g`` override ``q`` and ``g`` on the pursuer circles (``None``: same as walls).
+
+    Examples
+    --------
+    >>> from evade import FieldConfig, Scenario
+    >>> s = Scenario(field=FieldConfig(cells=40, q=2.0))
+    >>> s.field.cells, s.grid_spacing, s.field.pursuer_q
+    (40, 0.25, None)
     """
 
     cells: int = 128

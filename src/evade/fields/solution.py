@@ -51,6 +51,17 @@ class FieldSolution:
         Relative residuals ``|b − A V| / |b|`` (one per iteration of an iterative solver).
     iterations : int
     method : str
+
+    Examples
+    --------
+    >>> from evade import PoissonField, World
+    >>> sol = PoissonField(World(), cells=32).solve()
+    >>> sol.V.shape, bool(sol.residual < 1e-6)
+    ((32, 32), True)
+    >>> sol.equilibrium().round(1).tolist()  # the middle of the empty 10 x 10 room
+    [5.0, 5.0]
+    >>> bool(sol.value([[5.0, 5.0]])[0] > sol.value([[1.0, 1.0]])[0])
+    True
     """
 
     def __init__(self, owner, V, area, phi_centres, groups, residuals, iterations, method):

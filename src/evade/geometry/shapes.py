@@ -22,7 +22,18 @@ def as_points(points) -> np.ndarray:
 
 
 class Shape:
-    """Base class of the primitive shapes (circle, axis-aligned rectangle, polygon)."""
+    """Base class of the primitive shapes (circle, axis-aligned rectangle, polygon).
+
+    Examples
+    --------
+    >>> from evade import Circle, Polygon, Rectangle, Shape
+    >>> tri = Polygon([(0, 0), (2, 0), (0, 2)])
+    >>> shapes = [Circle((0, 0), 1.0), Rectangle((0, 0), (2, 1)), tri]
+    >>> all(isinstance(s, Shape) for s in shapes)
+    True
+    >>> [bool(s.contains([[0.5, 0.5]])[0]) for s in shapes], shapes[0].bounds
+    ([True, True, True], (-1.0, -1.0, 1.0, 1.0))
+    """
 
     def signed_distance(self, points) -> np.ndarray:  # pragma: no cover - abstract
         raise NotImplementedError

@@ -16,7 +16,17 @@ __all__ = ["Policy", "PolicyBase", "PolicyContext", "State"]
 
 @dataclass(frozen=True)
 class State:
-    """What every agent sees at a step: time and everybody's position and last velocity."""
+    """What every agent sees at a step: time and everybody's position and last velocity.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from evade import State
+    >>> s = State(t=0.0, step=0, evader=np.array([5.0, 5.0]), evader_velocity=np.zeros(2),
+    ...           pursuers=np.array([[1.0, 2.0], [9.0, 8.0]]), pursuer_velocities=np.zeros((2, 2)))
+    >>> s.pursuers.shape, np.linalg.norm(s.pursuers - s.evader, axis=1).tolist()
+    ((2, 2), [5.0, 5.0])
+    """
 
     t: float
     step: int
@@ -28,7 +38,18 @@ class State:
 
 @dataclass(frozen=True)
 class PolicyContext:
-    """What a policy is built with: the map, its speed, the step, its random stream."""
+    """What a policy is built with: the map, its speed, the step, its random stream.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from evade import FieldConfig, PolicyContext, World, make_evader
+    >>> ctx = PolicyContext(world=World(), speed=1.0, dt=0.05, rng=np.random.default_rng(0),
+    ...                     field=FieldConfig(cells=32), pursuer_radius=0.5, capture_radius=0.15,
+    ...                     evader_speed=1.0, pursuer_speed=1.0, team_size=2)
+    >>> make_evader("flee", ctx).ctx is ctx, ctx.world.size
+    (True, 10.0)
+    """
 
     world: World
     speed: float
@@ -49,6 +70,18 @@ class Policy(Protocol):
     A policy class is built as ``Cls(ctx, **options)`` (options keyword-only, with defaults)
     and then called once per step. :func:`evade.testing.check_policy` checks a policy against
     this contract.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from evade import Policy
+    >>> class Still:
+    ...     def act(self, state):
+    ...         return np.zeros(2)
+    ...     def info(self):
+    ...         return {}
+    >>> isinstance(Still(), Policy), isinstance(object(), Policy)
+    (True, False)
     """
 
     def act(self, state: State) -> np.ndarray:

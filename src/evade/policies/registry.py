@@ -36,6 +36,7 @@ __all__ = [
     "entry_point",
     "make_evader",
     "make_pursuers",
+    "parse_policy_names",
     "policy_class",
     "policy_names",
     "policy_options",
@@ -104,12 +105,43 @@ def register_evader(name: str, entry_point: str | type | None = None):
 
     ``register_evader(name, "module:Class")`` adds a lazily loaded entry point;
     ``register_evader(name, Class)`` or ``@register_evader(name)`` on a class adds the class.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from evade import load_scenario, register_evader, simulate
+    >>> from evade.policies import PolicyBase, unregister
+    >>> @register_evader("sit-still")
+    ... class SitStill(PolicyBase):
+    ...     def act(self, state):
+    ...         return np.zeros(2)
+    >>> s = load_scenario("open-square").with_(evader=dict(policy="sit-still"), sim=dict(steps=5))
+    >>> simulate(s).evader[-1].tolist()
+    [5.5, 4.5]
+    >>> unregister("evader", "sit-still")
     """
     return _register("evader", name, entry_point)
 
 
 def register_pursuer(name: str, entry_point: str | type | None = None):
-    """Register a pursuer-team policy under ``name`` (as :func:`register_evader`)."""
+    """Register a pursuer-team policy under ``name`` (as :func:`register_evader`).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from evade import load_scenario, register_pursuer, simulate
+    >>> from evade.policies import PolicyBase, unregister
+    >>> @register_pursuer("statues")
+    ... class Statues(PolicyBase):
+    ...     def act(self, state):
+    ...         return np.zeros_like(state.pursuers)  # one velocity per pursuer: (L, 2)
+    >>> s = load_scenario("open-square").with_(
+    ...     evader=dict(policy="flee"), pursuers=dict(policy="statues"), sim=dict(steps=5)
+    ... )
+    >>> simulate(s).pursuers[-1].tolist() == s.pursuer_starts.tolist()
+    True
+    >>> unregister("pursuer", "statues")
+    """
     return _register("pursuer", name, entry_point)
 
 
@@ -122,6 +154,41 @@ def policy_names(kind: str) -> list[str]:
     """The registered names of ``kind`` (``"evader"`` or ``"pursuer"``), sorted; imports
     nothing."""
     return sorted(_table(kind))
+
+
+def parse_policy_names(value, kind: str, flag: str, *, allow_all: bool = True) -> list[str]:
+    """Policy names from a list or a comma-separated string, each checked to be registered.
+
+    ``"all"`` (alone or in the list, when ``allow_all``) stands for every registered name.
+    Errors name ``flag``: an empty name, a name listed twice, an unknown policy.
+
+    Examples
+    --------
+    >>> parse_policy_names("flee, poisson", "evader", "--evaders")
+    ['flee', 'poisson']
+    >>> parse_policy_names("all", "pursuer", "--pursuers") == policy_names("pursuer")
+    True
+    """
+    text = value
+    if isinstance(value, str):
+        if allow_all and value.strip() == "all":
+            return policy_names(kind)
+        value = [t.strip() for t in value.split(",")]
+    names = list(value)
+    if not names:
+        raise EvadeError(f"{flag}: needs at least one policy")
+    seen = set()
+    for n in names:
+        if not isinstance(n, str) or not n:
+            example = ",".join(policy_names(kind)[:2])
+            raise EvadeError(f"{flag}: empty name in {text!r} (give e.g. {example})")
+        if allow_all and n == "all":
+            return policy_names(kind)
+        if n in seen:
+            raise EvadeError(f"{flag}: {n!r} is listed twice")
+        seen.add(n)
+        policy_class(kind, n, flag)  # raises "FLAG: unknown ... policy 'x' (known: ...)"
+    return names
 
 
 def entry_point(kind: str, name: str) -> str:
@@ -166,10 +233,37 @@ def policy_options(kind: str, name: str, where: str = "policy") -> dict[str, ins
 
 
 def make_evader(name: str, ctx: PolicyContext, options: dict[str, Any] | None = None):
-    """Build the evader policy ``name``."""
+    """Build the evader policy ``name``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from evade import FieldConfig, PolicyContext, State, World, make_evader
+    >>> ctx = PolicyContext(world=World(), speed=1.0, dt=0.05, rng=np.random.default_rng(0),
+    ...                     field=FieldConfig(cells=32), pursuer_radius=0.5, capture_radius=0.15,
+    ...                     evader_speed=1.0, pursuer_speed=1.0, team_size=1)
+    >>> state = State(t=0.0, step=0, evader=np.array([5.0, 5.0]), evader_velocity=np.zeros(2),
+    ...               pursuers=np.array([[3.0, 5.0]]), pursuer_velocities=np.zeros((1, 2)))
+    >>> make_evader("flee", ctx).act(state).round(3).tolist()  # straight away from the pursuer
+    [1.0, 0.0]
+    """
     return policy_class("evader", name, "evader.policy")(ctx, **(options or {}))
 
 
 def make_pursuers(name: str, ctx: PolicyContext, options: dict[str, Any] | None = None):
-    """Build the pursuer-team policy ``name``."""
+    """Build the pursuer-team policy ``name``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from evade import FieldConfig, PolicyContext, State, World, make_pursuers
+    >>> ctx = PolicyContext(world=World(), speed=1.0, dt=0.05, rng=np.random.default_rng(0),
+    ...                     field=FieldConfig(cells=32), pursuer_radius=0.5, capture_radius=0.15,
+    ...                     evader_speed=1.0, pursuer_speed=1.0, team_size=2)
+    >>> state = State(t=0.0, step=0, evader=np.array([5.0, 5.0]), evader_velocity=np.zeros(2),
+    ...               pursuers=np.array([[3.0, 5.0], [5.0, 8.0]]),
+    ...               pursuer_velocities=np.zeros((2, 2)))
+    >>> make_pursuers("pure-pursuit", ctx).act(state).round(3).tolist()  # each at the evader
+    [[1.0, 0.0], [0.0, -1.0]]
+    """
     return policy_class("pursuer", name, "pursuers.policy")(ctx, **(options or {}))

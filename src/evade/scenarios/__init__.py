@@ -15,7 +15,7 @@ The field-by-field checks themselves are those of :mod:`evade.core.validate`.
 """
 
 from .builtin import DEFAULT_SCENARIO, builtin_dir, builtin_scenarios, load_scenario
-from .options import policy_params_for
+from .options import policy_params_for, with_policies
 from .parse import parse_toml, scenario_from_dict
 from .sweep import SWEEPABLE, apply_sweep, sweep_points, sweep_value
 from .validate import validate_scenario
@@ -36,4 +36,5 @@ __all__ = [
     "sweep_points",
     "sweep_value",
     "validate_scenario",
+    "with_policies",
 ]

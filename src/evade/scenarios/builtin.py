@@ -37,7 +37,17 @@ def _builtin_files() -> dict[str, Any]:
 
 
 def builtin_scenarios() -> dict[str, str]:
-    """Names of the built-in scenarios and their one-line descriptions."""
+    """Names of the built-in scenarios and their one-line descriptions.
+
+    Examples
+    --------
+    >>> from evade import builtin_scenarios
+    >>> scenarios = builtin_scenarios()
+    >>> "ring-of-eight" in scenarios and "two-in-clutter" in scenarios
+    True
+    >>> scenarios["open-square"].split(",")[0]
+    'Empty 10x10 room'
+    """
     out = {}
     for name, entry in _builtin_files().items():
         try:
@@ -54,6 +64,17 @@ def load_scenario(path_or_name) -> Scenario:
 
     A path to an existing file wins over a built-in of the same name. The result is validated
     with :func:`~evade.validate_scenario`.
+
+    Examples
+    --------
+    >>> from pathlib import Path
+    >>> from evade import load_scenario, scenario_to_toml
+    >>> s = load_scenario("two-in-clutter")
+    >>> s.name, s.pursuers.policy, s.pursuers.count
+    ('two-in-clutter', 'pure-pursuit', 2)
+    >>> _ = Path("mine.toml").write_text(scenario_to_toml(s.with_(name="mine")), encoding="utf-8")
+    >>> load_scenario("mine.toml") == s.with_(name="mine")
+    True
     """
     if isinstance(path_or_name, Scenario):
         return validate_scenario(path_or_name)

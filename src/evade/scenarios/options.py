@@ -16,7 +16,7 @@ from ..core.errors import EvadeError
 from ..core.validate import is_integer, is_number, number, show, type_name
 from ..policies import policy_options
 
-__all__ = ["check_params", "policy_params_for"]
+__all__ = ["check_params", "policy_params_for", "with_policies"]
 
 # annotation names (as strings, under ``from __future__ import annotations``) -> value types
 _ANNOTATION_NAMES = {
@@ -142,6 +142,44 @@ def check_params(section: str, policy: str, params: dict, reserved) -> dict:
             )
         out[key] = _check_option(value, options[key], where)
     return out
+
+
+def with_policies(
+    scenario,
+    *,
+    evader: str | None = None,
+    pursuers: str | None = None,
+    steps: int | None = None,
+    seed: int | None = None,
+):
+    """``scenario`` with other policies (keeping the options the new policy accepts) and
+    other ``sim.steps`` / ``sim.seed``; arguments left as None change nothing.
+
+    Used wherever a flag swaps a policy (``evade run --evader``, the tournament's grid).
+
+    Examples
+    --------
+    >>> from evade import load_scenario
+    >>> s = with_policies(load_scenario("ring-of-eight"), evader="flee", steps=10)
+    >>> s.evader.policy, s.evader.params, s.sim.steps
+    ('flee', {}, 10)
+    """
+    s = scenario
+    changes: dict = {}
+    if evader is not None and evader != s.evader.policy:
+        params = policy_params_for("evader", evader, s.evader.params)
+        changes["evader"] = {"policy": evader, "params": params}
+    if pursuers is not None and pursuers != s.pursuers.policy:
+        params = policy_params_for("pursuers", pursuers, s.pursuers.params)
+        changes["pursuers"] = {"policy": pursuers, "params": params}
+    sim: dict = {}
+    if steps is not None:
+        sim["steps"] = int(steps)
+    if seed is not None:
+        sim["seed"] = int(seed)
+    if sim:
+        changes["sim"] = sim
+    return s.with_(**changes) if changes else s
 
 
 def policy_params_for(section: str, policy: str, params: dict) -> dict:

@@ -47,6 +47,14 @@ def scenario_from_dict(d: dict, source: str | None = None) -> Scenario:
     """Build and validate a :class:`Scenario` from a parsed TOML document.
 
     ``source`` (a file name) is appended to error messages.
+
+    Examples
+    --------
+    >>> from evade import scenario_from_dict
+    >>> s = scenario_from_dict({"name": "duel", "evader": {"start": [5, 5]},
+    ...                         "pursuers": {"policy": "pure-pursuit", "starts": [[1, 1]]}})
+    >>> s.name, s.evader.start, s.pursuers.count, s.world.bounds
+    ('duel', (5.0, 5.0), 1, (0.0, 0.0, 10.0, 10.0))
     """
     try:
         scenario = _from_dict(d, source)

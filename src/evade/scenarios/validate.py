@@ -67,6 +67,18 @@ def validate_scenario(scenario: Scenario) -> Scenario:
     Used by :func:`~evade.load_scenario` and by the CLI for scenarios changed by flags; call it
     on scenarios built in Python before a long run. The rules are listed in this module's
     docstring.
+
+    Examples
+    --------
+    >>> from evade import EvadeError, load_scenario, validate_scenario
+    >>> s = load_scenario("open-square")
+    >>> validate_scenario(s) is s
+    True
+    >>> try:
+    ...     validate_scenario(s.with_(evader=dict(start=(20.0, 5.0))))
+    ... except EvadeError as exc:
+    ...     print(exc)
+    evader.start: (20, 5) is outside the boundary (or on the wall)
     """
     s = scenario
     if not isinstance(s, Scenario):

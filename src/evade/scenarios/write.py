@@ -28,7 +28,18 @@ def _plain(value):
 
 
 def scenario_to_dict(scenario: Scenario) -> dict:
-    """The TOML-shaped dict of a scenario; ``scenario_from_dict`` reads it back unchanged."""
+    """The TOML-shaped dict of a scenario; ``scenario_from_dict`` reads it back unchanged.
+
+    Examples
+    --------
+    >>> from evade import load_scenario, scenario_from_dict, scenario_to_dict
+    >>> s = load_scenario("ring-of-eight")
+    >>> d = scenario_to_dict(s)
+    >>> d["pursuers"]["ring"], d["sim"]["dt"]
+    ({'count': 8, 'radius': 2.0, 'phase': 0.0}, 0.05)
+    >>> scenario_from_dict(d) == s
+    True
+    """
     s = scenario
     field = {"cells": int(s.field.cells)}
     for key in ("C", "q", "g", "pursuer_q", "pursuer_g"):
@@ -117,6 +128,17 @@ def scenario_to_toml(scenario: Scenario) -> str:
     """The scenario as a TOML document that :func:`~evade.load_scenario` reads back unchanged.
 
     Options set to ``None`` (which TOML cannot hold) are left out.
+
+    Examples
+    --------
+    >>> import tomllib
+    >>> from evade import load_scenario, scenario_from_dict, scenario_to_toml
+    >>> s = load_scenario("open-square")
+    >>> text = scenario_to_toml(s)
+    >>> text.splitlines()[0], "[pursuers]" in text
+    ('name = "open-square"', True)
+    >>> scenario_from_dict(tomllib.loads(text)) == s
+    True
     """
     d = scenario_to_dict(scenario)
     lines = [f"name = {_toml_value(d['name'])}", f"description = {_toml_value(d['description'])}"]

@@ -27,7 +27,16 @@ __all__ = [
 
 @dataclass(frozen=True)
 class EvaderConfig:
-    """The evader: its policy name, start, maximum speed and policy options."""
+    """The evader: its policy name, start, maximum speed and policy options.
+
+    Examples
+    --------
+    >>> from evade import EvaderConfig, Scenario, validate_scenario
+    >>> ev = EvaderConfig(policy="straight", start=(2.0, 3.0), params={"heading": 90.0})
+    >>> s = validate_scenario(Scenario(evader=ev).with_(pursuers=dict(starts=((8.0, 8.0),))))
+    >>> s.evader.policy, s.evader.start, s.evader.speed
+    ('straight', (2.0, 3.0), 1.0)
+    """
 
     policy: str = "poisson"
     start: tuple[float, float] = (5.0, 5.0)
@@ -40,6 +49,14 @@ class Ring:
     """Pursuers evenly spaced on a circle around the evader's start.
 
     ``phase`` (degrees) is the angle of the first pursuer.
+
+    Examples
+    --------
+    >>> from evade import Ring
+    >>> Ring(count=4, radius=2.0).positions((5.0, 5.0)).round(6).tolist()
+    [[7.0, 5.0], [5.0, 7.0], [3.0, 5.0], [5.0, 3.0]]
+    >>> Ring(count=3, radius=1.0, phase=90.0).positions((0.0, 0.0))[0].round(6).tolist()
+    [0.0, 1.0]
     """
 
     count: int
@@ -54,7 +71,17 @@ class Ring:
 
 @dataclass(frozen=True)
 class PursuersConfig:
-    """The pursuer team: policy, starts (explicit or a ring), speed, δ and capture radius."""
+    """The pursuer team: policy, starts (explicit or a ring), speed, δ and capture radius.
+
+    Examples
+    --------
+    >>> from evade import PursuersConfig, Ring
+    >>> team = PursuersConfig(policy="pure-pursuit", ring=Ring(count=3, radius=1.5))
+    >>> team.count, team.positions((5.0, 5.0)).shape
+    (3, (3, 2))
+    >>> PursuersConfig(starts=((1.0, 1.0), (9.0, 9.0))).positions((5.0, 5.0)).tolist()
+    [[1.0, 1.0], [9.0, 9.0]]
+    """
 
     policy: str = "surround-block"
     starts: tuple[tuple[float, float], ...] | None = None
@@ -79,7 +106,17 @@ class PursuersConfig:
 
 @dataclass(frozen=True)
 class SimConfig:
-    """Fixed-step kinematics: step ``dt``, number of ``steps`` and the one ``seed``."""
+    """Fixed-step kinematics: step ``dt``, number of ``steps`` and the one ``seed``.
+
+    Examples
+    --------
+    >>> from evade import Scenario, SimConfig
+    >>> sim = SimConfig(dt=0.1, steps=50, seed=7)
+    >>> sim.duration
+    5.0
+    >>> Scenario(sim=sim).with_(sim=dict(steps=10)).sim
+    SimConfig(dt=0.1, steps=10, seed=7)
+    """
 
     dt: float = 0.05
     steps: int = 600
@@ -108,6 +145,15 @@ class Starts:
         the other pursuers (rejection sampling, a bounded number of tries).
 
     ``clearance`` defaults to ``pursuers.radius``.
+
+    Examples
+    --------
+    >>> from evade import Starts, load_scenario, scenario_to_dict
+    >>> s = load_scenario("two-in-clutter").with_(starts=Starts(min_separation=3.0))
+    >>> s.starts.mode, s.starts.min_separation
+    ('uniform', 3.0)
+    >>> scenario_to_dict(s)["starts"]
+    {'mode': 'uniform', 'min_separation': 3.0}
     """
 
     mode: str = "uniform"

@@ -32,6 +32,16 @@ class Result:
         The first moment DM reached the capture radius, interpolated within the step.
     min_distance : float
         The smallest DM over the run, closest approaches within steps included.
+
+    Examples
+    --------
+    >>> from evade import load_scenario, simulate
+    >>> s = load_scenario("open-square")
+    >>> r = simulate(s.with_(field=dict(cells=32), pursuers=dict(radius=0.5), sim=dict(steps=10)))
+    >>> r.steps, r.evader.shape, r.pursuers.shape, r.distances.shape
+    (10, (11, 2), (11, 4, 2), (11, 4))
+    >>> bool(r.dm.min() >= r.min_distance), r.metrics()["pursuer_count"]
+    (True, 4)
     """
 
     scenario: Scenario

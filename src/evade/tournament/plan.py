@@ -12,23 +12,23 @@ import numpy as np
 
 from ..core.errors import EvadeError
 from ..core.files import jsonable
-from ..policies import policy_names, policy_options
+from ..policies import parse_policy_names
 from ..scenarios import (
     apply_sweep,
     builtin_scenarios,
     load_scenario,
-    policy_params_for,
     scenario_to_dict,
     sweep_points,
     sweep_value,
     validate_scenario,
+    with_policies,
 )
 from ..sim import Scenario
 from .episode import Episode
 from .layout import FORMAT, KEY_COLUMNS, RESULT_COLUMNS, cell
 from .starts import sample_starts
 
-__all__ = ["Plan", "plan_tournament", "policy_list"]
+__all__ = ["Plan", "plan_tournament"]
 
 
 @dataclass
@@ -71,28 +71,6 @@ class Plan:
 def _scenario_hash(s: Scenario) -> str:
     text = json.dumps(jsonable(scenario_to_dict(s)), sort_keys=True, separators=(",", ":"))
     return hashlib.sha256(text.encode("utf-8")).hexdigest()
-
-
-def policy_list(value, kind: str, flag: str) -> list[str]:
-    """A list of policy names from a list, a comma-separated string or ``"all"``."""
-    if isinstance(value, str):
-        if value.strip() == "all":
-            return policy_names(kind)
-        value = [t.strip() for t in value.split(",")]
-    names = list(value)
-    if not names:
-        raise EvadeError(f"{flag}: needs at least one policy")
-    seen = set()
-    for n in names:
-        if not isinstance(n, str) or not n:
-            raise EvadeError(f"{flag}: empty or non-text policy name in {value!r}")
-        if n == "all":
-            return policy_names(kind)
-        if n in seen:
-            raise EvadeError(f"{flag}: {n!r} is listed twice")
-        seen.add(n)
-        policy_options(kind, n, flag)  # raises "FLAG: unknown ... policy 'x' (known: ...)"
-    return names
 
 
 def _scenario_list(value) -> list[Scenario]:
@@ -139,26 +117,13 @@ def _seed_list(seeds) -> list[int]:
     return out
 
 
-def _with_policies(s: Scenario, evader: str, pursuers: str, steps: int | None) -> Scenario:
-    changes: dict[str, Any] = {}
-    if evader != s.evader.policy:
-        params = policy_params_for("evader", evader, s.evader.params)
-        changes["evader"] = {"policy": evader, "params": params}
-    if pursuers != s.pursuers.policy:
-        params = policy_params_for("pursuers", pursuers, s.pursuers.params)
-        changes["pursuers"] = {"policy": pursuers, "params": params}
-    if steps is not None:
-        changes["sim"] = {"steps": int(steps)}
-    return s.with_(**changes) if changes else s
-
-
 def plan_tournament(
     scenarios, evaders, pursuers, seeds, *, base_seed: int = 0, steps: int | None = None
 ) -> Plan:
     """Resolve and validate the settings; list every episode (seed-major order)."""
     scen = _scenario_list(scenarios)
-    evs = policy_list(evaders, "evader", "--evaders")
-    pus = policy_list(pursuers, "pursuer", "--pursuers")
+    evs = parse_policy_names(evaders, "evader", "--evaders")
+    pus = parse_policy_names(pursuers, "pursuer", "--pursuers")
     seed_list = _seed_list(seeds)
     if isinstance(base_seed, bool) or not isinstance(base_seed, int) or base_seed < 0:
         raise EvadeError(f"--base-seed: expected an integer >= 0, got {base_seed!r}")
@@ -184,7 +149,7 @@ def plan_tournament(
         points.append(pts)
         for ev in evs:
             for pu in pus:
-                base = validate_scenario(_with_policies(s, ev, pu, steps))
+                base = validate_scenario(with_policies(s, evader=ev, pursuers=pu, steps=steps))
                 for j, point in enumerate(pts):
                     cells[i, j, ev, pu] = apply_sweep(base, point)
         # the starts can be drawn (checked once per point, with a throwaway stream)

@@ -76,6 +76,17 @@ def tournament(
         ``scenario, evader, pursuers, <swept>, episodes, captures, capture_rate,
         capture_rate_lo, capture_rate_hi, median_survival, followup, mean_dm, min_dm,
         mean_min_dm``; ``.episodes`` holds every episode's row.
+
+    Examples
+    --------
+    >>> from evade import load_scenario, tournament
+    >>> s = load_scenario("open-square").with_(field=dict(cells=32), pursuers=dict(radius=0.5))
+    >>> table = tournament([s], evaders="poisson", pursuers="voronoi", seeds=2, steps=5,
+    ...                    workers=0, out="results", plots=False)
+    >>> len(table), table[0]["scenario"], table[0]["episodes"], len(table.episodes)
+    (1, 'open-square', 2, 2)
+    >>> table.out.name, (table.out / "summary.csv").is_file()
+    ('results', True)
     """
     s = load_suite(suite) if suite is not None else None
     plan = plan_tournament(

@@ -8,6 +8,7 @@ from pathlib import Path
 from typing import Any
 
 from ..core.errors import EvadeError
+from ..policies import parse_policy_names
 from ..scenarios import (
     builtin_dir,
     load_scenario,
@@ -16,7 +17,6 @@ from ..scenarios import (
     scenario_to_dict,
 )
 from ..sim import Scenario
-from .plan import policy_list
 
 __all__ = ["Suite", "builtin_suites", "load_suite"]
 
@@ -83,6 +83,15 @@ def load_suite(name_or_path) -> Suite:
     a scenario document (as in a scenario file) or ``base = "NAME_OR_FILE"`` plus the keys
     that override the base's (tables merge key by key; in ``pursuers`` a ``starts`` replaces
     the base's ``ring`` and vice versa).
+
+    Examples
+    --------
+    >>> from evade import load_suite
+    >>> suite = load_suite("paper")
+    >>> suite.name, suite.evaders, suite.seeds
+    ('paper', ('poisson', 'flee', 'random-walk'), 40)
+    >>> suite.scenarios[0].name, suite.scenarios[0].field.cells, suite.scenarios[0].starts.mode
+    ('ring-of-eight', 64, 'ring')
     """
     files = _suite_files()
     path = Path(name_or_path)
@@ -127,8 +136,8 @@ def load_suite(name_or_path) -> Suite:
         name=str(doc.get("name", path.stem)),
         description=str(doc.get("description", "")),
         scenarios=tuple(scenarios),
-        evaders=tuple(policy_list(doc["evaders"], "evader", "evaders")),
-        pursuers=tuple(policy_list(doc["pursuers"], "pursuer", "pursuers")),
+        evaders=tuple(parse_policy_names(doc["evaders"], "evader", "evaders")),
+        pursuers=tuple(parse_policy_names(doc["pursuers"], "pursuer", "pursuers")),
         seeds=seeds,
         base_seed=int(doc.get("base_seed", 0)),
         steps=doc.get("steps"),

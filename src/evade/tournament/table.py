@@ -11,7 +11,22 @@ __all__ = ["Table", "TournamentTable"]
 
 
 class Table(Sequence):
-    """Rows (dicts) with a fixed column order; ``str(table)`` is a Markdown table."""
+    """Rows (dicts) with a fixed column order; ``str(table)`` is a Markdown table.
+
+    Examples
+    --------
+    >>> from evade import Table
+    >>> t = Table(["name", "score"], [{"name": "a", "score": 1}, {"name": "b", "score": 2}])
+    >>> len(t), t[1]["name"], t.column("score")
+    (2, 'b', [1, 2])
+    >>> print(t)
+    | name | score |
+    |------|-------|
+    | a    | 1     |
+    | b    | 2     |
+    >>> t.to_csv("scores.csv").read_text().splitlines()
+    ['name,score', 'a,1', 'b,2']
+    """
 
     def __init__(self, columns: Sequence[str], rows: Iterable[dict]):
         self.columns = tuple(columns)
@@ -61,6 +76,16 @@ class TournamentTable(Table):
         ``ran`` (episodes run now), ``resumed`` (found done), ``executor``, ``workers``,
         ``wall_s`` (time spent running episodes) and ``episode_s`` (the sum of their own
         ``seconds``).
+
+    Examples
+    --------
+    >>> from evade import load_scenario, tournament
+    >>> s = load_scenario("open-square").with_(field=dict(cells=32), pursuers=dict(radius=0.5))
+    >>> table = tournament([s], "flee", "pure-pursuit", seeds=2, steps=5, workers=0)
+    >>> table.column("episodes"), len(table.episodes), table.episodes.column("seed")
+    ([2], 2, [0, 1])
+    >>> table.out is None, table.info["ran"]
+    (True, 2)
     """
 
     def __init__(self, columns, rows, *, episodes: Table, out: Path | None, info: dict):
