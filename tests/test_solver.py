@@ -64,11 +64,13 @@ def test_aspreconditioner_accelerates_scipy_cg():
     assert counts["mg"] * 4 < counts["plain"]
 
 
+@pytest.mark.parametrize("box_overhead", [0, 10**9])  # box by box / whole levels
 @pytest.mark.parametrize("use_numba", KERNELS)
-def test_updating_boxes_gives_the_hierarchy_a_fresh_setup_gives(use_numba):
+def test_updating_boxes_gives_the_hierarchy_a_fresh_setup_gives(use_numba, box_overhead):
     rng = np.random.default_rng(5)
     st = _random_stencil(rng, 45, 61)
     ml = multilevel_solver(st, use_numba=use_numba)
+    ml.box_overhead = box_overhead
     for _ in range(6):
         boxes = []
         for _ in range(3):
@@ -102,6 +104,8 @@ def test_the_field_updates_its_hierarchy_instead_of_rebuilding_it():
         obstacles=[Circle((3, 3), 1.0), Rectangle((6, 1), (7, 4))],
     )
     field = PoissonField(world, cells=96)
+    field.solve([(5.0, 5.0)], radius=0.35)
+    field.hierarchy.box_overhead = 0  # box by box at every level
     rng = np.random.default_rng(6)
     P = np.array([[2.0, 6.0], [8.0, 6.5], [5.0, 1.2]])
     sol = None

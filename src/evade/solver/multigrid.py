@@ -42,6 +42,9 @@ __all__ = [
 
 # coarsen until a level is about this small, then solve it densely
 _COARSEST = 64
+#: the fixed cost of updating one box of a level, in cells of kernel work (measured: a box
+#: costs about as much as coarsening this many cells of a whole level)
+BOX_OVERHEAD = 3000
 
 
 # ---------------------------------------------------------------------------------------
@@ -203,6 +206,31 @@ def build_hierarchy(fine: Stencil, use_numba: bool = True) -> list[Stencil]:
     return levels
 
 
+def _bounds(box) -> tuple[int, int, int, int]:
+    cj, ci = box
+    return (int(cj.start), int(cj.stop), int(ci.start), int(ci.stop))
+
+
+def _merge(boxes: list[tuple[int, int, int, int]]) -> list[tuple[int, int, int, int]]:
+    """Boxes ``(j0, j1, i0, i1)`` with every overlapping or touching pair replaced by their
+    bounding box (repeated until none overlap), so that no cell is coarsened twice."""
+    out = [b for b in boxes if b[0] < b[1] and b[2] < b[3]]
+    merged = True
+    while merged:
+        merged = False
+        for a in range(len(out)):
+            for b in range(a + 1, len(out)):
+                p, q = out[a], out[b]
+                if p[0] <= q[1] and q[0] <= p[1] and p[2] <= q[3] and q[2] <= p[3]:
+                    out[a] = (min(p[0], q[0]), max(p[1], q[1]), min(p[2], q[2]), max(p[3], q[3]))
+                    del out[b]
+                    merged = True
+                    break
+            if merged:
+                break
+    return out
+
+
 def coarsen_box(f: Stencil, c: Stencil, J0: int, J1: int, I0: int, I1: int, kernels) -> None:
     """Recompute the coarse cells ``[J0:J1, I0:I1]`` of ``c`` (and the faces between and
     around them) from the fine level ``f``, exactly as :func:`build_hierarchy` would.
@@ -337,6 +365,9 @@ class MultilevelSolver:
         self.use_numba = bool(use_numba)
         self._k = _kernels(use_numba)
         self._cycle = VCycle(levels, nu=self.nu, use_numba=use_numba)
+        #: cells' worth of work one box update costs; past the level's size a level is redone
+        #: whole (0: always box by box)
+        self.box_overhead = BOX_OVERHEAD
 
     @property
     def fine(self) -> Stencil:
@@ -350,24 +381,29 @@ class MultilevelSolver:
         update; ``None`` recomputes every level.
         """
         k = self._k
-        if boxes is None:
-            for f, c in zip(self.levels[:-1], self.levels[1:], strict=True):
+        cur = None if boxes is None else _merge([_bounds(b) for b in boxes])
+        for f, c in zip(self.levels[:-1], self.levels[1:], strict=True):
+            if cur is not None and not cur:
+                return  # nothing changed from here down (the coarsest level included)
+            if cur is not None:
+                # a box costs a kernel call (about BOX_OVERHEAD cells' worth of work) plus its
+                # cells; past the cost of the whole level, redo the level (and those below)
+                cost = sum((j1 - j0) * (i1 - i0) for j0, j1, i0, i1 in cur)
+                if cost + self.box_overhead * len(cur) >= f.diag.size:
+                    cur = None
+            if cur is None:
                 k["coarsen"](f.diag, f.wx, f.wy, f.active, c.diag, c.wx, c.wy, c.active)
-        else:
+                continue
             # a fine box [j0, j1) covers the coarse cells [j0 // 2, ceil(j1 / 2))
-            cur = [(b[0].start, b[0].stop, b[1].start, b[1].stop) for b in boxes]
-            for f, c in zip(self.levels[:-1], self.levels[1:], strict=True):
-                nyc, nxc = c.shape
-                nxt = []
-                for j0, j1, i0, i1 in cur:
-                    J0, J1 = max(j0 // 2, 0), min((j1 + 1) // 2, nyc)
-                    I0, I1 = max(i0 // 2, 0), min((i1 + 1) // 2, nxc)
-                    if J0 < J1 and I0 < I1:
-                        coarsen_box(f, c, J0, J1, I0, I1, k)
-                        nxt.append((J0, J1, I0, I1))
-                cur = nxt
-            if not cur and len(self.levels) > 1:
-                return  # nothing reached the coarsest level
+            nyc, nxc = c.shape
+            nxt = []
+            for j0, j1, i0, i1 in cur:
+                J0, J1 = max(j0 // 2, 0), min((j1 + 1) // 2, nyc)
+                I0, I1 = max(i0 // 2, 0), min((i1 + 1) // 2, nxc)
+                if J0 < J1 and I0 < I1:
+                    coarsen_box(f, c, J0, J1, I0, I1, k)
+                    nxt.append((J0, J1, I0, I1))
+            cur = _merge(nxt)
         self._cycle.factorize()
 
     def cycle(self, r: np.ndarray) -> np.ndarray:
