@@ -38,7 +38,7 @@ def random_stencil(rng, ny, nx):
     robin = rng.random((ny, nx)) * 0.3
     diag = wx[:, :-1] + wx[:, 1:] + wy[:-1, :] + wy[1:, :] + robin
     diag = np.where(active > 0, diag, 1.0)
-    return mg.Stencil(diag, wx, wy, active)
+    return mg.Stencil.planar(diag, wx, wy, active)
 
 
 @needs_numba
@@ -52,15 +52,15 @@ def test_compiled_kernels_match_numpy(shape):
     b = rng.random(shape)
     y = np.empty(shape)
     nbk.nb_matvec(x, s.diag, s.wx, s.wy, y)
-    assert np.allclose(y, mg.np_matvec(x, s.diag, s.wx, s.wy), rtol=1e-14, atol=1e-14)
+    assert np.allclose(y, mg.np_matvec(s, x), rtol=1e-14, atol=1e-14)
     r1, r2 = np.empty(shape), np.empty(shape)
     nbk.nb_residual(x, b, s.diag, s.wx, s.wy, r1)
-    mg.np_residual(x, b, s.diag, s.wx, s.wy, r2)
+    mg.np_residual(s, x, b, r2)
     assert np.allclose(r1, r2, atol=1e-14)
     for color in (0, 1):
         x1, x2 = x.copy(), x.copy()
         nbk.nb_rbgs(x1, b, s.diag, s.wx, s.wy, color)
-        mg.np_rbgs(x2, b, s.diag, s.wx, s.wy, color)
+        mg.np_rbgs(s, x2, b, color)
         assert np.allclose(x1, x2, atol=1e-14)
     c1 = mg.build_hierarchy(s, use_numba=True)
     c2 = mg.build_hierarchy(s, use_numba=False)

@@ -26,7 +26,7 @@ def _random_stencil(rng, ny, nx):
     wy[1:, :][off] = 0.0
     faces = wx[:, :-1] + wx[:, 1:] + wy[:-1, :] + wy[1:, :]
     diag = np.where(active > 0, faces + rng.uniform(0.01, 0.5, (ny, nx)), 1.0)
-    return Stencil(diag, wx, wy, active)
+    return Stencil.planar(diag, wx, wy, active)
 
 
 @pytest.mark.parametrize("use_numba", KERNELS)
@@ -90,7 +90,8 @@ def test_updating_boxes_gives_the_hierarchy_a_fresh_setup_gives(use_numba, box_o
             boxes.append((cj, ci))
         ml.update(boxes)
         fresh = build_hierarchy(
-            Stencil(st.diag.copy(), st.wx.copy(), st.wy.copy(), st.active.copy()), use_numba
+            Stencil.planar(st.diag.copy(), st.wx.copy(), st.wy.copy(), st.active.copy()),
+            use_numba,
         )
         assert len(fresh) == len(ml.levels)
         for a, f in zip(ml.levels[1:], fresh[1:], strict=True):
@@ -124,3 +125,114 @@ def test_the_field_updates_its_hierarchy_instead_of_rebuilding_it():
         ref = spla.spsolve(A.tocsc(), b).reshape(field.shape)
         ok = sol.active
         assert np.max(np.abs(sol.V[ok] - ref[ok])) <= 1e-6 * np.max(np.abs(ref[ok]))
+
+
+# --------------------------------------------------------------------------------------------
+# the stencil and the reference kernels are written for any dimension: 3-D checks
+
+
+def _random_stencil_nd(rng, shape):
+    d = len(shape)
+    active = (rng.random(shape) > 0.1).astype(np.uint8)
+    faces = []
+    for a in range(d):
+        fs = list(shape)
+        fs[a] += 1
+        w = rng.uniform(0.2, 1.0, fs)
+        idx = [slice(None)] * d
+        idx[a] = [0, -1]
+        w[tuple(idx)] = 0.0
+        lo = [slice(None)] * d
+        hi = [slice(None)] * d
+        lo[a], hi[a] = slice(None, -1), slice(1, None)
+        w[tuple(lo)] *= active
+        w[tuple(hi)] *= active
+        faces.append(w)
+    st = Stencil(np.ones(shape), tuple(faces), active)
+    st.diag = np.where(active > 0, st.face_sum() + rng.uniform(0.01, 0.5, shape), 1.0)
+    return st
+
+
+def _loop_matrix(st):
+    """The matrix by a plain loop over cells and their 2d neighbours (an independent
+    reference for the slicing kernels and stencil_matrix)."""
+    shape = st.shape
+    d = len(shape)
+    n = int(np.prod(shape))
+    A = np.zeros((n, n))
+    for idx in np.ndindex(*shape):
+        k = np.ravel_multi_index(idx, shape)
+        A[k, k] = st.diag[idx]
+        for a in range(d):
+            for step, face in ((-1, idx[a]), (1, idx[a] + 1)):
+                nb = list(idx)
+                nb[a] += step
+                if 0 <= nb[a] < shape[a]:
+                    fidx = list(idx)
+                    fidx[a] = face
+                    A[k, np.ravel_multi_index(nb, shape)] -= st.faces[a][tuple(fidx)]
+    return A
+
+
+@pytest.mark.parametrize("shape", [(7, 9), (5, 6, 7)])
+def test_reference_kernels_in_2d_and_3d_match_a_loop(shape):
+    from evade.solver.multigrid import dense_matrix, np_matvec, np_rbgs
+
+    rng = np.random.default_rng(8)
+    st = _random_stencil_nd(rng, shape)
+    A = _loop_matrix(st)
+    assert np.allclose(stencil_matrix(st).toarray(), A, atol=1e-15)
+    assert np.allclose(dense_matrix(st), A, atol=1e-15)
+    x = rng.random(shape)
+    assert np.allclose(np_matvec(st, x).ravel(), A @ x.ravel(), atol=1e-13)
+    # a red and a black half-sweep are one Gauss–Seidel sweep in red-black order
+    b = rng.random(shape)
+    y = x.copy()
+    np_rbgs(st, y, b, 0)
+    np_rbgs(st, y, b, 1)
+    colour = np.sum(np.indices(shape), axis=0).ravel() % 2
+    z = x.ravel().copy()
+    for c in (0, 1):
+        for k in np.flatnonzero(colour == c):
+            z[k] = (b.ravel()[k] - A[k] @ z + A[k, k] * z[k]) / A[k, k]
+    assert np.allclose(y.ravel(), z, atol=1e-13)
+
+
+def test_multigrid_solves_a_3d_system_at_a_multigrid_rate():
+    rng = np.random.default_rng(9)
+    st = _random_stencil_nd(rng, (18, 20, 22))
+    b = rng.random(st.shape) * st.active
+    ml = multilevel_solver(st, use_numba=True)  # falls back to the NumPy kernels in 3-D
+    assert len(ml.levels) >= 3 and all(lv.ndim == 3 for lv in ml.levels)
+    out = ml.solve(b, tol=1e-10)
+    ref = spla.spsolve(stencil_matrix(st).tocsc(), b.ravel()).reshape(st.shape)
+    assert np.max(np.abs(out.x - ref)) <= 1e-7 * np.max(np.abs(ref))
+    rates = np.array(out.residuals[1:]) / np.array(out.residuals[:-1])
+    assert np.exp(np.mean(np.log(rates))) < 0.35
+    # the Robin terms add up level to level (boundary measures add when 2×2×2 cells merge)
+    totals = [float(np.sum((lv.diag - lv.face_sum())[lv.active > 0])) for lv in ml.levels]
+    assert np.allclose(totals, totals[0])
+
+
+def test_updating_3d_boxes_gives_a_fresh_setup():
+    rng = np.random.default_rng(10)
+    st = _random_stencil_nd(rng, (20, 18, 22))
+    ml = multilevel_solver(st, use_numba=False)
+    ml.box_overhead = 0
+    for _ in range(3):
+        lo = [int(rng.integers(0, n - 6)) for n in st.shape]
+        box = tuple(slice(a, a + 5) for a in lo)
+        for a in range(3):
+            sl = list(box)
+            sl[a] = slice(box[a].start + 1, box[a].stop)  # faces strictly inside the box
+            st.faces[a][tuple(sl)] = rng.uniform(0.0, 1.0, st.faces[a][tuple(sl)].shape)
+        st.active[box] = 1
+        st.diag[box] = st.face_sum()[box] + rng.uniform(0.01, 0.5, st.diag[box].shape)
+        ml.update([box])
+        fresh = build_hierarchy(
+            Stencil(st.diag.copy(), tuple(f.copy() for f in st.faces), st.active.copy()), False
+        )
+        for a, f in zip(ml.levels[1:], fresh[1:], strict=True):
+            assert np.array_equal(a.diag, f.diag) and np.array_equal(a.active, f.active)
+            for wa, wf in zip(a.faces, f.faces, strict=True):
+                assert np.array_equal(wa, wf)

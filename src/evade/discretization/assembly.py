@@ -204,4 +204,4 @@ class CutCellGrid:
         active = geo.area > 0.0
         diag = np.where(active, geo.face_sum() + robin, 1.0)
         rhs = np.where(active, source, 0.0)
-        return Stencil(diag, geo.ax, geo.ay, active.astype(np.uint8)), rhs
+        return Stencil.planar(diag, geo.ax, geo.ay, active.astype(np.uint8)), rhs

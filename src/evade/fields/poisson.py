@@ -135,7 +135,7 @@ class PoissonField(CutCellField):
                 self._update_box(ws, grp, c)
         if self._pending is not None:
             self._pending += old + ws.boxes
-        st = Stencil(ws.diag, ws.wx, ws.wy, ws.active)
+        st = Stencil.planar(ws.diag, ws.wx, ws.wy, ws.active)
         return st, ws.b, ws.area, groups, ws.phi_c
 
     def _update_box(self, ws, grp: Discs, centre) -> None:

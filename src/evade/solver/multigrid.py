@@ -20,89 +20,97 @@ slow reference the tests compare against.
 
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import scipy.linalg as sla
 
 from ..core.compiled import HAVE_NUMBA
 from ..core.errors import SolverError
-from ..discretization.stencil import Stencil
+from ..discretization.stencil import Stencil, axis_slice
 
 __all__ = [
     "MGResult",
     "MultilevelSolver",
+    "NumbaKernels",
+    "NumpyKernels",
     "VCycle",
     "build_hierarchy",
     "coarsen_box",
+    "dense_matrix",
+    "kernels",
     "mg_pcg",
     "multilevel_solver",
 ]
 
 # coarsen until a level is about this small, then solve it densely
 _COARSEST = 64
-#: the fixed cost of updating one box of a level, in cells of kernel work (measured: a box
-#: costs about as much as coarsening this many cells of a whole level)
-BOX_OVERHEAD = 3000
+#: the fixed cost of updating one box of a level, in cells of kernel work (measured here: a
+#: box costs about 17 µs, as much as coarsening 8,000 cells of a whole level)
+BOX_OVERHEAD = 8000
 
 
 # ---------------------------------------------------------------------------------------
-# reference kernels (NumPy)
+# reference kernels (NumPy, any dimension)
 
 
-def np_matvec(x, diag, wx, wy):
-    y = diag * x
-    y[:, 1:] -= wx[:, 1:-1] * x[:, :-1]
-    y[:, :-1] -= wx[:, 1:-1] * x[:, 1:]
-    y[1:, :] -= wy[1:-1, :] * x[:-1, :]
-    y[:-1, :] -= wy[1:-1, :] * x[1:, :]
+def _lo(d: int, a: int) -> tuple[slice, ...]:
+    return axis_slice(d, a, slice(None, -1))
+
+
+def _hi(d: int, a: int) -> tuple[slice, ...]:
+    return axis_slice(d, a, slice(1, None))
+
+
+def _interior(d: int, a: int) -> tuple[slice, ...]:
+    return axis_slice(d, a, slice(1, -1))
+
+
+def np_matvec(st: Stencil, x: np.ndarray) -> np.ndarray:
+    """``A x``."""
+    d = x.ndim
+    y = st.diag * x
+    for a in reversed(range(d)):
+        w = st.faces[a][_interior(d, a)]
+        y[_hi(d, a)] -= w * x[_lo(d, a)]
+        y[_lo(d, a)] -= w * x[_hi(d, a)]
     return y
 
 
-def np_matvec_dot(p, diag, wx, wy, Ap):
-    Ap[...] = np_matvec(p, diag, wx, wy)
-    return float(np.vdot(p, Ap))
+def np_residual(st: Stencil, x: np.ndarray, b: np.ndarray, r: np.ndarray) -> None:
+    """``r ← b − A x``."""
+    r[...] = b - np_matvec(st, x)
 
 
-def np_cg_step(x, r, p, Ap, alpha):
-    x += alpha * p
-    r -= alpha * Ap
-    return float(np.vdot(r, r))
-
-
-def np_direction(p, z, beta):
-    p *= beta
-    p += z
-
-
-def np_residual(x, b, diag, wx, wy, r):
-    r[...] = b - np_matvec(x, diag, wx, wy)
-
-
-def np_rbgs(x, b, diag, wx, wy, color):
-    ny, nx = x.shape
-    J, I = np.indices((ny, nx))
-    mask = (J + I) % 2 == color
+def np_rbgs(st: Stencil, x: np.ndarray, b: np.ndarray, color: int) -> None:
+    """One Gauss–Seidel half-sweep over the cells whose index sum has parity ``color``."""
+    d = x.ndim
     s = b.copy()
-    s[:, 1:] += wx[:, 1:-1] * x[:, :-1]
-    s[:, :-1] += wx[:, 1:-1] * x[:, 1:]
-    s[1:, :] += wy[1:-1, :] * x[:-1, :]
-    s[:-1, :] += wy[1:-1, :] * x[1:, :]
-    x[mask] = (s / diag)[mask]
+    for a in reversed(range(d)):
+        w = st.faces[a][_interior(d, a)]
+        s[_hi(d, a)] += w * x[_lo(d, a)]
+        s[_lo(d, a)] += w * x[_hi(d, a)]
+    mask = np.sum(np.indices(x.shape), axis=0) % 2 == color
+    x[mask] = (s / st.diag)[mask]
 
 
-def np_restrict(r, rc):
+def np_restrict(r: np.ndarray, rc: np.ndarray) -> None:
+    """``rc ← Σ`` of the 2^d children of every coarse cell."""
     rc[...] = 0.0
-    for a in (0, 1):
-        for c in (0, 1):
-            part = r[a::2, c::2]
-            rc[: part.shape[0], : part.shape[1]] += part
+    for offset in itertools.product((0, 1), repeat=r.ndim):
+        part = r[tuple(slice(o, None, 2) for o in offset)]
+        rc[tuple(slice(0, n) for n in part.shape)] += part
 
 
-def np_prolong_add(x, ec, active):
-    ny, nx = x.shape
-    x += np.repeat(np.repeat(ec, 2, axis=0), 2, axis=1)[:ny, :nx] * active
+def np_prolong_add(x: np.ndarray, ec: np.ndarray, active: np.ndarray) -> None:
+    """``x += `` the coarse correction copied to its children (active cells only)."""
+    E = ec
+    for a in range(x.ndim):
+        E = np.repeat(E, 2, axis=a)
+    x += E[tuple(slice(0, n) for n in x.shape)] * active
 
 
 def _pair_sum(f: np.ndarray, axis: int, n: int) -> np.ndarray:
@@ -119,161 +127,262 @@ def _pair_sum(f: np.ndarray, axis: int, n: int) -> np.ndarray:
     return out
 
 
-def np_coarsen(diag, wx, wy, active, dc, wxc, wyc, ac):
-    nyc, nxc = dc.shape
-    act = active.astype(bool)
-    robin = np.where(act, diag - (wx[:, :-1] + wx[:, 1:] + wy[:-1, :] + wy[1:, :]), 0.0)
-    rc = np.zeros((nyc, nxc))
+def np_coarsen(f: Stencil, c: Stencil) -> None:
+    """The coarse level ``c`` from the fine level ``f`` (merging 2^d cells).
+
+    A coarse face along axis ``a`` lies on the even fine faces ``2, 4, ..., 2(n_c − 1)``; it
+    is open by the sum of the 2^(d−1) fine faces it covers, halved (a face 2^(d−1) times
+    larger, over twice the distance). A coarse cell's Robin term is the sum of its
+    children's (boundary measures add).
+    """
+    d = f.ndim
+    act = f.active.astype(bool)
+    robin = np.where(act, f.diag - f.face_sum(), 0.0)
+    rc = np.zeros(c.shape)
     np_restrict(robin, rc)
-    cnt = np.zeros((nyc, nxc))
+    cnt = np.zeros(c.shape)
     np_restrict(act.astype(float), cnt)
-    # interior coarse faces lie on the even fine faces 2, 4, ..., 2(n_c − 1)
-    wxc[...] = 0.0
-    wxc[:, 1:nxc] = 0.5 * _pair_sum(wx[:, 2 : 2 * nxc - 1 : 2], 0, nyc)
-    wyc[...] = 0.0
-    wyc[1:nyc, :] = 0.5 * _pair_sum(wy[2 : 2 * nyc - 1 : 2, :], 1, nxc)
-    ac[...] = (cnt > 0).astype(np.uint8)
-    faces = wxc[:, :-1] + wxc[:, 1:] + wyc[:-1, :] + wyc[1:, :]
-    dc[...] = np.where(ac > 0, faces + rc, 1.0)
+    for a in range(d):
+        nca = c.shape[a]
+        wc = c.faces[a]
+        wc[...] = 0.0
+        on = f.faces[a][axis_slice(d, a, slice(2, 2 * nca - 1, 2))]
+        for b in range(d):
+            if b != a:
+                on = _pair_sum(on, b, c.shape[b])
+        wc[axis_slice(d, a, slice(1, nca))] = 0.5 * on
+    c.active[...] = (cnt > 0).astype(np.uint8)
+    c.diag[...] = np.where(c.active > 0, c.face_sum() + rc, 1.0)
 
 
-def _kernels(use_numba: bool):
+class NumpyKernels:
+    """The reference kernels, for a stencil of any dimension."""
+
+    name = "numpy"
+
+    matvec = staticmethod(np_matvec)
+    residual = staticmethod(np_residual)
+    rbgs = staticmethod(np_rbgs)
+    restrict = staticmethod(np_restrict)
+    prolong_add = staticmethod(np_prolong_add)
+    coarsen = staticmethod(np_coarsen)
+
+    @staticmethod
+    def matvec_dot(st: Stencil, p: np.ndarray, Ap: np.ndarray) -> float:
+        Ap[...] = np_matvec(st, p)
+        return float(np.vdot(p, Ap))
+
+    @staticmethod
+    def cg_step(x, r, p, Ap, alpha: float) -> float:
+        x += alpha * p
+        r -= alpha * Ap
+        return float(np.vdot(r, r))
+
+    @staticmethod
+    def direction(p, z, beta: float) -> None:
+        p *= beta
+        p += z
+
+    @staticmethod
+    def dot(a, b) -> float:
+        return float(np.vdot(a, b))
+
+    def bind(self, st: Stencil) -> LevelOps:
+        """The operators of one level with its arrays bound (called many times per solve)."""
+        return LevelOps(
+            rbgs=lambda x, b, color: self.rbgs(st, x, b, color),
+            residual=lambda x, b, r: self.residual(st, x, b, r),
+            matvec_dot=lambda p, Ap: self.matvec_dot(st, p, Ap),
+        )
+
+
+@dataclass(frozen=True)
+class LevelOps:
+    """A level's smoother, residual and ``pᵀAp`` with the level's arrays bound; the arrays
+    are patched in place, never replaced, so a binding stays valid."""
+
+    rbgs: Any
+    residual: Any
+    matvec_dot: Any
+
+
+class NumbaKernels(NumpyKernels):
+    """The compiled 2-D kernels (:mod:`evade.solver.kernels`); other dimensions fall back to
+    the NumPy reference."""
+
+    name = "numba"
+
+    def __init__(self):
+        from . import kernels as nb
+
+        self._nb = nb
+
+    def matvec(self, st: Stencil, x: np.ndarray) -> np.ndarray:
+        if st.ndim != 2:
+            return np_matvec(st, x)
+        y = np.empty_like(x)
+        self._nb.nb_matvec(x, st.diag, st.wx, st.wy, y)
+        return y
+
+    def residual(self, st: Stencil, x, b, r) -> None:
+        if st.ndim != 2:
+            return np_residual(st, x, b, r)
+        self._nb.nb_residual(x, b, st.diag, st.wx, st.wy, r)
+
+    def rbgs(self, st: Stencil, x, b, color: int) -> None:
+        if st.ndim != 2:
+            return np_rbgs(st, x, b, color)
+        self._nb.nb_rbgs(x, b, st.diag, st.wx, st.wy, color)
+
+    def restrict(self, r, rc) -> None:
+        if r.ndim != 2:
+            return np_restrict(r, rc)
+        self._nb.nb_restrict(r, rc)
+
+    def prolong_add(self, x, ec, active) -> None:
+        if x.ndim != 2:
+            return np_prolong_add(x, ec, active)
+        self._nb.nb_prolong_add(x, ec, active)
+
+    def coarsen(self, f: Stencil, c: Stencil) -> None:
+        if f.ndim != 2:
+            return np_coarsen(f, c)
+        self._nb.nb_coarsen(f.diag, f.wx, f.wy, f.active, c.diag, c.wx, c.wy, c.active)
+
+    def matvec_dot(self, st: Stencil, p, Ap) -> float:
+        if st.ndim != 2:
+            return NumpyKernels.matvec_dot(st, p, Ap)
+        return self._nb.nb_matvec_dot(p, st.diag, st.wx, st.wy, Ap)
+
+    def cg_step(self, x, r, p, Ap, alpha: float) -> float:
+        return self._nb.nb_cg_step(x, r, p, Ap, alpha)
+
+    def direction(self, p, z, beta: float) -> None:
+        self._nb.nb_direction(p, z, beta)
+
+    def dot(self, a, b) -> float:
+        return self._nb.nb_dot(a, b)
+
+    def bind(self, st: Stencil) -> LevelOps:
+        if st.ndim != 2:
+            return NumpyKernels.bind(self, st)
+        nb, d, wx, wy = self._nb, st.diag, st.wx, st.wy
+        rbgs, res, mvd = nb.nb_rbgs, nb.nb_residual, nb.nb_matvec_dot
+        return LevelOps(
+            rbgs=lambda x, b, color: rbgs(x, b, d, wx, wy, color),
+            residual=lambda x, b, r: res(x, b, d, wx, wy, r),
+            matvec_dot=lambda p, Ap: mvd(p, d, wx, wy, Ap),
+        )
+
+
+def kernels(use_numba: bool = True) -> NumpyKernels:
+    """The kernel set: compiled when ``use_numba`` and Numba is installed, else NumPy."""
     if use_numba and HAVE_NUMBA:
-        from .kernels import (
-            nb_cg_step,
-            nb_coarsen,
-            nb_direction,
-            nb_dot,
-            nb_matvec,
-            nb_matvec_dot,
-            nb_prolong_add,
-            nb_rbgs,
-            nb_residual,
-            nb_restrict,
-        )
-
-        def matvec(x, diag, wx, wy):
-            y = np.empty_like(x)
-            nb_matvec(x, diag, wx, wy, y)
-            return y
-
-        return dict(
-            matvec=matvec,
-            matvec_dot=nb_matvec_dot,
-            cg_step=nb_cg_step,
-            direction=nb_direction,
-            dot=nb_dot,
-            residual=nb_residual,
-            rbgs=nb_rbgs,
-            restrict=nb_restrict,
-            prolong_add=nb_prolong_add,
-            coarsen=nb_coarsen,
-        )
-    return dict(
-        matvec=np_matvec,
-        matvec_dot=np_matvec_dot,
-        cg_step=np_cg_step,
-        direction=np_direction,
-        dot=lambda a, b: float(np.vdot(a, b)),
-        residual=np_residual,
-        rbgs=np_rbgs,
-        restrict=np_restrict,
-        prolong_add=np_prolong_add,
-        coarsen=np_coarsen,
-    )
+        return NumbaKernels()
+    return NumpyKernels()
 
 
 def _coarse_like(f: Stencil) -> Stencil:
-    ny, nx = f.shape
-    nyc, nxc = (ny + 1) // 2, (nx + 1) // 2
-    return Stencil(
-        np.empty((nyc, nxc)),
-        np.empty((nyc, nxc + 1)),
-        np.empty((nyc + 1, nxc)),
-        np.empty((nyc, nxc), dtype=np.uint8),
-    )
+    d = f.ndim
+    shape = tuple((n + 1) // 2 for n in f.shape)
+    faces = []
+    for a in range(d):
+        fs = list(shape)
+        fs[a] += 1
+        faces.append(np.empty(fs))
+    return Stencil(np.empty(shape), tuple(faces), np.empty(shape, dtype=np.uint8))
 
 
 def build_hierarchy(fine: Stencil, use_numba: bool = True) -> list[Stencil]:
     """Coarse levels of ``fine`` down to about :data:`_COARSEST` cells."""
-    k = _kernels(use_numba)
+    k = kernels(use_numba)
     levels = [fine]
     while levels[-1].diag.size > _COARSEST and min(levels[-1].shape) > 2:
         f = levels[-1]
         c = _coarse_like(f)
-        k["coarsen"](f.diag, f.wx, f.wy, f.active, c.diag, c.wx, c.wy, c.active)
+        k.coarsen(f, c)
         levels.append(c)
     return levels
 
 
-def _bounds(box) -> tuple[int, int, int, int]:
-    cj, ci = box
-    return (int(cj.start), int(cj.stop), int(ci.start), int(ci.stop))
+Box = tuple[tuple[int, int], ...]  # (lo, hi) cell bounds per array axis
 
 
-def _merge(boxes: list[tuple[int, int, int, int]]) -> list[tuple[int, int, int, int]]:
-    """Boxes ``(j0, j1, i0, i1)`` with every overlapping or touching pair replaced by their
-    bounding box (repeated until none overlap), so that no cell is coarsened twice."""
-    out = [b for b in boxes if b[0] < b[1] and b[2] < b[3]]
-    merged = True
-    while merged:
-        merged = False
-        for a in range(len(out)):
-            for b in range(a + 1, len(out)):
-                p, q = out[a], out[b]
-                if p[0] <= q[1] and q[0] <= p[1] and p[2] <= q[3] and q[2] <= p[3]:
-                    out[a] = (min(p[0], q[0]), max(p[1], q[1]), min(p[2], q[2]), max(p[3], q[3]))
-                    del out[b]
-                    merged = True
-                    break
-            if merged:
+def _bounds(box) -> Box:
+    return tuple((int(s.start), int(s.stop)) for s in box)
+
+
+def _overlap(p: Box, q: Box) -> bool:
+    return all(a0 <= b1 and b0 <= a1 for (a0, a1), (b0, b1) in zip(p, q, strict=True))
+
+
+def _merge(boxes: list[Box]) -> list[Box]:
+    """Boxes with each one that overlaps or touches an earlier (merged) box folded into that
+    box's bounding box: one greedy pass. Overlaps that remain cost work, not correctness
+    (coarsening a cell twice gives the same values)."""
+    out: list[list[list[int]]] = []
+    for box in boxes:
+        if any(lo >= hi for lo, hi in box):
+            continue
+        for m in out:
+            if all(a0 <= b1 and b0 <= a1 for (a0, a1), (b0, b1) in zip(m, box, strict=True)):
+                for axis, (lo, hi) in enumerate(box):
+                    m[axis][0] = min(m[axis][0], lo)
+                    m[axis][1] = max(m[axis][1], hi)
                 break
-    return out
+        else:
+            out.append([[lo, hi] for lo, hi in box])
+    return [tuple((lo, hi) for lo, hi in m) for m in out]
 
 
-def coarsen_box(f: Stencil, c: Stencil, J0: int, J1: int, I0: int, I1: int, kernels) -> None:
-    """Recompute the coarse cells ``[J0:J1, I0:I1]`` of ``c`` (and the faces between and
-    around them) from the fine level ``f``, exactly as :func:`build_hierarchy` would.
+def coarsen_box(f: Stencil, c: Stencil, box: Box, k) -> None:
+    """Recompute the coarse cells of ``box`` (``(lo, hi)`` per axis) of ``c``, and the faces
+    between and around them, from the fine level ``f``, exactly as :func:`build_hierarchy`
+    would.
 
     The kernel runs on a block one coarse cell wider on every side (so that the faces on the
     box's edge are interior faces of the block), and only the box is written back.
     """
-    nyc, nxc = c.shape
-    ny, nx = f.shape
-    a0, a1 = max(J0 - 1, 0), min(J1 + 1, nyc)
-    b0, b1 = max(I0 - 1, 0), min(I1 + 1, nxc)
-    fj = slice(2 * a0, min(2 * a1, ny))
-    fi = slice(2 * b0, min(2 * b1, nx))
+    d = f.ndim
+    block = [(max(lo - 1, 0), min(hi + 1, n)) for (lo, hi), n in zip(box, c.shape, strict=True)]
+    fine_cells = tuple(
+        slice(2 * b0, min(2 * b1, n)) for (b0, b1), n in zip(block, f.shape, strict=True)
+    )
+
+    def faces_of(cells, a):
+        sl = list(cells)
+        sl[a] = slice(cells[a].start, cells[a].stop + 1)
+        return tuple(sl)
+
     sub = Stencil(
-        np.ascontiguousarray(f.diag[fj, fi]),
-        np.ascontiguousarray(f.wx[fj, fi.start : fi.stop + 1]),
-        np.ascontiguousarray(f.wy[fj.start : fj.stop + 1, fi]),
-        np.ascontiguousarray(f.active[fj, fi]),
+        np.ascontiguousarray(f.diag[fine_cells]),
+        tuple(np.ascontiguousarray(f.faces[a][faces_of(fine_cells, a)]) for a in range(d)),
+        np.ascontiguousarray(f.active[fine_cells]),
     )
     out = _coarse_like(sub)
-    kernels["coarsen"](sub.diag, sub.wx, sub.wy, sub.active, out.diag, out.wx, out.wy, out.active)
+    k.coarsen(sub, out)
     # write back the box; its outer faces only where they are interior to the block (or are
     # the domain's own edge, where the block's zero is right)
-    lj, li = slice(J0 - a0, J1 - a0), slice(I0 - b0, I1 - b0)
-    c.diag[J0:J1, I0:I1] = out.diag[lj, li]
-    c.active[J0:J1, I0:I1] = out.active[lj, li]
-    c.wx[J0:J1, I0 : I1 + 1] = out.wx[lj, I0 - b0 : I1 - b0 + 1]
-    c.wy[J0 : J1 + 1, I0:I1] = out.wy[J0 - a0 : J1 - a0 + 1, li]
+    dst = tuple(slice(lo, hi) for lo, hi in box)
+    src = tuple(slice(lo - b0, hi - b0) for (lo, hi), (b0, _) in zip(box, block, strict=True))
+    c.diag[dst] = out.diag[src]
+    c.active[dst] = out.active[src]
+    for a in range(d):
+        c.faces[a][faces_of(dst, a)] = out.faces[a][faces_of(src, a)]
 
 
 def dense_matrix(lvl: Stencil) -> np.ndarray:
-    ny, nx = lvl.shape
-    n = ny * nx
+    """The level's matrix as a dense array (for the coarsest level's factorisation)."""
+    d, shape = lvl.ndim, lvl.shape
+    n = lvl.diag.size
     A = np.diag(lvl.diag.ravel())
-    idx = np.arange(n).reshape(ny, nx)
-    a, b = idx[:, :-1].ravel(), idx[:, 1:].ravel()
-    w = lvl.wx[:, 1:-1].ravel()
-    A[a, b] -= w
-    A[b, a] -= w
-    a, b = idx[:-1, :].ravel(), idx[1:, :].ravel()
-    w = lvl.wy[1:-1, :].ravel()
-    A[a, b] -= w
-    A[b, a] -= w
+    idx = np.arange(n).reshape(shape)
+    for ax in reversed(range(d)):
+        a = idx[_lo(d, ax)].ravel()
+        b = idx[_hi(d, ax)].ravel()
+        w = lvl.faces[ax][_interior(d, ax)].ravel()
+        A[a, b] -= w
+        A[b, a] -= w
     return A
 
 
@@ -283,7 +392,8 @@ class VCycle:
     def __init__(self, levels: list[Stencil], nu: int = 1, use_numba: bool = True):
         self.levels = levels
         self.nu = nu
-        self.k = _kernels(use_numba)
+        self.k = kernels(use_numba)
+        self.ops = [self.k.bind(lv) for lv in levels]
         self.factorize()
         self._x = [np.zeros(lv.shape) for lv in levels]
         self._b = [np.zeros(lv.shape) for lv in levels]
@@ -308,19 +418,19 @@ class VCycle:
         if level == len(self.levels) - 1:
             x[...] = sla.cho_solve(self._chol, b.ravel(), check_finite=False).reshape(x.shape)
             return
-        k = self.k
+        k, op = self.k, self.ops[level]
         x[...] = 0.0
         for _ in range(self.nu):
-            k["rbgs"](x, b, lv.diag, lv.wx, lv.wy, 0)
-            k["rbgs"](x, b, lv.diag, lv.wx, lv.wy, 1)
+            op.rbgs(x, b, 0)
+            op.rbgs(x, b, 1)
         r = self._r[level]
-        k["residual"](x, b, lv.diag, lv.wx, lv.wy, r)
-        k["restrict"](r, self._b[level + 1])
+        op.residual(x, b, r)
+        k.restrict(r, self._b[level + 1])
         self._cycle(level + 1)
-        k["prolong_add"](x, self._x[level + 1], lv.active)
+        k.prolong_add(x, self._x[level + 1], lv.active)
         for _ in range(self.nu):
-            k["rbgs"](x, b, lv.diag, lv.wx, lv.wy, 1)
-            k["rbgs"](x, b, lv.diag, lv.wx, lv.wy, 0)
+            op.rbgs(x, b, 1)
+            op.rbgs(x, b, 0)
 
 
 @dataclass(frozen=True)
@@ -353,7 +463,7 @@ class MultilevelSolver:
     >>> wx = np.ones((n, n + 1)); wx[:, [0, -1]] = 0
     >>> wy = np.ones((n + 1, n)); wy[[0, -1], :] = 0
     >>> diag = wx[:, :-1] + wx[:, 1:] + wy[:-1, :] + wy[1:, :] + 0.1
-    >>> ml = multilevel_solver(Stencil(diag, wx, wy, np.ones((n, n), np.uint8)))
+    >>> ml = multilevel_solver(Stencil.planar(diag, wx, wy, np.ones((n, n), np.uint8)))
     >>> out = ml.solve(np.ones((n, n)), tol=1e-10)
     >>> bool(out.residuals[-1] <= 1e-10), len(ml.levels)
     (True, 2)
@@ -363,7 +473,7 @@ class MultilevelSolver:
         self.levels = levels
         self.nu = int(nu)
         self.use_numba = bool(use_numba)
-        self._k = _kernels(use_numba)
+        self._k = kernels(use_numba)
         self._cycle = VCycle(levels, nu=self.nu, use_numba=use_numba)
         #: cells' worth of work one box update costs; past the level's size a level is redone
         #: whole (0: always box by box)
@@ -376,7 +486,7 @@ class MultilevelSolver:
     def update(self, boxes=None) -> None:
         """Bring the coarse levels up to date with the fine level's coefficients.
 
-        ``boxes`` lists the fine cell boxes ``(slice_y, slice_x)`` whose coefficients (their
+        ``boxes`` lists the fine cell boxes (one slice per array axis) whose coefficients (their
         diagonal, activity, or any face of theirs) changed since the set-up or the last
         update; ``None`` recomputes every level.
         """
@@ -386,23 +496,24 @@ class MultilevelSolver:
             if cur is not None and not cur:
                 return  # nothing changed from here down (the coarsest level included)
             if cur is not None:
-                # a box costs a kernel call (about BOX_OVERHEAD cells' worth of work) plus its
+                # a box costs a kernel call (about box_overhead cells' worth of work) plus its
                 # cells; past the cost of the whole level, redo the level (and those below)
-                cost = sum((j1 - j0) * (i1 - i0) for j0, j1, i0, i1 in cur)
+                cost = sum(math.prod(hi - lo for lo, hi in bx) for bx in cur)
                 if cost + self.box_overhead * len(cur) >= f.diag.size:
                     cur = None
             if cur is None:
-                k["coarsen"](f.diag, f.wx, f.wy, f.active, c.diag, c.wx, c.wy, c.active)
+                k.coarsen(f, c)
                 continue
-            # a fine box [j0, j1) covers the coarse cells [j0 // 2, ceil(j1 / 2))
-            nyc, nxc = c.shape
+            # a fine box [lo, hi) covers the coarse cells [lo // 2, ceil(hi / 2))
             nxt = []
-            for j0, j1, i0, i1 in cur:
-                J0, J1 = max(j0 // 2, 0), min((j1 + 1) // 2, nyc)
-                I0, I1 = max(i0 // 2, 0), min((i1 + 1) // 2, nxc)
-                if J0 < J1 and I0 < I1:
-                    coarsen_box(f, c, J0, J1, I0, I1, k)
-                    nxt.append((J0, J1, I0, I1))
+            for bx in cur:
+                coarse = tuple(
+                    (max(lo // 2, 0), min((hi + 1) // 2, n))
+                    for (lo, hi), n in zip(bx, c.shape, strict=True)
+                )
+                if all(lo < hi for lo, hi in coarse):
+                    coarsen_box(f, c, coarse, k)
+                    nxt.append(coarse)
             cur = _merge(nxt)
         self._cycle.factorize()
 
@@ -416,7 +527,7 @@ class MultilevelSolver:
         from scipy.sparse.linalg import LinearOperator
 
         shape = self.fine.shape
-        n = shape[0] * shape[1]
+        n = math.prod(shape)
         return LinearOperator(
             (n, n), matvec=lambda r: self.cycle(np.reshape(r, shape)).ravel().copy()
         )
@@ -430,7 +541,7 @@ class MultilevelSolver:
         :class:`SolverError` when ``maxiter`` iterations do not get there or the iteration
         breaks down.
         """
-        return _pcg(self.fine, self._cycle, self._k, b, x0, tol, maxiter)
+        return _pcg(self.fine, self._cycle, self._k, self._cycle.ops[0], b, x0, tol, maxiter)
 
 
 def multilevel_solver(fine: Stencil, nu: int = 2, use_numba: bool = True) -> MultilevelSolver:
@@ -458,34 +569,34 @@ def mg_pcg(
     )
 
 
-def _pcg(fine: Stencil, M, k, b, x0, tol: float, maxiter: int) -> MGResult:
+def _pcg(fine: Stencil, M, k, op: LevelOps, b, x0, tol: float, maxiter: int) -> MGResult:
     x = np.zeros(fine.shape) if x0 is None else np.array(x0, dtype=float).reshape(fine.shape)
     x *= fine.active  # unused cells are exactly zero
-    bn = math.sqrt(k["dot"](b, b)) or 1.0
+    bn = math.sqrt(k.dot(b, b)) or 1.0
     r = np.empty_like(x)
-    k["residual"](x, b, fine.diag, fine.wx, fine.wy, r)
-    hist = [math.sqrt(k["dot"](r, r)) / bn]
+    op.residual(x, b, r)
+    hist = [math.sqrt(k.dot(r, r)) / bn]
     if hist[-1] <= tol:
         return MGResult(x, hist, 0)
     p = M(r).copy()
-    rz = k["dot"](r, p)
+    rz = k.dot(r, p)
     Ap = np.empty_like(x)
     for it in range(1, maxiter + 1):
-        pAp = k["matvec_dot"](p, fine.diag, fine.wx, fine.wy, Ap)
+        pAp = op.matvec_dot(p, Ap)
         if not (pAp > 0 and math.isfinite(pAp)):
             raise SolverError(f"multigrid-CG broke down at iteration {it} (pᵀAp = {pAp:.3g})")
-        rr = k["cg_step"](x, r, p, Ap, rz / pAp)
+        rr = k.cg_step(x, r, p, Ap, rz / pAp)
         hist.append(math.sqrt(rr) / bn)
         if hist[-1] <= tol:
             # confirm with the true residual (guards against drift of the recurrence)
-            k["residual"](x, b, fine.diag, fine.wx, fine.wy, r)
-            true = math.sqrt(k["dot"](r, r)) / bn
+            op.residual(x, b, r)
+            true = math.sqrt(k.dot(r, r)) / bn
             if true <= tol:
                 hist[-1] = true
                 return MGResult(x, hist, it)
         z = M(r)
-        rz_new = k["dot"](r, z)
-        k["direction"](p, z, rz_new / rz)
+        rz_new = k.dot(r, z)
+        k.direction(p, z, rz_new / rz)
         rz = rz_new
     raise SolverError(
         f"multigrid-CG did not reach tol={tol:g} in {maxiter} iterations "
