@@ -5,14 +5,13 @@ from __future__ import annotations
 import math
 
 import numpy as np
-import scipy.sparse.linalg as spla
 
 from ..core.compiled import HAVE_NUMBA
-from ..core.errors import EvadeError, SolverError
+from ..core.errors import EvadeError
 from ..core.validate import number
 from ..discretization.assembly import CutCellGrid
-from ..discretization.stencil import Stencil, stencil_matrix
-from ..solver.multigrid import mg_pcg
+from ..discretization.stencil import Stencil
+from ..solver import direct_solve, mg_pcg
 from .solution import FieldSolution, extend
 
 __all__ = ["CutCellField", "positive", "pursuer_array"]
@@ -34,13 +33,8 @@ class CutCellField(CutCellGrid):
         if not (math.isfinite(tol) and 0 < tol < 1):
             raise EvadeError(f"tol: must be a number in (0, 1), got {tol!r}")
         if method == "direct":
-            A = stencil_matrix(st)
-            x = spla.spsolve(A.tocsc(), b.ravel())
-            bn = float(np.linalg.norm(b)) or 1.0
-            res = float(np.linalg.norm(b.ravel() - A @ x)) / bn
-            if not np.all(np.isfinite(x)) or res > max(tol, 1e-10):
-                raise SolverError(f"direct solve failed: relative residual {res:.3g}")
-            return x.reshape(self.shape), [res], 1
+            out = direct_solve(st, b, tol=tol)
+            return out.x, out.residuals, out.iterations
         if method == "multigrid":
             if isinstance(x0, FieldSolution):
                 x0 = self._warm_start(x0, st) if x0.field is self else None

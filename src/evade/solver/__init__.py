@@ -3,10 +3,12 @@
 :func:`multilevel_solver` builds a :class:`MultilevelSolver` (the hierarchy and the factorised
 coarsest level); its ``solve(b, x0, tol)`` runs CG preconditioned by one V-cycle, ``update``
 refreshes the hierarchy above changed boxes of the fine system, and ``aspreconditioner()``
-hands the V-cycle to SciPy's Krylov solvers. The sparse direct solve of the same system is
-the reference (``method="direct"`` of the fields).
+hands the V-cycle to SciPy's Krylov solvers. :func:`direct_solve` (sparse LU of the same
+system) is the reference, ``method="direct"`` of the fields. The stencil and the NumPy
+kernels work in any dimension; the compiled kernels are 2-D.
 """
 
+from .direct import direct_solve
 from .multigrid import (
     MGResult,
     MultilevelSolver,
@@ -23,6 +25,7 @@ __all__ = [
     "VCycle",
     "build_hierarchy",
     "coarsen_box",
+    "direct_solve",
     "mg_pcg",
     "multilevel_solver",
 ]

@@ -1,21 +1,22 @@
 """Geometric multigrid for the cut-cell system, used as the preconditioner of CG.
 
-The system is the five-point finite-volume operator of docs/model.md §4 stored as arrays: ``diag``
-(ny, nx), ``wx`` (ny, nx+1) the couplings across vertical faces and ``wy`` (ny+1, nx) across
-horizontal ones (``A x = diag·x − Σ w·x_neighbour``). Unused cells have ``diag = 1`` and no
-couplings.
+The system is the (2d + 1)-point finite-volume operator of docs/model.md §4 stored as arrays
+(:class:`~evade.discretization.Stencil`): ``diag`` and one array of face couplings per axis,
+e.g. in 2-D ``wx`` (ny, nx+1) across vertical faces and ``wy`` (ny+1, nx) across horizontal
+ones (``A x = diag·x − Σ w·x_neighbour``). Unused cells have ``diag = 1`` and no couplings.
 
-Coarse levels merge 2×2 cells and are built from the fine level's own coefficients, so they
-see the obstacles and the pursuer discs exactly as the fine grid does: a coarse face is open
-by the mean of the two fine faces it covers (the finite-volume coefficient on a face twice as
-long, over a distance twice as long), and a coarse cell's Robin term is the sum of its
-children's, since boundary lengths add. Transfers are piecewise constant (sum down, copy up),
-the smoother is red-black Gauss–Seidel, ordered red-black before the coarse correction and
-black-red after, so that the V-cycle is a symmetric preconditioner and CG may use it.
+Coarse levels merge 2×2 cells (2^d in d dimensions) and are built from the fine level's own
+coefficients, so they see the obstacles and the pursuer discs exactly as the fine grid does:
+a coarse face is open by half the sum of the fine faces it covers (the finite-volume
+coefficient on a face twice as long, over a distance twice as long), and a coarse cell's
+Robin term is the sum of its children's, since boundary lengths add. Transfers are
+piecewise constant (sum down, copy up), the smoother is red-black Gauss–Seidel, ordered
+red-black before the coarse correction and black-red after, so that the V-cycle is a
+symmetric preconditioner and CG may use it.
 
-The kernels are compiled with Numba when it is installed (cached on disk, so a second process
-does not compile again) and fall back to NumPy otherwise; the NumPy versions double as the
-slow reference the tests compare against.
+The 2-D kernels are compiled with Numba when it is installed (cached on disk, so a second
+process does not compile again) and fall back to NumPy otherwise; the NumPy versions, written
+for any dimension, double as the slow reference the tests compare against.
 """
 
 from __future__ import annotations
