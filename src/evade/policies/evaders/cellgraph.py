@@ -9,6 +9,7 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.csgraph import dijkstra
 
+from ...core.compiled import HAVE_NUMBA
 from ...core.numeric import parabola_offset
 
 __all__ = ["CellGraph", "lookahead_point"]
@@ -18,6 +19,8 @@ class CellGraph:
     """The field grid as a graph of cells (numbered row by row) for the equilibrium mode."""
 
     _OFFSETS = ((0, 0), (-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1, 0), (1, 1))
+    #: use the compiled kernels (False: the NumPy reference path)
+    use_numba = HAVE_NUMBA
 
     def __init__(self, field):
         self.field = field
@@ -98,7 +101,15 @@ class CellGraph:
 
         ``Vf`` is −inf off the free cells, which are their own maxima (never used). Ties go to
         the first of (itself, neighbours) in a fixed order, so plateaus end somewhere.
+        Compiled when Numba is there (``use_numba``); the NumPy code below is its reference.
         """
+        if self.use_numba:
+            from .graphkernels import nb_basins
+
+            up = np.empty(Vf.size, dtype=np.int64)
+            roots = np.empty(Vf.size, dtype=np.int64)
+            nb_basins(np.ascontiguousarray(Vf, dtype=float), self.ny, self.nx, up, roots)
+            return up, roots
         k = np.argmax(Vf[self._nbr], axis=0)  # 0 (itself) at a maximum
         up = self._nbr[k, np.arange(Vf.size)]
         roots = up
