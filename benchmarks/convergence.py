@@ -1,4 +1,4 @@
-"""Observed convergence orders of the evasion field against MODEL.md §3's closed forms.
+"""Observed convergence orders of the evasion field against the closed forms of docs/model.md §3.
 
     python benchmarks/convergence.py
 

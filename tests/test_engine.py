@@ -60,25 +60,60 @@ def test_reset_with_a_seed_replays_and_another_seed_differs():
 
 
 def test_a_given_velocity_replaces_the_policy_and_is_capped():
-    s = _small(steps=5).with_(evader=dict(policy="flee"))
+    # an empty room, the evader in its middle: a step of dt at speed 1 is never cut
+    s = load_scenario("open-square").with_(
+        field=dict(cells=64), sim=dict(steps=5), evader=dict(policy="flee", start=(5.0, 5.0))
+    )
     eng = Engine(s)
     x0 = eng.reset().evader
+    assert s.world.signed_distance([x0])[0] < -1.0
     info = eng.step(evader_velocity=[10.0, 0.0])  # ten times the speed: capped to 1
-    assert np.allclose(info.evader_velocity, [1.0, 0.0])
-    assert np.allclose(info.state.evader - x0, [s.sim.dt, 0.0], atol=1e-12) or (
-        # or the move was cut at a wall, never beyond it
-        np.linalg.norm(info.state.evader - x0) <= s.sim.dt + 1e-12
-    )
+    assert np.allclose(info.evader_velocity, [s.evader.speed, 0.0])
+    assert np.allclose(info.state.evader - x0, [s.evader.speed * s.sim.dt, 0.0], atol=1e-12)
+    # the pursuers still follow their own policy
+    ref = Engine(s)
+    ref.reset()
+    assert np.allclose(info.pursuer_velocities, ref.step().pursuer_velocities)
     with pytest.raises(EvadeError, match="evader.policy"):
         eng.step(evader_velocity=[np.nan, 0.0])
     with pytest.raises(EvadeError, match="expected shape"):
         eng.step(pursuer_velocities=np.zeros(3))
 
 
+def test_the_result_carries_the_seed_of_the_run():
+    s = _small(steps=4).with_(evader=dict(policy="random-walk"))
+    eng = Engine(s)
+    eng.reset(seed=7)
+    while not eng.done:
+        eng.step()
+    r = eng.result()
+    assert r.metrics()["seed"] == 7
+    again = simulate(r.scenario)  # the scenario of the result replays the run
+    assert np.array_equal(again.evader, r.evader)
+
+
+def test_policies_of_the_first_interface_still_run():
+    # act() alone, and an `equilibrium` attribute: what evade 0.1 asked of a policy
+    class Old:
+        def __init__(self, ctx):
+            self.equilibrium = np.array([1.0, 2.0])
+
+        def act(self, state):
+            return np.zeros(2)
+
+    register_evader("test-old-style", Old)
+    try:
+        r = simulate(_small(steps=3).with_(evader=dict(policy="test-old-style")))
+        assert np.allclose(r.equilibrium, [1.0, 2.0])
+    finally:
+        unregister("evader", "test-old-style")
+
+
 def test_the_engine_refuses_to_run_past_the_end_or_before_reset():
     eng = Engine(_small(steps=1))
-    with pytest.raises(RuntimeError, match="reset"):
-        eng.step()
+    for touch in (lambda: eng.step(), lambda: eng.state, lambda: eng.done, eng.result):
+        with pytest.raises(RuntimeError, match="reset"):
+            touch()
     eng.reset()
     eng.step()
     assert eng.done
@@ -156,3 +191,36 @@ def test_a_class_registered_by_decorator_runs_in_the_engine():
         assert np.allclose(r.evader, r.evader[0])
     finally:
         unregister("evader", "test-still")
+
+
+def test_the_grid_check_is_the_same_for_scenarios_and_fields():
+    from evade import PoissonField, validate_scenario
+
+    # a radius of exactly 1.5 cells (up to rounding) passes both, or fails both
+    for cells, radius in ((50, 0.3), (49, 0.3), (64, 0.234375)):
+        s = load_scenario("open-square").with_(
+            field=dict(cells=cells), pursuers=dict(radius=radius)
+        )
+        try:
+            validate_scenario(s)
+            ok_scenario = True
+        except EvadeError:
+            ok_scenario = False
+        try:
+            PoissonField(s.world, cells=cells).solve([(2.0, 2.0)], radius=radius)
+            ok_field = True
+        except EvadeError:
+            ok_field = False
+        assert ok_scenario == ok_field, (cells, radius)
+
+
+def test_an_alias_leaves_the_class_its_name():
+    from evade.policies.evaders.basic import FleeEvader
+
+    before = policy_class("evader", "flee").name
+    register_evader("test-alias-flee", FleeEvader)
+    try:
+        assert policy_class("evader", "test-alias-flee") is FleeEvader
+        assert FleeEvader.name == before == "flee"
+    finally:
+        unregister("evader", "test-alias-flee")

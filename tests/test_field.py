@@ -1,4 +1,4 @@
-"""The evasion field against closed forms (MODEL.md §3), limits and invariants."""
+"""The evasion field against closed forms (docs/model.md §3), limits and invariants."""
 
 import itertools
 

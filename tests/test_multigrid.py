@@ -168,8 +168,8 @@ def test_incremental_system_equals_rebuild(numba):
     f.use_numba = numba
     for _ in range(12):
         P = rng.uniform(-0.5, 10.5, (rng.integers(1, 9), 2))  # some touch or leave the room
-        st_a, b_a, area_a, _, phi_a = f._system(P, 0.4)
-        st_b, b_b, area_b, _, phi_b = f._reference_system(P, 0.4)
+        st_a, b_a, area_a, phi_a = f.assemble(P, 0.4)
+        st_b, b_b, area_b, phi_b = f.assemble(P, 0.4, rebuild=True)
         for u, v in [
             (st_a.diag, st_b.diag),
             (st_a.wx, st_b.wx),

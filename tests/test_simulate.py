@@ -63,7 +63,7 @@ def chase(r0, theta0_deg, v_e, v_p, eps, dt, steps):
 
 
 # --------------------------------------------------------------------------------------------
-# pure pursuit against its closed form (MODEL.md §8)
+# pure pursuit against its closed form (docs/model.md §8)
 
 
 @pytest.mark.parametrize("ratio", [0.3, 0.6])

@@ -236,3 +236,33 @@ def test_updating_3d_boxes_gives_a_fresh_setup():
             assert np.array_equal(a.diag, f.diag) and np.array_equal(a.active, f.active)
             for wa, wf in zip(a.faces, f.faces, strict=True):
                 assert np.array_equal(wa, wf)
+
+
+@pytest.mark.parametrize("use_numba", KERNELS)
+def test_a_changed_face_on_a_box_edge_is_picked_up(use_numba):
+    # the faces on the box's edge change too, and with them the diagonal of the cells across
+    # the edge (outside the box): update() must redo the coarse cells above those as well
+    rng = np.random.default_rng(11)
+    st = _random_stencil(rng, 40, 44)
+    ml = multilevel_solver(st, use_numba=use_numba)
+    ml.box_overhead = 0
+    for j0, i0 in ((10, 20), (3, 0), (33, 37)):
+        cj, ci = slice(j0, j0 + 4), slice(i0, i0 + 4)
+        robin = st.diag - st.wx[:, :-1] - st.wx[:, 1:] - st.wy[:-1, :] - st.wy[1:, :]
+        st.wx[cj, ci.start : ci.stop + 1] = rng.uniform(0.2, 1.0, (4, 5))
+        st.wy[cj.start : cj.stop + 1, ci] = rng.uniform(0.2, 1.0, (5, 4))
+        st.wx[:, [0, -1]] = 0.0
+        st.wy[[0, -1], :] = 0.0
+        # the cells that touch a changed face: the box and a ring around it, all in use
+        near = (slice(max(j0 - 1, 0), j0 + 5), slice(max(i0 - 1, 0), i0 + 5))
+        st.active[near] = 1
+        faces = st.wx[:, :-1] + st.wx[:, 1:] + st.wy[:-1, :] + st.wy[1:, :]
+        st.diag[near] = faces[near] + np.abs(robin[near]) + 0.01
+        ml.update([(cj, ci)])
+        fresh = build_hierarchy(
+            Stencil.planar(st.diag.copy(), st.wx.copy(), st.wy.copy(), st.active.copy()),
+            use_numba,
+        )
+        for a, f in zip(ml.levels[1:], fresh[1:], strict=True):
+            for name in ("diag", "wx", "wy", "active"):
+                assert np.array_equal(getattr(a, name), getattr(f, name)), name

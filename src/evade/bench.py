@@ -286,6 +286,7 @@ def _git_rev() -> str:
 
 def _write_report(path: str, text: str, args) -> None:
     from .core.compiled import HAVE_NUMBA
+    from .core.files import write_text
 
     cmd = "python benchmarks/bench_field.py" + (" --quick" if args.quick else "")
     body = f"""# Field solver performance
@@ -297,7 +298,4 @@ iterative method stops at relative residual 1e-8 on the same discrete system.
 
 {text}
 """
-    tmp = path + ".tmp"
-    with open(tmp, "w") as f:
-        f.write(body)
-    os.replace(tmp, path)
+    write_text(path, body)

@@ -26,6 +26,7 @@ import time
 from pathlib import Path
 
 from ..core.errors import EvadeError, SolverError
+from ..policies import parse_policy_names, policy_class, policy_names
 from .args import nonnegative_int, positive_int
 
 __all__ = ["main"]
@@ -72,7 +73,7 @@ def _build_parser() -> argparse.ArgumentParser:
         p.add_argument(
             "--pursuers",
             metavar="NAME",
-            help=f"pursuer policy, overrides the file ({', '.join(_policy_names('pursuer'))})",
+            help=f"pursuer policy, overrides the file ({', '.join(policy_names('pursuer'))})",
         )
         p.add_argument("--seed", type=nonnegative_int, metavar="N", help="random seed")
         p.add_argument("--steps", type=positive_int, metavar="N", help="number of steps")
@@ -97,7 +98,7 @@ def _build_parser() -> argparse.ArgumentParser:
     run.add_argument(
         "--evader",
         metavar="NAME",
-        help=f"evader policy, overrides the file ({', '.join(_policy_names('evader'))})",
+        help=f"evader policy, overrides the file ({', '.join(policy_names('evader'))})",
     )
     run.set_defaults(func=_cmd_run)
 
@@ -114,7 +115,7 @@ def _build_parser() -> argparse.ArgumentParser:
         required=True,
         metavar="A,B,...",
         help="comma-separated evader policies, e.g. poisson,random-walk "
-        f"({', '.join(_policy_names('evader'))})",
+        f"({', '.join(policy_names('evader'))})",
     )
     cmp_.set_defaults(func=_cmd_compare)
 
@@ -150,26 +151,13 @@ def _build_parser() -> argparse.ArgumentParser:
 # shared steps
 
 
-def _policy_names(kind: str) -> list[str]:
-    from ..policies import policy_names
-
-    return policy_names(kind)
-
-
-def _check_policy(kind: str, name: str, flag: str) -> str:
-    from ..policies import policy_options
-
-    policy_options(kind, name, flag)  # raises "FLAG: unknown ... policy 'x' (known: ...)"
-    return name
-
-
 def _prepare(args, evader: str | None):
     """Load the scenario and apply the flags; everything validated, nothing written."""
     from ..scenarios import load_scenario, validate_scenario, with_policies
 
     scenario = load_scenario(args.scenario)
     if args.pursuers is not None:
-        _check_policy("pursuer", args.pursuers, "--pursuers")
+        policy_class("pursuer", args.pursuers, "--pursuers")
     scenario = with_policies(
         scenario, evader=evader, pursuers=args.pursuers, steps=args.steps, seed=args.seed
     )
@@ -272,12 +260,9 @@ def _write_run(folder: Path, result, frames: int) -> list[str]:
 
 
 def _close(fig) -> None:
-    import matplotlib
+    from ..viz import close_figure
 
-    if "matplotlib.pyplot" in sys.modules and matplotlib.is_interactive():
-        import matplotlib.pyplot as plt
-
-        plt.close(fig)
+    close_figure(fig)
 
 
 def _fmt(x, spec: str = ".3f") -> str:
@@ -308,7 +293,7 @@ def _summary(result, wall: float) -> str:
 
 def _cmd_run(args) -> int:
     if args.evader is not None:
-        _check_policy("evader", args.evader, "--evader")
+        policy_class("evader", args.evader, "--evader")
     scenario = _prepare(args, args.evader)
     _check_out(args.out, args.force)
 
@@ -321,7 +306,6 @@ def _cmd_run(args) -> int:
 
 
 def _parse_evaders(text: str) -> list[str]:
-    from ..policies import parse_policy_names
 
     return parse_policy_names(text, "evader", "--evaders", allow_all=False)
 
@@ -374,8 +358,8 @@ def _cmd_scenarios(args) -> int:
         mark = "*" if name == DEFAULT_SCENARIO else " "
         print(f"{mark} {name.ljust(width)}  {desc}")
     print(
-        f"(* the default; evaders: {', '.join(_policy_names('evader'))}; "
-        f"pursuers: {', '.join(_policy_names('pursuer'))})"
+        f"(* the default; evaders: {', '.join(policy_names('evader'))}; "
+        f"pursuers: {', '.join(policy_names('pursuer'))})"
     )
     return 0
 

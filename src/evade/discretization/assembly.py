@@ -19,10 +19,39 @@ from ..geometry import World
 from .cutcell import CutGeometry, corners, interface_length
 from .stencil import Stencil
 
-__all__ = ["MIN_RADIUS_CELLS", "CutCellGrid", "Discs", "Workspace", "min_distance"]
+__all__ = [
+    "MIN_RADIUS_CELLS",
+    "CutCellGrid",
+    "Discs",
+    "Workspace",
+    "check_resolved",
+    "min_distance",
+]
 
 # a disc must be at least this many cells in radius to be resolved by the grid
 MIN_RADIUS_CELLS = 1.5
+
+
+def check_resolved(radius: float, size: float, cells: int, what: str = "pursuers.radius"):
+    """``radius`` if a grid of ``cells`` cells along ``size`` resolves it (at least
+    :data:`MIN_RADIUS_CELLS` cells), else an :class:`~evade.EvadeError` naming ``what``.
+
+    The one check of the grid against the discs: scenario validation and every field use it.
+
+    Examples
+    --------
+    >>> check_resolved(0.3, 10.0, 50)
+    0.3
+    """
+    h = size / cells
+    if radius < MIN_RADIUS_CELLS * h * (1 - 1e-12):
+        need = math.ceil(MIN_RADIUS_CELLS * size / radius)
+        raise EvadeError(
+            f"{what}: {radius:g} is too small for the field grid (h = world size {size:g} / "
+            f"field.cells {cells} = {h:.3g}; need radius >= {MIN_RADIUS_CELLS:g}·h = "
+            f"{MIN_RADIUS_CELLS * h:.3g}); use field.cells >= {need} or a larger radius"
+        )
+    return radius
 
 
 class Discs:
@@ -107,13 +136,7 @@ class CutCellGrid:
 
     def _check_radius(self, radius, what: str) -> float:
         r = validate.number(radius, what, positive=True)
-        if r < MIN_RADIUS_CELLS * self.h:
-            need = math.ceil(MIN_RADIUS_CELLS * self.world.size / r)
-            raise EvadeError(
-                f"{what}: {r:g} is under {MIN_RADIUS_CELLS} cells of this grid "
-                f"(h = {self.h:.4g}); use at least {need} cells or a larger radius"
-            )
-        return r
+        return check_resolved(r, self.world.size, self.cells, what)
 
     def _node_box(self, centre, r: float, margin: int = 1) -> tuple[slice, slice]:
         """Node slices covering the disc plus ``margin`` nodes on every side."""

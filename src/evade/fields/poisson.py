@@ -69,7 +69,7 @@ class PoissonField(CutCellField):
         self._ws = self._static_ws.copy()
         # the multigrid set-up on the workspace's arrays, and the boxes changed since
         self._solver: MultilevelSolver | None = None
-        self._pending: list | None = []
+        self._pending: list | None = None  # (collected once there is a hierarchy)
 
     @classmethod
     def from_config(cls, world: World, config: FieldConfig) -> PoissonField:
@@ -96,6 +96,18 @@ class PoissonField(CutCellField):
         """
         st, b, *_ = self._system(pursuers, radius)
         return stencil_matrix(st), b.ravel()
+
+    def assemble(self, pursuers=(), radius: float | None = None, *, rebuild: bool = False):
+        """The system's parts for these pursuers: ``(stencil, rhs, area, phi_centres)``.
+
+        By default the incremental path of :meth:`solve` (walls set up once, boxes around
+        the discs updated; the arrays are the workspace's and change with the next call);
+        ``rebuild=True`` assembles everything from scratch over the whole grid, the
+        reference the incremental path must equal.
+        """
+        make = self._reference_system if rebuild else self._system
+        st, b, area, _, phi_c = make(pursuers, radius)
+        return st, b, area, phi_c
 
     def _reference_system(self, pursuers=(), radius: float | None = None):
         """The system rebuilt from scratch over the whole grid (the incremental path's check)."""

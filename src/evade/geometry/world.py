@@ -82,6 +82,11 @@ class World:
         return tuple(float(b) for b in self.boundary.bounds)
 
     @property
+    def dim(self) -> int:
+        """The dimension of the workspace (2 for the planar shapes)."""
+        return len(self.bounds) // 2
+
+    @property
     def size(self) -> float:
         """Length of the room's longer side."""
         x0, y0, x1, y1 = self.bounds

@@ -30,7 +30,7 @@ Pursuer teams
     Voronoi-partition pursuit (Zhou et al., Automatica 2016).
 """
 
-from .base import Policy, PolicyBase, PolicyContext, State
+from .base import Policy, PolicyBase, PolicyContext, State, policy_info
 from .registry import (
     EVADERS,
     PURSUERS,
@@ -58,6 +58,7 @@ __all__ = [
     "make_pursuers",
     "parse_policy_names",
     "policy_class",
+    "policy_info",
     "policy_names",
     "policy_options",
     "register_evader",

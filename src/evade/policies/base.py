@@ -11,7 +11,7 @@ import numpy as np
 from ..fields.config import FieldConfig
 from ..geometry import World
 
-__all__ = ["Policy", "PolicyBase", "PolicyContext", "State"]
+__all__ = ["Policy", "PolicyBase", "PolicyContext", "State", "policy_info"]
 
 
 @dataclass(frozen=True)
@@ -100,6 +100,31 @@ class Policy(Protocol):
         ``path``); an empty mapping when there is nothing to tell.
         """
         ...
+
+
+def policy_info(policy) -> Mapping[str, Any]:
+    """What ``policy`` reports: its ``info()``.
+
+    Policies written for evade's first interface had ``act`` alone, and an evader could show
+    its equilibrium as an ``equilibrium`` attribute; they still run: without ``info()``, this
+    reports ``{"equilibrium": policy.equilibrium}`` when the attribute exists, else ``{}``.
+    (This is the one place that looks; :func:`evade.testing.check_policy` asks for ``info()``.)
+
+    Examples
+    --------
+    >>> class Old:
+    ...     equilibrium = None
+    ...     def act(self, state):
+    ...         return (0.0, 0.0)
+    >>> policy_info(Old())
+    {'equilibrium': None}
+    """
+    info = getattr(type(policy), "info", None)
+    if info is not None:
+        return policy.info()
+    if hasattr(policy, "equilibrium"):
+        return {"equilibrium": policy.equilibrium}
+    return {}
 
 
 class PolicyBase:

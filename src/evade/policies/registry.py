@@ -82,8 +82,8 @@ def _register(kind: str, name: str, target):
             if (old if isinstance(old, str) else _path(old)) != path:
                 raise ValueError(f"{kind} policy {name!r} is already registered")
         table[name] = obj
-        if isinstance(obj, type):
-            obj.name = name
+        if isinstance(obj, type) and not obj.__dict__.get("name"):
+            obj.name = name  # the first name it was registered under (aliases keep it)
         return obj
 
     if target is None:
@@ -207,7 +207,8 @@ def _load(kind: str, name: str, target: str) -> type:
         raise EvadeError(f"{kind} policy {name!r}: cannot load {target!r} ({exc})") from None
     if not isinstance(obj, type):
         raise EvadeError(f"{kind} policy {name!r}: {target!r} is not a class")
-    obj.name = name
+    if not obj.__dict__.get("name"):
+        obj.name = name
     _table(kind)[name] = obj
     return obj
 

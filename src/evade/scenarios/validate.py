@@ -36,7 +36,7 @@ import numpy as np
 
 from ..core.errors import EvadeError
 from ..core.validate import integer, number, point, sequence, show, string
-from ..discretization import MIN_RADIUS_CELLS
+from ..discretization import check_resolved
 from ..geometry import World
 from ..sim import Scenario, Starts
 from .options import check_params
@@ -147,18 +147,10 @@ def validate_scenario(scenario: Scenario) -> Scenario:
                 f"pursuers.capture_radius = {capture:g}"
             )
 
-    h = s.world.size / f.cells
-    if radius < MIN_RADIUS_CELLS * h * (1 - 1e-12):
-        need = math.ceil(MIN_RADIUS_CELLS * s.world.size / radius)
-        raise EvadeError(
-            f"pursuers.radius: {radius:g} is too small for the field grid (h = world size "
-            f"{s.world.size:g} / field.cells {f.cells} = {h:.3g}; need radius >= "
-            f"{MIN_RADIUS_CELLS:g}·h = {MIN_RADIUS_CELLS * h:.3g}); use field.cells >= {need} "
-            "or a larger radius"
-        )
-    if getattr(s, "starts", None) is not None:
+    check_resolved(radius, s.world.size, f.cells, "pursuers.radius")
+    if s.starts is not None:
         _validate_starts(s)
-    if getattr(s, "sweep", ()):
+    if s.sweep:
         _validate_sweep(s)
     return s
 

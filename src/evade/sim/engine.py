@@ -17,13 +17,13 @@ from ..core import validate
 from ..core.errors import EvadeError
 from ..core.numeric import cap_speed
 from ..geometry import World
-from ..policies import PolicyContext, State, make_evader, make_pursuers
+from ..policies import PolicyContext, State, make_evader, make_pursuers, policy_info
 from .capture import closest_approach
 from .config import Scenario
 from .mover import Mover
 from .result import Result
 
-__all__ = ["Engine", "StepInfo"]
+__all__ = ["Engine", "StepInfo", "policy_context"]
 
 
 @dataclass(frozen=True)
@@ -110,8 +110,13 @@ class Engine:
         self.evader = None
         self.pursuers = None
         self._seed = None
+        self._k = 0
 
     # -- the state ------------------------------------------------------------------------
+
+    def _require_reset(self, what: str) -> None:
+        if self.evader is None:
+            raise RuntimeError(f"Engine.{what}: call reset() first")
 
     @property
     def dim(self) -> int:
@@ -125,6 +130,7 @@ class Engine:
     @property
     def step_count(self) -> int:
         """Steps taken since the last :meth:`reset`."""
+        self._require_reset("step_count")
         return self._k
 
     @property
@@ -134,6 +140,7 @@ class Engine:
     @property
     def state(self) -> State:
         """The current state (a copy: a policy or a caller may keep it)."""
+        self._require_reset("state")
         return _state(self.t, self._k, self._x, self._xv, self._P, self._Pv)
 
     @property
@@ -147,6 +154,7 @@ class Engine:
     @property
     def done(self) -> bool:
         """The step limit is reached, or the evader is caught and ``stop_on_capture``."""
+        self._require_reset("done")
         return self._k >= self.max_steps or (self._captured and self.stop_on_capture)
 
     @property
@@ -165,24 +173,14 @@ class Engine:
         self._seed = int(s.sim.seed if seed is None else seed)
         root = np.random.default_rng(self._seed)
         ev_rng, pu_rng = root.spawn(2)
-        common = dict(
-            world=self.world,
-            dt=self.dt,
-            field=s.field,
-            pursuer_radius=float(s.pursuers.radius),
-            capture_radius=self.capture_radius,
-            evader_speed=self.evader_speed,
-            pursuer_speed=self.pursuer_speed,
-            team_size=self.team_size,
-        )
         self.evader = make_evader(
             s.evader.policy,
-            PolicyContext(speed=self.evader_speed, rng=ev_rng, **common),
+            policy_context(s, "evader", ev_rng, self.team_size),
             dict(s.evader.params),
         )
         self.pursuers = make_pursuers(
             s.pursuers.policy,
-            PolicyContext(speed=self.pursuer_speed, rng=pu_rng, **common),
+            policy_context(s, "pursuer", pu_rng, self.team_size),
             dict(s.pursuers.params),
         )
         d = self.dim
@@ -208,8 +206,7 @@ class Engine:
         (an externally controlled agent, e.g. a learner). Velocities are capped at the
         agent's speed; moves stop at walls and slide along them.
         """
-        if self.evader is None:
-            raise RuntimeError("Engine.step: call reset() first")
+        self._require_reset("step")
         if self.done:
             raise RuntimeError("Engine.step: the run is over (done); call reset()")
         s = self.scenario
@@ -252,15 +249,16 @@ class Engine:
         )
 
     def result(self) -> Result:
-        """The run so far as a :class:`~evade.Result`.
+        """The run so far as a :class:`~evade.Result` (its scenario carries the seed used).
 
-        For an evader with a field (its ``info()`` has ``equilibrium``) the policy takes one
-        more look at the final positions, so that N(t) is known at the last recorded time too.
+        Once the run is ``done``, an evader with a field (its ``info()`` has ``equilibrium``)
+        takes one more look at the final positions, so that N(t) is known at the last
+        recorded time too; before that, N at the current time is NaN (nothing acts).
         """
-        if self.evader is None:
-            raise RuntimeError("Engine.result: call reset() first")
+        self._require_reset("result")
         d = self.dim
-        if "equilibrium" in self.evader.info() and self._final_look != self._k:
+        info = policy_info(self.evader)
+        if self.done and "equilibrium" in info and self._final_look != self._k:
             self.evader.act(self.state)
             self._N[-1] = _equilibrium(self.evader, d)
             self._final_look = self._k
@@ -270,8 +268,9 @@ class Engine:
         N = np.array(self._N).reshape(n, d)
         dm = np.min(np.linalg.norm(XP - X[:, None, :], axis=2), axis=1)
         times = np.arange(self.max_steps + 1)[:n] * self.dt
+        s = self.scenario
         return Result(
-            scenario=self.scenario,
+            scenario=s if self._seed == s.sim.seed else s.with_(sim=dict(seed=self._seed)),
             times=times,
             evader=X,
             pursuers=XP,
@@ -296,7 +295,7 @@ def _state(t, step: int, x, xv, P, Pv) -> State:
 
 
 def _start(world: World, p, where: str) -> np.ndarray:
-    x = np.asarray(validate.point(p, where), dtype=float)
+    x = np.asarray(validate.point(p, where, dim=world.dim), dtype=float)
     if not bool(world.contains(x)[0]):
         coords = ", ".join(f"{v:g}" for v in x)
         raise EvadeError(f"{where}: ({coords}) is inside an obstacle or outside the room")
@@ -315,8 +314,35 @@ def _velocities(v, shape: tuple[int, ...], who: str, name: str) -> np.ndarray:
     return a
 
 
+def policy_context(scenario: Scenario, kind: str, rng, team_size: int | None = None):
+    """The :class:`~evade.PolicyContext` a scenario's evader (``kind="evader"``) or pursuer
+    team (``"pursuer"``) is built with, drawing from ``rng``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from evade import load_scenario
+    >>> ctx = policy_context(load_scenario("ring-of-eight"), "pursuer", np.random.default_rng(0))
+    >>> ctx.team_size, ctx.speed == ctx.pursuer_speed
+    (8, True)
+    """
+    ev, pu = scenario.evader, scenario.pursuers
+    return PolicyContext(
+        world=scenario.world,
+        speed=float(ev.speed if kind == "evader" else pu.speed),
+        dt=float(scenario.sim.dt),
+        rng=rng,
+        field=scenario.field,
+        pursuer_radius=float(pu.radius),
+        capture_radius=float(pu.capture_radius),
+        evader_speed=float(ev.speed),
+        pursuer_speed=float(pu.speed),
+        team_size=int(pu.count if team_size is None else team_size),
+    )
+
+
 def _equilibrium(policy, d: int) -> np.ndarray:
-    e = policy.info().get("equilibrium")
+    e = policy_info(policy).get("equilibrium")
     if e is None:
         return np.full(d, np.nan)
     return np.asarray(e, dtype=float).reshape(d)

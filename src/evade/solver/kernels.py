@@ -158,7 +158,7 @@ def nb_direction(p, z, beta):
 
 @_jit
 def nb_extend(V, layers):
-    """Fill NaN cells next to known ones, layer by layer (same rule as ``_field._extend``)."""
+    """Fill NaN cells next to known ones, layer by layer (as :func:`.fields.solution.extend`)."""
     E = V.copy()
     ny, nx = E.shape
     known = np.empty((ny, nx), dtype=np.bool_)

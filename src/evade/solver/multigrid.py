@@ -313,8 +313,9 @@ def _bounds(box) -> Box:
     return tuple((int(s.start), int(s.stop)) for s in box)
 
 
-def _overlap(p: Box, q: Box) -> bool:
-    return all(a0 <= b1 and b0 <= a1 for (a0, a1), (b0, b1) in zip(p, q, strict=True))
+def _widen(box: Box, shape: tuple[int, ...]) -> Box:
+    """``box`` one cell larger on every side (clipped to the grid)."""
+    return tuple((max(lo - 1, 0), min(hi + 1, n)) for (lo, hi), n in zip(box, shape, strict=True))
 
 
 def _merge(boxes: list[Box]) -> list[Box]:
@@ -488,11 +489,14 @@ class MultilevelSolver:
         """Bring the coarse levels up to date with the fine level's coefficients.
 
         ``boxes`` lists the fine cell boxes (one slice per array axis) whose coefficients (their
-        diagonal, activity, or any face of theirs) changed since the set-up or the last
-        update; ``None`` recomputes every level.
+        diagonal, activity, or any face of theirs, the faces on the box's edge included)
+        changed since the set-up or the last update; each is widened by a cell on every side,
+        so that the cells across a changed edge face are redone too. ``None`` recomputes every
+        level.
         """
         k = self._k
-        cur = None if boxes is None else _merge([_bounds(b) for b in boxes])
+        shape = self.fine.shape
+        cur = None if boxes is None else _merge([_widen(_bounds(b), shape) for b in boxes])
         for f, c in zip(self.levels[:-1], self.levels[1:], strict=True):
             if cur is not None and not cur:
                 return  # nothing changed from here down (the coarsest level included)

@@ -41,7 +41,7 @@ from ..policies import (
     policy_options,
 )
 from ..scenarios import load_scenario
-from ..sim import Scenario, simulate
+from ..sim import Scenario, Starts, policy_context, sample_starts, simulate
 
 __all__ = [
     "CONTRACT",
@@ -108,18 +108,6 @@ def check_scenario(steps: int = 3) -> Scenario:
     return s.with_(field=dict(cells=_CHECK_CELLS), sim=dict(steps=int(steps)))
 
 
-def _free_points(world, n: int, rng: np.random.Generator, clearance: float) -> np.ndarray:
-    """``n`` points drawn uniformly from the free space, ``clearance`` from every wall."""
-    x0, y0, x1, y1 = world.bounds
-    found: list[np.ndarray] = []
-    for _ in range(200):
-        cand = np.column_stack([rng.uniform(x0, x1, 64), rng.uniform(y0, y1, 64)])
-        found.extend(cand[world.signed_distance(cand) < -clearance])
-        if len(found) >= n:
-            return np.array(found[:n])
-    raise ValueError(f"could not draw {n} free points {clearance:g} from the walls")
-
-
 def _random_velocities(rng: np.random.Generator, n: int, d: int, speed: float) -> np.ndarray:
     u = rng.normal(size=(n, d))
     u /= np.maximum(np.linalg.norm(u, axis=1, keepdims=True), 1e-300)
@@ -183,17 +171,17 @@ def check_states(
                 pursuer_velocities=(run.pursuers[k] - run.pursuers[k - 1]) / dt,
             )
         )
-    world = scenario.world
     L, d = run.pursuers.shape[1:]
     radius = float(scenario.pursuers.radius)
     rng = np.random.default_rng(seed)
+    # free positions as a tournament draws them: every agent a radius from the walls, the
+    # pursuers two radii from the evader and from each other
+    draw = scenario.with_(
+        starts=Starts(mode="uniform", min_separation=2 * radius, clearance=radius, count=L)
+    )
     for j in range(int(random_states)):
-        for _ in range(100):
-            pts = _free_points(world, L + 1, rng, radius)
-            if np.min(np.linalg.norm(pts[1:] - pts[0], axis=1)) > 2 * radius:
-                break
-        else:  # pragma: no cover - only in a room with hardly any space
-            raise ValueError("could not place the pursuers two radii from the evader")
+        placed = sample_starts(draw, rng)
+        pts = np.vstack([placed.evader.start, placed.pursuer_starts])
         k = run.steps + 1 + j
         states.append(
             State(
@@ -209,18 +197,8 @@ def check_states(
 
 
 def _context(scenario: Scenario, kind: str, seed: int) -> PolicyContext:
-    ev, pu = scenario.evader, scenario.pursuers
-    return PolicyContext(
-        world=scenario.world,
-        speed=float(ev.speed if kind == "evader" else pu.speed),
-        dt=float(scenario.sim.dt),
-        rng=np.random.default_rng(seed),
-        field=scenario.field,
-        pursuer_radius=float(pu.radius),
-        capture_radius=float(pu.capture_radius),
-        evader_speed=float(ev.speed),
-        pursuer_speed=float(pu.speed),
-        team_size=len(scenario.pursuer_starts),
+    return policy_context(
+        scenario, kind, np.random.default_rng(seed), len(scenario.pursuer_starts)
     )
 
 

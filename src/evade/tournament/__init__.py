@@ -47,6 +47,7 @@ workers must have ``evade`` installed). Dask is an optional extra (``pip install
 them); a duplicate result is dropped when written.
 """
 
+from ..sim import sample_starts
 from .episode import Episode, episode_scenario, run_episode
 from .layout import (
     EPISODE_COLUMNS,
@@ -60,7 +61,6 @@ from .layout import (
 )
 from .plan import plan_tournament
 from .run import tournament
-from .starts import sample_starts
 from .suite import Suite, builtin_suites, load_suite
 from .summary import format_summary
 from .table import Table, TournamentTable

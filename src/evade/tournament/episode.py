@@ -11,10 +11,9 @@ import numpy as np
 
 from ..core.errors import EvadeError, SolverError
 from ..scenarios import validate_scenario
-from ..sim import Scenario, simulate
+from ..sim import Scenario, sample_starts, simulate
 from .layout import cell
 from .seeds import sim_seed, starts_seed_sequence
-from .starts import sample_starts
 
 __all__ = ["Episode", "episode_scenario", "label", "run_chunk", "run_episode"]
 

@@ -10,6 +10,7 @@ from typing import Any
 
 import numpy as np
 
+from ..core import validate
 from ..core.errors import EvadeError
 from ..core.files import jsonable
 from ..policies import parse_policy_names
@@ -23,10 +24,9 @@ from ..scenarios import (
     validate_scenario,
     with_policies,
 )
-from ..sim import Scenario
+from ..sim import Scenario, sample_starts
 from .episode import Episode
 from .layout import FORMAT, KEY_COLUMNS, RESULT_COLUMNS, cell
-from .starts import sample_starts
 
 __all__ = ["Plan", "plan_tournament"]
 
@@ -101,15 +101,9 @@ def _scenario_list(value) -> list[Scenario]:
 def _seed_list(seeds) -> list[int]:
     if isinstance(seeds, bool):
         raise EvadeError(f"--seeds: expected a count or a list of seeds, got {seeds!r}")
-    if isinstance(seeds, int | np.integer):
-        if seeds < 1:
-            raise EvadeError(f"--seeds: expected a positive count, got {seeds}")
-        return list(range(int(seeds)))
-    out = []
-    for s in seeds:
-        if isinstance(s, bool) or not isinstance(s, int | np.integer) or s < 0:
-            raise EvadeError(f"--seeds: seeds must be integers >= 0, got {s!r}")
-        out.append(int(s))
+    if validate.is_integer(seeds):
+        return list(range(validate.integer(seeds, "--seeds", minimum=1)))
+    out = [validate.integer(s, "--seeds", minimum=0) for s in seeds]
     if not out:
         raise EvadeError("--seeds: needs at least one seed")
     if len(set(out)) != len(out):
@@ -125,10 +119,9 @@ def plan_tournament(
     evs = parse_policy_names(evaders, "evader", "--evaders")
     pus = parse_policy_names(pursuers, "pursuer", "--pursuers")
     seed_list = _seed_list(seeds)
-    if isinstance(base_seed, bool) or not isinstance(base_seed, int) or base_seed < 0:
-        raise EvadeError(f"--base-seed: expected an integer >= 0, got {base_seed!r}")
-    if steps is not None and (isinstance(steps, bool) or not isinstance(steps, int) or steps < 1):
-        raise EvadeError(f"--steps: expected a positive integer, got {steps!r}")
+    base_seed = validate.integer(base_seed, "--base-seed", minimum=0)
+    if steps is not None:
+        steps = validate.integer(steps, "--steps", minimum=1)
 
     params: list[str] = []
     for s in scen:

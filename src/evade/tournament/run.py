@@ -6,6 +6,7 @@ import importlib.util
 import time
 from pathlib import Path
 
+from ..core import validate
 from ..core.errors import EvadeError
 from ..core.tables import write_table
 from ..scenarios import DEFAULT_SCENARIO
@@ -97,12 +98,9 @@ def tournament(
         base_seed=base_seed if base_seed is not None else (s.base_seed if s else 0),
         steps=steps if steps is not None else (s.steps if s else None),
     )
-    if workers is not None and (
-        isinstance(workers, bool) or not isinstance(workers, int) or workers < 0
-    ):
-        raise EvadeError(f"--workers: expected an integer >= 0, got {workers!r}")
-    if not isinstance(chunksize, int) or chunksize < 1:
-        raise EvadeError(f"chunksize: expected a positive integer, got {chunksize!r}")
+    if workers is not None:
+        workers = validate.integer(workers, "--workers", minimum=0)
+    chunksize = validate.integer(chunksize, "chunksize", minimum=1)
     if dask is not None:
         if not isinstance(dask, str) or not dask:
             raise EvadeError(f"--dask: expected 'local' or a scheduler address, got {dask!r}")

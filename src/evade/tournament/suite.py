@@ -7,6 +7,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from ..core import validate
 from ..core.errors import EvadeError
 from ..policies import parse_policy_names
 from ..scenarios import (
@@ -129,9 +130,10 @@ def load_suite(name_or_path) -> Suite:
                 base["pursuers"].pop("starts", None)
             entry = _merge(base, entry)
         scenarios.append(scenario_from_dict(entry, source=f"{source}, scenario[{k}]"))
-    seeds = doc["seeds"]
-    if isinstance(seeds, bool) or not isinstance(seeds, int) or seeds < 1:
-        raise EvadeError(f"seeds: expected a positive count, got {seeds!r} (in {source})")
+    try:
+        seeds = validate.integer(doc["seeds"], "seeds", minimum=1)
+    except EvadeError as exc:
+        raise EvadeError(f"{exc} (in {source})") from None
     return Suite(
         name=str(doc.get("name", path.stem)),
         description=str(doc.get("description", "")),

@@ -3,12 +3,13 @@
 matplotlib is imported inside each function, so importing this package stays light.
 """
 
-from .common import new_figure, save_figure
+from .common import close_figure, new_figure, save_figure
 from .plots import animate, plot_dm, plot_field, plot_trajectories, plot_trajectory
 from .tournament import plot_capture_rate, plot_survival
 
 __all__ = [
     "animate",
+    "close_figure",
     "new_figure",
     "plot_capture_rate",
     "plot_dm",

@@ -5,7 +5,7 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-__all__ = ["new_figure", "save_figure"]
+__all__ = ["close_figure", "new_figure", "save_figure"]
 
 
 def new_figure(figsize, *, agg: bool = False):
@@ -34,3 +34,14 @@ def save_figure(fig, path, dpi: int = 110) -> None:
     fmt = path.suffix.lstrip(".").lower() or "png"
     with atomic_path(path) as tmp:
         fig.savefig(tmp, dpi=dpi, format=fmt)
+
+
+def close_figure(fig) -> None:
+    """Release ``fig``: pyplot keeps the figures it made (an interactive session), the bare
+    Agg ones :func:`new_figure` makes otherwise need nothing."""
+    import matplotlib
+
+    if "matplotlib.pyplot" in sys.modules and matplotlib.is_interactive():
+        import matplotlib.pyplot as plt
+
+        plt.close(fig)

@@ -7,7 +7,7 @@ from dataclasses import replace
 import numpy as np
 
 from ..core.errors import EvadeError
-from ..sim import Ring, Scenario
+from .config import Ring, Scenario
 
 __all__ = ["sample_starts"]
 
