@@ -57,10 +57,35 @@ def test_check_all_policies_checks_every_name():
     ]
 
 
+def test_check_all_policies_uses_a_policys_example_options():
+    # the harmonic evader needs a target: without options its example_options give one
+    world = check_scenario().world
+    target = policies.policy_class("evader", "harmonic").example_options(world)["target"]
+    assert world.signed_distance([target])[0] < -0.5
+    checked = check_all_policies(["evader"], steps=1)
+    assert ("evader", "harmonic") in checked
+
+
+class _NeedsGain:
+    """A policy with a required option and no example of it (test only)."""
+
+    def __init__(self, ctx, *, gain):
+        self.v = np.zeros(2)
+
+    def act(self, state):
+        return self.v
+
+    def info(self):
+        return {}
+
+
 def test_check_all_policies_reports_a_missing_required_option():
-    with pytest.raises(PolicyCheckError, match="'harmonic'.*'build'.*target") as info:
+    with (
+        _registered("evader", "test-needs-gain", _NeedsGain),
+        pytest.raises(PolicyCheckError, match="'test-needs-gain'.*'build'.*gain") as info,
+    ):
         check_all_policies(["evader"], steps=1)
-    assert any(f.name == "harmonic" and f.rule == "build" for f in info.value.failures)
+    assert any(f.name == "test-needs-gain" and f.rule == "build" for f in info.value.failures)
 
 
 # --------------------------------------------------------------------------------------------

@@ -152,3 +152,9 @@ class PolicyBase:
     def info(self) -> dict[str, Any]:
         """Nothing to tell (override to report what ``act`` computed)."""
         return {}
+
+    @classmethod
+    def example_options(cls, world: World) -> dict[str, Any]:
+        """Options that make a working policy in ``world``, for checkers and demos (only a
+        policy with required options needs to say more than ``{}``)."""
+        return {}

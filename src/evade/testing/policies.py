@@ -37,6 +37,7 @@ from ..policies import (
     State,
     make_evader,
     make_pursuers,
+    policy_class,
     policy_names,
     policy_options,
 )
@@ -359,6 +360,10 @@ def _check_info(policy, fail, where: str) -> None:
         raise fail("info", f"info() returned {type(got).__name__}, not a Mapping {where}")
 
 
+def _scenario_or_default(scenario: Scenario | None, steps: int) -> Scenario:
+    return check_scenario(steps) if scenario is None else scenario
+
+
 def check_all_policies(
     kinds: Iterable[str] = _KINDS,
     *,
@@ -373,8 +378,10 @@ def check_all_policies(
     ----------
     kinds : iterable of {"evader", "pursuer"}, default both
     options : mapping of name to options, optional
-        Options of the policies that need some (the ``harmonic`` evader needs a ``target``).
-        A policy with a required option not given here fails the ``build`` rule.
+        Options of the policies that need some. Without an entry, a policy's
+        ``example_options(world)`` (see :class:`~evade.policies.PolicyBase`) are used, e.g. a
+        ``target`` for the ``harmonic`` evader; a policy with a required option given by
+        neither fails the ``build`` rule.
     scenario, seed, steps
         As for :func:`check_policy`.
 
@@ -399,6 +406,11 @@ def check_all_policies(
     for kind in kinds:
         for name in policy_names(kind):
             opts = options.get(name)
+            if opts is None:
+                # a policy that needs options may say which ones work (PolicyBase's
+                # example_options); the checker asks it for the scenario's world
+                example = getattr(policy_class(kind, name), "example_options", None)
+                opts = example(_scenario_or_default(scenario, steps).world) if example else None
             missing = [
                 p
                 for p, param in policy_options(kind, name).items()

@@ -42,6 +42,16 @@ class HarmonicEvader(PolicyBase):
         self.field = HarmonicField(ctx.world, cells=ctx.field.cells)
         self.solution = None
 
+    @classmethod
+    def example_options(cls, world) -> dict:
+        """A ``target`` in ``world``: the free point of a coarse lattice farthest from every
+        wall and obstacle."""
+        x0, y0, x1, y1 = world.bounds
+        X, Y = np.meshgrid(np.linspace(x0, x1, 41), np.linspace(y0, y1, 41))
+        P = np.column_stack([X.ravel(), Y.ravel()])
+        k = int(np.argmin(world.signed_distance(P)))
+        return {"target": (float(P[k, 0]), float(P[k, 1]))}
+
     def info(self) -> dict:
         """``target`` and the last ``solution``."""
         return {"target": self.target, "solution": self.solution}
