@@ -16,3 +16,14 @@ def test_bench_tiny_run_reports_a_consistent_row():
     assert "64×64" in text and "123 steps per second" in text
     goals = _bench.targets([row], None, 64)
     assert "V within 1e-6 relative" in goals
+
+
+def test_step_breakdown_parts_add_up_to_the_step():
+    row = _bench.step_breakdown(64, steps=3, peers=False)
+    assert row.steps == 3
+    parts = (row.solve_ms, row.evader_ms, row.pursuers_ms, row.simulator_ms)
+    assert all(p >= 0 and math.isfinite(p) for p in parts)
+    assert math.isclose(sum(parts), row.step_ms, rel_tol=1e-9)
+    assert row.solve_ms > 0 and row.setup_ms > 0  # the Poisson evader solved its field
+    text = _bench.step_table([row])
+    assert "64×64" in text and "whole step ms" in text

@@ -1,11 +1,13 @@
 """The field-solver benchmark behind ``benchmarks/bench_field.py`` and ``evade bench``.
 
-Workload (issue 3): the default scenario's world; the pursuers where they start and where they
-are one step of the default simulation later; every iterative method stops at a relative
+Workload (issues 3 and 8): the default scenario's world; the pursuers where they start and
+where they are one step of the default simulation later; every iterative method stops at a relative
 residual of 1e-8 on the very same discrete system. Peers: SciPy ``spsolve``; PyAMG
 Ruge–Stüben set-up + solve (what a PyAMG loop pays when the matrix changes); PyAMG solve only
 with the hierarchy built and a warm start (a lower bound for any PyAMG loop). Times are
-medians of repeated runs on one core.
+medians of repeated runs on one core. :func:`step_breakdown` times whole simulation steps of
+the default scenario, split into the field solve, the evader's other work, the pursuers and
+the simulator, next to PyAMG's solve on the same grid.
 """
 
 from __future__ import annotations
@@ -147,6 +149,106 @@ def simulation_rate(cells: int = 256, steps: int = 100) -> float:
     return res.steps / (time.perf_counter() - t)
 
 
+@dataclasses.dataclass
+class StepRow:
+    """Where the time of one whole simulation step goes (milliseconds per step)."""
+
+    cells: int
+    steps: int
+    setup_ms: float  # once per run: the policies, the field's grid and walls
+    solve_ms: float  # the Poisson evader's field solves
+    evader_ms: float  # the evader's other work (basins, passes, paths)
+    pursuers_ms: float
+    simulator_ms: float  # the engine's own work: caps, moves along walls, capture
+    step_ms: float
+    pyamg_solve_ms: float  # PyAMG Ruge–Stüben solve alone (set up, warm) on the same grid
+
+    @property
+    def steps_per_s(self) -> float:
+        return 1e3 / self.step_ms
+
+
+def step_breakdown(cells: int, steps: int = 100, scenario=None, peers: bool = True) -> StepRow:
+    """Time a run of the default simulation at ``cells``, split into its parts.
+
+    The run is the default scenario (``ring-of-eight``) stepped by :class:`~evade.Engine`
+    without stopping at capture, after one warm-up run (compiled kernels loaded). The field
+    solve is timed inside the evader's step, so "evader" is what the policy does besides.
+    """
+    from .scenarios import load_scenario
+    from .sim import Engine
+
+    sc = load_scenario("ring-of-eight") if scenario is None else scenario
+    sc = sc.with_(field=dict(cells=cells), sim=dict(steps=steps))
+    eng = Engine(sc, stop_on_capture=False)
+    eng.reset()
+    for _ in range(3):
+        eng.step()  # compile and warm caches
+    t = time.perf_counter()
+    eng.reset()
+    setup = time.perf_counter() - t
+    spent = {"solve": 0.0, "evader": 0.0, "pursuers": 0.0}
+
+    def timed(fn, key):
+        def run(*a, **k):
+            t0 = time.perf_counter()
+            try:
+                return fn(*a, **k)
+            finally:
+                spent[key] += time.perf_counter() - t0
+
+        return run
+
+    ev, pu = eng.evader, eng.pursuers
+    field = getattr(ev, "field", None)  # the Poisson evader's PoissonField
+    if field is not None:
+        field.solve = timed(field.solve, "solve")
+    ev.act = timed(ev.act, "evader")
+    pu.act = timed(pu.act, "pursuers")
+    t = time.perf_counter()
+    while not eng.done:
+        eng.step()
+    total = time.perf_counter() - t
+    n = eng.step_count
+    solve = spent["solve"]
+    pyamg_ms = math.nan
+    if peers and field is not None and getattr(ev, "solution", None) is not None:
+        try:
+            import pyamg
+        except ImportError:  # the `bench` extra is not installed
+            pyamg = None
+        if pyamg is not None:
+            P = eng.state.pursuers
+            A, b = field.system(P, sc.pursuers.radius)
+            ml = pyamg.ruge_stuben_solver(A.tocsr())
+            x0 = np.nan_to_num(ev.solution.V).ravel()
+            pyamg_ms = _median_ms(lambda: ml.solve(b, x0=x0, tol=TOL, accel="cg"), 5)
+    ms = 1e3 / n
+    return StepRow(
+        cells, n, 1e3 * setup, solve * ms, (spent["evader"] - solve) * ms,
+        spent["pursuers"] * ms, (total - spent["evader"] - spent["pursuers"]) * ms,
+        total * ms, pyamg_ms,
+    )  # fmt: skip
+
+
+def step_table(rows: list[StepRow]) -> str:
+    """The whole-step table: set-up once, then per step the solve, policy and simulator."""
+    head = (
+        "| grid | steps | set-up ms (once) | field solve ms | evader's other work ms "
+        "| pursuers ms | simulator ms | whole step ms | steps/s | PyAMG solve-only ms "
+        "| step / PyAMG solve |"
+    )
+    lines = [head, "|" + "---|" * 11]
+    for r in rows:
+        lines.append(
+            f"| {r.cells}×{r.cells} | {r.steps} | {r.setup_ms:.1f} | {r.solve_ms:.2f} "
+            f"| {r.evader_ms:.2f} | {r.pursuers_ms:.3f} | {r.simulator_ms:.2f} "
+            f"| {r.step_ms:.2f} | {r.steps_per_s:.0f} | {r.pyamg_solve_ms:.2f} "
+            f"| {r.step_ms / r.pyamg_solve_ms:.2f} |"
+        )
+    return "\n".join(lines)
+
+
 def machine() -> str:
     cpu = platform.processor() or platform.machine()
     try:
@@ -265,6 +367,11 @@ def run(args) -> int:
     rate_cells = 64 if args.quick else 256
     rate = simulation_rate(cells=rate_cells, steps=20 if args.quick else 200)
     text = table(rows, rate, rate_cells)
+    step_rows = [
+        step_breakdown(c, steps=20 if args.quick else 200)
+        for c in ([64] if args.quick else [64, 256])
+    ]
+    text += "\n\n## The whole simulation step\n\n" + step_table(step_rows)
     print(text)
     goals = targets(rows, rate, rate_cells)
     print()
