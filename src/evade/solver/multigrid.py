@@ -396,17 +396,22 @@ class VCycle:
         self.nu = nu
         self.k = kernels(use_numba)
         self.ops = [self.k.bind(lv) for lv in levels]
+        self._dense = None
         self.factorize()
         self._x = [np.zeros(lv.shape) for lv in levels]
         self._b = [np.zeros(lv.shape) for lv in levels]
         self._r = [np.zeros(lv.shape) for lv in levels]
 
     def factorize(self) -> None:
-        """(Re)factorise the coarsest level (after its coefficients changed)."""
+        """(Re)factorise the coarsest level, unless its matrix is the one factorised last."""
+        A = dense_matrix(self.levels[-1])
+        if self._dense is not None and np.array_equal(A, self._dense):
+            return
         try:
-            self._chol = sla.cho_factor(dense_matrix(self.levels[-1]))
+            self._chol = sla.cho_factor(A)
         except np.linalg.LinAlgError:
             raise SolverError("multigrid: the coarsest level is not positive definite") from None
+        self._dense = A
 
     def __call__(self, r: np.ndarray) -> np.ndarray:
         """Apply the cycle to ``r``; the returned array is reused by the next call."""
