@@ -8,13 +8,12 @@ import numpy as np
 
 from ..core.compiled import HAVE_NUMBA
 from ..core.errors import EvadeError
-from ..core.validate import number
 from ..discretization.assembly import CutCellGrid
 from ..discretization.stencil import Stencil
 from ..solver import direct_solve, mg_pcg
 from .solution import FieldSolution, extend
 
-__all__ = ["CutCellField", "positive", "pursuer_array"]
+__all__ = ["CutCellField", "pursuer_array"]
 
 # layers of extrapolation that fill the cells a moving disc uncovers, for a warm start
 _WARM_LAYERS = 8
@@ -71,11 +70,6 @@ class CutCellField(CutCellGrid):
                 E = extend(prev.V[wj, wi], m)
                 x[wj, wi] = np.where(new, E, x[wj, wi])
         return x
-
-
-def positive(value, what: str, allow_zero: bool = False) -> float:
-    """A finite number > 0 (>= 0 with ``allow_zero``): :func:`evade.core.validate.number`."""
-    return number(value, what, positive=not allow_zero, nonnegative=allow_zero)
 
 
 def pursuer_array(pursuers) -> np.ndarray:

@@ -2,10 +2,11 @@
 
 from __future__ import annotations
 
+from ..core import validate
 from ..core.errors import EvadeError
 from ..discretization.assembly import MIN_RADIUS_CELLS, Discs
 from ..geometry import World
-from .base import CutCellField, positive, pursuer_array
+from .base import CutCellField, pursuer_array
 from .solution import FieldSolution
 
 __all__ = ["HarmonicField"]
@@ -29,7 +30,7 @@ class HarmonicField(CutCellField):
 
     def __init__(self, world: World, cells: int = 128, penalty: float = 1e8):
         super().__init__(world, cells)
-        self.Q = positive(penalty, "penalty") / self.h
+        self.Q = validate.number(penalty, "penalty", positive=True) / self.h
 
     def solve(
         self,

@@ -8,12 +8,13 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..core import validate
 from ..discretization.assembly import Discs, Workspace, min_distance
 from ..discretization.cutcell import corners, edge_fraction, interface_length, polygon_measures
 from ..discretization.stencil import Stencil, stencil_matrix
 from ..geometry import World
 from ..solver import MultilevelSolver, multilevel_solver
-from .base import CutCellField, positive, pursuer_array
+from .base import CutCellField, pursuer_array
 from .config import FieldConfig
 from .solution import FieldSolution
 
@@ -57,12 +58,18 @@ class PoissonField(CutCellField):
         pursuer_g: float | None = None,
     ):
         super().__init__(world, cells)
-        self.C = positive(C, "field.C")
-        self.q = positive(q, "field.q")
-        self.g = positive(g, "field.g", allow_zero=True)
-        self.pursuer_q = self.q if pursuer_q is None else positive(pursuer_q, "field.pursuer_q")
+        self.C = validate.number(C, "field.C", positive=True)
+        self.q = validate.number(q, "field.q", positive=True)
+        self.g = validate.number(g, "field.g", nonnegative=True)
+        self.pursuer_q = (
+            self.q
+            if pursuer_q is None
+            else validate.number(pursuer_q, "field.pursuer_q", positive=True)
+        )
         self.pursuer_g = (
-            self.g if pursuer_g is None else positive(pursuer_g, "field.pursuer_g", True)
+            self.g
+            if pursuer_g is None
+            else validate.number(pursuer_g, "field.pursuer_g", nonnegative=True)
         )
         st, b, area, _, phi_c = self._reference_system()
         self._static_ws = Workspace(area, phi_c, st.diag, b, st.active, st.wx, st.wy)

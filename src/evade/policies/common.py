@@ -8,7 +8,7 @@ import numpy as np
 from ..core import validate
 from ..core.numeric import unit
 
-__all__ = ["flee_nearest", "line_search_step", "nonnegative", "point_option"]
+__all__ = ["flee_nearest", "line_search_step", "point_option"]
 
 
 def flee_nearest(x: np.ndarray, pursuers: np.ndarray, speed: float) -> np.ndarray:
@@ -25,11 +25,6 @@ def point_option(value, where: str, dim: int = 2) -> np.ndarray:
     if isinstance(value, np.ndarray):
         value = value.tolist()
     return np.array(validate.point(value, where, dim=dim), dtype=float)
-
-
-def nonnegative(value, where: str) -> float:
-    """A finite number ≥ 0; see :func:`validate.number`."""
-    return validate.number(value, where, nonnegative=True)
 
 
 def line_search_step(sol, x: np.ndarray, d: np.ndarray, s: float, sign: float) -> float:

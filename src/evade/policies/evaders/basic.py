@@ -9,7 +9,7 @@ import numpy as np
 from ...core import validate
 from ...core.numeric import TINY, unit
 from ..base import PolicyBase, PolicyContext, State
-from ..common import flee_nearest, nonnegative
+from ..common import flee_nearest
 
 __all__ = ["FleeEvader", "RandomWalkEvader", "StraightEvader"]
 
@@ -62,8 +62,8 @@ class FleeEvader(PolicyBase):
 
     def __init__(self, ctx: PolicyContext, *, influence: float = 1.0, wall_gain: float = 1.0):
         self.ctx = ctx
-        self.influence = nonnegative(influence, "evader.influence")
-        self.wall_gain = nonnegative(wall_gain, "evader.wall_gain")
+        self.influence = validate.number(influence, "evader.influence", nonnegative=True)
+        self.wall_gain = validate.number(wall_gain, "evader.wall_gain", nonnegative=True)
 
     def act(self, state: State) -> np.ndarray:
         ctx = self.ctx

@@ -6,11 +6,12 @@ import math
 
 import numpy as np
 
+from ...core import validate
 from ...core.errors import EvadeError
 from ...core.numeric import TINY, unit
 from ...fields import PoissonField
 from ..base import PolicyBase, PolicyContext, State
-from ..common import flee_nearest, line_search_step, nonnegative
+from ..common import flee_nearest, line_search_step
 from .cellgraph import CellGraph, lookahead_point
 
 __all__ = ["PoissonEvader"]
@@ -128,11 +129,13 @@ class PoissonEvader(PolicyBase):
         self.ctx = ctx
         self.mode = mode
         self.line_search = bool(line_search)
-        self.lookahead = nonnegative(lookahead, "evader.lookahead")
+        self.lookahead = validate.number(lookahead, "evader.lookahead", nonnegative=True)
         if self.lookahead < 1.0:
             raise EvadeError(f"evader.lookahead: must be at least 1 cell, got {lookahead!r}")
-        self.switch_margin = nonnegative(switch_margin, "evader.switch_margin")
-        self.pass_margin = nonnegative(pass_margin, "evader.pass_margin")
+        self.switch_margin = validate.number(
+            switch_margin, "evader.switch_margin", nonnegative=True
+        )
+        self.pass_margin = validate.number(pass_margin, "evader.pass_margin", nonnegative=True)
         self.field = PoissonField.from_config(ctx.world, ctx.field)
         self.solution = None
         self.equilibrium = None

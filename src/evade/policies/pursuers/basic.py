@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from ...core import validate
 from ...core.numeric import cap_speed, unit
 from ..base import PolicyBase, PolicyContext, State
-from ..common import nonnegative
 
 __all__ = ["PurePursuit", "SurroundBlock"]
 
@@ -76,9 +76,9 @@ class SurroundBlock(PolicyBase):
         self.closing_speed = (
             0.5 * ctx.speed
             if closing_speed is None
-            else nonnegative(closing_speed, "pursuers.closing_speed")
+            else validate.number(closing_speed, "pursuers.closing_speed", nonnegative=True)
         )
-        self.turn_rate = nonnegative(turn_rate, "pursuers.turn_rate")
+        self.turn_rate = validate.number(turn_rate, "pursuers.turn_rate", nonnegative=True)
         self.feedforward = bool(feedforward)
 
     def act(self, state: State) -> np.ndarray:

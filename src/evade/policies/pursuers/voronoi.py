@@ -8,7 +8,6 @@ from ...core import validate
 from ...core.numeric import TINY, unit
 from ...geometry import Circle, Polygon, Rectangle, World
 from ..base import PolicyBase, PolicyContext, State
-from ..common import nonnegative
 
 __all__ = ["VoronoiPursuit", "room_polygon", "voronoi_cell"]
 
@@ -111,7 +110,9 @@ class VoronoiPursuit(PolicyBase):
 
     def __init__(self, ctx: PolicyContext, *, min_edge: float = 1e-6, circle_sides: int = 64):
         self.ctx = ctx
-        self.min_edge = nonnegative(min_edge, "pursuers.min_edge") * ctx.world.size
+        self.min_edge = (
+            validate.number(min_edge, "pursuers.min_edge", nonnegative=True) * ctx.world.size
+        )
         sides = validate.integer(circle_sides, "pursuers.circle_sides", minimum=8)
         self.room = room_polygon(ctx.world, sides)
         self.targets = None
