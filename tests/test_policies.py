@@ -145,18 +145,22 @@ def test_random_walk_uses_the_context_rng_only():
 # field evaders
 
 
-def test_poisson_evader_climbs_the_field_and_exposes_its_equilibrium():
+@pytest.mark.parametrize("tol", [None, 1e-8])  # the accuracy rule / a residual
+def test_poisson_evader_climbs_the_field_and_exposes_its_equilibrium(tol):
     ctx = ctx_for(cells=48, radius=0.5)
-    ev = make_evader("poisson", ctx)
+    ev = make_evader("poisson", ctx, {"tol": tol})
     P = [(2.0, 2.0), (2.0, 8.0)]
     x = np.array([4.0, 5.0])
     v = ev.act(state_for(x, P))
-    sol = PoissonField(World(), cells=48).solve(pursuers=P, radius=0.5)
+    sol = PoissonField(World(), cells=48).solve(pursuers=P, radius=0.5, tol=1e-12)
     g = sol.gradient(x)[0]
     assert ev.solution is not None
-    np.testing.assert_allclose(ev.equilibrium, sol.equilibrium(), atol=1e-9)
+    # the accuracy rule's bounds are 0.05 cells and 0.05°; the 1e-8 residual is far tighter
+    eq_tol, angle_tol = (0.05 * sol.field.h, 0.05) if tol is None else (1e-7, 1e-5)
+    assert np.linalg.norm(ev.equilibrium - sol.equilibrium()) <= eq_tol
     assert np.linalg.norm(v) == pytest.approx(1.0, rel=1e-9)  # far from N: full speed
-    np.testing.assert_allclose(v / np.linalg.norm(v), g / np.linalg.norm(g), atol=1e-6)
+    cos = float(v @ g) / (np.linalg.norm(v) * np.linalg.norm(g))
+    assert np.degrees(np.arccos(min(cos, 1.0))) <= angle_tol
     assert v[0] > 0  # away from the two pursuers on the left
 
 
@@ -209,6 +213,12 @@ def _ring_ctx():
     )
 
 
+# Tests of the evader's step logic compare it with an independent solve at a 1e-8 residual,
+# so the evaders there stop at that residual too (``tol``); the default accuracy rule, which
+# stops as soon as ∇V's direction and N are within 0.05° and 0.05 cells, has tests of its own.
+EXACT = {"tol": 1e-8}
+
+
 def test_poisson_gradient_mode_is_plain_ascent_stopping_at_the_maximum_along_its_heading():
     # An independent check of the step, not the secant formula again: the heading is ∇V's,
     # and the step ends where V stops rising along it, found by brute force (the first sign
@@ -221,7 +231,7 @@ def test_poisson_gradient_mode_is_plain_ascent_stopping_at_the_maximum_along_its
     kinds = set()
     for x in ([5.3, 4.8], [4.9, 5.05], [5.0, 5.6], [5.1, 5.1], [5.02, 4.97]):
         x = np.array(x)
-        v = make_evader("poisson", ctx, {"mode": "gradient"}).act(state_for(x, P))
+        v = make_evader("poisson", ctx, {"mode": "gradient", **EXACT}).act(state_for(x, P))
         g = sol.gradient(x)[0]
         np.testing.assert_allclose(v / np.linalg.norm(v), g / np.linalg.norm(g), atol=1e-9)
         s = float(np.linalg.norm(v)) * ctx.dt
@@ -242,13 +252,13 @@ def test_poisson_gradient_mode_is_plain_ascent_stopping_at_the_maximum_along_its
 def test_poisson_equilibrium_mode_heads_for_a_gap_and_climbs_like_gradient_at_n():
     ctx = _ring_ctx()
     P = _ring()
-    ev = make_evader("poisson", ctx)  # mode="equilibrium" is the default
+    ev = make_evader("poisson", ctx, EXACT)  # mode="equilibrium" is the default
     x = np.array([5.1, 4.9])
     v = ev.act(state_for(x, P))
     N = ev.equilibrium
     assert np.linalg.norm(N - (5.0, 5.0)) > 2.0 and np.allclose(ev.target, N)
     assert ev.path is not None  # N is in another basin: it follows a path
-    grad = make_evader("poisson", ctx, {"mode": "gradient"}).act(state_for(x, P))
+    grad = make_evader("poisson", ctx, {"mode": "gradient", **EXACT}).act(state_for(x, P))
     assert v @ grad < 0.9 * np.linalg.norm(v) * np.linalg.norm(grad)  # not plain ascent
     assert np.linalg.norm(v) == pytest.approx(1.0)
     # the heading points at a gap between two neighbouring pursuers, not at one of them
@@ -259,7 +269,7 @@ def test_poisson_equilibrium_mode_heads_for_a_gap_and_climbs_like_gradient_at_n(
     ev.act(state_for(y, P))
     np.testing.assert_allclose(
         ev.act(state_for(y, P)),
-        make_evader("poisson", ctx, {"mode": "gradient"}).act(state_for(y, P)),
+        make_evader("poisson", ctx, {"mode": "gradient", **EXACT}).act(state_for(y, P)),
         atol=1e-12,
     )
 

@@ -386,12 +386,17 @@ def test_result_shapes_and_metrics():
 # the Poisson evader settles at its equilibrium
 
 
+EXACT = {"tol": 1e-8}  # the Poisson evader's solves stop at this residual
+
+
 def test_poisson_evader_settles_at_the_equilibrium_without_chatter():
     speed, dt = 1.0, 0.05
     s = Scenario(
         world=World(boundary=Rectangle((0, 0), (8, 8))),
         field=FieldConfig(cells=48),
-        evader=EvaderConfig(policy="poisson", start=(2.5, 5.5), speed=speed),
+        # a 1e-8 residual: N(t) is then the same at every step to 1e-9 (the accuracy rule
+        # would let it move within its 0.05 cells)
+        evader=EvaderConfig(policy="poisson", start=(2.5, 5.5), speed=speed, params=EXACT),
         pursuers=PursuersConfig(
             policy="test-simulate-still", starts=((1.0, 1.0), (7.0, 2.0), (2.0, 7.0))
         ),
@@ -421,7 +426,9 @@ def _still_ring(mode: str, steps: int = 150) -> Scenario:
     return Scenario(
         world=World(),
         field=FieldConfig(cells=48, pursuer_q=3.0),
-        evader=EvaderConfig(policy="poisson", start=(5.0, 5.0), params={"mode": mode}),
+        # a 1e-8 residual: the room is symmetric, so N is a tie between corner maxima that
+        # only exact solves break the same way at every step
+        evader=EvaderConfig(policy="poisson", start=(5.0, 5.0), params={"mode": mode, **EXACT}),
         pursuers=PursuersConfig(policy="test-simulate-still", ring=Ring(8, 1.6, 0.0), radius=0.4),
         sim=SimConfig(dt=0.05, steps=steps),
     )

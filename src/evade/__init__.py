@@ -7,7 +7,7 @@ viz → tournament, bench, testing → cli; each layer imports only the layers b
 
 from .core.errors import EvadeError, SolverError
 from .core.version import __version__ as __version__
-from .fields import FieldConfig, FieldSolution, HarmonicField, PoissonField
+from .fields import Accuracy, FieldConfig, FieldSolution, HarmonicField, PoissonField
 from .geometry import Circle, Polygon, Rectangle, Shape, World
 from .policies import (
     Policy,
@@ -40,6 +40,7 @@ from .sim import (
 from .tournament import Table, TournamentTable, load_suite, tournament
 
 __all__ = [
+    "Accuracy",
     "Circle",
     "Engine",
     "EvadeError",

@@ -143,3 +143,62 @@ def update_box(
                 active[j, i] = 0
                 diag[j, i] = 1.0
                 b[j, i] = 0.0
+
+
+@_jit
+def restore_boxes(boxes, s_area, s_phi, s_diag, s_b, s_act, s_wx, s_wy, area, phi_c, diag, b,
+                  active, wx, wy):  # fmt: skip
+    """Put the cells of every box ``(j0, j1, i0, i1)`` (and their faces) back to the static
+    values (walls and obstacles only)."""
+    for k in range(boxes.shape[0]):
+        j0, j1, i0, i1 = boxes[k, 0], boxes[k, 1], boxes[k, 2], boxes[k, 3]
+        for j in range(j0, j1):
+            for i in range(i0, i1):
+                area[j, i] = s_area[j, i]
+                phi_c[j, i] = s_phi[j, i]
+                diag[j, i] = s_diag[j, i]
+                b[j, i] = s_b[j, i]
+                active[j, i] = s_act[j, i]
+            for i in range(i0, i1 + 1):
+                wx[j, i] = s_wx[j, i]
+        for j in range(j0, j1 + 1):
+            for i in range(i0, i1):
+                wy[j, i] = s_wy[j, i]
+
+
+@_jit
+def update_boxes(
+    nodes, phi_nodes, phi_centres, static_ell, x0, y0, h, centres, r,
+    q, pq, C, g, pg, area, phi_c, wx, wy, active, diag, b,
+):  # fmt: skip
+    """:func:`update_box` for every node box ``(j0, j1, i0, i1)`` of ``nodes``, in order.
+
+    Each box sees only the discs that can be nearest to some point of it (a disc whose
+    nearest point of the box is farther than another disc's farthest is never the nearest),
+    so the distances, and hence the result, are those over all discs.
+    """
+    m = centres.shape[0]
+    near = np.empty((m, 2))
+    for k in range(nodes.shape[0]):
+        xa, xb = x0 + nodes[k, 2] * h, x0 + (nodes[k, 3] - 1) * h
+        ya, yb = y0 + nodes[k, 0] * h, y0 + (nodes[k, 1] - 1) * h
+        far = np.inf
+        for c in range(m):
+            cx, cy = centres[c, 0], centres[c, 1]
+            fx = max(abs(cx - xa), abs(cx - xb))
+            fy = max(abs(cy - ya), abs(cy - yb))
+            far = min(far, math.sqrt(fx * fx + fy * fy))
+        n = 0
+        for c in range(m):
+            cx, cy = centres[c, 0], centres[c, 1]
+            dx = max(xa - cx, 0.0, cx - xb)
+            dy = max(ya - cy, 0.0, cy - yb)
+            if math.sqrt(dx * dx + dy * dy) <= far * (1.0 + 1e-12) + 1e-300:
+                near[n, 0] = cx
+                near[n, 1] = cy
+                n += 1
+        update_box(
+            nodes[k, 0], nodes[k, 1], nodes[k, 2], nodes[k, 3], phi_nodes, phi_centres,
+            static_ell, x0, y0, h, near[:n], r, q, pq, C, g, pg, area, phi_c, wx, wy, active,
+            diag, b,
+        )  # fmt: skip

@@ -1,8 +1,15 @@
 """Fields: the Poisson evasion field, the harmonic baseline and their solutions."""
 
-from .config import FieldConfig
+from .config import Accuracy, FieldConfig
 from .harmonic import HarmonicField
 from .poisson import PoissonField
 from .solution import FieldGrid, FieldSolution
 
-__all__ = ["FieldConfig", "FieldGrid", "FieldSolution", "HarmonicField", "PoissonField"]
+__all__ = [
+    "Accuracy",
+    "FieldConfig",
+    "FieldGrid",
+    "FieldSolution",
+    "HarmonicField",
+    "PoissonField",
+]

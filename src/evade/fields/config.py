@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-__all__ = ["FieldConfig"]
+__all__ = ["Accuracy", "FieldConfig"]
 
 
 @dataclass(frozen=True)
@@ -28,3 +28,34 @@ class FieldConfig:
     g: float = 1.0
     pursuer_q: float | None = None
     pursuer_g: float | None = None
+
+
+@dataclass(frozen=True)
+class Accuracy:
+    """The accuracy rule for stopping a warm-started solve (docs/model.md §4).
+
+    A control loop needs the direction of ∇V at the evader and the equilibrium N, not a
+    residual of 1e-8. With this rule the multigrid-CG stops at the first iteration whose
+    estimated error is below ``angle`` degrees in the direction of ∇V at every probe point
+    and ``equilibrium`` cells in N. The error is estimated from the change since the
+    previous iterate, ``Δ·ρ/(1 − ρ)``, with ``ρ`` the iteration's residual reduction
+    (clamped to [0.1, 0.5]); an iteration where N's grid cell changed never stops.
+
+    Examples
+    --------
+    >>> Accuracy().angle, Accuracy(angle=0.1).equilibrium
+    (0.05, 0.05)
+    >>> Accuracy(angle=-1)
+    Traceback (most recent call last):
+    ...
+    evade.core.errors.EvadeError: accuracy.angle: must be positive, got -1
+    """
+
+    angle: float = 0.05  # degrees
+    equilibrium: float = 0.05  # cells
+
+    def __post_init__(self):
+        from ..core import validate
+
+        validate.number(self.angle, "accuracy.angle", positive=True)
+        validate.number(self.equilibrium, "accuracy.equilibrium", positive=True)

@@ -9,13 +9,14 @@ from __future__ import annotations
 import numpy as np
 
 from ..core import validate
+from ..core.errors import EvadeError
 from ..discretization.assembly import Discs, Workspace, min_distance
 from ..discretization.cutcell import corners, edge_fraction, interface_length, polygon_measures
 from ..discretization.stencil import Stencil, stencil_matrix
-from ..geometry import World
+from ..geometry import World, as_points
 from ..solver import MultilevelSolver, multilevel_solver
-from .base import CutCellField, pursuer_array
-from .config import FieldConfig
+from .base import AccuracyMonitor, CutCellField, pursuer_array
+from .config import Accuracy, FieldConfig
 from .solution import FieldSolution
 
 __all__ = ["PoissonField"]
@@ -138,24 +139,57 @@ class PoissonField(CutCellField):
         """
         groups = self._groups(pursuers, radius)
         ws = self._ws
-        stat = self._static_ws
-        for cj, ci in ws.boxes:
-            for name in ("area", "phi_c", "diag", "b", "active"):
-                getattr(ws, name)[cj, ci] = getattr(stat, name)[cj, ci]
-            fx = slice(ci.start, ci.stop + 1)
-            fy = slice(cj.start, cj.stop + 1)
-            ws.wx[cj, fx] = stat.wx[cj, fx]
-            ws.wy[fy, ci] = stat.wy[fy, ci]
         old = ws.boxes
-        ws.boxes = []
-        if groups:
-            grp = groups[0]
-            for c in grp.centres:
-                self._update_box(ws, grp, c)
+        if self.use_numba:
+            self._update_compiled(ws, groups)
+        else:
+            stat = self._static_ws
+            for cj, ci in ws.boxes:
+                for name in ("area", "phi_c", "diag", "b", "active"):
+                    getattr(ws, name)[cj, ci] = getattr(stat, name)[cj, ci]
+                fx = slice(ci.start, ci.stop + 1)
+                fy = slice(cj.start, cj.stop + 1)
+                ws.wx[cj, fx] = stat.wx[cj, fx]
+                ws.wy[fy, ci] = stat.wy[fy, ci]
+            ws.boxes = []
+            if groups:
+                grp = groups[0]
+                for c in grp.centres:
+                    self._update_box(ws, grp, c)
         if self._pending is not None:
             self._pending += old + ws.boxes
         st = Stencil.planar(ws.diag, ws.wx, ws.wy, ws.active)
         return st, ws.b, ws.area, groups, ws.phi_c
+
+    def _update_compiled(self, ws, groups: list[Discs]) -> None:
+        """The workspace's boxes restored and the discs' boxes recomputed, in two compiled
+        calls (:mod:`~evade.discretization.boxkernel`); the same as the NumPy path."""
+        from ..discretization.boxkernel import restore_boxes, update_boxes
+
+        stat = self._static_ws
+        if ws.boxes:
+            cells = np.array([(cj.start, cj.stop, ci.start, ci.stop) for cj, ci in ws.boxes])
+            restore_boxes(
+                cells, stat.area, stat.phi_c, stat.diag, stat.b, stat.active, stat.wx, stat.wy,
+                ws.area, ws.phi_c, ws.diag, ws.b, ws.active, ws.wx, ws.wy,
+            )  # fmt: skip
+        ws.boxes = []
+        if not groups:
+            return
+        grp = groups[0]
+        nodes = []
+        for c in grp.centres:
+            nj, ni = self._node_box(c, grp.radius, margin=2)
+            if nj.stop - nj.start >= 2 and ni.stop - ni.start >= 2:
+                nodes.append((nj.start, nj.stop, ni.start, ni.stop))
+                ws.boxes.append((slice(nj.start, nj.stop - 1), slice(ni.start, ni.stop - 1)))
+        if nodes:
+            update_boxes(
+                np.array(nodes), self.phi_nodes, self.phi_centres, self.static.ell,
+                self.origin[0], self.origin[1], self.h, grp.centres, grp.radius, self.q,
+                self.pursuer_q, self.C, self.g, self.pursuer_g, ws.area, ws.phi_c, ws.wx, ws.wy,
+                ws.active, ws.diag, ws.b,
+            )  # fmt: skip
 
     def _update_box(self, ws, grp: Discs, centre) -> None:
         nj, ni = self._node_box(centre, grp.radius, margin=2)
@@ -231,15 +265,30 @@ class PoissonField(CutCellField):
         x0: FieldSolution | np.ndarray | None = None,
         tol: float = 1e-8,
         method: str = "multigrid",
+        accuracy: Accuracy | None = None,
+        points=None,
     ) -> FieldSolution:
         """Solve for pursuers at ``pursuers`` (L, 2), each a disc of radius ``radius`` (δ).
 
         ``x0`` (a previous solution or a cell array) is a warm start for iterative methods.
+        The multigrid stops at the relative residual ``tol``, or, with ``accuracy`` (an
+        :class:`Accuracy`), as soon as the direction of ∇V at ``points`` (m, 2) and the
+        equilibrium N are within it (the control loop's rule; ``tol`` still stops it if it
+        comes first).
         """
         st, b, area, groups, phi_c = self._system(pursuers, radius)
-        solver = self._hierarchy(st) if method == "multigrid" else None
-        V, res, its = self._solve_linear(st, b, method, tol, x0, solver)
-        return FieldSolution(self, V, area, phi_c, groups, res, its, method)
+        solver = monitor = None
+        if method == "multigrid":
+            solver = self._hierarchy(st)
+            if accuracy is not None:
+                if not isinstance(accuracy, Accuracy):
+                    raise EvadeError(f"accuracy: expected an Accuracy, got {accuracy!r}")
+                P = None if points is None else as_points(points)
+                active = st.active > 0
+                monitor = AccuracyMonitor(self, active, active & (phi_c < 0), P, accuracy)
+        V, res, its = self._solve_linear(st, b, method, tol, x0, solver, monitor)
+        prior = x0.V if isinstance(x0, FieldSolution) and x0.field is self else None
+        return FieldSolution(self, V, area, phi_c, groups, res, its, method, prior)
 
     @property
     def hierarchy(self) -> MultilevelSolver | None:

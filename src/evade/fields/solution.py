@@ -10,7 +10,7 @@ from ..core.compiled import HAVE_NUMBA
 from ..core.numeric import parabola_offset
 from ..geometry import as_points
 
-__all__ = ["FieldGrid", "FieldSolution", "extend"]
+__all__ = ["FieldGrid", "FieldSolution", "equilibrium_of", "extend", "window_samples"]
 
 # layers of cells outside the free region that get extrapolated values (for interpolation)
 _EXTENSION_LAYERS = 3
@@ -64,8 +64,13 @@ class FieldSolution:
     True
     """
 
-    def __init__(self, owner, V, area, phi_centres, groups, residuals, iterations, method):
+    def __init__(
+        self, owner, V, area, phi_centres, groups, residuals, iterations, method, prior=None
+    ):
         self._owner = owner
+        #: V of the solution this one was warm-started from (None: not warm-started); the
+        #: next warm start extrapolates from the two
+        self.prior = prior
         active = area > 0.0
         self.V = np.where(active, V, np.nan)
         self.active = active
@@ -111,14 +116,6 @@ class FieldSolution:
             self._full = (E, gx, gy)
         return self._full
 
-    def _locate(self, P: np.ndarray):
-        o = self._owner
-        fx = np.clip((P[:, 0] - o.origin[0]) / o.h - 0.5, 0.0, o.nx - 1.0)
-        fy = np.clip((P[:, 1] - o.origin[1]) / o.h - 0.5, 0.0, o.ny - 1.0)
-        i0 = np.minimum(np.floor(fx).astype(int), max(o.nx - 2, 0))
-        j0 = np.minimum(np.floor(fy).astype(int), max(o.ny - 2, 0))
-        return i0, j0, fx - i0, fy - j0
-
     def _sample(self, points, which: tuple[int, ...]) -> list[np.ndarray]:
         """Bilinear samples of the extended V (0), ∂V/∂x (1) and ∂V/∂y (2) at points.
 
@@ -126,25 +123,11 @@ class FieldSolution:
         a step costs O(1) instead of a pass over the grid; the result is the same.
         """
         P = as_points(points)
-        i0, j0, tx, ty = self._locate(P)
-        o = self._owner
         if self._full is not None or len(P) > _LOCAL_POINTS:
+            i0, j0, tx, ty = _locate(self._owner, P)
             F = self._extended()
-            return [_bilinear(F[w], j0, i0, tx, ty, o) for w in which]
-        out = [np.empty(len(P)) for _ in which]
-        W = _WINDOW
-        for k in range(len(P)):
-            ja, jb = max(j0[k] - W, 0), min(j0[k] + W + 2, o.ny)
-            ia, ib = max(i0[k] - W, 0), min(i0[k] + W + 2, o.nx)
-            E = extend(self.V[ja:jb, ia:ib], _EXTENSION_LAYERS)
-            fields = [E]
-            if 1 in which or 2 in which:
-                gy, gx = np.gradient(E, o.h) if min(E.shape) > 1 else (E * 0, E * 0)
-                fields += [gx, gy]
-            jj, ii = np.array([j0[k] - ja]), np.array([i0[k] - ia])
-            for n, w in enumerate(which):
-                out[n][k] = _bilinear(fields[w], jj, ii, tx[k : k + 1], ty[k : k + 1], o)[0]
-        return out
+            return [_bilinear(F[w], j0, i0, tx, ty, self._owner) for w in which]
+        return window_samples(self._owner, self.V, None, P, which)
 
     def value(self, points) -> np.ndarray:
         """V at ``points`` (n, 2), bilinear in the cell values."""
@@ -176,12 +159,75 @@ class FieldSolution:
         ok = self._free
         if not np.any(ok):
             ok = self.active
-        Vm = np.where(ok, self.V, -np.inf)
-        j, i = np.unravel_index(int(np.argmax(Vm)), Vm.shape)
-        x, y = o.xc[i], o.yc[j]
-        dx = _vertex(Vm, j, i, axis=1)
-        dy = _vertex(Vm, j, i, axis=0)
-        return np.array([x + dx * o.h, y + dy * o.h])
+        return equilibrium_of(o, self.V, ok)[1]
+
+
+def _locate(o, P: np.ndarray):
+    fx = np.clip((P[:, 0] - o.origin[0]) / o.h - 0.5, 0.0, o.nx - 1.0)
+    fy = np.clip((P[:, 1] - o.origin[1]) / o.h - 0.5, 0.0, o.ny - 1.0)
+    i0 = np.minimum(np.floor(fx).astype(int), max(o.nx - 2, 0))
+    j0 = np.minimum(np.floor(fy).astype(int), max(o.ny - 2, 0))
+    return i0, j0, fx - i0, fy - j0
+
+
+def window_samples(
+    o, V, active, P: np.ndarray, which: tuple[int, ...], use_numba: bool = HAVE_NUMBA
+) -> list[np.ndarray]:
+    """Bilinear samples of the extended V (0), ∂V/∂x (1) and ∂V/∂y (2) at the points ``P``,
+    each from a window of ±``_WINDOW`` cells around it (the same numbers as the whole-grid
+    extension gives, at O(1) cost per point).
+
+    ``V`` holds the cell values of grid ``o``; with ``active`` given, cells where it is False
+    count as unknown (else ``V`` is NaN there already).
+    """
+    i0, j0, tx, ty = _locate(o, P)
+    if use_numba:
+        from ..solver.kernels import nb_window_sample
+
+        res = np.empty((len(P), 3))
+        use = active is not None
+        act = active if use else np.zeros((1, 1), dtype=bool)
+        nb_window_sample(V, act, use, float(o.h), i0, j0, tx, ty, _WINDOW, _EXTENSION_LAYERS, res)
+        return [res[:, w] for w in which]
+    out = [np.empty(len(P)) for _ in which]
+    W = _WINDOW
+    for k in range(len(P)):
+        ja, jb = max(j0[k] - W, 0), min(j0[k] + W + 2, o.ny)
+        ia, ib = max(i0[k] - W, 0), min(i0[k] + W + 2, o.nx)
+        Vw = V[ja:jb, ia:ib]
+        if active is not None:
+            Vw = np.where(active[ja:jb, ia:ib], Vw, np.nan)
+        E = extend(Vw, _EXTENSION_LAYERS)
+        fields = [E]
+        if 1 in which or 2 in which:
+            gy, gx = np.gradient(E, o.h) if min(E.shape) > 1 else (E * 0, E * 0)
+            fields += [gx, gy]
+        jj, ii = np.array([j0[k] - ja]), np.array([i0[k] - ia])
+        for n, w in enumerate(which):
+            out[n][k] = _bilinear(fields[w], jj, ii, tx[k : k + 1], ty[k : k + 1], o)[0]
+    return out
+
+
+def equilibrium_of(
+    o, V: np.ndarray, mask: np.ndarray, use_numba: bool = HAVE_NUMBA
+) -> tuple[int, np.ndarray]:
+    """The best cell of ``V`` among the ``mask`` cells (its flat index) and N there, refined
+    by a parabola through its neighbours in x and in y (cells off the mask count as −inf)."""
+    if use_numba:
+        from ..solver.kernels import nb_equilibrium
+
+        k, dx, dy = nb_equilibrium(V, mask)
+        j, i = divmod(max(int(k), 0), V.shape[1])
+        return int(k), np.array([o.xc[i] + dx * o.h, o.yc[j] + dy * o.h])
+    k = int(np.argmax(np.where(mask, V, -np.inf)))
+    ny, nx = V.shape
+    j, i = divmod(max(k, 0), nx)
+    win = V[max(j - 1, 0) : j + 2, max(i - 1, 0) : i + 2]
+    Vm = np.where(mask[max(j - 1, 0) : j + 2, max(i - 1, 0) : i + 2], win, -np.inf)
+    jj, ii = j - max(j - 1, 0), i - max(i - 1, 0)
+    dx = _vertex(Vm, jj, ii, axis=1) if 0 < i < nx - 1 else 0.0
+    dy = _vertex(Vm, jj, ii, axis=0) if 0 < j < ny - 1 else 0.0
+    return k, np.array([o.xc[i] + dx * o.h, o.yc[j] + dy * o.h])
 
 
 def _bilinear(F, j0, i0, tx, ty, o) -> np.ndarray:

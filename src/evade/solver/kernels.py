@@ -193,3 +193,358 @@ def nb_extend(V, layers):
                 if cnt > 0:
                     E[j, i] = acc / cnt
     return E
+
+
+# ---------------------------------------------------------------------------------------
+# the whole V-cycle and the CG iteration in one compiled call each (no Python per level).
+# The arithmetic is that of the kernels above, term for term in the same order (a missing
+# neighbour at the grid's edge is read at a clamped index and multiplied by its zero face),
+# so the results are bit for bit those of the level-by-level path.
+
+
+_fast = nb.njit(cache=True, nogil=True, fastmath=True)
+
+
+@_fast
+def _half_row(x, b, inv, wx, wy, j, start, tmp):
+    """Gauss–Seidel on the cells of row ``j`` from ``start`` in steps of 2 (one colour).
+
+    Every cell of the row is computed from the old values (a colour's cells read only the
+    other colour's), in a loop that vectorizes, and one colour is stored.
+    """
+    ny, nx = x.shape
+    xr = x[j]
+    xd = x[max(j - 1, 0)]
+    xu = x[min(j + 1, ny - 1)]
+    wr, wd, wu, br, ir = wx[j], wy[j], wy[j + 1], b[j], inv[j]
+    if nx == 1:
+        tmp[0] = (br[0] + wd[0] * xd[0] + wu[0] * xu[0]) * ir[0]
+    else:
+        for i in range(1, nx - 1):
+            tmp[i] = (
+                br[i] + wr[i] * xr[i - 1] + wr[i + 1] * xr[i + 1] + wd[i] * xd[i] + wu[i] * xu[i]
+            ) * ir[i]
+        tmp[0] = (br[0] + wr[1] * xr[1] + wd[0] * xd[0] + wu[0] * xu[0]) * ir[0]
+        m = nx - 1
+        tmp[m] = (br[m] + wr[m] * xr[m - 1] + wd[m] * xd[m] + wu[m] * xu[m]) * ir[m]
+    for i in range(start, nx, 2):
+        xr[i] = tmp[i]
+
+
+@_jit
+def nb_sweep(x, b, inv, wx, wy, first, tmp):
+    """A red-black Gauss–Seidel sweep: colour ``first`` then the other, in one pass.
+
+    ``inv`` is the inverse diagonal, ``tmp`` a work row at least as long as a row. The second
+    colour's row ``j − 1`` is done right after the first colour's row ``j`` (every neighbour
+    it reads is then final), which equals two full half-sweeps.
+    """
+    ny = x.shape[0]
+    for j in range(ny + 1):
+        if j < ny:
+            _half_row(x, b, inv, wx, wy, j, (j + first) % 2, tmp)
+        if j >= 1:
+            _half_row(x, b, inv, wx, wy, j - 1, (j - first) % 2, tmp)
+
+
+@_jit
+def nb_residual_restrict(x, b, diag, wx, wy, rc):
+    """``rc ←`` the sum over each coarse cell's children of ``b − A x``."""
+    ny, nx = x.shape
+    nyc, nxc = rc.shape
+    for J in range(nyc):
+        for I in range(nxc):
+            rc[J, I] = 0.0
+    for j in range(ny):
+        jm = max(j - 1, 0)
+        jp = min(j + 1, ny - 1)
+        for i in range(nx):
+            im = max(i - 1, 0)
+            ip = min(i + 1, nx - 1)
+            s = b[j, i] - diag[j, i] * x[j, i]
+            s += wx[j, i] * x[j, im]
+            s += wx[j, i + 1] * x[j, ip]
+            s += wy[j, i] * x[jm, i]
+            s += wy[j + 1, i] * x[jp, i]
+            rc[j // 2, i // 2] += s
+
+
+@_jit
+def _chol_solve(L, b, x):
+    """``x ← (L Lᵀ)⁻¹ b`` for a lower-triangular ``L`` (the coarsest level's factor)."""
+    fb = b.ravel()
+    fx = x.ravel()
+    n = fb.size
+    for k in range(n):
+        s = fb[k]
+        for m in range(k):
+            s -= L[k, m] * fx[m]
+        fx[k] = s / L[k, k]
+    for k in range(n - 1, -1, -1):
+        s = fx[k]
+        for m in range(k + 1, n):
+            s -= L[m, k] * fx[m]
+        fx[k] = s / L[k, k]
+
+
+@_jit
+def nb_vcycle(D, INV, WX, WY, ACT, X, B, tmp, L, nu, r, z):
+    """``z ←`` one symmetric V(ν, ν) cycle applied to ``r`` (``X``, ``B``: per-level work
+    arrays; level 0's are ``z`` and ``r`` themselves; ``INV`` the inverse diagonals)."""
+    n = len(D)
+    for lv in range(n - 1):
+        x = z if lv == 0 else X[lv]
+        b = r if lv == 0 else B[lv]
+        x[:, :] = 0.0
+        for _ in range(nu):
+            nb_sweep(x, b, INV[lv], WX[lv], WY[lv], 0, tmp)
+        nb_residual_restrict(x, b, D[lv], WX[lv], WY[lv], B[lv + 1])
+    if n == 1:
+        _chol_solve(L, r, z)
+        return
+    _chol_solve(L, B[n - 1], X[n - 1])
+    for lv in range(n - 2, -1, -1):
+        x = z if lv == 0 else X[lv]
+        b = r if lv == 0 else B[lv]
+        nb_prolong_add(x, X[lv + 1], ACT[lv])
+        for _ in range(nu):
+            nb_sweep(x, b, INV[lv], WX[lv], WY[lv], 1, tmp)
+
+
+@_jit
+def nb_pcg_iterate(
+    D, INV, WX, WY, ACT, X, B, tmp, L, nu, b, x, r, p, z, Ap, state, tol, bn, count
+):
+    """Up to ``count`` iterations of CG preconditioned by :func:`nb_vcycle`.
+
+    ``state`` carries ``[rᵀz, fresh]`` between calls: ``fresh = 1`` when ``p`` already is
+    the next search direction (set up by the caller as ``p = z = M r``), else the iteration
+    first preconditions the current residual. Returns the relative residuals of the
+    iterations done; stops early once one is at most ``tol`` (confirmed on the true
+    residual) or when the iteration breaks down (a non-positive ``pᵀAp``: the last entry is
+    then NaN).
+    """
+    out = np.empty(count)
+    d0, wx0, wy0 = D[0], WX[0], WY[0]
+    rz = state[0]
+    for it in range(count):
+        if state[1] == 0.0:
+            nb_vcycle(D, INV, WX, WY, ACT, X, B, tmp, L, nu, r, z)
+            rz_new = nb_dot(r, z)
+            nb_direction(p, z, rz_new / rz)
+            rz = rz_new
+            state[0] = rz
+        state[1] = 0.0
+        pAp = nb_matvec_dot(p, d0, wx0, wy0, Ap)
+        if not (pAp > 0.0 and np.isfinite(pAp)):
+            out[it] = np.nan
+            return out[: it + 1]
+        rr = nb_cg_step(x, r, p, Ap, rz / pAp)
+        rel = np.sqrt(rr) / bn
+        out[it] = rel
+        if rel <= tol:
+            nb_residual(x, b, d0, wx0, wy0, r)
+            true = np.sqrt(nb_dot(r, r)) / bn
+            if true <= tol:
+                out[it] = true
+                return out[: it + 1]
+    return out
+
+
+@_jit
+def nb_window_sample(V, active, use_active, h, i0, j0, tx, ty, window, layers, out):
+    """Bilinear samples of the extended V and of its central-difference gradient at points.
+
+    The compiled twin of :func:`evade.fields.solution.window_samples`: for point ``k`` the
+    cells within ``window`` of ``(j0[k], i0[k])`` are extended by ``layers`` (as
+    :func:`nb_extend`) and ``out[k] = (V, ∂V/∂x, ∂V/∂y)`` interpolated there, the
+    differences taken as ``numpy.gradient`` takes them (one-sided at the window's edge).
+    ``active`` marks known cells when ``use_active``, else NaN in ``V`` does.
+    """
+    ny, nx = V.shape
+    for k in range(i0.size):
+        ja, jb = max(j0[k] - window, 0), min(j0[k] + window + 2, ny)
+        ia, ib = max(i0[k] - window, 0), min(i0[k] + window + 2, nx)
+        W = np.empty((jb - ja, ib - ia))
+        for j in range(ja, jb):
+            for i in range(ia, ib):
+                ok = active[j, i] if use_active else True
+                W[j - ja, i - ia] = V[j, i] if ok else np.nan
+        E = nb_extend(W, layers)
+        m, n = E.shape
+        lo = np.inf
+        for j in range(m):
+            for i in range(n):
+                if not np.isnan(W[j, i]) and W[j, i] < lo:
+                    lo = W[j, i]
+        for j in range(m):
+            for i in range(n):
+                if not np.isfinite(E[j, i]):
+                    E[j, i] = lo
+        jj, ii = j0[k] - ja, i0[k] - ia
+        acc = np.zeros(3)
+        for dj in range(2):
+            for di in range(2):
+                j = min(jj + dj, m - 1)
+                i = min(ii + di, n - 1)
+                w = (tx[k] if di else 1.0 - tx[k]) * (ty[k] if dj else 1.0 - ty[k])
+                if n == 1:
+                    gx = 0.0
+                elif i == 0:
+                    gx = (E[j, 1] - E[j, 0]) / h
+                elif i == n - 1:
+                    gx = (E[j, n - 1] - E[j, n - 2]) / h
+                else:
+                    gx = (E[j, i + 1] - E[j, i - 1]) / (2.0 * h)
+                if m == 1:
+                    gy = 0.0
+                elif j == 0:
+                    gy = (E[1, i] - E[0, i]) / h
+                elif j == m - 1:
+                    gy = (E[m - 1, i] - E[m - 2, i]) / h
+                else:
+                    gy = (E[j + 1, i] - E[j - 1, i]) / (2.0 * h)
+                acc[0] += w * E[j, i]
+                acc[1] += w * gx
+                acc[2] += w * gy
+        out[k, 0] = acc[0]
+        out[k, 1] = acc[1]
+        out[k, 2] = acc[2]
+
+
+@_jit
+def nb_argmax_where(V, mask):
+    """The flat index of the largest ``V`` where ``mask`` (the first on ties; −1: none)."""
+    fv = V.ravel()
+    fm = mask.ravel()
+    best = -1
+    bv = -np.inf
+    for k in range(fv.size):
+        if fm[k] and (best < 0 or fv[k] > bv):
+            best = k
+            bv = fv[k]
+    return best
+
+
+@_jit
+def nb_extrapolate(V, prior, out):
+    """``out ← 2·V − prior`` where both are known (not NaN), ``V`` where only it is, else 0."""
+    fv, fp, fo = V.ravel(), prior.ravel(), out.ravel()
+    for k in range(fv.size):
+        v = fv[k]
+        if np.isnan(v):
+            fo[k] = 0.0
+        elif np.isnan(fp[k]):
+            fo[k] = v
+        else:
+            fo[k] = 2.0 * v - fp[k]
+
+
+@_jit
+def nb_coarsen_box(diag, wx, wy, active, dc, wxc, wyc, ac, J0, J1, I0, I1):
+    """Recompute coarse cells ``[J0, J1) × [I0, I1)`` of a level and all their faces, in
+    place, from the fine level: :func:`nb_coarsen` restricted to a box, the same arithmetic
+    in the same order (so the values equal a whole-level coarsening bit for bit)."""
+    ny, nx = diag.shape
+    nyc, nxc = dc.shape
+    for J in range(J0, J1):
+        for I in range(I0, I1):
+            acc = 0.0
+            on = 0
+            for j in range(2 * J, min(2 * J + 2, ny)):
+                for i in range(2 * I, min(2 * I + 2, nx)):
+                    if active[j, i]:
+                        acc += diag[j, i] - (wx[j, i] + wx[j, i + 1] + wy[j, i] + wy[j + 1, i])
+                        on = 1
+            dc[J, I] = acc
+            ac[J, I] = on
+        for I in range(I0, I1 + 1):
+            if I == 0 or I == nxc:
+                wxc[J, I] = 0.0
+            else:
+                s = wx[2 * J, 2 * I]
+                if 2 * J + 1 < ny:
+                    s += wx[2 * J + 1, 2 * I]
+                wxc[J, I] = 0.5 * s
+    for J in range(J0, J1 + 1):
+        for I in range(I0, I1):
+            if J == 0 or J == nyc:
+                wyc[J, I] = 0.0
+            else:
+                s = wy[2 * J, 2 * I]
+                if 2 * I + 1 < nx:
+                    s += wy[2 * J, 2 * I + 1]
+                wyc[J, I] = 0.5 * s
+    for J in range(J0, J1):
+        for I in range(I0, I1):
+            if ac[J, I]:
+                dc[J, I] += wxc[J, I] + wxc[J, I + 1] + wyc[J, I] + wyc[J + 1, I]
+            else:
+                dc[J, I] = 1.0
+
+
+@_jit
+def nb_fill_uncovered(x, V, now, before, boxes, margin):
+    """Cells active ``now`` but not ``before`` (the ones a moving disc uncovered), in windows
+    ``margin`` cells around each box ``(j0, j1, i0, i1)``, get ``V`` extended by ``margin``
+    layers over the window (:func:`nb_extend`; still unknown: the window's smallest value)."""
+    ny, nx = x.shape
+    for k in range(boxes.shape[0]):
+        ja, jb = max(boxes[k, 0] - margin, 0), min(boxes[k, 1] + margin, ny)
+        ia, ib = max(boxes[k, 2] - margin, 0), min(boxes[k, 3] + margin, nx)
+        found = False
+        for j in range(ja, jb):
+            for i in range(ia, ib):
+                if now[j, i] and not before[j, i]:
+                    found = True
+        if not found:
+            continue
+        E = nb_extend(np.ascontiguousarray(V[ja:jb, ia:ib]), margin)
+        lo = np.inf
+        for j in range(ja, jb):
+            for i in range(ia, ib):
+                if not np.isnan(V[j, i]) and V[j, i] < lo:
+                    lo = V[j, i]
+        for j in range(ja, jb):
+            for i in range(ia, ib):
+                if now[j, i] and not before[j, i]:
+                    e = E[j - ja, i - ia]
+                    x[j, i] = e if np.isfinite(e) else lo
+
+
+@_jit
+def nb_equilibrium(V, mask):
+    """The largest ``V`` where ``mask``: ``(flat index, dx, dy)`` with the offsets (in cells)
+    of the vertices of the parabolas through it and its neighbours in x and y (neighbours off
+    the mask count as −inf; 0 at the grid's edge). Index −1 when the mask is empty."""
+    ny, nx = V.shape
+    k = nb_argmax_where(V, mask)
+    if k < 0:
+        return -1, 0.0, 0.0
+    j, i = k // nx, k % nx
+    c = V[j, i]
+    d = np.zeros(2)
+    for axis in range(2):
+        n = nx if axis == 0 else ny
+        m = i if axis == 0 else j
+        if m == 0 or m == n - 1:
+            continue
+        if axis == 0:
+            lo = V[j, i - 1] if mask[j, i - 1] else -np.inf
+            hi = V[j, i + 1] if mask[j, i + 1] else -np.inf
+        else:
+            lo = V[j - 1, i] if mask[j - 1, i] else -np.inf
+            hi = V[j + 1, i] if mask[j + 1, i] else -np.inf
+        d[axis] = _parabola_offset(lo, c, hi)
+    return k, d[0], d[1]
+
+
+@_jit
+def _parabola_offset(lo, mid, hi):
+    """:func:`evade.core.numeric.parabola_offset`, compiled."""
+    if not (np.isfinite(lo) and np.isfinite(hi)):
+        return 0.0
+    den = lo - 2.0 * mid + hi
+    if not den < 0:
+        return 0.0
+    return min(max(0.5 * (lo - hi) / den, -0.5), 0.5)

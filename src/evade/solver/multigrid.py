@@ -50,8 +50,10 @@ __all__ = [
 # coarsen until a level is about this small, then solve it densely
 _COARSEST = 64
 #: the fixed cost of updating one box of a level, in cells of kernel work (measured here: a
-#: box costs about 17 µs, as much as coarsening 8,000 cells of a whole level)
+#: box through the NumPy-level path costs about 17 µs, as much as coarsening 8,000 cells of
+#: a whole level; the compiled in-place kernel about 1 µs, 500 cells)
 BOX_OVERHEAD = 8000
+BOX_OVERHEAD_COMPILED = 500
 
 
 # ---------------------------------------------------------------------------------------
@@ -397,10 +399,45 @@ class VCycle:
         self.k = kernels(use_numba)
         self.ops = [self.k.bind(lv) for lv in levels]
         self._dense = None
-        self.factorize()
         self._x = [np.zeros(lv.shape) for lv in levels]
         self._b = [np.zeros(lv.shape) for lv in levels]
         self._r = [np.zeros(lv.shape) for lv in levels]
+        #: the whole cycle in one compiled call (2-D with Numba), else level by level
+        self.compiled = isinstance(self.k, NumbaKernels) and levels[0].ndim == 2
+        self._packed = self._pack() if self.compiled else None
+        self.factorize()
+
+    def _pack(self):
+        """The levels' arrays in Numba typed lists (views of the same memory, so in-place
+        updates of the hierarchy are seen), for :func:`~.kernels.nb_vcycle`."""
+        from numba.typed import List
+
+        lv = self.levels
+        self._inv = [1.0 / s.diag for s in lv]
+        width = max(s.shape[-1] for s in lv)
+        return [
+            List([s.diag for s in lv]),
+            List(self._inv),
+            List([s.faces[1] for s in lv]),
+            List([s.faces[0] for s in lv]),
+            List([s.active for s in lv]),
+            List(self._x),
+            List(self._b),
+            np.empty(width),
+        ]
+
+    def refresh(self, level: int, boxes) -> None:
+        """Recompute the compiled cycle's inverse diagonal of ``level`` in ``boxes`` (lists of
+        ``(lo, hi)`` per axis; None: the whole level) after its diagonal changed."""
+        if not self.compiled:
+            return
+        d, inv = self.levels[level].diag, self._inv[level]
+        if boxes is None:
+            np.divide(1.0, d, out=inv)
+            return
+        for box in boxes:
+            sl = tuple(slice(lo, hi) for lo, hi in box)
+            np.divide(1.0, d[sl], out=inv[sl])
 
     def factorize(self) -> None:
         """(Re)factorise the coarsest level, unless its matrix is the one factorised last."""
@@ -408,13 +445,24 @@ class VCycle:
         if self._dense is not None and np.array_equal(A, self._dense):
             return
         try:
-            self._chol = sla.cho_factor(A)
+            L = np.linalg.cholesky(A)
         except np.linalg.LinAlgError:
             raise SolverError("multigrid: the coarsest level is not positive definite") from None
+        self._chol = (L, True)
+        self._lower = L
         self._dense = A
+
+    def compiled_args(self) -> tuple:
+        """The arguments :func:`~.kernels.nb_vcycle` takes before ``(r, z)``."""
+        return (*self._packed, self._lower, self.nu)
 
     def __call__(self, r: np.ndarray) -> np.ndarray:
         """Apply the cycle to ``r``; the returned array is reused by the next call."""
+        if self.compiled:
+            from .kernels import nb_vcycle
+
+            nb_vcycle(*self.compiled_args(), np.ascontiguousarray(r, dtype=float), self._x[0])
+            return self._x[0]
         self._b[0][...] = r
         self._cycle(0)
         return self._x[0]
@@ -482,9 +530,13 @@ class MultilevelSolver:
         self.use_numba = bool(use_numba)
         self._k = kernels(use_numba)
         self._cycle = VCycle(levels, nu=self.nu, use_numba=use_numba)
+        if self._cycle.compiled:
+            from . import kernels as nb
+
+            self._nb = nb
         #: cells' worth of work one box update costs; past the level's size a level is redone
         #: whole (0: always box by box)
-        self.box_overhead = BOX_OVERHEAD
+        self.box_overhead = BOX_OVERHEAD_COMPILED if self._cycle.compiled else BOX_OVERHEAD
 
     @property
     def fine(self) -> Stencil:
@@ -502,7 +554,8 @@ class MultilevelSolver:
         k = self._k
         shape = self.fine.shape
         cur = None if boxes is None else _merge([_widen(_bounds(b), shape) for b in boxes])
-        for f, c in zip(self.levels[:-1], self.levels[1:], strict=True):
+        self._cycle.refresh(0, cur)
+        for lv, (f, c) in enumerate(zip(self.levels[:-1], self.levels[1:], strict=True)):
             if cur is not None and not cur:
                 return  # nothing changed from here down (the coarsest level included)
             if cur is not None:
@@ -513,6 +566,7 @@ class MultilevelSolver:
                     cur = None
             if cur is None:
                 k.coarsen(f, c)
+                self._cycle.refresh(lv + 1, None)
                 continue
             # a fine box [lo, hi) covers the coarse cells [lo // 2, ceil(hi / 2))
             nxt = []
@@ -522,9 +576,17 @@ class MultilevelSolver:
                     for (lo, hi), n in zip(bx, c.shape, strict=True)
                 )
                 if all(lo < hi for lo, hi in coarse):
-                    coarsen_box(f, c, coarse, k)
+                    if self._cycle.compiled:  # in place, no sub-arrays
+                        (j0, j1), (i0, i1) = coarse
+                        self._nb.nb_coarsen_box(
+                            f.diag, f.wx, f.wy, f.active, c.diag, c.wx, c.wy, c.active,
+                            j0, j1, i0, i1,
+                        )  # fmt: skip
+                    else:
+                        coarsen_box(f, c, coarse, k)
                     nxt.append(coarse)
             cur = _merge(nxt)
+            self._cycle.refresh(lv + 1, cur)
         self._cycle.factorize()
 
     def cycle(self, r: np.ndarray) -> np.ndarray:
@@ -543,15 +605,28 @@ class MultilevelSolver:
         )
 
     def solve(
-        self, b: np.ndarray, x0: np.ndarray | None = None, *, tol: float = 1e-8, maxiter: int = 100
+        self,
+        b: np.ndarray,
+        x0: np.ndarray | None = None,
+        *,
+        tol: float = 1e-8,
+        maxiter: int = 100,
+        monitor=None,
     ) -> MGResult:
         """Solve ``A x = b`` by CG preconditioned with one V-cycle per iteration.
 
-        Stops when ``|b − A x| / |b| ≤ tol`` (confirmed on the true residual); raises
-        :class:`SolverError` when ``maxiter`` iterations do not get there or the iteration
-        breaks down.
+        Stops when ``|b − A x| / |b| ≤ tol`` (confirmed on the true residual), or earlier
+        when ``monitor(x, residuals)`` returns True: it is called with the starting guess
+        (its answer ignored) and then after every iteration with the iterate and the
+        relative residuals so far (the fields' accuracy rule; ``x`` changes, keep a copy);
+        raises :class:`SolverError` when ``maxiter`` iterations do not get there or the
+        iteration breaks down.
         """
-        return _pcg(self.fine, self._cycle, self._k, self._cycle.ops[0], b, x0, tol, maxiter)
+        if self._cycle.compiled:
+            return _pcg_compiled(self._cycle, b, x0, tol, maxiter, monitor)
+        return _pcg(
+            self.fine, self._cycle, self._k, self._cycle.ops[0], b, x0, tol, maxiter, monitor
+        )
 
 
 def multilevel_solver(fine: Stencil, nu: int = 2, use_numba: bool = True) -> MultilevelSolver:
@@ -579,15 +654,66 @@ def mg_pcg(
     )
 
 
-def _pcg(fine: Stencil, M, k, op: LevelOps, b, x0, tol: float, maxiter: int) -> MGResult:
+def _start(fine: Stencil, x0) -> np.ndarray:
     x = np.zeros(fine.shape) if x0 is None else np.array(x0, dtype=float).reshape(fine.shape)
     x *= fine.active  # unused cells are exactly zero
+    return x
+
+
+def _not_reached(tol: float, maxiter: int, last: float) -> SolverError:
+    return SolverError(
+        f"multigrid-CG did not reach tol={tol:g} in {maxiter} iterations "
+        f"(relative residual {last:.3g})"
+    )
+
+
+def _pcg_compiled(M: VCycle, b, x0, tol: float, maxiter: int, monitor) -> MGResult:
+    """:func:`_pcg` with the iterations in :func:`~.kernels.nb_pcg_iterate` (one call for
+    the whole solve, or one per iteration when a ``monitor`` looks at every iterate)."""
+    from . import kernels as nb
+
+    fine = M.levels[0]
+    b = np.ascontiguousarray(b, dtype=float)
+    x = _start(fine, x0)
+    d0, wx0, wy0 = fine.diag, fine.faces[1], fine.faces[0]
+    bn = math.sqrt(nb.nb_dot(b, b)) or 1.0
+    r = np.empty_like(x)
+    nb.nb_residual(x, b, d0, wx0, wy0, r)
+    hist = [math.sqrt(nb.nb_dot(r, r)) / bn]
+    if hist[-1] <= tol:
+        return MGResult(x, hist, 0)
+    if monitor is not None:
+        monitor(x, hist)
+    args = M.compiled_args()
+    p, z, Ap = np.empty_like(x), np.empty_like(x), np.empty_like(x)
+    nb.nb_vcycle(*args, r, z)
+    p[...] = z
+    state = np.array([nb.nb_dot(r, z), 1.0])
+    count = 1 if monitor is not None else maxiter
+    while len(hist) <= maxiter:
+        count = min(count, maxiter + 1 - len(hist))
+        out = nb.nb_pcg_iterate(*args, b, x, r, p, z, Ap, state, tol, bn, count)
+        hist.extend(out.tolist())
+        it = len(hist) - 1
+        if not math.isfinite(hist[-1]):
+            raise SolverError(f"multigrid-CG broke down at iteration {it}")
+        if hist[-1] <= tol or (monitor is not None and monitor(x, hist)):
+            return MGResult(x, hist, it)
+    raise _not_reached(tol, maxiter, hist[-1])
+
+
+def _pcg(
+    fine: Stencil, M, k, op: LevelOps, b, x0, tol: float, maxiter: int, monitor=None
+) -> MGResult:
+    x = _start(fine, x0)
     bn = math.sqrt(k.dot(b, b)) or 1.0
     r = np.empty_like(x)
     op.residual(x, b, r)
     hist = [math.sqrt(k.dot(r, r)) / bn]
     if hist[-1] <= tol:
         return MGResult(x, hist, 0)
+    if monitor is not None:
+        monitor(x, hist)
     p = M(r).copy()
     rz = k.dot(r, p)
     Ap = np.empty_like(x)
@@ -604,11 +730,10 @@ def _pcg(fine: Stencil, M, k, op: LevelOps, b, x0, tol: float, maxiter: int) -> 
             if true <= tol:
                 hist[-1] = true
                 return MGResult(x, hist, it)
+        if monitor is not None and monitor(x, hist):
+            return MGResult(x, hist, it)
         z = M(r)
         rz_new = k.dot(r, z)
         k.direction(p, z, rz_new / rz)
         rz = rz_new
-    raise SolverError(
-        f"multigrid-CG did not reach tol={tol:g} in {maxiter} iterations "
-        f"(relative residual {hist[-1]:.3g})"
-    )
+    raise _not_reached(tol, maxiter, hist[-1])

@@ -51,10 +51,11 @@ class CellGraph:
         self._e8 = (np.concatenate(a8), np.concatenate(b8), np.concatenate(w8))
 
     def cell(self, p) -> int:
+        """Row-major index of the cell holding the point ``p`` (clamped to the grid)."""
         f = self.field
-        i = int(np.clip(math.floor((p[0] - f.origin[0]) / f.h), 0, self.nx - 1))
-        j = int(np.clip(math.floor((p[1] - f.origin[1]) / f.h), 0, self.ny - 1))
-        return j * self.nx + i
+        i = min(max(math.floor((p[0] - f.origin[0]) / f.h), 0), self.nx - 1)
+        j = min(max(math.floor((p[1] - f.origin[1]) / f.h), 0), self.ny - 1)
+        return int(j * self.nx + i)
 
     def cells_of(self, P: np.ndarray) -> np.ndarray:
         """Row-major indices of the cells holding the points ``P`` (n, 2)."""
@@ -67,7 +68,19 @@ class CellGraph:
         """The last index k with the segment from ``x`` to ``pts[k]`` in ``allowed`` cells.
 
         The segments are sampled every half cell; 0 if no point but the first is in sight.
+        Compiled when ``use_numba``; the NumPy code below is its reference.
         """
+        if self.use_numba:
+            from .graphkernels import nb_farthest_visible
+
+            f = self.field
+            k = nb_farthest_visible(
+                np.ascontiguousarray(pts, dtype=float),
+                np.ascontiguousarray(x, dtype=float),
+                np.ascontiguousarray(allowed, dtype=bool),
+                float(f.origin[0]), float(f.origin[1]), self.h, self.ny, self.nx,
+            )  # fmt: skip
+            return int(k)
         d = float(np.max(np.linalg.norm(pts - x, axis=1)))
         m = max(2, math.ceil(d / (0.5 * self.h)))
         t = np.arange(1, m + 1) / m
@@ -76,9 +89,12 @@ class CellGraph:
         seen = np.flatnonzero(ok)
         return int(seen[-1]) if seen.size else 0
 
-    @staticmethod
-    def ascent(up: np.ndarray, start: int, n: int) -> np.ndarray:
+    def ascent(self, up: np.ndarray, start: int, n: int) -> np.ndarray:
         """``start`` and up to ``n`` cells of steepest ascent after it."""
+        if self.use_numba:
+            from .graphkernels import nb_ascent
+
+            return nb_ascent(np.ascontiguousarray(up, dtype=np.int64), int(start), int(n))
         chain = [int(start)]
         for _ in range(n):
             nxt = int(up[chain[-1]])
@@ -130,7 +146,16 @@ class CellGraph:
         ``goal`` that does not come back through ``own``. On that path basins are joined by
         their pass, the highest edge between them. Edges that do not lead to ``goal`` are
         left out; the arrays are empty when none does.
+        Compiled when ``use_numba``; the NumPy code below is its reference.
         """
+        if self.use_numba:
+            from .graphkernels import nb_exits
+
+            return nb_exits(
+                np.ascontiguousarray(Vf, dtype=float),
+                np.ascontiguousarray(roots, dtype=np.int64),
+                self.ny, self.nx, int(own), int(goal),
+            )  # fmt: skip
         a, b = self._e4
         ok = np.isfinite(Vf[a]) & np.isfinite(Vf[b]) & (roots[a] != roots[b])
         a, b = a[ok], b[ok]
@@ -167,7 +192,20 @@ class CellGraph:
 
     def geodesic(self, Vf, region, start: int, goal: int, level: float) -> np.ndarray | None:
         """Shortest 8-neighbour path of cells from ``start`` to ``goal`` within ``region``
-        where ``V ≥ level``; None if there is none."""
+        where ``V ≥ level``; None if there is none.
+
+        Compiled when ``use_numba``: a path of the same length as the SciPy reference below,
+        though not always the same one where several are equally short.
+        """
+        if self.use_numba:
+            from .graphkernels import nb_geodesic
+
+            path = nb_geodesic(
+                np.ascontiguousarray(Vf, dtype=float),
+                np.ascontiguousarray(region, dtype=bool),
+                float(level), int(start), int(goal), self.ny, self.nx,
+            )  # fmt: skip
+            return path if path.size else None
         sel = region & (Vf >= level)
         sel[start] = sel[goal] = True
         ids = np.flatnonzero(sel)

@@ -44,3 +44,374 @@ def nb_basins(Vf, ny, nx, up, roots):
             if up[r] == r:
                 break
             r = up[r]
+
+
+_BLOCK = 32
+
+
+@_jit
+def _crossing_step(Vf, roots, step, rows, nx, cells, c):
+    """Append the cells k of the edges (k, k + ``step``) between two free cells of different
+    basins to ``cells[c:]``, in increasing k. Returns the new count.
+
+    Along the ``rows`` (``step`` 1) the pairs across a row's end are no edges. Blocks of
+    ``_BLOCK`` pairs without an edge are skipped after a branch-free (vectorised) count.
+    """
+    m = roots.size - step
+    ra, rb = roots[:m], roots[step:]
+    va, vb = Vf[:m], Vf[step:]
+    for blk in range((m + _BLOCK - 1) // _BLOCK):
+        k0 = blk * _BLOCK
+        if k0 + _BLOCK <= m:
+            hits = 0
+            for t in range(_BLOCK):  # a fixed trip count, so that it vectorises
+                k = k0 + t
+                hits += (ra[k] != rb[k]) & (np.abs(va[k]) < np.inf) & (np.abs(vb[k]) < np.inf)
+            if hits == 0:
+                continue
+        for k in range(k0, min(k0 + _BLOCK, m)):
+            if (
+                ra[k] != rb[k]
+                and np.abs(va[k]) < np.inf
+                and np.abs(vb[k]) < np.inf
+                and not (rows and (k + 1) % nx == 0)
+            ):
+                cells[c] = k
+                c += 1
+    return c
+
+
+@_jit
+def _compact(r, cid, basin, nb):
+    """Basin ``r``'s compact id in the sparse set (``cid``, ``basin[:nb]``), added if new.
+
+    ``cid`` may hold anything where no id was set: an entry counts only when ``basin``
+    points back at it. Returns (id, the new count).
+    """
+    k = cid[r]
+    if 0 <= k < nb and basin[k] == r:
+        return k, nb
+    cid[r] = nb
+    basin[nb] = r
+    return nb, nb + 1
+
+
+@_jit
+def nb_exits(Vf, roots, ny, nx, own, goal):
+    """The edges out of basin ``own``, rated by the widest route on to basin ``goal``.
+
+    Same result as ``CellGraph.exits``: ``(value, inner, outer)`` in the order of the
+    4-neighbour edges ``CellGraph._e4``, those with their first cell in ``own`` first.
+    """
+    n = ny * nx
+    # the edges between two basins, both ends free, in the order of CellGraph._e4: those
+    # along the rows (to k + 1), then those down the columns (to k + nx), each row by row
+    cells = np.empty(ny * (nx - 1) + (ny - 1) * nx, dtype=np.int64)
+    c_row = _crossing_step(Vf, roots, 1, True, nx, cells, 0)
+    c = _crossing_step(Vf, roots, nx, False, nx, cells, c_row)
+    ca = cells[:c]
+    cb = ca + 1
+    cb[c_row:] += nx - 1
+    # compact ids of the basins met (cid is left uninitialised: a sparse set)
+    cid = np.empty(n, dtype=np.int64)
+    basin = np.empty(min(n, 2 * c + 1), dtype=np.int64)
+    nb = 0
+    touches_own = False
+    w = np.empty(c)
+    cu = np.empty(c, dtype=np.int64)
+    cv = np.empty(c, dtype=np.int64)
+    for t in range(c):
+        a = ca[t]
+        b = cb[t]
+        ra = roots[a]
+        rb = roots[b]
+        if ra == own or rb == own:
+            touches_own = True
+        cu[t], nb = _compact(ra, cid, basin, nb)
+        cv[t], nb = _compact(rb, cid, basin, nb)
+        w[t] = Vf[a] if Vf[a] < Vf[b] else Vf[b]
+    if not touches_own:
+        empty = np.empty(0, dtype=np.int64)
+        return np.empty(0), empty, empty.copy()
+    # the pass of each pair of neighbouring basins: its highest edge, the first on ties.
+    # The edges are grouped by their lower basin id, in edge order (a counting sort), and
+    # `slot` points each higher id at its pair's pass so far within the group
+    start = np.zeros(nb + 1, dtype=np.int64)
+    for t in range(c):
+        start[min(cu[t], cv[t]) + 1] += 1
+    for u in range(nb):
+        start[u + 1] += start[u]
+    fill = start[:-1].copy()
+    order = np.empty(c, dtype=np.int64)
+    for t in range(c):
+        lo = min(cu[t], cv[t])
+        order[fill[lo]] = t
+        fill[lo] += 1
+    slot = np.full(nb, -1, dtype=np.int64)
+    pu = np.empty(c, dtype=np.int64)
+    pv = np.empty(c, dtype=np.int64)
+    pw = np.empty(c)
+    npass = 0
+    for lo in range(nb):
+        first = npass
+        for q in range(start[lo], start[lo + 1]):
+            t = order[q]
+            hi = max(cu[t], cv[t])
+            p = slot[hi]
+            if p < first:  # the first edge of this pair
+                p = npass
+                slot[hi] = p
+                npass += 1
+            elif w[t] <= pw[p]:
+                continue
+            pu[p] = lo
+            pv[p] = hi
+            pw[p] = w[t]
+    # the basin graph as adjacency lists (CSR)
+    deg = np.zeros(nb + 1, dtype=np.int64)
+    for t in range(npass):
+        deg[pu[t] + 1] += 1
+        deg[pv[t] + 1] += 1
+    for u in range(nb):
+        deg[u + 1] += deg[u]
+    fill = deg[:-1].copy()
+    nbr = np.empty(2 * npass, dtype=np.int64)
+    nbw = np.empty(2 * npass)
+    for t in range(npass):
+        u = pu[t]
+        v = pv[t]
+        nbr[fill[u]] = v
+        nbw[fill[u]] = pw[t]
+        fill[u] += 1
+        nbr[fill[v]] = u
+        nbw[fill[v]] = pw[t]
+        fill[v] += 1
+    # widest-path (bottleneck) search from `goal` that never enters `own`
+    wide = np.full(nb, -np.inf)
+    o = cid[own]
+    g = -1
+    if 0 <= goal < n and 0 <= cid[goal] < nb and basin[cid[goal]] == goal:
+        g = cid[goal]
+    if g >= 0:
+        wide[g] = np.inf
+        hv = np.empty(2 * npass + 1)  # a max-heap of (width, basin), stale entries skipped
+        hn = np.empty(2 * npass + 1, dtype=np.int64)
+        hv[0] = np.inf
+        hn[0] = g
+        size = 1
+        while size > 0:
+            bw = hv[0]
+            u = hn[0]
+            size -= 1
+            if size > 0:  # the last entry sifts down from the top
+                lv = hv[size]
+                ln = hn[size]
+                i = 0
+                while True:
+                    ch = 2 * i + 1
+                    if ch >= size:
+                        break
+                    if ch + 1 < size and hv[ch + 1] > hv[ch]:
+                        ch += 1
+                    if hv[ch] <= lv:
+                        break
+                    hv[i] = hv[ch]
+                    hn[i] = hn[ch]
+                    i = ch
+                hv[i] = lv
+                hn[i] = ln
+            if bw < wide[u]:
+                continue
+            for e in range(deg[u], deg[u + 1]):
+                v = nbr[e]
+                x = bw if bw < nbw[e] else nbw[e]
+                if v != o and x > wide[v]:
+                    wide[v] = x
+                    i = size
+                    size += 1
+                    while i > 0:
+                        par = (i - 1) // 2
+                        if hv[par] >= x:
+                            break
+                        hv[i] = hv[par]
+                        hn[i] = hn[par]
+                        i = par
+                    hv[i] = x
+                    hn[i] = v
+    # the edges of `own`, inside to outside: those with `a` in it, then those with `b`
+    value = np.empty(c)
+    inner = np.empty(c, dtype=np.int64)
+    outer = np.empty(c, dtype=np.int64)
+    r = 0
+    for side in range(2):
+        for t in range(c):
+            a = ca[t]
+            b = cb[t]
+            v = cv[t]
+            if side == 1:
+                a, b = b, a
+                v = cu[t]
+            if roots[a] != own:
+                continue
+            x = wide[v]
+            x = w[t] if w[t] < x else x
+            if np.isfinite(x):
+                value[r] = x
+                inner[r] = a
+                outer[r] = b
+                r += 1
+    return value[:r], inner[:r], outer[:r]
+
+
+_SQRT2 = np.sqrt(2.0)
+
+
+@_jit
+def _before(dist, u, v):
+    """Heap order: shorter first, then the lower cell index."""
+    return dist[u] < dist[v] or (dist[u] == dist[v] and u < v)
+
+
+@_jit
+def nb_geodesic(Vf, region, level, start, goal, ny, nx):
+    """Shortest 8-neighbour path from ``start`` to ``goal`` over the allowed cells.
+
+    A cell is allowed when it is in ``region`` with ``Vf ≥ level``, or is ``start`` or
+    ``goal``; steps cost 1 and √2. Dijkstra from ``goal`` with a binary heap, stopped once
+    ``start`` is settled; lengths add up step by step in floating point, as SciPy's do, and
+    a distance only changes when strictly shorter. Ties go to the lower cell index, so the
+    path is deterministic. Returns the cells from ``start`` to ``goal``, empty when there
+    is no path.
+    """
+    n = ny * nx
+    state = np.zeros(n, dtype=np.uint8)  # 0 unseen, 1 in the heap, 2 settled
+    dist = np.empty(n)
+    pred = np.empty(n, dtype=np.int64)
+    pos = np.empty(n, dtype=np.int64)
+    heap = np.empty(n, dtype=np.int64)
+    dist[goal] = 0.0
+    pred[goal] = goal
+    heap[0] = goal
+    pos[goal] = 0
+    state[goal] = 1
+    size = 1
+    found = False
+    while size > 0:
+        u = heap[0]
+        state[u] = 2
+        size -= 1
+        if size > 0:
+            last = heap[size]
+            i = 0
+            while True:
+                ch = 2 * i + 1
+                if ch >= size:
+                    break
+                if ch + 1 < size and _before(dist, heap[ch + 1], heap[ch]):
+                    ch += 1
+                if not _before(dist, heap[ch], last):
+                    break
+                heap[i] = heap[ch]
+                pos[heap[i]] = i
+                i = ch
+            heap[i] = last
+            pos[last] = i
+        if u == start:
+            found = True
+            break
+        j, i0 = divmod(u, nx)
+        for dj in range(-1, 2):
+            jj = j + dj
+            if jj < 0 or jj >= ny:
+                continue
+            for di in range(-1, 2):
+                ii = i0 + di
+                if (dj == 0 and di == 0) or ii < 0 or ii >= nx:
+                    continue
+                v = jj * nx + ii
+                sv = state[v]
+                if sv == 2:
+                    continue
+                if sv == 0 and v != start and v != goal and not (region[v] and Vf[v] >= level):
+                    continue
+                nd = dist[u] + (_SQRT2 if dj != 0 and di != 0 else 1.0)
+                if sv == 1 and nd >= dist[v]:
+                    continue
+                dist[v] = nd
+                pred[v] = u
+                if sv == 0:
+                    state[v] = 1
+                    i = size
+                    size += 1
+                else:
+                    i = pos[v]
+                while i > 0:  # sift up
+                    par = (i - 1) // 2
+                    if not _before(dist, v, heap[par]):
+                        break
+                    heap[i] = heap[par]
+                    pos[heap[i]] = i
+                    i = par
+                heap[i] = v
+                pos[v] = i
+    if not found:
+        return np.empty(0, dtype=np.int64)
+    m = 1
+    k = start
+    while k != goal:
+        k = pred[k]
+        m += 1
+    path = np.empty(m, dtype=np.int64)
+    k = start
+    for t in range(m):
+        path[t] = k
+        k = pred[k]
+    return path
+
+
+@_jit
+def nb_farthest_visible(pts, x, allowed, ox, oy, h, ny, nx):
+    """The last index k with the segment from ``x`` to ``pts[k]`` over ``allowed`` cells.
+
+    Same sampling and rounding as ``CellGraph.farthest_visible``; 0 if none is in sight.
+    """
+    npts = pts.shape[0]
+    d = 0.0
+    for k in range(npts):
+        dx = pts[k, 0] - x[0]
+        dy = pts[k, 1] - x[1]
+        r = np.sqrt(dx * dx + dy * dy)
+        if r > d:
+            d = r
+    m = max(2, int(np.ceil(d / (0.5 * h))))
+    for k in range(npts - 1, -1, -1):
+        dx = pts[k, 0] - x[0]
+        dy = pts[k, 1] - x[1]
+        ok = True
+        for s in range(1, m + 1):
+            t = s / m
+            px = x[0] + t * dx
+            py = x[1] + t * dy
+            i = min(max(int(np.floor((px - ox) / h)), 0), nx - 1)
+            j = min(max(int(np.floor((py - oy) / h)), 0), ny - 1)
+            if not allowed[j * nx + i]:
+                ok = False
+                break
+        if ok:
+            return k
+    return 0
+
+
+@_jit
+def nb_ascent(up, start, n):
+    """``start`` and up to ``n`` cells of steepest ascent after it."""
+    chain = np.empty(n + 1, dtype=np.int64)
+    chain[0] = start
+    m = 1
+    for _ in range(n):
+        nxt = up[chain[m - 1]]
+        if nxt == chain[m - 1]:
+            break
+        chain[m] = nxt
+        m += 1
+    return chain[:m]

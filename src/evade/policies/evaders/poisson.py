@@ -9,7 +9,7 @@ import numpy as np
 from ...core import validate
 from ...core.errors import EvadeError
 from ...core.numeric import TINY, unit
-from ...fields import PoissonField
+from ...fields import Accuracy, PoissonField
 from ..base import PolicyBase, PolicyContext, State
 from ..common import flee_nearest, line_search_step
 from .cellgraph import CellGraph, lookahead_point
@@ -95,6 +95,14 @@ class PoissonEvader(PolicyBase):
         wider (on its best route to the target) than the one taken to replace it. The
         pursuers close the gap the evader runs for, so a small margin makes it turn back and
         forth inside the ring.
+    tol : float or None, default None
+        How each step's solve stops. None: the accuracy rule (:class:`~evade.Accuracy`,
+        docs/model.md §4): as soon as the direction of ∇V at the evader is within
+        ``angle_tol`` degrees and N within ``equilibrium_tol`` cells (estimated errors). A
+        number: at that relative residual instead (1e-8 is evade 0.1's rule).
+    angle_tol, equilibrium_tol : float, default 0.05
+        The accuracy rule's bounds (degrees, cells), ten times inside what the benchmarks
+        check against the direct solve (0.5°, one cell).
 
     Attributes
     ----------
@@ -121,6 +129,9 @@ class PoissonEvader(PolicyBase):
         lookahead: float = 4.0,
         switch_margin: float = 0.05,
         pass_margin: float = 0.3,
+        tol: float | None = None,
+        angle_tol: float = 0.05,
+        equilibrium_tol: float = 0.05,
     ):
         if mode not in self._MODES:
             raise EvadeError(
@@ -136,6 +147,13 @@ class PoissonEvader(PolicyBase):
             switch_margin, "evader.switch_margin", nonnegative=True
         )
         self.pass_margin = validate.number(pass_margin, "evader.pass_margin", nonnegative=True)
+        self.tol = None if tol is None else validate.number(tol, "evader.tol", positive=True)
+        if self.tol is not None and self.tol >= 1:
+            raise EvadeError(f"evader.tol: must be below 1, got {tol!r}")
+        self.accuracy = Accuracy(
+            angle=validate.number(angle_tol, "evader.angle_tol", positive=True),
+            equilibrium=validate.number(equilibrium_tol, "evader.equilibrium_tol", positive=True),
+        )
         self.field = PoissonField.from_config(ctx.world, ctx.field)
         self.solution = None
         self.equilibrium = None
@@ -159,7 +177,15 @@ class PoissonEvader(PolicyBase):
         ctx = self.ctx
         x = np.asarray(state.evader, dtype=float)
         P = np.asarray(state.pursuers, dtype=float).reshape(-1, 2)
-        sol = self.field.solve(pursuers=P, radius=ctx.pursuer_radius, x0=self.solution)
+        if self.tol is None:
+            sol = self.field.solve(
+                pursuers=P, radius=ctx.pursuer_radius, x0=self.solution, tol=1e-8,
+                accuracy=self.accuracy, points=x[None, :],
+            )  # fmt: skip
+        else:
+            sol = self.field.solve(
+                pursuers=P, radius=ctx.pursuer_radius, x0=self.solution, tol=self.tol
+            )
         self.solution = sol
         self.equilibrium = np.asarray(sol.equilibrium(), dtype=float)
         self.path = None
