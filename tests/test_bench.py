@@ -8,14 +8,15 @@ from evade import bench as _bench
 def test_bench_tiny_run_reports_a_consistent_row():
     row = _bench.measure(64, repeats=1)
     assert row.unknowns == 64 * 64
-    for t in (row.spsolve_ms, row.cold_ms, row.warm_ms):
+    for t in (row.spsolve_ms, row.cold_ms, row.warm_ms, row.control_ms):
         assert t > 0 and math.isfinite(t)
-    # the fast update solves the same system as the direct reference
-    assert row.value_rel < 1e-6 and row.angle_deg < 0.5 and row.equilibrium_cells <= 1.0
+    # the control update solves the same system as the direct reference, within the bounds
+    assert row.angle_deg < 0.5 and row.equilibrium_cells <= 1.0 and row.value_rel < 1e-2
+    assert 1 <= row.control_iterations < row.warm_iterations  # it stops earlier than 1e-8
     text = _bench.table([row], rate=123.0, rate_cells=64)
     assert "64×64" in text and "123 steps per second" in text
-    goals = _bench.targets([row], None, 64)
-    assert "V within 1e-6 relative" in goals
+    goals = _bench.targets([row], None, 64, [_bench.step_breakdown(64, steps=3, peers=False)])
+    assert "N within one cell" in goals and "whole steps per second at 64²" in goals
 
 
 def test_step_breakdown_parts_add_up_to_the_step():

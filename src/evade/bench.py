@@ -1,13 +1,16 @@
 """The field-solver benchmark behind ``benchmarks/bench_field.py`` and ``evade bench``.
 
-Workload (issues 3 and 8): the default scenario's world; the pursuers where they start and
-where they are one step of the default simulation later; every iterative method stops at a relative
-residual of 1e-8 on the very same discrete system. Peers: SciPy ``spsolve``; PyAMG
-Ruge–Stüben set-up + solve (what a PyAMG loop pays when the matrix changes); PyAMG solve only
-with the hierarchy built and a warm start (a lower bound for any PyAMG loop). Times are
-medians of repeated runs on one core. :func:`step_breakdown` times whole simulation steps of
-the default scenario, split into the field solve, the evader's other work, the pursuers and
-the simulator, next to PyAMG's solve on the same grid.
+Workload (issues 3 and 8): the default scenario (``ring-of-eight``) run at the benchmark's
+grid for a few steps; then the evader's next field solve, the *control update*: warm-started
+from the previous step's solution (extrapolated in time), stopped by the accuracy rule
+(:class:`~evade.Accuracy`: ∇V's direction at the evader and N converged). Its accuracy is
+measured against a direct solve of the very same system. Peers, on that system, stopping at
+a relative residual of 1e-8: SciPy ``spsolve``; PyAMG Ruge–Stüben set-up + solve (what a
+PyAMG loop pays when the matrix changes); PyAMG solve only with the hierarchy built and a
+warm start (a lower bound for any PyAMG loop); evade's own solve at 1e-8 (cold and warm).
+Times are medians of repeated runs on one core. :func:`step_breakdown` times whole
+simulation steps of the default scenario, split into the set-up, the field solve, the
+evader's other work, the pursuers and the simulator, next to PyAMG's solve on the same grid.
 """
 
 from __future__ import annotations
@@ -25,6 +28,8 @@ import tracemalloc
 import numpy as np
 
 TOL = 1e-8
+#: steps of the default simulation run before the measured control update
+WARM_STEPS = 10
 
 
 @dataclasses.dataclass
@@ -34,16 +39,19 @@ class Row:
     spsolve_ms: float
     pyamg_setup_solve_ms: float
     pyamg_solve_ms: float
-    cold_ms: float
-    warm_ms: float
+    cold_ms: float  # evade, cold start, 1e-8
+    warm_ms: float  # evade, warm start, 1e-8
     warm_iterations: int
-    angle_deg: float
-    equilibrium_cells: float
-    value_rel: float
+    angle_deg: float  # the control update's ∇V direction at the evader vs the direct solve
+    equilibrium_cells: float  # its N vs the direct solve's, in cells
+    value_rel: float  # its V vs the direct solve's (max relative)
     peak_mb: float
+    control_ms: float = math.nan  # the control update (accuracy rule, extrapolated start)
+    control_iterations: int = 0
 
     def speedup(self, peer: float) -> float:
-        return peer / self.warm_ms if self.warm_ms > 0 else math.nan
+        """``peer`` over the control update's time."""
+        return peer / self.control_ms if self.control_ms > 0 else math.nan
 
 
 def _median_ms(fn, repeats: int, setup=None) -> float:
@@ -67,6 +75,23 @@ def workload(scenario=None):
     return sc, res.pursuers[0], res.pursuers[1], res.evader[1]
 
 
+def control_workload(cells: int, scenario=None, steps: int = WARM_STEPS):
+    """The default simulation at ``cells`` after ``steps`` steps: ``(scenario, evader policy,
+    its last solution, the pursuers and the evader now)``; the next control update solves
+    for these pursuers from that solution."""
+    from .scenarios import load_scenario
+    from .sim import Engine
+
+    sc = load_scenario("ring-of-eight") if scenario is None else scenario
+    sc = sc.with_(field=dict(cells=cells), sim=dict(steps=steps + 1))
+    eng = Engine(sc, stop_on_capture=False)
+    eng.reset()
+    for _ in range(steps):
+        eng.step()
+    ev = eng.evader
+    return sc, ev, ev.solution, eng.state.pursuers.copy(), eng.state.evader.copy()
+
+
 def _angle(a: np.ndarray, b: np.ndarray) -> float:
     # atan2 of cross and dot products resolves tiny angles that acos rounds to zero
     return math.degrees(math.atan2(abs(a[0] * b[1] - a[1] * b[0]), float(np.dot(a, b))))
@@ -76,36 +101,29 @@ def measure(cells: int, repeats: int = 5, scenario=None, peers: bool = True) -> 
     """One row of the table for a grid of ``cells`` along the longer side."""
     import scipy.sparse.linalg as spla
 
-    from .fields import PoissonField
-
-    sc, P0, P1, x = workload(scenario)
-    cfg = sc.field
-    delta = sc.pursuers.radius
-
     tracemalloc.start()
-    field = PoissonField(
-        sc.world, cells=cells, C=cfg.C, q=cfg.q, g=cfg.g,
-        pursuer_q=cfg.pursuer_q, pursuer_g=cfg.pursuer_g,
-    )  # fmt: skip
-    prev = field.solve(P0, delta)
-    fast = field.solve(P1, delta, x0=prev)
+    sc, ev, prev, P, x = control_workload(cells, scenario)
+    field, delta = ev.field, sc.pursuers.radius
+    accuracy = ev.accuracy
+
+    def control():
+        return field.solve(P, delta, x0=prev, tol=TOL, accuracy=accuracy, points=x[None, :])
+
+    fast = control()
     peak_mb = tracemalloc.get_traced_memory()[1] / 2**20
     tracemalloc.stop()
 
-    state = {}
+    control_ms = _median_ms(control, repeats)
+    warm_ms = _median_ms(lambda: field.solve(P, delta, x0=prev, tol=TOL), repeats)
+    cold_ms = _median_ms(lambda: field.solve(P, delta, tol=TOL), repeats)
+    warm = field.solve(P, delta, x0=prev, tol=TOL)
+    fast = control()
 
-    def reset():
-        state["prev"] = field.solve(P0, delta)
-
-    warm_ms = _median_ms(lambda: field.solve(P1, delta, x0=state["prev"]), repeats, reset)
-    cold_ms = _median_ms(lambda: field.solve(P1, delta), repeats, reset)
-    fast = field.solve(P1, delta, x0=field.solve(P0, delta))
-
-    A, b = field.system(P1, delta)
+    A, b = field.system(P, delta)
     A = A.tocsc()
     sp_reps = max(1, min(repeats, 2 if cells >= 512 else repeats))
     sp_ms = _median_ms(lambda: spla.spsolve(A, b), sp_reps)
-    ref = field.solve(P1, delta, method="direct")
+    ref = field.solve(P, delta, method="direct")
 
     rs_ms = solve_ms = math.nan
     if peers:
@@ -132,7 +150,7 @@ def measure(cells: int, repeats: int = 5, scenario=None, peers: bool = True) -> 
     eq = float(np.linalg.norm(fast.equilibrium() - ref.equilibrium()) / field.h)
     return Row(
         cells, int(np.prod(field.shape)), sp_ms, rs_ms, solve_ms, cold_ms, warm_ms,
-        fast.iterations, _angle(gx, gr), eq, vrel, peak_mb,
+        warm.iterations, _angle(gx, gr), eq, vrel, peak_mb, control_ms, fast.iterations,
     )  # fmt: skip
 
 
@@ -162,6 +180,7 @@ class StepRow:
     simulator_ms: float  # the engine's own work: caps, moves along walls, capture
     step_ms: float
     pyamg_solve_ms: float  # PyAMG Ruge–Stüben solve alone (set up, warm) on the same grid
+    iterations: float = math.nan  # multigrid-CG iterations per field solve (mean)
 
     @property
     def steps_per_s(self) -> float:
@@ -201,8 +220,16 @@ def step_breakdown(cells: int, steps: int = 100, scenario=None, peers: bool = Tr
 
     ev, pu = eng.evader, eng.pursuers
     field = getattr(ev, "field", None)  # the Poisson evader's PoissonField
+    its = []
     if field is not None:
-        field.solve = timed(field.solve, "solve")
+        solve = timed(field.solve, "solve")
+
+        def counted(*a, **k):
+            out = solve(*a, **k)
+            its.append(out.iterations)
+            return out
+
+        field.solve = counted
     ev.act = timed(ev.act, "evader")
     pu.act = timed(pu.act, "pursuers")
     t = time.perf_counter()
@@ -227,14 +254,14 @@ def step_breakdown(cells: int, steps: int = 100, scenario=None, peers: bool = Tr
     return StepRow(
         cells, n, 1e3 * setup, solve * ms, (spent["evader"] - solve) * ms,
         spent["pursuers"] * ms, (total - spent["evader"] - spent["pursuers"]) * ms,
-        total * ms, pyamg_ms,
+        total * ms, pyamg_ms, float(np.mean(its)) if its else math.nan,
     )  # fmt: skip
 
 
 def step_table(rows: list[StepRow]) -> str:
     """The whole-step table: set-up once, then per step the solve, policy and simulator."""
     head = (
-        "| grid | steps | set-up ms (once) | field solve ms | evader's other work ms "
+        "| grid | steps | set-up ms (once) | field solve ms (iters) | evader's other work ms "
         "| pursuers ms | simulator ms | whole step ms | steps/s | PyAMG solve-only ms "
         "| step / PyAMG solve |"
     )
@@ -242,6 +269,7 @@ def step_table(rows: list[StepRow]) -> str:
     for r in rows:
         lines.append(
             f"| {r.cells}×{r.cells} | {r.steps} | {r.setup_ms:.1f} | {r.solve_ms:.2f} "
+            f"({r.iterations:.2f}) "
             f"| {r.evader_ms:.2f} | {r.pursuers_ms:.3f} | {r.simulator_ms:.2f} "
             f"| {r.step_ms:.2f} | {r.steps_per_s:.0f} | {r.pyamg_solve_ms:.2f} "
             f"| {r.step_ms / r.pyamg_solve_ms:.2f} |"
@@ -264,26 +292,29 @@ def machine() -> str:
 
 def table(rows: list[Row], rate: float | None, rate_cells: int = 256) -> str:
     head = (
-        "| grid | spsolve ms | PyAMG set-up+solve ms | PyAMG solve-only ms | evade cold ms "
-        "| evade warm ms (iters) | vs spsolve | vs PyAMG s+s | vs PyAMG solve "
-        "| ∇V angle ° | N error (cells) | V rel. error | peak MB |"
+        "| grid | spsolve ms | PyAMG set-up+solve ms | PyAMG solve-only ms "
+        "| evade 1e-8 cold ms | evade 1e-8 warm ms (iters) | **control update ms** (iters) "
+        "| vs spsolve | vs PyAMG s+s | vs PyAMG solve | ∇V angle ° | N error (cells) "
+        "| V rel. error | peak MB |"
     )
-    lines = [head, "|" + "---|" * 13]
+    lines = [head, "|" + "---|" * 14]
     for r in rows:
         lines.append(
             f"| {r.cells}×{r.cells} | {r.spsolve_ms:.1f} | {r.pyamg_setup_solve_ms:.1f} "
             f"| {r.pyamg_solve_ms:.1f} | {r.cold_ms:.1f} | {r.warm_ms:.2f} ({r.warm_iterations}) "
+            f"| **{r.control_ms:.2f}** ({r.control_iterations}) "
             f"| {r.speedup(r.spsolve_ms):.0f}× | {r.speedup(r.pyamg_setup_solve_ms):.1f}× "
             f"| {r.speedup(r.pyamg_solve_ms):.1f}× | {r.angle_deg:.2e} "
-            f"| {r.equilibrium_cells:.2f} | {r.value_rel:.1e} | {r.peak_mb:.0f} |"
+            f"| {r.equilibrium_cells:.3f} | {r.value_rel:.1e} | {r.peak_mb:.0f} |"
         )
     if len(rows) >= 2:
         a, b = rows[0], rows[-1]
-        ratio = b.warm_ms / a.warm_ms
+        ratio = b.control_ms / a.control_ms
         cells_ratio = (b.cells / a.cells) ** 2
         lines.append("")
         lines.append(
-            f"Warm time ratio {b.cells}²/{a.cells}²: {ratio:.1f} for {cells_ratio:.0f}× the cells."
+            f"Control-update time ratio {b.cells}²/{a.cells}²: {ratio:.1f} for "
+            f"{cells_ratio:.0f}× the cells."
         )
     if rate is not None:
         lines.append("")
@@ -301,44 +332,52 @@ def add_arguments(p) -> None:
     p.add_argument("--write", metavar="PATH", help="also write the table (markdown) to PATH")
 
 
-# issue 3's targets: (grid, warm ms, × spsolve, × PyAMG set-up + solve, × PyAMG solve only)
-TARGETS = {256: (5.0, 50.0, 30.0, 15.0), 1024: (80.0, 200.0, 50.0, 15.0)}
+# issue 8's targets: (grid, × PyAMG solve only, × PyAMG set-up + solve)
+TARGETS = {256: (15.0, 30.0), 1024: (15.0, 50.0)}
+RATIO_TARGET = 18.0  # time(1024²) / time(256²)
+STEP_TARGET = 0.1  # whole step at 256² over PyAMG's solve alone
+RATE_TARGET = 2000.0  # whole steps per second at 64²
 
 
-def targets(rows: list[Row], rate: float | None, rate_cells: int) -> str:
-    """The issue's targets next to what was measured."""
+def targets(rows: list[Row], rate: float | None, rate_cells: int, steps=()) -> str:
+    """Issue 8's targets next to what was measured (``steps``: whole-step rows)."""
     out = ["| target | measured | met |", "|---|---|---|"]
 
     def line(name, value, ok):
         out.append(f"| {name} | {value} | {'yes' if ok else 'no'} |")
 
     by = {r.cells: r for r in rows}
-    for c, (ms, xs, xrs, xso) in TARGETS.items():
+    for c, (xso, xrs) in TARGETS.items():
         r = by.get(c)
         if r is None:
             continue
-        line(f"{c}² warm update ≤ {ms:g} ms", f"{r.warm_ms:.1f} ms", r.warm_ms <= ms)
         for label, peer, want in (
-            ("spsolve", r.spsolve_ms, xs),
-            ("PyAMG set-up + solve", r.pyamg_setup_solve_ms, xrs),
             ("PyAMG solve only", r.pyamg_solve_ms, xso),
+            ("PyAMG set-up + solve", r.pyamg_setup_solve_ms, xrs),
         ):
             got = r.speedup(peer)
-            line(f"{c}² vs {label} ≥ {want:g}×", f"{got:.1f}×", got >= want)
+            line(f"{c}² control update vs {label} ≥ {want:g}×", f"{got:.1f}×", got >= want)
     if 256 in by and 1024 in by:
-        ratio = by[1024].warm_ms / by[256].warm_ms
-        line("time(1024²)/time(256²) ≤ 20", f"{ratio:.1f}", ratio <= 20)
+        ratio = by[1024].control_ms / by[256].control_ms
+        line(f"time(1024²)/time(256²) ≤ {RATIO_TARGET:g}", f"{ratio:.1f}", ratio <= RATIO_TARGET)
+    sb = {r.cells: r for r in steps}
+    if 256 in sb and math.isfinite(sb[256].pyamg_solve_ms):
+        q = sb[256].step_ms / sb[256].pyamg_solve_ms
+        line(f"whole step at 256² / PyAMG solve alone ≤ {STEP_TARGET:g}", f"{q:.2f}",
+             q <= STEP_TARGET)  # fmt: skip
+    if 64 in sb:
+        got = sb[64].steps_per_s
+        line(f"whole steps per second at 64² ≥ {RATE_TARGET:,.0f}", f"{got:,.0f}",
+             got >= RATE_TARGET)  # fmt: skip
     if 1024 in by:
-        line("peak memory of a 1024² field < 400 MB", f"{by[1024].peak_mb:.0f} MB",
+        line("peak memory of a 1024² field < 400 MB (issue 3)", f"{by[1024].peak_mb:.0f} MB",
              by[1024].peak_mb < 400)  # fmt: skip
     worst_angle = max(r.angle_deg for r in rows)
     worst_eq = max(r.equilibrium_cells for r in rows)
-    worst_v = max(r.value_rel for r in rows)
-    line("∇V direction at the evader within 0.5°", f"{worst_angle:.1e}°", worst_angle <= 0.5)
-    line("equilibrium within one cell", f"{worst_eq:.2f} cells", worst_eq <= 1.0)
-    line("V within 1e-6 relative", f"{worst_v:.1e}", worst_v <= 1e-6)
-    if rate is not None and rate_cells == 256:
-        line("default simulation at 256² ≥ 100 steps/s", f"{rate:.0f} steps/s", rate >= 100)
+    line("control update: ∇V direction at the evader within 0.5° of the direct solve",
+         f"{worst_angle:.1e}°", worst_angle <= 0.5)  # fmt: skip
+    line("control update: N within one cell of the direct solve", f"{worst_eq:.3f} cells",
+         worst_eq <= 1.0)  # fmt: skip
     return "\n".join(out)
 
 
@@ -368,16 +407,16 @@ def run(args) -> int:
     rate = simulation_rate(cells=rate_cells, steps=20 if args.quick else 200)
     text = table(rows, rate, rate_cells)
     step_rows = [
-        step_breakdown(c, steps=20 if args.quick else 200)
+        step_breakdown(c, steps=20 if args.quick else 300)
         for c in ([64] if args.quick else [64, 256])
     ]
     text += "\n\n## The whole simulation step\n\n" + step_table(step_rows)
     print(text)
-    goals = targets(rows, rate, rate_cells)
+    goals = targets(rows, rate, rate_cells, step_rows)
     print()
     print(goals)
     if args.write:
-        _write_report(args.write, text + "\n\n## Targets (issue 3)\n\n" + goals, args)
+        _write_report(args.write, text + "\n\n## Targets (issue 8)\n\n" + goals, args)
     return 0
 
 
@@ -401,7 +440,10 @@ def _write_report(path: str, text: str, args) -> None:
 Measured with `{cmd} --write docs/performance.md` at commit `{_git_rev()}` on
 {machine()}; one core (`OMP_NUM_THREADS=1 NUMBA_NUM_THREADS=1`), Numba kernels:
 {"yes" if HAVE_NUMBA else "no (NumPy fallback)"}. Times are medians of repeated runs; every
-iterative method stops at relative residual 1e-8 on the same discrete system.
+peer stops at relative residual 1e-8 on the same discrete system; the control update stops
+by the accuracy rule (∇V's direction at the evader and N converged; docs/model.md §4), and
+its columns "∇V angle", "N error" and "V rel. error" are its differences from the direct
+solve of that system.
 
 {text}
 """

@@ -33,8 +33,9 @@ def _edge_fraction(pa, pb):
 
 
 @_jit
-def _polygon(p, h):
-    """Area and perimeter of the free part of a cell with corner values p[0..3]."""
+def _polygon(p, h, xs, ys):
+    """Area and perimeter of the free part of a cell with corner values p[0..3] (``xs``,
+    ``ys``: scratch arrays of 8)."""
     n_in = 0
     for c in range(4):
         if p[c] <= 0.0:
@@ -43,8 +44,6 @@ def _polygon(p, h):
         return h * h, 4.0 * h
     if n_in == 0:
         return 0.0, 0.0
-    xs = np.empty(8)
-    ys = np.empty(8)
     m = 0
     for c in range(4):
         d = (c + 1) % 4
@@ -69,8 +68,8 @@ def _polygon(p, h):
 
 
 @_jit
-def _interface(p, h):
-    _, per = _polygon(p, h)
+def _interface(p, h, xs, ys):
+    _, per = _polygon(p, h, xs, ys)
     fs = (
         _edge_fraction(p[0], p[1])
         + _edge_fraction(p[1], p[2])
@@ -115,16 +114,18 @@ def update_box(
             wy[j, ni0 + c] = 0.0 if (j == 0 or j == ny) else f
     p = np.empty(4)
     pd = np.empty(4)
+    xs = np.empty(8)
+    ys = np.empty(8)
     for a in range(mj - 1):
         for c in range(mi - 1):
             j = nj0 + a
             i = ni0 + c
             p[0], p[1], p[2], p[3] = phi[a, c], phi[a, c + 1], phi[a + 1, c + 1], phi[a + 1, c]
-            ar, per = _polygon(p, h)
+            ar, per = _polygon(p, h, xs, ys)
             fs = wx[j, i] + wx[j, i + 1] + wy[j, i] + wy[j + 1, i]
             ell = max(per - h * fs, 0.0)
             pd[0], pd[1], pd[2], pd[3] = dph[a, c], dph[a, c + 1], dph[a + 1, c + 1], dph[a + 1, c]
-            own_d = _interface(pd, h) if ell > 0.0 else 0.0
+            own_d = _interface(pd, h, xs, ys) if ell > 0.0 else 0.0
             tot = static_ell[j, i] + own_d
             fd = own_d / tot if tot > 0.0 else 0.0
             pc = max(

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -42,6 +43,14 @@ class Shape:
         """Points strictly inside the shape."""
         return self.signed_distance(points) < 0.0
 
+    def _sd1(self, x: float, y: float) -> float:
+        """:meth:`signed_distance` of the one point ``(x, y)``, as a float.
+
+        The built-in shapes compute it without arrays, with the very same floating-point
+        operations as :meth:`signed_distance`, so that the value is the same to the bit.
+        """
+        return float(self.signed_distance(np.array([[x, y]]))[0])
+
     @property
     def bounds(self) -> tuple[float, float, float, float]:  # pragma: no cover - abstract
         """(xmin, ymin, xmax, ymax)."""
@@ -77,6 +86,10 @@ class Circle(Shape):
     def signed_distance(self, points) -> np.ndarray:
         P = as_points(points)
         return np.hypot(P[:, 0] - self.center[0], P[:, 1] - self.center[1]) - self.radius
+
+    def _sd1(self, x: float, y: float) -> float:
+        # np.hypot, not math.hypot: the two may differ in the last bit
+        return float(_hypot(x - self.center[0], y - self.center[1]) - self.radius)
 
     @property
     def bounds(self):
@@ -118,14 +131,48 @@ class Rectangle(Shape):
         object.__setattr__(self, "lower", lo)
         object.__setattr__(self, "upper", hi)
 
+    @cached_property
+    def _centre_half(self) -> tuple[np.ndarray, np.ndarray]:
+        """The centre and the half sides, computed once (read-only arrays)."""
+        (x0, y0), (x1, y1) = self.lower, self.upper
+        c = np.array([(x0 + x1) / 2, (y0 + y1) / 2])
+        half = np.array([(x1 - x0) / 2, (y1 - y0) / 2])
+        c.flags.writeable = False
+        half.flags.writeable = False
+        return c, half
+
     def signed_distance(self, points) -> np.ndarray:
         P = as_points(points)
-        c = np.array([(self.lower[0] + self.upper[0]) / 2, (self.lower[1] + self.upper[1]) / 2])
-        half = np.array([(self.upper[0] - self.lower[0]) / 2, (self.upper[1] - self.lower[1]) / 2])
+        c, half = self._centre_half
         d = np.abs(P - c) - half
         outside = np.hypot(np.maximum(d[:, 0], 0.0), np.maximum(d[:, 1], 0.0))
         inside = np.minimum(np.maximum(d[:, 0], d[:, 1]), 0.0)
         return outside + inside
+
+    def _sd1(self, x: float, y: float) -> float:
+        (cx, cy), (hx, hy) = self._centre_half_floats
+        dx = abs(x - cx) - hx
+        dy = abs(y - cy) - hy
+        # as in signed_distance: dx, dy are never -0.0 (|.| - h with h > 0), so max and min
+        # of Python floats pick the very values np.maximum and np.minimum pick
+        outside = _hypot(max(dx, 0.0), max(dy, 0.0))
+        inside = min(max(dx, dy), 0.0)
+        return float(outside + inside)
+
+    @cached_property
+    def _centre_half_floats(self) -> tuple[tuple[float, float], tuple[float, float]]:
+        c, half = self._centre_half
+        return (float(c[0]), float(c[1])), (float(half[0]), float(half[1]))
+
+    def _exceeds(self, P: np.ndarray, level: float) -> np.ndarray:
+        """``signed_distance(P) > level`` for ``level <= 0``, in fewer operations.
+
+        With ``d = |P - c| - half``: where both components are ``<= 0`` the distance is
+        ``0.0 + max(d)``, which is ``max(d)``; elsewhere both the distance and ``max(d)`` are
+        positive. Either way the comparison with a level ``<= 0`` has the same answer.
+        """
+        c, half = self._centre_half
+        return (np.abs(P - c) - half).max(axis=1) > level
 
     @property
     def bounds(self):
@@ -175,20 +222,33 @@ class Polygon(Shape):
     def _array(self) -> np.ndarray:
         return np.array(self.vertices, dtype=float)
 
-    def signed_distance(self, points) -> np.ndarray:
-        P = as_points(points)
+    @cached_property
+    def _edges(self) -> tuple[np.ndarray, ...]:
+        """Per-polygon constants of :meth:`signed_distance`, computed once (read-only):
+        the vertices A, the next vertices B, the edges E = B − A and E·E, then the same
+        with a leading axis of length 1 (for broadcasting against the points)."""
         A = self._array
         B = np.roll(A, -1, axis=0)
         E = B - A  # (m, 2)
-        W = P[:, None, :] - A[None, :, :]  # (n, m, 2)
-        t = np.clip(np.einsum("nmk,mk->nm", W, E) / np.einsum("mk,mk->m", E, E), 0.0, 1.0)
-        D = W - t[..., None] * E[None]
+        EE = np.einsum("mk,mk->m", E, E)
+        parts = (A, B, E, EE, A[None, :, :], E[None], A[None, :, 0], A[None, :, 1])
+        parts += (B[None, :, 1], E[None, :, 0], E[None, :, 1])
+        for a in parts:
+            a.flags.writeable = False
+        return parts
+
+    def signed_distance(self, points) -> np.ndarray:
+        P = as_points(points)
+        _, _, E, EE, A3, E3, Ax, Ay, By, Ex, Ey = self._edges
+        W = P[:, None, :] - A3  # (n, m, 2)
+        t = np.clip(np.einsum("nmk,mk->nm", W, E) / EE, 0.0, 1.0)
+        D = W - t[..., None] * E3
         dist = np.sqrt(np.min(np.einsum("nmk,nmk->nm", D, D), axis=1))
         # even-odd crossing test for the sign
         y = P[:, 1:2]
-        cond = (A[None, :, 1] > y) != (B[None, :, 1] > y)
+        cond = (Ay > y) != (By > y)
         with np.errstate(divide="ignore", invalid="ignore"):
-            xcross = A[None, :, 0] + (y - A[None, :, 1]) * E[None, :, 0] / E[None, :, 1]
+            xcross = Ax + (y - Ay) * Ex / Ey
         inside = np.sum(cond & (P[:, 0:1] < xcross), axis=1) % 2 == 1
         return np.where(inside, -dist, dist)
 
@@ -207,6 +267,11 @@ class Polygon(Shape):
     def outline(self, n: int = 128) -> np.ndarray:
         A = self._array
         return np.vstack([A, A[:1]])
+
+
+def _hypot(a: float, b: float) -> float:
+    """``np.hypot`` of two floats (a NumPy scalar), the function the array code uses."""
+    return np.hypot(a, b)
 
 
 def _cross(a, b) -> float:

@@ -3,12 +3,20 @@ in the free space."""
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 
 from ..core.errors import EvadeError
-from .shapes import Rectangle, Shape, as_points
+from .shapes import Circle, Polygon, Rectangle, Shape, as_points
+
+# the built-in shapes: exact scalar distances (`_sd1`) and bounds known to enclose them
+_BUILTIN = (Circle, Polygon, Rectangle)
+# the slack, times (1 + the largest coordinate of any bound), of the bounding-box lower bound
+# on a shape's computed signed distance: orders of magnitude above its round-off
+_SLACK = 1e-9
 
 __all__ = ["World"]
 
@@ -64,7 +72,7 @@ class World:
     def normal(self, points, eps: float | None = None) -> np.ndarray:
         """Unit gradient of :meth:`signed_distance` (points out of the free space)."""
         P = as_points(points)
-        eps = 1e-6 * self.size if eps is None else eps
+        eps = self._normal_eps if eps is None else eps
         dx = np.array([eps, 0.0])
         dy = np.array([0.0, eps])
         g = np.column_stack(
@@ -75,6 +83,101 @@ class World:
         )
         n = np.linalg.norm(g, axis=1, keepdims=True)
         return np.divide(g, n, out=np.zeros_like(g), where=n > 0)
+
+    # -- fast paths for one point and for threshold tests (the simulator's moves) ----------
+    #
+    # Each gives exactly (to the bit) what the public method gives, for worlds made of the
+    # built-in shapes alone (``_fast_ok``). The saving is in skipping obstacles that cannot
+    # matter: a built-in shape's computed signed distance is never below the Chebyshev
+    # distance of the point to the shape's bounding box (negative inside the box) less a
+    # slack far above round-off, so an obstacle whose bound keeps it below the running
+    # maximum (or the level tested) leaves the result unchanged.
+
+    @cached_property
+    def _fast_ok(self) -> bool:
+        """Whether the room and every obstacle are exactly built-in shapes."""
+        return all(type(s) in _BUILTIN for s in (self.boundary, *self.obstacles))
+
+    @cached_property
+    def _normal_eps(self) -> float:
+        """The default finite-difference step of :meth:`normal`."""
+        return 1e-6 * self.size
+
+    @cached_property
+    def _boxes(self) -> tuple:
+        """Per obstacle (shape, xmin, ymin, xmax, ymax); the boxes' corners as (k, 2)
+        arrays; the slack of the lower bound."""
+        rows = tuple((o, *(float(v) for v in o.bounds)) for o in self.obstacles)
+        coords = [abs(float(v)) for v in self.boundary.bounds]
+        coords += [abs(v) for r in rows for v in r[1:]]
+        slack = _SLACK * (1.0 + max(coords))
+        lo = np.array([r[1:3] for r in rows], dtype=float).reshape(-1, 2)
+        hi = np.array([r[3:5] for r in rows], dtype=float).reshape(-1, 2)
+        return rows, lo, hi, slack
+
+    def _phi1(self, x: float, y: float) -> float:
+        """``float(signed_distance([[x, y]])[0])`` at a finite point, bit for bit, on floats.
+
+        :meth:`signed_distance` keeps, of equal values, the last in the pieces' order
+        (``np.maximum`` returns its second argument on a tie, which shows in the sign of a
+        zero); so does this: pieces whose bound keeps them strictly below the maximum are
+        skipped, the others are compared in order. Needs ``_fast_ok``.
+        """
+        phi = self.boundary._sd1(x, y)
+        rows, _, _, slack = self._boxes
+        if not rows:
+            return phi
+        lbs = [max(x0 - x, x - x1, y0 - y, y - y1) - slack for _, x0, y0, x1, y1 in rows]
+        # the obstacle that may be closest first, then every one its bound does not rule out
+        first = min(range(len(rows)), key=lbs.__getitem__)
+        if lbs[first] > -phi:
+            return phi  # every obstacle stays below the room's value
+        vals = [None] * len(rows)
+        v = vals[first] = -rows[first][0]._sd1(x, y)
+        top = max(phi, v)
+        for k, row in enumerate(rows):
+            if k != first and not lbs[k] > -top:
+                v = vals[k] = -row[0]._sd1(x, y)
+                top = max(top, v)
+        for v in vals:
+            if v is not None and v >= phi:
+                phi = v
+        return phi
+
+    def _normal1(self, x: float, y: float) -> tuple[float, float]:
+        """``normal([[x, y]])[0]`` as two floats, bit for bit. Needs ``_fast_ok``."""
+        eps = self._normal_eps
+        phi = self._phi1
+        gx = phi(x + eps, y + 0.0) - phi(x - eps, y - 0.0)
+        gy = phi(x + 0.0, y + eps) - phi(x - 0.0, y - eps)
+        # np.linalg.norm along an axis of length 2 is sqrt(gx*gx + gy*gy), in this order
+        n = math.sqrt(gx * gx + gy * gy)
+        if n > 0:
+            return gx / n, gy / n
+        return 0.0, 0.0
+
+    def _exceeds(self, P: np.ndarray, level: float) -> np.ndarray:
+        """``signed_distance(P) > level`` for an (n, 2) array of finite floats.
+
+        The maximum exceeds the level where any piece does: the room where its distance
+        does, an obstacle where its distance is below ``-level``. Only the obstacles whose
+        bounding box, widened by ``-level`` and the slack, holds a point are looked at.
+        Needs ``_fast_ok``.
+        """
+        b = self.boundary
+        if type(b) is Rectangle and level <= 0.0:
+            hit = b._exceeds(P, level)
+        else:
+            hit = b.signed_distance(P) > level
+        rows, lo, hi, slack = self._boxes
+        if rows:
+            w = slack - level
+            Q = P[:, None, :]
+            near = ((Q > lo - w) & (Q < hi + w)).all(axis=2).any(axis=0)
+            for k, look in enumerate(near.tolist()):
+                if look:
+                    hit |= rows[k][0].signed_distance(P) < -level
+        return hit
 
     @property
     def bounds(self) -> tuple[float, float, float, float]:

@@ -19,11 +19,12 @@ def closest_approach(r0: np.ndarray, r1: np.ndarray, eps: float) -> tuple[float 
     a = np.einsum("ij,ij->i", D, D)
     b = np.einsum("ij,ij->i", r0, D)
     c = np.einsum("ij,ij->i", r0, r0)
-    ts = np.clip(np.divide(-b, a, out=np.zeros_like(a), where=a > 0), 0.0, 1.0)
+    # (the methods .clip, .any and .min are what np.clip, np.any and np.min call)
+    ts = np.divide(-b, a, out=np.zeros_like(a), where=a > 0).clip(0.0, 1.0)
     closest = np.sqrt(np.maximum(c + 2 * b * ts + a * ts**2, 0.0))
     hit = closest <= eps
-    if not np.any(hit):
-        return None, float(np.min(closest))
+    if not hit.any():
+        return None, float(closest.min())
     taus = []
     for i in np.flatnonzero(hit):
         ci = c[i] - eps**2
@@ -32,4 +33,4 @@ def closest_approach(r0: np.ndarray, r1: np.ndarray, eps: float) -> tuple[float 
             continue
         disc = max(b[i] ** 2 - a[i] * ci, 0.0)
         taus.append(float(np.clip((-b[i] - math.sqrt(disc)) / a[i], 0.0, 1.0)))
-    return min(taus), float(np.min(closest))
+    return min(taus), float(closest.min())

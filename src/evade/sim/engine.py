@@ -9,13 +9,13 @@ eq. 12, docs/model.md §1), looked for also inside each step.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from ..core import validate
 from ..core.errors import EvadeError
-from ..core.numeric import cap_speed
 from ..geometry import World
 from ..policies import PolicyContext, State, make_evader, make_pursuers, policy_info
 from .capture import closest_approach
@@ -107,6 +107,9 @@ class Engine:
             [_start(self.world, p, f"pursuers.starts[{i}]") for i, p in enumerate(P0)]
         )
         self._mover = Mover(self.world)
+        # the speed cap of each row of the velocities (the evader's, then the pursuers')
+        self._speeds = np.array([self.evader_speed] + [self.pursuer_speed] * len(self._P0))
+        self._speeds = self._speeds.reshape(-1, 1)
         self.evader = None
         self.pursuers = None
         self._seed = None
@@ -160,7 +163,7 @@ class Engine:
     @property
     def dm(self) -> float:
         """DM now: the distance from the evader to the nearest pursuer."""
-        return float(np.min(np.linalg.norm(self._P - self._x, axis=1)))
+        return _dm(self._x, self._P)
 
     # -- running --------------------------------------------------------------------------
 
@@ -195,7 +198,9 @@ class Engine:
         self._capture_time = 0.0 if self._captured else None
         self._X = [self._x.copy()]
         self._XP = [self._P.copy()]
-        self._N = [np.full(d, np.nan)]
+        self._nan = np.full(d, np.nan)
+        self._nan.flags.writeable = False  # one "no equilibrium" row, shared by every step
+        self._N = [self._nan]
         self._final_look = None
         return self.state
 
@@ -214,15 +219,22 @@ class Engine:
         state = self.state
         ve = _velocities(self.evader.act(state), (d,), "evader", s.evader.policy)
         vp = _velocities(self.pursuers.act(state), (L, d), "pursuers", s.pursuers.policy)
-        self._N[-1] = _equilibrium(self.evader, d)
+        self._N[-1] = _equilibrium(self.evader, d, self._nan)
         if evader_velocity is not None:
             ve = _velocities(evader_velocity, (d,), "evader", "the given action")
         if pursuer_velocities is not None:
             vp = _velocities(pursuer_velocities, (L, d), "pursuers", "the given action")
-        ve = cap_speed(ve[None, :], self.evader_speed)[0]
-        vp = cap_speed(vp, self.pursuer_speed)
+        # every agent's velocity, capped at its speed (the values core.numeric.cap_speed gives)
+        V = np.empty((L + 1, d))
+        V[0] = ve
+        V[1:] = vp
+        V = _cap_speed(V, self._speeds)
+        ve, vp = V[0], V[1:]
         x, P = self._x, self._P
-        moved = self._mover.move(np.vstack([x, P]), np.vstack([ve, vp]) * self.dt)
+        X = np.empty((L + 1, d))
+        X[0] = x
+        X[1:] = P
+        moved = self._mover.move(X, V * self.dt)
         x1, P1 = moved[0], moved[1:]
 
         tau, closest = closest_approach(x - P, x1 - P1, self.capture_radius)
@@ -236,7 +248,7 @@ class Engine:
         self._k += 1
         self._X.append(x1.copy())
         self._XP.append(P1.copy())
-        self._N.append(np.full(d, np.nan))
+        self._N.append(self._nan)
         self._final_look = None
         return StepInfo(
             state=self.state,
@@ -260,7 +272,7 @@ class Engine:
         info = policy_info(self.evader)
         if self.done and "equilibrium" in info and self._final_look != self._k:
             self.evader.act(self.state)
-            self._N[-1] = _equilibrium(self.evader, d)
+            self._N[-1] = _equilibrium(self.evader, d, self._nan)
             self._final_look = self._k
         n = self._k + 1
         X = np.array(self._X).reshape(n, d)
@@ -309,7 +321,7 @@ def _velocities(v, shape: tuple[int, ...], who: str, name: str) -> np.ndarray:
         raise EvadeError(
             f"{who}.policy: {name!r} returned {np.shape(v)}, expected shape {shape}"
         ) from None
-    if not np.all(np.isfinite(a)):
+    if not np.isfinite(a).all():
         raise EvadeError(f"{who}.policy: {name!r} returned a non-finite velocity")
     return a
 
@@ -341,8 +353,29 @@ def policy_context(scenario: Scenario, kind: str, rng, team_size: int | None = N
     )
 
 
-def _equilibrium(policy, d: int) -> np.ndarray:
+def _equilibrium(policy, d: int, nan: np.ndarray) -> np.ndarray:
     e = policy_info(policy).get("equilibrium")
     if e is None:
-        return np.full(d, np.nan)
+        return nan
     return np.asarray(e, dtype=float).reshape(d)
+
+
+def _dm(x: np.ndarray, P: np.ndarray) -> float:
+    """``min_i |P_i − x|`` with the operations of ``np.linalg.norm(P - x, axis=1)``: the
+    square root of the summed squares (and the root of the least sum is the least root)."""
+    R = P - x
+    return math.sqrt(np.add.reduce(R * R, axis=1).min())
+
+
+def _cap_speed(V: np.ndarray, vmax: np.ndarray) -> np.ndarray:
+    """Rows of ``V`` longer than ``vmax`` (a column, one cap per row) scaled down to it.
+
+    The very values of :func:`evade.core.numeric.cap_speed` row by row (the norm as
+    ``np.linalg.norm`` computes it along an axis, the scale ``vmax / |v|``). When no row is
+    over its cap this is ``V`` itself (``V * 1.0`` has the same values).
+    """
+    n = np.sqrt(np.add.reduce(V * V, axis=-1, keepdims=True))
+    over = n > vmax
+    if not over.any():
+        return V
+    return V * np.divide(vmax, n, out=np.ones_like(n), where=over)

@@ -15,21 +15,53 @@ _DI = np.array([0, -1, 0, 1, -1, 1, -1, 0, 1])
 
 
 @_jit
+def _uphill_clamped(Vf, ny, nx, j, i):
+    """The steepest of (itself, then the 8 neighbours in order), indices clamped to the grid."""
+    k = j * nx + i
+    best = k
+    bv = Vf[k]
+    for m in range(1, 9):
+        jj = min(max(j + _DJ[m], 0), ny - 1)
+        ii = min(max(i + _DI[m], 0), nx - 1)
+        q = jj * nx + ii
+        if Vf[q] > bv:
+            best = q
+            bv = Vf[q]
+    return best
+
+
+@_jit
 def nb_basins(Vf, ny, nx, up, roots):
-    """Steepest 8-neighbour ascent (``up``) and the maximum each cell climbs to (``roots``)."""
+    """Steepest 8-neighbour ascent (``up``) and the maximum each cell climbs to (``roots``).
+
+    Interior cells look at their neighbours without index clamping (the same order, so the
+    same ties), edge cells with it.
+    """
     for j in range(ny):
-        for i in range(nx):
+        if j == 0 or j == ny - 1 or nx < 3:
+            for i in range(nx):
+                up[j * nx + i] = _uphill_clamped(Vf, ny, nx, j, i)
+            continue
+        up[j * nx] = _uphill_clamped(Vf, ny, nx, j, 0)
+        for i in range(1, nx - 1):
             k = j * nx + i
             best = k
             bv = Vf[k]
-            for m in range(1, 9):
-                jj = min(max(j + _DJ[m], 0), ny - 1)
-                ii = min(max(i + _DI[m], 0), nx - 1)
-                q = jj * nx + ii
+            for q in (
+                k - nx - 1,
+                k - nx,
+                k - nx + 1,
+                k - 1,
+                k + 1,
+                k + nx - 1,
+                k + nx,
+                k + nx + 1,
+            ):
                 if Vf[q] > bv:
                     best = q
                     bv = Vf[q]
             up[k] = best
+        up[j * nx + nx - 1] = _uphill_clamped(Vf, ny, nx, j, nx - 1)
     n = ny * nx
     for k in range(n):
         roots[k] = -1

@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from ...core import validate
-from ...core.numeric import cap_speed, unit
+from ...core.numeric import TINY
 from ..base import PolicyBase, PolicyContext, State
 
 __all__ = ["PurePursuit", "SurroundBlock"]
@@ -24,7 +26,8 @@ class PurePursuit(PolicyBase):
 
     def act(self, state: State) -> np.ndarray:
         P = np.asarray(state.pursuers, dtype=float).reshape(-1, 2)
-        return self.ctx.speed * unit(np.asarray(state.evader, dtype=float) - P)
+        r = np.asarray(state.evader, dtype=float) - P
+        return self.ctx.speed * _unit(r, _row_norms(r)[:, None])
 
 
 class SurroundBlock(PolicyBase):
@@ -86,10 +89,13 @@ class SurroundBlock(PolicyBase):
         xdot = np.asarray(state.evader_velocity, dtype=float).reshape(2)
         P = np.asarray(state.pursuers, dtype=float).reshape(-1, 2)
         r = P - x
-        rho = np.linalg.norm(r, axis=1)
-        er = unit(r)
-        et = np.column_stack([-er[:, 1], er[:, 0]])
-        speed_e = float(np.linalg.norm(xdot))
+        rho = _row_norms(r)
+        er = _unit(r, rho[:, None])
+        et = np.empty_like(er)  # (−e_r,y, e_r,x), C-ordered as np.column_stack makes it
+        et[:, 0] = -er[:, 1]
+        et[:, 1] = er[:, 0]
+        v = xdot.ravel(order="K")
+        speed_e = math.sqrt(v.dot(v))  # np.linalg.norm's own formula for a vector
         sin_gap = et @ xdot  # |ẋ| sin(φ − θ_i)
         cos_gap = er @ xdot  # |ẋ| cos(φ − θ_i)
         side = np.where(np.abs(sin_gap) > 1e-9 * speed_e, np.sign(sin_gap), 0.0)
@@ -99,4 +105,27 @@ class SurroundBlock(PolicyBase):
         W = -self.closing_speed * er + (rho * omega * side)[:, None] * et
         if self.feedforward:
             W = W + xdot
-        return cap_speed(W, self.ctx.speed)
+        return _cap_speed(W, self.ctx.speed)
+
+
+# The helpers below give the values of np.linalg.norm(·, axis=1), core.numeric.unit and
+# core.numeric.cap_speed to the bit (the same operations), with fewer calls.
+
+
+def _row_norms(V: np.ndarray) -> np.ndarray:
+    """``np.linalg.norm(V, axis=1)``: the square roots of the rows' sums of squares."""
+    return np.sqrt(np.add.reduce(V * V, axis=1))
+
+
+def _unit(V: np.ndarray, n: np.ndarray) -> np.ndarray:
+    """``unit(V)`` given the rows' norms ``n`` as a column: zero where ``n <= TINY``."""
+    return np.divide(V, n, out=np.zeros_like(V), where=n > TINY)
+
+
+def _cap_speed(W: np.ndarray, vmax: float) -> np.ndarray:
+    """``cap_speed(W, vmax)`` of a new (L, 2) array (``W`` itself when no row is over)."""
+    n = np.sqrt(np.add.reduce(W * W, axis=-1, keepdims=True))
+    over = n > vmax
+    if not over.any():
+        return W  # W * 1.0 has the same values
+    return W * np.divide(vmax, n, out=np.ones_like(n), where=over)
