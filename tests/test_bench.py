@@ -28,3 +28,13 @@ def test_step_breakdown_parts_add_up_to_the_step():
     assert row.solve_ms > 0 and row.setup_ms > 0  # the Poisson evader solved its field
     text = _bench.step_table([row])
     assert "64×64" in text and "whole step ms" in text
+
+
+def test_accuracy_along_a_run_and_batches_are_reported():
+    acc = _bench.accuracy_along_run(64, steps=6, every=2)
+    assert acc.checked >= 1 and acc.steps == 6
+    assert acc.worst_angle_deg < 0.5 and acc.worst_equilibrium_cells <= 1.0
+    assert "worst ∇V angle" in _bench.accuracy_table([acc])
+    row = _bench.batch_breakdown(64, size=2, steps=2)
+    assert row.size == 2 and row.lone_ms > 0 and all(t > 0 for t in row.batch_ms.values())
+    assert "64×64" in _bench.batch_table([row])

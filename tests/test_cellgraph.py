@@ -84,6 +84,18 @@ def test_compiled_basins_equal_the_numpy_ones(shape, levels):
         assert np.all(Vf[up0][free] >= Vf[free])
 
 
+@pytest.mark.parametrize("use_numba", [False, True] if HAVE_NUMBA else [False])
+def test_an_exactly_tied_top_is_one_basin(use_numba):
+    # a symmetric bump whose top is four cells of the very same value, as mirror-symmetric
+    # scenes give; ordering cells by (V, index) makes them one basin with one maximum
+    G = _graph(10, 10)
+    j, i = np.indices((10, 10))
+    V = -np.maximum(np.abs(j - 4.5), np.abs(i - 4.5))  # top: cells (4|5, 4|5), all −0.5
+    _, roots = _basins(G, V.ravel(), use_numba)
+    assert np.unique(roots).size == 1
+    assert roots[0] == 5 * 10 + 5  # the tied top cell with the largest index
+
+
 @needs_numba
 def test_compiled_basins_on_a_solved_field():
     G, Vf = _solved()

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 import evade.solver.multigrid as mg
-from evade import Accuracy, Circle, EvadeError, PoissonField, Rectangle, World
+from evade import Accuracy, Circle, EvadeError, FieldBatch, PoissonField, Rectangle, World
 from evade.fields.solution import equilibrium_of, window_samples
 from evade.scenarios import load_scenario
 from evade.sim import Engine
@@ -197,3 +197,49 @@ def test_accuracy_is_validated():
         f.solve([(2.0, 2.0)], 1.0, accuracy=0.05)
     with pytest.raises(EvadeError, match=r"^evader\.tol"):
         _engine(64, {"tol": 2.0})
+
+
+@pytest.mark.parametrize("threads", [1, 2])
+def test_a_batch_solves_exactly_what_lone_fields_solve(threads):
+    rng = np.random.default_rng(21)
+    batch = FieldBatch(PoissonField(cluttered(), cells=48), size=3, threads=threads)
+    lone = [PoissonField(cluttered(), cells=48) for _ in range(3)]
+    P = [rng.uniform(1.0, 9.0, (n, 2)) for n in (2, 5, 3)]  # teams of different sizes
+    x = rng.uniform(4.0, 6.0, (3, 2))
+    prev_b = prev_l = [None] * 3
+    for _ in range(4):
+        P = [p + rng.normal(0.0, 0.1, p.shape) for p in P]
+        sols = batch.solve(P, 0.5, x0=prev_b, accuracy=Accuracy(), points=x[:, None, :])
+        ref = [
+            f.solve(p, 0.5, x0=s, accuracy=Accuracy(), points=xk[None, :])
+            for f, p, s, xk in zip(lone, P, prev_l, x, strict=True)
+        ]
+        for a, b in zip(sols, ref, strict=True):
+            assert np.array_equal(a.V, b.V, equal_nan=True)
+            assert a.iterations == b.iterations
+        prev_b, prev_l = sols, ref
+    batch.close()
+
+
+def test_replicas_share_the_set_up_but_not_the_system():
+    f = PoissonField(cluttered(), cells=40)
+    twin = f.replica()
+    assert twin.static is f.static and twin.phi_nodes is f.phi_nodes  # shared geometry
+    a = f.solve([(5.0, 5.0)], 0.6)
+    twin.solve([(2.0, 8.0)], 0.6)  # does not touch f's system
+    again = f.solve([(5.0, 5.0)], 0.6, x0=a)
+    np.testing.assert_allclose(again.V, a.V, atol=1e-9, equal_nan=True)
+    assert f.hierarchy is not twin.hierarchy
+
+
+def test_batch_input_is_checked():
+    batch = FieldBatch(PoissonField(World(), cells=32), size=2, threads=1)
+    assert len(batch) == 2
+    with pytest.raises(EvadeError, match=r"^pursuers: expected one entry per member \(2\), got 1"):
+        batch.solve([[(2.0, 2.0)]], 0.8)
+    with pytest.raises(EvadeError, match=r"^x0: expected one entry per member"):
+        batch.solve([[(2.0, 2.0)], [(3.0, 3.0)]], 0.8, x0=[None])
+    with pytest.raises(EvadeError, match=r"^size: must be positive"):
+        FieldBatch(PoissonField(World(), cells=32), size=0)
+    with pytest.raises(EvadeError, match=r"^field: expected a PoissonField"):
+        FieldBatch("field", size=2)

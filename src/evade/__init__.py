@@ -7,7 +7,7 @@ viz → tournament, bench, testing → cli; each layer imports only the layers b
 
 from .core.errors import EvadeError, SolverError
 from .core.version import __version__ as __version__
-from .fields import Accuracy, FieldConfig, FieldSolution, HarmonicField, PoissonField
+from .fields import Accuracy, FieldBatch, FieldConfig, FieldSolution, HarmonicField, PoissonField
 from .geometry import Circle, Polygon, Rectangle, Shape, World
 from .policies import (
     Policy,
@@ -45,6 +45,7 @@ __all__ = [
     "Engine",
     "EvadeError",
     "EvaderConfig",
+    "FieldBatch",
     "FieldConfig",
     "FieldSolution",
     "HarmonicField",

@@ -101,7 +101,8 @@ def measure(cells: int, repeats: int = 5, scenario=None, peers: bool = True) -> 
     """One row of the table for a grid of ``cells`` along the longer side."""
     import scipy.sparse.linalg as spla
 
-    tracemalloc.start()
+    from .fields import PoissonField
+
     sc, ev, prev, P, x = control_workload(cells, scenario)
     field, delta = ev.field, sc.pursuers.radius
     accuracy = ev.accuracy
@@ -109,9 +110,18 @@ def measure(cells: int, repeats: int = 5, scenario=None, peers: bool = True) -> 
     def control():
         return field.solve(P, delta, x0=prev, tol=TOL, accuracy=accuracy, points=x[None, :])
 
-    fast = control()
+    # the memory of a field alone (grid, set-up, workspace, hierarchy, two solutions)
+    tracemalloc.start()
+    cfg = sc.field
+    lone = PoissonField(
+        sc.world, cells=cells, C=cfg.C, q=cfg.q, g=cfg.g,
+        pursuer_q=cfg.pursuer_q, pursuer_g=cfg.pursuer_g,
+    )  # fmt: skip
+    first = lone.solve(P, delta)
+    lone.solve(P, delta, x0=first, accuracy=accuracy, points=x[None, :])
     peak_mb = tracemalloc.get_traced_memory()[1] / 2**20
     tracemalloc.stop()
+    del lone, first
 
     control_ms = _median_ms(control, repeats)
     warm_ms = _median_ms(lambda: field.solve(P, delta, x0=prev, tol=TOL), repeats)
@@ -258,6 +268,142 @@ def step_breakdown(cells: int, steps: int = 100, scenario=None, peers: bool = Tr
     )  # fmt: skip
 
 
+@dataclasses.dataclass
+class AccuracyRow:
+    """The control updates of a whole run against direct solves of the same systems."""
+
+    cells: int
+    steps: int
+    checked: int  # steps compared with the direct solve
+    worst_angle_deg: float  # ∇V direction at the evader
+    worst_equilibrium_cells: float  # N
+    mean_iterations: float
+
+
+def accuracy_along_run(cells: int, steps: int = 300, every: int = 5, scenario=None):
+    """Run the default simulation at ``cells`` and compare the evader's field, every
+    ``every`` steps, with a direct solve for the same pursuers (where the evader is free)."""
+    from .scenarios import load_scenario
+    from .sim import Engine
+
+    sc = load_scenario("ring-of-eight") if scenario is None else scenario
+    sc = sc.with_(field=dict(cells=cells), sim=dict(steps=steps))
+    eng = Engine(sc, stop_on_capture=False)
+    eng.reset()
+    angle = eq = 0.0
+    checked = 0
+    its = []
+    while not eng.done:
+        x, P = eng.state.evader.copy(), eng.state.pursuers.copy()
+        eng.step()
+        sol = eng.evader.solution
+        its.append(sol.iterations)
+        if eng.step_count % every or not bool(sol.inside(x)[0]):
+            continue
+        ref = eng.evader.field.solve(P, sc.pursuers.radius, method="direct")
+        angle = max(angle, _angle(sol.gradient(x)[0], ref.gradient(x)[0]))
+        eq = max(eq, float(np.linalg.norm(sol.equilibrium() - ref.equilibrium())) / sol.field.h)
+        checked += 1
+    return AccuracyRow(cells, eng.step_count, checked, angle, eq, float(np.mean(its)))
+
+
+def accuracy_table(rows: list[AccuracyRow]) -> str:
+    head = (
+        "| grid | steps | compared with the direct solve | worst ∇V angle at the evader ° "
+        "| worst N error (cells) | iterations per solve |"
+    )
+    lines = [head, "|" + "---|" * 6]
+    for r in rows:
+        lines.append(
+            f"| {r.cells}×{r.cells} | {r.steps} | {r.checked} | {r.worst_angle_deg:.3f} "
+            f"| {r.worst_equilibrium_cells:.3f} | {r.mean_iterations:.2f} |"
+        )
+    return "\n".join(lines)
+
+
+@dataclasses.dataclass
+class BatchRow:
+    """Many fields of one world (:class:`~evade.FieldBatch`) against one at a time."""
+
+    cells: int
+    size: int
+    setup_lone_ms: float  # set-up of ``size`` separate fields
+    setup_batch_ms: float  # set-up of one batch of ``size``
+    lone_ms: float  # control update per field, separate fields one after the other
+    batch_ms: dict  # threads → control update per field in the batch
+
+
+def batch_breakdown(cells: int, size: int = 8, steps: int = 10, scenario=None) -> BatchRow:
+    """Control updates of ``size`` fields of the default scenario's world, each with its own
+    pursuers (the default run's, jittered), solved one field at a time and as a batch."""
+    from .fields import FieldBatch, PoissonField
+
+    sc, ev, _, P, x = control_workload(cells, scenario)
+    cfg, delta, acc = ev.field, sc.pursuers.radius, ev.accuracy
+    rng = np.random.default_rng(0)
+    teams = [P + rng.normal(0.0, 0.05, P.shape) for _ in range(size)]
+    pts = [x[None, :]] * size
+
+    def make():
+        return PoissonField(
+            sc.world, cells=cells, C=cfg.C, q=cfg.q, g=cfg.g,
+            pursuer_q=cfg.pursuer_q, pursuer_g=cfg.pursuer_g,
+        )  # fmt: skip
+
+    t = time.perf_counter()
+    lone = [make() for _ in range(size)]
+    setup_lone = time.perf_counter() - t
+    t = time.perf_counter()
+    FieldBatch(make(), size, threads=1)
+    setup_batch = time.perf_counter() - t
+
+    def run(solve_all) -> float:
+        sols = solve_all(teams, None)
+        ts = []
+        for _ in range(steps):
+            moved = [p + 0.01 for p in teams]
+            t = time.perf_counter()
+            sols = solve_all(moved, sols)
+            ts.append(time.perf_counter() - t)
+        return 1e3 * statistics.median(ts) / size
+
+    def lone_all(teams, prev):
+        prev = prev or [None] * size
+        return [
+            f.solve(p, delta, x0=s, accuracy=acc, points=q)
+            for f, p, s, q in zip(lone, teams, prev, pts, strict=True)
+        ]
+
+    per = {}
+    for threads in sorted({1, min(size, os.cpu_count() or 1)}):
+        with FieldBatch(make(), size, threads=threads) as batch:
+            per[threads] = run(
+                lambda teams, prev, b=batch: b.solve(
+                    teams, delta, x0=prev, accuracy=acc, points=pts
+                )
+            )
+    return BatchRow(cells, size, 1e3 * setup_lone, 1e3 * setup_batch, run(lone_all), per)
+
+
+def batch_table(rows: list[BatchRow]) -> str:
+    """The batch table: set-up once for all, and the control update per field."""
+    head = (
+        "| grid | fields | set-up ms: separate fields / one batch | control update ms per "
+        "field: one at a time | batch, per thread count | batch vs one at a time |"
+    )
+    lines = [head, "|" + "---|" * 6]
+    for r in rows:
+        best = min(r.batch_ms.values())
+        per = ", ".join(
+            f"{t} thread{'s' if t > 1 else ''}: {ms:.2f}" for t, ms in r.batch_ms.items()
+        )
+        lines.append(
+            f"| {r.cells}×{r.cells} | {r.size} | {r.setup_lone_ms:.0f} / {r.setup_batch_ms:.0f} "
+            f"| {r.lone_ms:.2f} | {per} | {r.lone_ms / best:.2f}× |"
+        )
+    return "\n".join(lines)
+
+
 def step_table(rows: list[StepRow]) -> str:
     """The whole-step table: set-up once, then per step the solve, policy and simulator."""
     head = (
@@ -339,8 +485,9 @@ STEP_TARGET = 0.1  # whole step at 256² over PyAMG's solve alone
 RATE_TARGET = 2000.0  # whole steps per second at 64²
 
 
-def targets(rows: list[Row], rate: float | None, rate_cells: int, steps=()) -> str:
-    """Issue 8's targets next to what was measured (``steps``: whole-step rows)."""
+def targets(rows: list[Row], rate: float | None, rate_cells: int, steps=(), runs=()) -> str:
+    """Issue 8's targets next to what was measured (``steps``: whole-step rows; ``runs``:
+    accuracy along runs)."""
     out = ["| target | measured | met |", "|---|---|---|"]
 
     def line(name, value, ok):
@@ -372,11 +519,11 @@ def targets(rows: list[Row], rate: float | None, rate_cells: int, steps=()) -> s
     if 1024 in by:
         line("peak memory of a 1024² field < 400 MB (issue 3)", f"{by[1024].peak_mb:.0f} MB",
              by[1024].peak_mb < 400)  # fmt: skip
-    worst_angle = max(r.angle_deg for r in rows)
-    worst_eq = max(r.equilibrium_cells for r in rows)
-    line("control update: ∇V direction at the evader within 0.5° of the direct solve",
-         f"{worst_angle:.1e}°", worst_angle <= 0.5)  # fmt: skip
-    line("control update: N within one cell of the direct solve", f"{worst_eq:.3f} cells",
+    worst_angle = max([r.angle_deg for r in rows] + [r.worst_angle_deg for r in runs])
+    worst_eq = max([r.equilibrium_cells for r in rows] + [r.worst_equilibrium_cells for r in runs])
+    line("control updates: ∇V direction at the evader within 0.5° of the direct solve",
+         f"{worst_angle:.2e}°", worst_angle <= 0.5)  # fmt: skip
+    line("control updates: N within one cell of the direct solve", f"{worst_eq:.3f} cells",
          worst_eq <= 1.0)  # fmt: skip
     return "\n".join(out)
 
@@ -411,8 +558,26 @@ def run(args) -> int:
         for c in ([64] if args.quick else [64, 256])
     ]
     text += "\n\n## The whole simulation step\n\n" + step_table(step_rows)
+    acc_rows = [
+        accuracy_along_run(c, steps=40 if args.quick else 300, every=2 if args.quick else 5)
+        for c in ([64] if args.quick else [64, 256])
+    ]
+    text += (
+        "\n\n## Accuracy of the control updates along a run\n\nThe default run; every "
+        "few steps the evader's field (accuracy rule, extrapolated warm start) against a "
+        "direct solve of the same system.\n\n" + accuracy_table(acc_rows)
+    )
+    batch_rows = [
+        batch_breakdown(c, size=4 if args.quick else 8)
+        for c in ([64] if args.quick else [64, 256])
+    ]
+    text += (
+        "\n\n## Batches of fields (`FieldBatch`)\n\nFields of one world, each with its own "
+        "pursuers, set up once (shared static geometry) and solved together on a thread pool "
+        "(the compiled kernels release the GIL; two cores here).\n\n" + batch_table(batch_rows)
+    )
     print(text)
-    goals = targets(rows, rate, rate_cells, step_rows)
+    goals = targets(rows, rate, rate_cells, step_rows, acc_rows)
     print()
     print(goals)
     if args.write:

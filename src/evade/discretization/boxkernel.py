@@ -2,7 +2,8 @@
 
 The same computation as ``PoissonField._update_box`` (NumPy, the reference), done cell by cell
 in one Numba kernel so that a control step costs microseconds per disc instead of a few dozen
-NumPy calls. Imported only when Numba is installed.
+NumPy calls. Lengths are ``sqrt(dx² + dy²)`` rather than ``hypot`` (three times cheaper; the
+values differ from the NumPy path's in the last bit). Imported only when Numba is installed.
 """
 
 from __future__ import annotations
@@ -63,7 +64,8 @@ def _polygon(p, h, xs, ys):
     for k in range(m):
         kn = (k + 1) % m
         a += xs[k] * ys[kn] - xs[kn] * ys[k]
-        per += math.hypot(xs[kn] - xs[k], ys[kn] - ys[k])
+        dx, dy = xs[kn] - xs[k], ys[kn] - ys[k]
+        per += math.sqrt(dx * dx + dy * dy)
     return 0.5 * abs(a) * h * h, per * h
 
 
@@ -83,7 +85,8 @@ def _interface(p, h, xs, ys):
 def _disc_phi(x, y, centres, r):
     d = np.inf
     for k in range(centres.shape[0]):
-        d = min(d, math.hypot(x - centres[k, 0], y - centres[k, 1]))
+        dx, dy = x - centres[k, 0], y - centres[k, 1]
+        d = min(d, math.sqrt(dx * dx + dy * dy))
     return r - d
 
 

@@ -1,5 +1,6 @@
 """Fields: the Poisson evasion field, the harmonic baseline and their solutions."""
 
+from .batch import FieldBatch
 from .config import Accuracy, FieldConfig
 from .harmonic import HarmonicField
 from .poisson import PoissonField
@@ -7,6 +8,7 @@ from .solution import FieldGrid, FieldSolution
 
 __all__ = [
     "Accuracy",
+    "FieldBatch",
     "FieldConfig",
     "FieldGrid",
     "FieldSolution",

@@ -6,6 +6,8 @@ A field object owns the grid and the static geometry (walls and obstacles, set u
 
 from __future__ import annotations
 
+import copy
+
 import numpy as np
 
 from ..core import validate
@@ -91,6 +93,16 @@ class PoissonField(CutCellField):
             pursuer_q=config.pursuer_q,
             pursuer_g=config.pursuer_g,
         )
+
+    def replica(self) -> PoissonField:
+        """A field of the same world, grid and BVP that shares this one's static set-up
+        (geometry of walls and obstacles) but solves on its own: its own system, hierarchy
+        and warm starts (what :class:`~evade.fields.batch.FieldBatch` is made of)."""
+        twin = copy.copy(self)
+        twin._ws = self._static_ws.copy()
+        twin._solver = None
+        twin._pending = None
+        return twin
 
     def changed_boxes(self) -> list[tuple[slice, slice]]:
         """The cell boxes around the discs of the last system update."""

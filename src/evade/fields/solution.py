@@ -18,6 +18,7 @@ _EXTENSION_LAYERS = 3
 # (wide enough that the extension and the differences inside match the whole-grid ones)
 _LOCAL_POINTS = 16
 _WINDOW = 10
+_NO_MASK = np.zeros((1, 1), dtype=bool)
 
 
 @dataclass(frozen=True)
@@ -71,12 +72,25 @@ class FieldSolution:
         #: V of the solution this one was warm-started from (None: not warm-started); the
         #: next warm start extrapolates from the two
         self.prior = prior
-        active = area > 0.0
-        self.V = np.where(active, V, np.nan)
-        self.active = active
-        self._area_fraction = (area / owner.h**2).astype(np.float32)
-        # cells whose centre is in the free region: candidates for the equilibrium
-        self._free = active & (phi_centres < 0)
+        if getattr(owner, "use_numba", False) and V.ndim == 2:
+            from ..solver.kernels import nb_solution_arrays
+
+            self.V = np.empty(V.shape)
+            self.active = np.empty(V.shape, dtype=bool)
+            self._area_fraction = np.empty(V.shape, dtype=np.float32)
+            self._free = np.empty(V.shape, dtype=bool)
+            nb_solution_arrays(
+                np.ascontiguousarray(V, dtype=float), np.ascontiguousarray(area),
+                np.ascontiguousarray(phi_centres), 1.0 / owner.h**2, self.V, self.active,
+                self._area_fraction, self._free,
+            )  # fmt: skip
+        else:
+            active = area > 0.0
+            self.V = np.where(active, V, np.nan)
+            self.active = active
+            self._area_fraction = (area / owner.h**2).astype(np.float32)
+            # cells whose centre is in the free region: candidates for the equilibrium
+            self._free = active & (phi_centres < 0)
         self._groups = groups
         self.residual_history = list(residuals)
         self.iterations = int(iterations)
@@ -180,15 +194,19 @@ def window_samples(
     ``V`` holds the cell values of grid ``o``; with ``active`` given, cells where it is False
     count as unknown (else ``V`` is NaN there already).
     """
-    i0, j0, tx, ty = _locate(o, P)
     if use_numba:
-        from ..solver.kernels import nb_window_sample
+        from ..solver.kernels import nb_window_sample_at
 
         res = np.empty((len(P), 3))
         use = active is not None
-        act = active if use else np.zeros((1, 1), dtype=bool)
-        nb_window_sample(V, act, use, float(o.h), i0, j0, tx, ty, _WINDOW, _EXTENSION_LAYERS, res)
+        act = active if use else _NO_MASK
+        x0, y0 = o.origin
+        nb_window_sample_at(
+            V, act, use, float(o.h), float(x0), float(y0), np.ascontiguousarray(P, dtype=float),
+            _WINDOW, _EXTENSION_LAYERS, res,
+        )  # fmt: skip
         return [res[:, w] for w in which]
+    i0, j0, tx, ty = _locate(o, P)
     out = [np.empty(len(P)) for _ in which]
     W = _WINDOW
     for k in range(len(P)):

@@ -7,6 +7,9 @@ import numba as nb
 import numpy as np
 
 _jit = nb.njit(cache=True, nogil=True)
+# reductions and row loops that may be reordered (vectorised): the values differ from the
+# NumPy twins' in the last bits only
+_fast = nb.njit(cache=True, nogil=True, fastmath=True)
 
 
 @_jit
@@ -122,7 +125,7 @@ def nb_coarsen(diag, wx, wy, active, dc, wxc, wyc, ac):
                 dc[J, I] = 1.0
 
 
-@_jit
+@_fast
 def nb_dot(a, b):
     s = 0.0
     fa = a.ravel()
@@ -138,7 +141,7 @@ def nb_matvec_dot(p, diag, wx, wy, Ap):
     return nb_dot(p, Ap)
 
 
-@_jit
+@_fast
 def nb_cg_step(x, r, p, Ap, alpha):
     fx, fr, fp, fa = x.ravel(), r.ravel(), p.ravel(), Ap.ravel()
     s = 0.0
@@ -200,9 +203,6 @@ def nb_extend(V, layers):
 # The arithmetic is that of the kernels above, term for term in the same order (a missing
 # neighbour at the grid's edge is read at a clamped index and multiplied by its zero face),
 # so the results are bit for bit those of the level-by-level path.
-
-
-_fast = nb.njit(cache=True, nogil=True, fastmath=True)
 
 
 @_fast
@@ -349,6 +349,26 @@ def nb_pcg_iterate(
                 out[it] = true
                 return out[: it + 1]
     return out
+
+
+@_jit
+def nb_window_sample_at(V, active, use_active, h, x0, y0, P, window, layers, out):
+    """:func:`nb_window_sample` at the points ``P`` (n, 2) of a grid with origin
+    ``(x0, y0)``: the bilinear cell and weights found as ``fields.solution._locate`` does."""
+    ny, nx = V.shape
+    n = P.shape[0]
+    i0 = np.empty(n, dtype=np.int64)
+    j0 = np.empty(n, dtype=np.int64)
+    tx = np.empty(n)
+    ty = np.empty(n)
+    for k in range(n):
+        fx = min(max((P[k, 0] - x0) / h - 0.5, 0.0), nx - 1.0)
+        fy = min(max((P[k, 1] - y0) / h - 0.5, 0.0), ny - 1.0)
+        i0[k] = min(int(np.floor(fx)), max(nx - 2, 0))
+        j0[k] = min(int(np.floor(fy)), max(ny - 2, 0))
+        tx[k] = fx - i0[k]
+        ty[k] = fy - j0[k]
+    nb_window_sample(V, active, use_active, h, i0, j0, tx, ty, window, layers, out)
 
 
 @_jit
@@ -548,3 +568,106 @@ def _parabola_offset(lo, mid, hi):
     if not den < 0:
         return 0.0
     return min(max(0.5 * (lo - hi) / den, -0.5), 0.5)
+
+
+@_jit
+def _merge_boxes(B, n):
+    """Greedy merge of the first ``n`` boxes ``(j0, j1, i0, i1)`` of ``B`` in place (each box
+    that overlaps or touches an earlier merged box is folded into it; empty boxes dropped):
+    the compiled twin of :func:`evade.solver.multigrid._merge`. Returns the new count."""
+    out = np.empty((max(n, 1), 4), dtype=np.int64)
+    c = 0
+    for k in range(n):
+        j0, j1, i0, i1 = B[k, 0], B[k, 1], B[k, 2], B[k, 3]
+        if j0 >= j1 or i0 >= i1:
+            continue
+        done = False
+        for m in range(c):
+            if out[m, 0] <= j1 and j0 <= out[m, 1] and out[m, 2] <= i1 and i0 <= out[m, 3]:
+                out[m, 0] = min(out[m, 0], j0)
+                out[m, 1] = max(out[m, 1], j1)
+                out[m, 2] = min(out[m, 2], i0)
+                out[m, 3] = max(out[m, 3], i1)
+                done = True
+                break
+        if not done:
+            out[c, 0], out[c, 1], out[c, 2], out[c, 3] = j0, j1, i0, i1
+            c += 1
+    for m in range(c):
+        for a in range(4):
+            B[m, a] = out[m, a]
+    return c
+
+
+@_jit
+def _invert_boxes(d, inv, B, n):
+    for k in range(n):
+        for j in range(B[k, 0], B[k, 1]):
+            for i in range(B[k, 2], B[k, 3]):
+                inv[j, i] = 1.0 / d[j, i]
+
+
+@_jit
+def nb_update_levels(D, INV, WX, WY, ACT, boxes, overhead):
+    """The whole hierarchy update of :meth:`evade.solver.MultilevelSolver.update` for 2-D
+    levels, in one call: fine ``boxes`` ``(j0, j1, i0, i1)`` widened by a cell and merged,
+    each coarse level recomputed over the boxes above them (or whole, once the boxes would
+    cost more: ``overhead`` cells per box), the inverse diagonals refreshed where the
+    diagonals changed. Returns False when nothing changed below the fine level."""
+    ny, nx = D[0].shape
+    m = boxes.shape[0]
+    B = np.empty((max(m, 1), 4), dtype=np.int64)
+    for k in range(m):
+        B[k, 0] = max(boxes[k, 0] - 1, 0)
+        B[k, 1] = min(boxes[k, 1] + 1, ny)
+        B[k, 2] = max(boxes[k, 2] - 1, 0)
+        B[k, 3] = min(boxes[k, 3] + 1, nx)
+    c = _merge_boxes(B, m)
+    _invert_boxes(D[0], INV[0], B, c)
+    whole = False
+    for lv in range(len(D) - 1):
+        if not whole and c == 0:
+            return False
+        f = D[lv]
+        if not whole:
+            cost = overhead * c
+            for k in range(c):
+                cost += (B[k, 1] - B[k, 0]) * (B[k, 3] - B[k, 2])
+            whole = cost >= f.size
+        dc = D[lv + 1]
+        if whole:
+            nb_coarsen(f, WX[lv], WY[lv], ACT[lv], dc, WX[lv + 1], WY[lv + 1], ACT[lv + 1])
+            inv = INV[lv + 1]
+            for j in range(dc.shape[0]):
+                for i in range(dc.shape[1]):
+                    inv[j, i] = 1.0 / dc[j, i]
+            continue
+        nyc, nxc = dc.shape
+        n2 = 0
+        for k in range(c):
+            j0, j1 = B[k, 0] // 2, min((B[k, 1] + 1) // 2, nyc)
+            i0, i1 = B[k, 2] // 2, min((B[k, 3] + 1) // 2, nxc)
+            if j0 < j1 and i0 < i1:
+                nb_coarsen_box(
+                    f, WX[lv], WY[lv], ACT[lv], dc, WX[lv + 1], WY[lv + 1], ACT[lv + 1],
+                    j0, j1, i0, i1,
+                )  # fmt: skip
+                B[n2, 0], B[n2, 1], B[n2, 2], B[n2, 3] = j0, j1, i0, i1
+                n2 += 1
+        c = _merge_boxes(B, n2)
+        _invert_boxes(dc, INV[lv + 1], B, c)
+    return True
+
+
+@_jit
+def nb_solution_arrays(V, area, phi_c, inv_h2, Vout, active, frac, free):
+    """One pass for a solved field's arrays: ``Vout`` (V, NaN without free area), ``active``
+    (free area > 0), ``frac`` (area / h², float32) and ``free`` (active with a free centre)."""
+    fv, fa, fp = V.ravel(), area.ravel(), phi_c.ravel()
+    fo, fact, ff, ffree = Vout.ravel(), active.ravel(), frac.ravel(), free.ravel()
+    for k in range(fv.size):
+        on = fa[k] > 0.0
+        fact[k] = on
+        fo[k] = fv[k] if on else np.nan
+        ff[k] = fa[k] * inv_h2
+        ffree[k] = on and fp[k] < 0.0

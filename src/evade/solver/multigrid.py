@@ -551,6 +551,14 @@ class MultilevelSolver:
         so that the cells across a changed edge face are redone too. ``None`` recomputes every
         level.
         """
+        if self._cycle.compiled and boxes is not None:
+            cells = np.array(
+                [[b[0].start, b[0].stop, b[1].start, b[1].stop] for b in boxes], dtype=np.int64
+            ).reshape(-1, 4)
+            D, INV, WX, WY, ACT = self._cycle.compiled_args()[:5]
+            if self._nb.nb_update_levels(D, INV, WX, WY, ACT, cells, self.box_overhead):
+                self._cycle.factorize()
+            return
         k = self._k
         shape = self.fine.shape
         cur = None if boxes is None else _merge([_widen(_bounds(b), shape) for b in boxes])

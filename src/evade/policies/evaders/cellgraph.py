@@ -115,8 +115,10 @@ class CellGraph:
     def basins(self, Vf: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Steepest 8-neighbour ascent: the uphill neighbour and the maximum reached, per cell.
 
-        ``Vf`` is −inf off the free cells, which are their own maxima (never used). Ties go to
-        the first of (itself, neighbours) in a fixed order, so plateaus end somewhere.
+        ``Vf`` is −inf off the free cells, which are their own maxima (never used). Cells are
+        ordered by ``(V, index)``: among equally high cells the one with the larger index is
+        higher, so exact ties (symmetric scenes make them: mirror-image cells get the very
+        same V) do not split a top into several one-cell basins.
         Compiled when Numba is there (``use_numba``); the NumPy code below is its reference.
         """
         if self.use_numba:
@@ -126,8 +128,10 @@ class CellGraph:
             roots = np.empty(Vf.size, dtype=np.int64)
             nb_basins(np.ascontiguousarray(Vf, dtype=float), self.ny, self.nx, up, roots)
             return up, roots
-        k = np.argmax(Vf[self._nbr], axis=0)  # 0 (itself) at a maximum
-        up = self._nbr[k, np.arange(Vf.size)]
+        vals = Vf[self._nbr]
+        top = vals.max(axis=0)
+        best = np.where(vals == top, self._nbr, -1).max(axis=0)  # the largest index of the top
+        up = np.where(np.isfinite(top), best, np.arange(Vf.size))
         roots = up
         for _ in range(64):  # pointer jumping: doubles the followed length each time
             nxt = roots[roots]

@@ -9,14 +9,15 @@ import numpy as np
 
 _jit = nb.njit(cache=True, nogil=True)
 
-# (itself, then the 8 neighbours) in the order the NumPy twin takes them: ties go to the first
+# itself, then the 8 neighbours (equal values: the larger index is the higher cell)
 _DJ = np.array([0, -1, -1, -1, 0, 0, 1, 1, 1])
 _DI = np.array([0, -1, 0, 1, -1, 1, -1, 0, 1])
 
 
 @_jit
 def _uphill_clamped(Vf, ny, nx, j, i):
-    """The steepest of (itself, then the 8 neighbours in order), indices clamped to the grid."""
+    """The highest of itself and its 8 neighbours (indices clamped to the grid) in the order
+    of ``(V, index)``; a blocked cell (−inf) is its own."""
     k = j * nx + i
     best = k
     bv = Vf[k]
@@ -24,7 +25,7 @@ def _uphill_clamped(Vf, ny, nx, j, i):
         jj = min(max(j + _DJ[m], 0), ny - 1)
         ii = min(max(i + _DI[m], 0), nx - 1)
         q = jj * nx + ii
-        if Vf[q] > bv:
+        if Vf[q] > bv or (Vf[q] == bv and q > best and bv > -np.inf):
             best = q
             bv = Vf[q]
     return best
@@ -34,8 +35,8 @@ def _uphill_clamped(Vf, ny, nx, j, i):
 def nb_basins(Vf, ny, nx, up, roots):
     """Steepest 8-neighbour ascent (``up``) and the maximum each cell climbs to (``roots``).
 
-    Interior cells look at their neighbours without index clamping (the same order, so the
-    same ties), edge cells with it.
+    Cells are ordered by ``(V, index)`` (ties to the larger index). Interior cells look at
+    their neighbours without index clamping, edge cells with it.
     """
     for j in range(ny):
         if j == 0 or j == ny - 1 or nx < 3:
@@ -57,7 +58,7 @@ def nb_basins(Vf, ny, nx, up, roots):
                 k + nx,
                 k + nx + 1,
             ):
-                if Vf[q] > bv:
+                if Vf[q] > bv or (Vf[q] == bv and q > best and bv > -np.inf):
                     best = q
                     bv = Vf[q]
             up[k] = best

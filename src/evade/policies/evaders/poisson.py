@@ -220,7 +220,7 @@ class PoissonEvader(PolicyBase):
         e = G.evader_cell(x, Vf)
         if e is None:
             return None
-        top = int(np.argmax(Vf))
+        top = int(roots[int(np.argmax(Vf))])  # the highest cell, ties to the larger index
         cur = top
         if self.target is not None:
             k = G.cell(self.target)
