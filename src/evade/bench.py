@@ -48,6 +48,7 @@ class Row:
     peak_mb: float
     control_ms: float = math.nan  # the control update (accuracy rule, extrapolated start)
     control_iterations: int = 0
+    copy_ms: float = math.nan  # a plain copy of five arrays of the grid (memory bandwidth)
 
     def speedup(self, peer: float) -> float:
         """``peer`` over the control update's time."""
@@ -63,6 +64,19 @@ def _median_ms(fn, repeats: int, setup=None) -> float:
         fn()
         ts.append(time.perf_counter() - t)
     return 1e3 * statistics.median(ts)
+
+
+def copy_ms(cells: int, arrays: int = 5, repeats: int = 30) -> float:
+    """Milliseconds to copy ``arrays`` float64 arrays of ``cells``² (memory bandwidth)."""
+    src = [np.random.default_rng(k).random((cells, cells)) for k in range(arrays)]
+    out = np.empty((cells, cells))
+
+    def run():
+        for a in src:
+            np.copyto(out, a)
+
+    run()
+    return _median_ms(run, repeats)
 
 
 def workload(scenario=None):
@@ -161,6 +175,7 @@ def measure(cells: int, repeats: int = 5, scenario=None, peers: bool = True) -> 
     return Row(
         cells, int(np.prod(field.shape)), sp_ms, rs_ms, solve_ms, cold_ms, warm_ms,
         warm.iterations, _angle(gx, gr), eq, vrel, peak_mb, control_ms, fast.iterations,
+        copy_ms(cells),
     )  # fmt: skip
 
 
@@ -457,10 +472,14 @@ def table(rows: list[Row], rate: float | None, rate_cells: int = 256) -> str:
         a, b = rows[0], rows[-1]
         ratio = b.control_ms / a.control_ms
         cells_ratio = (b.cells / a.cells) ** 2
+        copy = b.copy_ms / a.copy_ms
         lines.append("")
         lines.append(
             f"Control-update time ratio {b.cells}²/{a.cells}²: {ratio:.1f} for "
-            f"{cells_ratio:.0f}× the cells."
+            f"{cells_ratio:.0f}× the cells. For scale, a plain copy of five arrays of the "
+            f"grid's size (the arrays a smoothing sweep streams) takes {copy:.1f}× as long at "
+            f"{b.cells}² as at {a.cells}²: the small grid's arrays stay in the caches, the large "
+            "one's come from main memory."
         )
     if rate is not None:
         lines.append("")
@@ -506,7 +525,9 @@ def targets(rows: list[Row], rate: float | None, rate_cells: int, steps=(), runs
             line(f"{c}² control update vs {label} ≥ {want:g}×", f"{got:.1f}×", got >= want)
     if 256 in by and 1024 in by:
         ratio = by[1024].control_ms / by[256].control_ms
-        line(f"time(1024²)/time(256²) ≤ {RATIO_TARGET:g}", f"{ratio:.1f}", ratio <= RATIO_TARGET)
+        copy = by[1024].copy_ms / by[256].copy_ms
+        got = f"{ratio:.1f} (a plain copy of the arrays: {copy:.1f})"
+        line(f"time(1024²)/time(256²) ≤ {RATIO_TARGET:g}", got, ratio <= RATIO_TARGET)
     sb = {r.cells: r for r in steps}
     if 256 in sb and math.isfinite(sb[256].pyamg_solve_ms):
         q = sb[256].step_ms / sb[256].pyamg_solve_ms

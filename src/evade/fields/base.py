@@ -40,6 +40,7 @@ class CutCellField(CutCellGrid):
             out = direct_solve(st, b, tol=tol)
             return out.x, out.residuals, out.iterations
         if method == "multigrid":
+            own = isinstance(x0, FieldSolution)  # the warm start below is a fresh array
             if isinstance(x0, FieldSolution):
                 x0 = self.warm_start(x0, st) if x0.field is self else None
             elif x0 is not None:
@@ -48,7 +49,9 @@ class CutCellField(CutCellGrid):
                     raise EvadeError(f"x0: expected finite cell values of shape {self.shape}")
             if solver is None:
                 solver = multilevel_solver(st, use_numba=self.use_numba)
-            out = solver.solve(b, x0, tol=tol, maxiter=self.maxiter, monitor=monitor)
+            out = solver.solve(
+                b, x0, tol=tol, maxiter=self.maxiter, monitor=monitor, overwrite_x0=own
+            )
             return out.x, out.residuals, out.iterations
         raise EvadeError(f"method: unknown solver {method!r} (known: multigrid, direct)")
 

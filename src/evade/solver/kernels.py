@@ -671,3 +671,31 @@ def nb_solution_arrays(V, area, phi_c, inv_h2, Vout, active, frac, free):
         fo[k] = fv[k] if on else np.nan
         ff[k] = fa[k] * inv_h2
         ffree[k] = on and fp[k] < 0.0
+
+
+@_fast
+def nb_start(x, b, diag, wx, wy, active, r):
+    """The start of CG in one pass: ``x`` zeroed in unused cells, ``r ← b − A x``; returns
+    ``(bᵀb, rᵀr)``."""
+    ny, nx = x.shape
+    fx, fa = x.ravel(), active.ravel()
+    for k in range(fx.size):
+        if not fa[k]:
+            fx[k] = 0.0
+    bb = 0.0
+    rr = 0.0
+    for j in range(ny):
+        jm = max(j - 1, 0)
+        jp = min(j + 1, ny - 1)
+        for i in range(nx):
+            im = max(i - 1, 0)
+            ip = min(i + 1, nx - 1)
+            s = b[j, i] - diag[j, i] * x[j, i]
+            s += wx[j, i] * x[j, im]
+            s += wx[j, i + 1] * x[j, ip]
+            s += wy[j, i] * x[jm, i]
+            s += wy[j + 1, i] * x[jp, i]
+            r[j, i] = s
+            bb += b[j, i] * b[j, i]
+            rr += s * s
+    return bb, rr

@@ -620,6 +620,7 @@ class MultilevelSolver:
         tol: float = 1e-8,
         maxiter: int = 100,
         monitor=None,
+        overwrite_x0: bool = False,
     ) -> MGResult:
         """Solve ``A x = b`` by CG preconditioned with one V-cycle per iteration.
 
@@ -628,10 +629,11 @@ class MultilevelSolver:
         (its answer ignored) and then after every iteration with the iterate and the
         relative residuals so far (the fields' accuracy rule; ``x`` changes, keep a copy);
         raises :class:`SolverError` when ``maxiter`` iterations do not get there or the
-        iteration breaks down.
+        iteration breaks down. ``overwrite_x0`` lets the solve iterate in ``x0`` itself (a
+        float array the caller no longer needs) instead of a copy.
         """
         if self._cycle.compiled:
-            return _pcg_compiled(self._cycle, b, x0, tol, maxiter, monitor)
+            return _pcg_compiled(self._cycle, b, x0, tol, maxiter, monitor, overwrite_x0)
         return _pcg(
             self.fine, self._cycle, self._k, self._cycle.ops[0], b, x0, tol, maxiter, monitor
         )
@@ -675,19 +677,24 @@ def _not_reached(tol: float, maxiter: int, last: float) -> SolverError:
     )
 
 
-def _pcg_compiled(M: VCycle, b, x0, tol: float, maxiter: int, monitor) -> MGResult:
+def _pcg_compiled(M: VCycle, b, x0, tol: float, maxiter: int, monitor, own=False) -> MGResult:
     """:func:`_pcg` with the iterations in :func:`~.kernels.nb_pcg_iterate` (one call for
     the whole solve, or one per iteration when a ``monitor`` looks at every iterate)."""
     from . import kernels as nb
 
     fine = M.levels[0]
     b = np.ascontiguousarray(b, dtype=float)
-    x = _start(fine, x0)
+    if x0 is None:
+        x = np.zeros(fine.shape)
+    elif own and isinstance(x0, np.ndarray) and x0.dtype == float and x0.flags.c_contiguous:
+        x = x0.reshape(fine.shape)  # the caller's own scratch array: no copy
+    else:
+        x = np.array(x0, dtype=float).reshape(fine.shape)
     d0, wx0, wy0 = fine.diag, fine.faces[1], fine.faces[0]
-    bn = math.sqrt(nb.nb_dot(b, b)) or 1.0
     r = np.empty_like(x)
-    nb.nb_residual(x, b, d0, wx0, wy0, r)
-    hist = [math.sqrt(nb.nb_dot(r, r)) / bn]
+    bb, rr = nb.nb_start(x, b, d0, wx0, wy0, fine.active, r)
+    bn = math.sqrt(bb) or 1.0
+    hist = [math.sqrt(rr) / bn]
     if hist[-1] <= tol:
         return MGResult(x, hist, 0)
     if monitor is not None:
