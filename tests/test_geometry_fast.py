@@ -15,6 +15,7 @@ from hypothesis import strategies as st
 
 from evade import (
     Circle,
+    EvadeError,
     EvaderConfig,
     Polygon,
     PursuersConfig,
@@ -118,9 +119,18 @@ def polygons(draw, cx, cy, size):
     if np.min(np.diff(np.r_[angles, angles[0] + 2 * np.pi])) < 0.2:
         angles = np.linspace(0.0, 2 * np.pi, m, endpoint=False) + angles[0]
     radii = draw(st.lists(st.floats(0.4 * size, size), min_size=m, max_size=m))
-    return Polygon(
-        [(cx + r * math.cos(a), cy + r * math.sin(a)) for a, r in zip(angles, radii, strict=True)]
-    )
+    try:
+        return Polygon(
+            [
+                (cx + r * math.cos(a), cy + r * math.sin(a))
+                for a, r in zip(angles, radii, strict=True)
+            ]
+        )
+    except EvadeError:
+        # an angular gap wider than half a turn can let the closing edge cross another one:
+        # take the regular polygon on these angles' count instead
+        ring = np.linspace(0.0, 2 * np.pi, m, endpoint=False)
+        return Polygon([(cx + size * math.cos(a), cy + size * math.sin(a)) for a in ring])
 
 
 @st.composite
