@@ -8,7 +8,7 @@ viz → tournament, bench, testing → cli; each layer imports only the layers b
 from .core.errors import EvadeError, SolverError
 from .core.version import __version__ as __version__
 from .fields import Accuracy, FieldBatch, FieldConfig, FieldSolution, HarmonicField, PoissonField
-from .geometry import Circle, Polygon, Rectangle, Shape, World
+from .geometry import Box, Circle, Cylinder, Polygon, Rectangle, Shape, Sphere, World
 from .policies import (
     Policy,
     PolicyContext,
@@ -41,7 +41,9 @@ from .tournament import Table, TournamentTable, load_suite, tournament
 
 __all__ = [
     "Accuracy",
+    "Box",
     "Circle",
+    "Cylinder",
     "Engine",
     "EvadeError",
     "EvaderConfig",
@@ -61,6 +63,7 @@ __all__ = [
     "Shape",
     "SimConfig",
     "SolverError",
+    "Sphere",
     "Starts",
     "State",
     "Table",

@@ -106,6 +106,10 @@ class CutCellGrid:
     def __init__(self, world: World, cells: int):
         if not isinstance(world, World):
             raise EvadeError(f"world: expected an evade.World, got {type(world).__name__}")
+        if world.dim != 2:
+            raise EvadeError(
+                f"world: the cut-cell fields are planar so far, got a {world.dim}-D world"
+            )
         cells = validate.integer(cells, "field.cells", minimum=4)
         self.world = world
         self.cells = int(cells)

@@ -1,6 +1,17 @@
 """Geometry: shapes and the world (the room minus its obstacles); the bottom of the layers."""
 
 from .shapes import Circle, Polygon, Rectangle, Shape, as_points
+from .solids import Box, Cylinder, Sphere
 from .world import World
 
-__all__ = ["Circle", "Polygon", "Rectangle", "Shape", "World", "as_points"]
+__all__ = [
+    "Box",
+    "Circle",
+    "Cylinder",
+    "Polygon",
+    "Rectangle",
+    "Shape",
+    "Sphere",
+    "World",
+    "as_points",
+]

@@ -13,12 +13,13 @@ from ..core.validate import number, point
 __all__ = ["Circle", "Polygon", "Rectangle", "Shape", "as_points"]
 
 
-def as_points(points) -> np.ndarray:
+def as_points(points, dim: int = 2) -> np.ndarray:
+    """``points`` as an (n, dim) float array (one point may be given flat)."""
     P = np.asarray(points, dtype=float)
     if P.ndim == 1:
-        P = P.reshape(1, 2)
-    if P.ndim != 2 or P.shape[1] != 2:
-        raise ValueError(f"points must have shape (n, 2), got {np.shape(points)}")
+        P = P.reshape(1, dim)
+    if P.ndim != 2 or P.shape[1] != dim:
+        raise ValueError(f"points must have shape (n, {dim}), got {np.shape(points)}")
     return P
 
 
@@ -36,6 +37,10 @@ class Shape:
     ([True, True, True], (-1.0, -1.0, 1.0, 1.0))
     """
 
+    #: the dimension of the space the shape lives in (2: planar; the solids of
+    #: :mod:`evade.geometry.solids` have 3)
+    dim = 2
+
     def signed_distance(self, points) -> np.ndarray:  # pragma: no cover - abstract
         raise NotImplementedError
 
@@ -52,8 +57,8 @@ class Shape:
         return float(self.signed_distance(np.array([[x, y]]))[0])
 
     @property
-    def bounds(self) -> tuple[float, float, float, float]:  # pragma: no cover - abstract
-        """(xmin, ymin, xmax, ymax)."""
+    def bounds(self) -> tuple[float, ...]:  # pragma: no cover - abstract
+        """(xmin, ymin, xmax, ymax), or (xmin, ymin, zmin, xmax, ymax, zmax) in 3-D."""
         raise NotImplementedError
 
     @property

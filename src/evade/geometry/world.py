@@ -11,6 +11,7 @@ import numpy as np
 
 from ..core.errors import EvadeError
 from .shapes import Circle, Polygon, Rectangle, Shape, as_points
+from .solids import Box, Sphere
 
 # the built-in shapes: exact scalar distances (`_sd1`) and bounds known to enclose them
 _BUILTIN = (Circle, Polygon, Rectangle)
@@ -19,6 +20,10 @@ _BUILTIN = (Circle, Polygon, Rectangle)
 _SLACK = 1e-9
 
 __all__ = ["World"]
+
+
+def _name(shape: Shape) -> str:
+    return type(shape).__name__.lower()
 
 
 @dataclass(frozen=True)
@@ -46,12 +51,20 @@ class World:
     obstacles: tuple[Shape, ...] = ()
 
     def __post_init__(self):
-        if not isinstance(self.boundary, Shape):
-            raise EvadeError(f"world.boundary: expected a shape, got {self.boundary!r}")
+        b = self.boundary
+        if not isinstance(b, Shape):
+            raise EvadeError(f"world.boundary: expected a shape, got {b!r}")
+        if b.dim == 3 and not isinstance(b, Box | Sphere):
+            raise EvadeError(f"world.boundary: a 3-D room is a box or a sphere, got a {_name(b)}")
         obs = tuple(self.obstacles)
         for k, o in enumerate(obs):
             if not isinstance(o, Shape):
                 raise EvadeError(f"world.obstacles[{k}]: expected a shape, got {o!r}")
+            if o.dim != b.dim:
+                raise EvadeError(
+                    f"world.obstacles[{k}]: a {o.dim}-D {_name(o)} in a {b.dim}-D room "
+                    f"(a {_name(b)}); 2-D and 3-D shapes do not mix"
+                )
         object.__setattr__(self, "obstacles", obs)
 
     def signed_distance(self, points) -> np.ndarray:
@@ -71,16 +84,15 @@ class World:
 
     def normal(self, points, eps: float | None = None) -> np.ndarray:
         """Unit gradient of :meth:`signed_distance` (points out of the free space)."""
-        P = as_points(points)
+        d = self.dim
+        P = as_points(points, d)
         eps = self._normal_eps if eps is None else eps
-        dx = np.array([eps, 0.0])
-        dy = np.array([0.0, eps])
-        g = np.column_stack(
-            [
-                self.signed_distance(P + dx) - self.signed_distance(P - dx),
-                self.signed_distance(P + dy) - self.signed_distance(P - dy),
-            ]
-        )
+        cols = []
+        for a in range(d):
+            e = np.zeros(d)
+            e[a] = eps
+            cols.append(self.signed_distance(P + e) - self.signed_distance(P - e))
+        g = np.column_stack(cols)
         n = np.linalg.norm(g, axis=1, keepdims=True)
         return np.divide(g, n, out=np.zeros_like(g), where=n > 0)
 
@@ -180,20 +192,20 @@ class World:
         return hit
 
     @property
-    def bounds(self) -> tuple[float, float, float, float]:
-        """(xmin, ymin, xmax, ymax) of the room."""
+    def bounds(self) -> tuple[float, ...]:
+        """(xmin, ymin, xmax, ymax) of the room; (xmin, ymin, zmin, xmax, ymax, zmax) in 3-D."""
         return tuple(float(b) for b in self.boundary.bounds)
 
     @property
     def dim(self) -> int:
-        """The dimension of the workspace (2 for the planar shapes)."""
-        return len(self.bounds) // 2
+        """The dimension of the workspace: 2 for the planar shapes, 3 for the solids."""
+        return int(self.boundary.dim)
 
     @property
     def size(self) -> float:
-        """Length of the room's longer side."""
-        x0, y0, x1, y1 = self.bounds
-        return max(x1 - x0, y1 - y0)
+        """Length of the room's longest side."""
+        b, d = self.bounds, self.dim
+        return max(b[d + a] - b[a] for a in range(d))
 
     @property
     def feature_size(self) -> float:

@@ -112,7 +112,16 @@ def _world_from_dict(value) -> World:
         world_kw["obstacles"] = tuple(
             shape_from_dict(o, f"world.obstacles[{k}]") for k, o in enumerate(obstacles)
         )
-    return World(**world_kw)
+    world = World(**world_kw)
+    if world.dim != 2:
+        # the 3-D geometry exists (evade.Box, Sphere, Cylinder); the field, the agents and
+        # the simulator are planar for now
+        raise EvadeError(
+            "world: a 3-D room: 3-D worlds can be built and queried (evade.World with Box, "
+            "Sphere, Cylinder) but the field, the agents and the simulator are planar so "
+            "far, so a 3-D scenario cannot run yet"
+        )
+    return world
 
 
 def _field_from_dict(value) -> FieldConfig:

@@ -67,6 +67,6 @@ PURSUER_KEYS = ("policy", "starts", "ring", "speed", "radius", "capture_radius")
 RING_KEYS = ("count", "radius", "phase")
 SIM_KEYS = ("dt", "steps", "seed")
 #: The one key of a shape table.
-SHAPE_KINDS = ("circle", "rectangle", "polygon")
+SHAPE_KINDS = ("circle", "rectangle", "polygon", "box", "sphere", "cylinder")
 STARTS_KEYS = ("mode", "min_separation", "clearance", "count")
 STARTS_MODES = ("ring", "uniform")
