@@ -145,3 +145,53 @@ def test_multigrid_equals_the_direct_solve_on_random_3d_clutter(seed):
     m = st_.active > 0
     assert np.allclose(x[m], ref[m], rtol=0, atol=1e-7 * np.abs(ref[m]).max())
     assert np.all(ref[m] > 0)  # an M-matrix with b ≥ 0: V > 0
+
+
+# --------------------------------------------------------------------------------------------
+# the same through PoissonField (a 3-D world gives the 3-D field)
+
+
+def test_poisson_field_on_a_3d_world_solves_the_ball_at_second_order():
+    from evade import PoissonField
+
+    world = World(boundary=Sphere((0.0, 0.0, 0.0), 1.0))
+    hs, ev, eg = [], [], []
+    pts = np.array([[0.3, -0.2, 0.1], [-0.25, 0.35, -0.3], [0.1, 0.1, 0.45]])
+    for n in (16, 24, 32, 48):
+        f = PoissonField(world, cells=n)
+        sol = f.solve(tol=1e-11)
+        m = sol.free
+        Zc, Yc, Xc = np.meshgrid(f.zc, f.yc, f.xc, indexing="ij")
+        r2 = Xc**2 + Yc**2 + Zc**2
+        exact = (1.0 + 1.0 / 3) + (1.0 - r2) / 6
+        hs.append(f.h)
+        ev.append(float(np.abs(sol.V[m] - exact[m]).max()))
+        eg.append(float(np.abs(sol.gradient(pts) - (-pts / 3.0)).max()))  # ∇V = −C x / 3
+    assert observed_order(hs, ev) >= 1.8, ev
+    assert observed_order(hs, eg) >= 1.5, eg
+    assert np.linalg.norm(sol.equilibrium()) < 0.1 * hs[-1]  # the centre, refined
+    assert sol.equilibrium().shape == (3,)
+
+
+def test_the_3d_field_with_a_pursuer_ball_warm_starts_and_equals_the_direct_solve():
+    from evade import EvadeError, PoissonField
+
+    world = World(
+        boundary=Box((0, 0, 0), (10, 10, 4)),
+        obstacles=[Cylinder((3.0, 3.0), 0.8, (0.0, 4.0)), Sphere((7.0, 6.0, 2.0), 1.0)],
+    )
+    f = PoissonField(world, cells=24, pursuer_q=3.0)
+    P = np.array([[5.0, 5.0, 2.0], [2.0, 8.0, 1.5]])
+    cold = f.solve(P, 1.0)
+    ref = f.solve(P, 1.0, method="direct")
+    m = ref.active
+    assert np.allclose(cold.V[m], ref.V[m], atol=1e-6 * np.nanmax(ref.V))
+    warm = f.solve(P + 0.05, 1.0, x0=cold)
+    assert warm.iterations < cold.iterations
+    assert not bool(cold.inside([[5.0, 5.0, 2.0]])[0]) and bool(cold.inside([[8.0, 2.0, 2.0]])[0])
+    N = ref.equilibrium()
+    assert bool(ref.inside([N])[0])
+    with pytest.raises(EvadeError, match=r"^pursuers: expected an \(L, 3\) array"):
+        f.solve([(1.0, 1.0)], 1.0)
+    with pytest.raises(EvadeError, match=r"^pursuers\.radius: 0\.1 is too small"):
+        f.solve(P, 0.1)

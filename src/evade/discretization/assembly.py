@@ -107,9 +107,7 @@ class CutCellGrid:
         if not isinstance(world, World):
             raise EvadeError(f"world: expected an evade.World, got {type(world).__name__}")
         if world.dim != 2:
-            raise EvadeError(
-                f"world: the cut-cell fields are planar so far, got a {world.dim}-D world"
-            )
+            raise EvadeError(f"world: this field is planar so far, got a {world.dim}-D world")
         cells = validate.integer(cells, "field.cells", minimum=4)
         self.world = world
         self.cells = int(cells)

@@ -50,6 +50,14 @@ class PoissonField(CutCellField):
     True
     """
 
+    def __new__(cls, world=None, *args, **kwargs):
+        # a 3-D world gets the 3-D field (same calls, same solution interface)
+        if cls is PoissonField and isinstance(world, World) and world.dim == 3:
+            from .poisson3d import PoissonField3D
+
+            return PoissonField3D(world, *args, **kwargs)
+        return super().__new__(cls)
+
     def __init__(
         self,
         world: World,

@@ -114,12 +114,12 @@ def _world_from_dict(value) -> World:
         )
     world = World(**world_kw)
     if world.dim != 2:
-        # the 3-D geometry exists (evade.Box, Sphere, Cylinder); the field, the agents and
-        # the simulator are planar for now
+        # the 3-D geometry and field exist (evade.Box, Sphere, Cylinder; PoissonField on a
+        # 3-D world); the agents and the simulator are planar for now
         raise EvadeError(
-            "world: a 3-D room: 3-D worlds can be built and queried (evade.World with Box, "
-            "Sphere, Cylinder) but the field, the agents and the simulator are planar so "
-            "far, so a 3-D scenario cannot run yet"
+            "world: a 3-D room: 3-D worlds and fields work from Python (evade.World with "
+            "Box, Sphere, Cylinder; PoissonField) but the agents and the simulator are "
+            "planar so far, so a 3-D scenario cannot run yet"
         )
     return world
 
