@@ -6,18 +6,27 @@ from __future__ import annotations
 import numpy as np
 
 from ..core import validate
+from ..core.errors import EvadeError
 from ..core.numeric import unit
 
-__all__ = ["flee_nearest", "line_search_step", "point_option"]
+__all__ = ["flee_nearest", "line_search_step", "planar_only", "point_option"]
 
 
 def flee_nearest(x: np.ndarray, pursuers: np.ndarray, speed: float) -> np.ndarray:
     """Full speed straight away from the nearest pursuer (zero when there is none)."""
     if len(pursuers) == 0:
-        return np.zeros(2)
+        return np.zeros(np.shape(x)[-1])
     r = x - pursuers
     k = int(np.argmin(np.einsum("ij,ij->i", r, r)))
     return speed * unit(r[k])
+
+
+def planar_only(ctx, where: str, name: str) -> None:
+    """Refuse a 3-D world, with one line naming the policy, for a policy that is 2-D so far."""
+    if ctx.world.dim != 2:
+        raise EvadeError(
+            f"{where}: {name!r} works in 2-D worlds only so far (this world is {ctx.world.dim}-D)"
+        )
 
 
 def point_option(value, where: str, dim: int = 2) -> np.ndarray:

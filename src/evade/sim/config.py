@@ -64,9 +64,11 @@ class Ring:
     phase: float = 0.0
 
     def positions(self, center) -> np.ndarray:
+        """The ring around ``center``; around a 3-D centre it lies in its horizontal plane."""
         ang = np.deg2rad(self.phase) + 2.0 * np.pi * np.arange(self.count) / self.count
         c = np.asarray(center, dtype=float)
-        return c + self.radius * np.column_stack([np.cos(ang), np.sin(ang)])
+        cols = [np.cos(ang), np.sin(ang)] + [np.zeros(self.count)] * (c.size - 2)
+        return c + self.radius * np.column_stack(cols)
 
 
 @dataclass(frozen=True)
@@ -92,11 +94,12 @@ class PursuersConfig:
     params: dict[str, Any] = dataclasses.field(default_factory=dict)
 
     def positions(self, evader_start) -> np.ndarray:
-        """Start positions, shape (L, 2)."""
+        """Start positions, shape (L, d) with d the dimension of ``evader_start``."""
         if self.ring is not None:
             return self.ring.positions(evader_start)
+        d = np.asarray(evader_start, dtype=float).size
         return np.asarray(self.starts if self.starts is not None else [], dtype=float).reshape(
-            -1, 2
+            -1, d
         )
 
     @property

@@ -18,31 +18,36 @@ def _fmt(x: float) -> str:
     return "nan" if x != x else format(x, ".10g")
 
 
-def trajectory_columns(n_pursuers: int) -> list[str]:
-    """Column names of ``trajectory.csv`` for ``n_pursuers`` pursuers."""
-    cols = ["step", "t", "evader_x", "evader_y"]
+def trajectory_columns(n_pursuers: int, dim: int = 2) -> list[str]:
+    """Column names of ``trajectory.csv`` for ``n_pursuers`` pursuers in ``dim`` dimensions
+    (a ``z`` column per agent in 3-D)."""
+    axes = "xyz"[:dim]
+    cols = ["step", "t", *(f"evader_{a}" for a in axes)]
     for i in range(n_pursuers):
-        cols += [f"p{i}_x", f"p{i}_y"]
-    return [*cols, "dm", "eq_x", "eq_y"]
+        cols += [f"p{i}_{a}" for a in axes]
+    return [*cols, "dm", *(f"eq_{a}" for a in axes)]
 
 
 def write_trajectory_csv(path, result) -> Path:
-    """One row per recorded step: step, t, evader_x, evader_y, p0_x, p0_y, ..., dm, eq_x, eq_y.
+    """One row per recorded step: step, t, evader_x, evader_y, p0_x, p0_y, ..., dm, eq_x, eq_y
+    (and the ``z`` of each in a 3-D world).
 
     ``eq_x``/``eq_y`` (the field's equilibrium) are ``nan`` when the evader uses no field.
     """
     times = np.asarray(result.times, dtype=float)
-    E = np.asarray(result.evader, dtype=float).reshape(len(times), 2)
-    P = np.asarray(result.pursuers, dtype=float).reshape(len(times), -1, 2)
+    E = np.asarray(result.evader, dtype=float)
+    d = E.shape[-1] if E.ndim > 1 else 2
+    E = E.reshape(len(times), d)
+    P = np.asarray(result.pursuers, dtype=float).reshape(len(times), -1, d)
     dm = np.asarray(result.dm, dtype=float)
     eq = result.equilibrium
-    Q = np.full((len(times), 2), np.nan) if eq is None else np.asarray(eq, dtype=float)
+    Q = np.full((len(times), d), np.nan) if eq is None else np.asarray(eq, dtype=float)
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
-    w.writerow(trajectory_columns(P.shape[1]))
+    w.writerow(trajectory_columns(P.shape[1], d))
     for k in range(len(times)):
-        row = [str(k), _fmt(times[k]), _fmt(E[k, 0]), _fmt(E[k, 1])]
+        row = [str(k), _fmt(times[k]), *(_fmt(v) for v in E[k])]
         row += [_fmt(v) for v in P[k].ravel()]
-        row += [_fmt(dm[k]), _fmt(Q[k, 0]), _fmt(Q[k, 1])]
+        row += [_fmt(dm[k]), *(_fmt(v) for v in Q[k])]
         w.writerow(row)
     return write_text(path, buf.getvalue())

@@ -7,6 +7,7 @@ import math
 import numpy as np
 
 from ...core import validate
+from ...core.errors import EvadeError
 from ...core.numeric import TINY, unit
 from ..base import PolicyBase, PolicyContext, State
 from ..common import flee_nearest
@@ -15,10 +16,11 @@ __all__ = ["FleeEvader", "RandomWalkEvader", "StraightEvader"]
 
 
 class RandomWalkEvader(PolicyBase):
-    r"""Random walk (paper Fig. 12): independent uniform increments in x and y each step.
+    r"""Random walk (paper Fig. 12): independent uniform increments in x and y (and z in a
+    3-D world) each step.
 
-    .. math:: \dot x = (u_1, u_2), \qquad u_k \sim U(-a, a)\ \text{i.i.d.},
-              \qquad a = v_e/\sqrt 2,
+    .. math:: \dot x = (u_1, \dots, u_d), \qquad u_k \sim U(-a, a)\ \text{i.i.d.},
+              \qquad a = v_e/\sqrt d,
 
     so each step moves by :math:`\dot x\,dt` and :math:`|\dot x| \le v_e`: the speed cap is
     never hit and the increments stay exactly uniform. The draws use ``ctx.rng`` only, so a
@@ -31,11 +33,12 @@ class RandomWalkEvader(PolicyBase):
 
     def __init__(self, ctx: PolicyContext):
         self.ctx = ctx
-        self.amplitude = ctx.speed / math.sqrt(2.0)
+        self.dim = ctx.world.dim
+        self.amplitude = ctx.speed / math.sqrt(float(self.dim))
 
     def act(self, state: State) -> np.ndarray:
         a = self.amplitude
-        return self.ctx.rng.uniform(-a, a, size=2)
+        return self.ctx.rng.uniform(-a, a, size=self.dim)
 
 
 class FleeEvader(PolicyBase):
@@ -67,9 +70,10 @@ class FleeEvader(PolicyBase):
 
     def act(self, state: State) -> np.ndarray:
         ctx = self.ctx
+        d = ctx.world.dim
         x = np.asarray(state.evader, dtype=float)
-        P = np.asarray(state.pursuers, dtype=float).reshape(-1, 2)
-        F = np.zeros(2)
+        P = np.asarray(state.pursuers, dtype=float).reshape(-1, d)
+        F = np.zeros(d)
         if len(P):
             r = x - P
             d = np.linalg.norm(r, axis=1)
@@ -82,12 +86,14 @@ class FleeEvader(PolicyBase):
                 n = ctx.world.normal(x)[0]
                 F -= self.wall_gain * (1.0 / d - 1.0 / d0) / d**2 * n
         if np.linalg.norm(F) <= TINY:
-            return np.zeros(2) if len(P) == 0 else flee_nearest(x, P, ctx.speed)
+            return np.zeros(d) if len(P) == 0 else flee_nearest(x, P, ctx.speed)
         return ctx.speed * unit(F)
 
 
 class StraightEvader(PolicyBase):
-    r"""Constant velocity :math:`v_e(\cos\psi, \sin\psi)` at the heading ψ.
+    r"""Constant velocity :math:`v_e(\cos\psi, \sin\psi)` at the heading ψ; in a 3-D
+    world :math:`v_e(\cos\psi\cos\epsilon, \sin\psi\cos\epsilon, \sin\epsilon)` with the
+    elevation ε.
 
     Useful to test pursuit against the closed form of docs/model.md §8. At a wall the simulator
     makes it slide along it.
@@ -96,14 +102,24 @@ class StraightEvader(PolicyBase):
     ----------
     ctx : PolicyContext
     heading : float, default 0.0
-        ψ in degrees, counter-clockwise from the +x axis.
+        ψ in degrees, counter-clockwise from the +x axis (in the xy-plane).
+    elevation : float, default 0.0
+        ε in degrees above the xy-plane (3-D worlds only).
     """
 
-    def __init__(self, ctx: PolicyContext, *, heading: float = 0.0):
+    def __init__(self, ctx: PolicyContext, *, heading: float = 0.0, elevation: float = 0.0):
         self.ctx = ctx
         self.heading = validate.number(heading, "evader.heading")
+        self.elevation = validate.number(elevation, "evader.elevation")
         psi = math.radians(self.heading)
-        self.velocity = ctx.speed * np.array([math.cos(psi), math.sin(psi)])
+        if ctx.world.dim == 3:
+            eps = math.radians(self.elevation)
+            u = [math.cos(psi) * math.cos(eps), math.sin(psi) * math.cos(eps), math.sin(eps)]
+        else:
+            if self.elevation != 0.0:
+                raise EvadeError("evader.elevation: only a 3-D world has an elevation")
+            u = [math.cos(psi), math.sin(psi)]
+        self.velocity = ctx.speed * np.array(u)
 
     def act(self, state: State) -> np.ndarray:
         return self.velocity.copy()

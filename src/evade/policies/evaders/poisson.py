@@ -11,7 +11,7 @@ from ...core.errors import EvadeError
 from ...core.numeric import TINY, unit
 from ...fields import Accuracy, PoissonField
 from ..base import PolicyBase, PolicyContext, State
-from ..common import flee_nearest, line_search_step
+from ..common import flee_nearest, line_search_step, planar_only
 from .cellgraph import CellGraph, lookahead_point
 
 __all__ = ["PoissonEvader"]
@@ -162,6 +162,8 @@ class PoissonEvader(PolicyBase):
         self._pass = None  # the pass the evader is heading for
         # a pass moves by about a step of the pursuers' per step: look for it that far
         self._keep_radius = max(3.0 * self.field.h, 3.0 * (ctx.speed + ctx.pursuer_speed) * ctx.dt)
+        if mode != "gradient":
+            planar_only(ctx, "evader.mode", "equilibrium")  # the cell graph is 2-D so far
         self._grid = None if mode == "gradient" else CellGraph(self.field)
 
     def info(self) -> dict:
@@ -176,7 +178,7 @@ class PoissonEvader(PolicyBase):
     def act(self, state: State) -> np.ndarray:
         ctx = self.ctx
         x = np.asarray(state.evader, dtype=float)
-        P = np.asarray(state.pursuers, dtype=float).reshape(-1, 2)
+        P = np.asarray(state.pursuers, dtype=float).reshape(-1, x.size)
         if self.tol is None:
             sol = self.field.solve(
                 pursuers=P, radius=ctx.pursuer_radius, x0=self.solution, tol=1e-8,
@@ -202,7 +204,7 @@ class PoissonEvader(PolicyBase):
         ctx = self.ctx
         g = sol.gradient(x)[0]
         if np.linalg.norm(g) <= TINY:
-            return np.zeros(2)
+            return np.zeros(x.size)
         d = unit(g)
         s = ctx.speed * ctx.dt
         if self.line_search:

@@ -9,6 +9,7 @@ import numpy as np
 from ...core import validate
 from ...core.numeric import TINY
 from ..base import PolicyBase, PolicyContext, State
+from ..common import planar_only
 
 __all__ = ["PurePursuit", "SurroundBlock"]
 
@@ -25,7 +26,7 @@ class PurePursuit(PolicyBase):
         self.ctx = ctx
 
     def act(self, state: State) -> np.ndarray:
-        P = np.asarray(state.pursuers, dtype=float).reshape(-1, 2)
+        P = np.asarray(state.pursuers, dtype=float).reshape(-1, self.ctx.world.dim)
         r = np.asarray(state.evader, dtype=float) - P
         return self.ctx.speed * _unit(r, _row_norms(r)[:, None])
 
@@ -75,6 +76,7 @@ class SurroundBlock(PolicyBase):
         turn_rate: float = 0.5,
         feedforward: bool = False,
     ):
+        planar_only(ctx, "pursuers.policy", "surround-block")
         self.ctx = ctx
         self.closing_speed = (
             0.5 * ctx.speed

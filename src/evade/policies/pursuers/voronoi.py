@@ -8,6 +8,7 @@ from ...core import validate
 from ...core.numeric import TINY, unit
 from ...geometry import Circle, Polygon, Rectangle, World
 from ..base import PolicyBase, PolicyContext, State
+from ..common import planar_only
 
 __all__ = ["VoronoiPursuit", "room_polygon", "voronoi_cell"]
 
@@ -109,6 +110,7 @@ class VoronoiPursuit(PolicyBase):
     """
 
     def __init__(self, ctx: PolicyContext, *, min_edge: float = 1e-6, circle_sides: int = 64):
+        planar_only(ctx, "pursuers.policy", "voronoi")
         self.ctx = ctx
         self.min_edge = (
             validate.number(min_edge, "pursuers.min_edge", nonnegative=True) * ctx.world.size

@@ -1,0 +1,151 @@
+"""The simulator and the first agents in a 3-D workspace (issue 9): moves never enter an
+obstacle, speeds are capped, trajectories carry z, and the 2-D-only policies say so."""
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from evade import (
+    Box,
+    Cylinder,
+    EvadeError,
+    EvaderConfig,
+    FieldConfig,
+    PoissonField,
+    PursuersConfig,
+    Ring,
+    Scenario,
+    SimConfig,
+    Sphere,
+    World,
+    simulate,
+)
+from evade.sim import trajectory_columns, write_trajectory_csv
+
+
+def _world(rng):
+    obstacles = []
+    for _ in range(rng.integers(1, 6)):
+        c = rng.uniform((1, 1, 0.5), (9, 9, 3.5))
+        kind = rng.integers(3)
+        if kind == 0:
+            obstacles.append(Sphere(tuple(c), float(rng.uniform(0.3, 1.0))))
+        elif kind == 1:
+            obstacles.append(Box(tuple(c - 0.5), tuple(c + rng.uniform(0.2, 0.9, 3))))
+        else:
+            obstacles.append(Cylinder(tuple(c[:2]), float(rng.uniform(0.3, 0.8)), (0.0, 4.0)))
+    return World(boundary=Box((0, 0, 0), (10, 10, 4)), obstacles=obstacles)
+
+
+def _free_point(world, rng, clearance=0.3):
+    for _ in range(10_000):
+        p = rng.uniform((0, 0, 0), (10, 10, 4))
+        if world.signed_distance(p[None])[0] < -clearance:
+            return tuple(float(v) for v in p)
+    raise AssertionError("no free point")
+
+
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(
+    st.integers(0, 2**31 - 1),
+    st.sampled_from(["flee", "random-walk", "straight"]),
+    st.floats(-180, 180),
+    st.floats(-60, 60),
+)
+def test_no_agent_ever_enters_an_obstacle_in_3d(seed, evader, heading, elevation):
+    rng = np.random.default_rng(seed)
+    world = _world(rng)
+    params = {"heading": heading, "elevation": elevation} if evader == "straight" else {}
+    sc = Scenario(
+        world=world,
+        field=FieldConfig(cells=20),
+        evader=EvaderConfig(policy=evader, start=_free_point(world, rng), params=params),
+        pursuers=PursuersConfig(
+            policy="pure-pursuit",
+            starts=tuple(_free_point(world, rng) for _ in range(rng.integers(1, 4))),
+            radius=1.0,
+            speed=0.9,
+        ),
+        sim=SimConfig(dt=0.1, steps=80, seed=seed % 1000),
+    )
+    res = simulate(sc, stop_on_capture=False)
+    assert res.evader.shape == (res.steps + 1, 3)
+    pts = np.vstack([res.evader, res.pursuers.reshape(-1, 3)])
+    assert np.all(world.signed_distance(pts) <= 0.0)  # nobody inside an obstacle or a wall
+    step = np.linalg.norm(np.diff(res.evader, axis=0), axis=1)
+    assert np.all(step <= 1.0 * 0.1 * (1 + 1e-9))  # the speed cap
+    steps_p = np.linalg.norm(np.diff(res.pursuers, axis=0), axis=2)
+    assert np.all(steps_p <= 0.9 * 0.1 * (1 + 1e-9))
+    dm = np.min(np.linalg.norm(res.pursuers - res.evader[:, None, :], axis=2), axis=1)
+    assert np.allclose(res.dm, dm)
+
+
+def test_straight_in_3d_and_trajectories_with_z(tmp_path):
+    sc = Scenario(
+        world=World(boundary=Box((0, 0, 0), (10, 10, 4))),
+        evader=EvaderConfig(policy="straight", start=(2, 2, 1), params={"elevation": 30.0}),
+        pursuers=PursuersConfig(policy="pure-pursuit", starts=((9, 9, 3),), speed=0.1),
+        sim=SimConfig(dt=0.1, steps=10),
+    )
+    res = simulate(sc)
+    v = (res.evader[1] - res.evader[0]) / 0.1
+    assert np.allclose(v, [np.cos(np.pi / 6), 0.0, np.sin(np.pi / 6)])
+    path = write_trajectory_csv(tmp_path / "trajectory.csv", res)
+    head = path.read_text().splitlines()[0].split(",")
+    assert head == trajectory_columns(1, 3)
+    assert head[2:5] == ["evader_x", "evader_y", "evader_z"] and head[-1] == "eq_z"
+    assert trajectory_columns(1) == [
+        "step", "t", "evader_x", "evader_y", "p0_x", "p0_y", "dm", "eq_x", "eq_y",
+    ]  # fmt: skip
+
+
+def test_the_poisson_evader_climbs_the_3d_field_in_gradient_mode():
+    world = World(boundary=Box((0, 0, 0), (10, 10, 4)), obstacles=[Cylinder((5, 5), 1.0, (0, 4))])
+    P = ((1.0, 1.0, 1.0), (1.0, 8.0, 3.0))
+    sc = Scenario(
+        world=world,
+        field=FieldConfig(cells=20),
+        evader=EvaderConfig(policy="poisson", start=(8, 8, 2), params={"mode": "gradient"}),
+        pursuers=PursuersConfig(policy="pure-pursuit", starts=P, radius=1.0, speed=0.5),
+        sim=SimConfig(steps=3),
+    )
+    res = simulate(sc)
+    sol = PoissonField(world, cells=20).solve(np.array(P), 1.0)
+    g = sol.gradient([res.evader[0]])[0]
+    d = res.evader[1] - res.evader[0]
+    assert np.degrees(np.arccos(d @ g / np.linalg.norm(d) / np.linalg.norm(g))) < 0.5
+    assert res.equilibrium.shape == (4, 3) and np.all(np.isfinite(res.equilibrium[:-1]))
+
+
+@pytest.mark.parametrize(
+    ("evader", "team", "message"),
+    [
+        ("poisson", "pure-pursuit", r"^evader\.mode: 'equilibrium' works in 2-D worlds only"),
+        ("flee", "surround-block", r"^pursuers\.policy: 'surround-block' works in 2-D worlds"),
+        ("flee", "voronoi", r"^pursuers\.policy: 'voronoi' works in 2-D worlds only"),
+    ],
+)
+def test_policies_that_are_planar_so_far_refuse_a_3d_world(evader, team, message):
+    sc = Scenario(
+        world=World(boundary=Box((0, 0, 0), (10, 10, 4))),
+        field=FieldConfig(cells=20),
+        evader=EvaderConfig(policy=evader, start=(5, 5, 2)),
+        pursuers=PursuersConfig(policy=team, starts=((1, 1, 1),), radius=1.0),
+        sim=SimConfig(steps=2),
+    )
+    with pytest.raises(EvadeError, match=message):
+        simulate(sc)
+
+
+def test_elevation_needs_a_3d_world_and_a_ring_lies_flat_around_a_3d_centre():
+    with pytest.raises(EvadeError, match=r"^evader\.elevation: only a 3-D world"):
+        simulate(
+            Scenario(
+                evader=EvaderConfig(policy="straight", params={"elevation": 10.0}),
+                pursuers=PursuersConfig(policy="pure-pursuit", starts=((1.0, 1.0),)),
+            )
+        )
+    pos = PursuersConfig(ring=Ring(4, 2.0)).positions((5.0, 5.0, 2.0))
+    assert pos.shape == (4, 3) and np.allclose(pos[:, 2], 2.0)
+    assert np.allclose(np.linalg.norm(pos[:, :2] - 5.0, axis=1), 2.0)
