@@ -139,16 +139,59 @@ def test_3d_shapes_in_scenario_files_round_trip_and_explain_errors():
             shape_from_dict(spec, "world.obstacles[1]")
 
 
-def test_a_3d_scenario_is_refused_with_one_clear_line(tmp_path, capsys):
+_CUBE = """name = "cube"
+[world]
+boundary = { box = [[0, 0, 0], [10, 10, 4]] }
+obstacles = [{ cylinder = { center = [5, 5], radius = 1, z = [0, 4] } }]
+[field]
+cells = 20
+[evader]
+policy = "flee"
+start = START
+[pursuers]
+policy = "pure-pursuit"
+starts = [[1, 1, 1], [1, 8, 3]]
+radius = RADIUS
+[sim]
+steps = 20
+"""
+
+
+def _cube(tmp_path, start="[8, 8, 2]", radius="1.0"):
+    path = tmp_path / "cube.toml"
+    path.write_text(_CUBE.replace("START", start).replace("RADIUS", radius))
+    return path
+
+
+def test_a_3d_scenario_runs_from_the_command_line(tmp_path):
+    from evade import load_scenario
     from evade.cli.main import main
 
-    path = tmp_path / "cube.toml"
-    path.write_text(
-        'name = "cube"\n[world]\nboundary = { box = [[0, 0, 0], [10, 10, 4]] }\n'
-        "[evader]\nstart = [5, 5, 2]\n[pursuers]\nstarts = [[1, 1, 1]]\n"
-    )
     out = tmp_path / "out"
-    assert main(["run", str(path), "--out", str(out)]) == 2
+    assert main(["run", str(_cube(tmp_path)), "--out", str(out)]) == 0
+    names = sorted(p.name for p in out.iterdir())
+    assert names == [
+        "dm.png", "field.png", "metrics.json", "scenario.toml", "trajectory.csv", "trajectory.png",
+    ]  # fmt: skip
+    head = (out / "trajectory.csv").read_text().splitlines()[0]
+    assert head.startswith("step,t,evader_x,evader_y,evader_z,p0_x,p0_y,p0_z")
+    again = load_scenario(out / "scenario.toml")  # the written scenario reads back
+    assert again.world.dim == 3 and again.evader.start == (8.0, 8.0, 2.0)
+
+
+@pytest.mark.parametrize(
+    ("start", "radius", "message"),
+    [
+        ("[8, 8]", "1.0", "evader.start: expected a point [x, y, z]"),
+        ("[5, 5, 2]", "1.0", "evader.start: (5, 5, 2) is inside world.obstacles[0] (cylinder)"),
+        ("[8, 8, 2]", "0.2", "pursuers.radius: 0.2 is too small for the field grid"),
+    ],
+)
+def test_bad_3d_input_gets_one_clear_line(tmp_path, capsys, start, radius, message):
+    from evade.cli.main import main
+
+    out = tmp_path / "out"
+    assert main(["run", str(_cube(tmp_path, start, radius)), "--out", str(out)]) == 2
     err = capsys.readouterr().err
-    assert "world: a 3-D room" in err and "Traceback" not in err
+    assert message in err and "Traceback" not in err
     assert not out.exists()

@@ -4,5 +4,14 @@ Every function returns the :class:`matplotlib.figure.Figure`; see :mod:`evade.vi
 """
 
 from .viz.plots import animate, plot_dm, plot_field, plot_trajectories, plot_trajectory
+from .viz.plots3d import plot_field_slices, plot_trajectory_3d
 
-__all__ = ["animate", "plot_dm", "plot_field", "plot_trajectories", "plot_trajectory"]
+__all__ = [
+    "animate",
+    "plot_dm",
+    "plot_field",
+    "plot_field_slices",
+    "plot_trajectories",
+    "plot_trajectory",
+    "plot_trajectory_3d",
+]

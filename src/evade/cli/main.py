@@ -248,15 +248,21 @@ def _write_run(folder: Path, result, frames: int) -> list[str]:
     write_metrics(folder / "metrics.json", result.metrics())
     write_trajectory_csv(folder / "trajectory.csv", result)
     write_text(folder / "scenario.toml", scenario_to_toml(result.scenario))
-    for name, draw in (
+    pictures = [
         ("trajectory.png", lambda p: plotting.plot_trajectory(result, path=p)),
         ("dm.png", lambda p: plotting.plot_dm(result, path=p)),
-        ("field.png", lambda p: plotting.plot_field(result, path=p)),
-        ("animation.gif", lambda p: plotting.animate(result, p, frames=frames)),
-    ):
+    ]
+    if result.scenario.world.dim == 3:
+        # the field on three slices through the evader; no animation in 3-D yet
+        pictures.append(("field.png", lambda p: plotting.plot_field_slices(result, path=p)))
+    else:
+        pictures.append(("field.png", lambda p: plotting.plot_field(result, path=p)))
+        pictures.append(("animation.gif", lambda p: plotting.animate(result, p, frames=frames)))
+    for name, draw in pictures:
         fig = draw(folder / name)
         _close(fig)
-    return list(RUN_FILES)
+    written = [name for name, _ in pictures]
+    return [f for f in RUN_FILES if f in written or not f.endswith((".png", ".gif"))]
 
 
 def _close(fig) -> None:

@@ -113,14 +113,6 @@ def _world_from_dict(value) -> World:
             shape_from_dict(o, f"world.obstacles[{k}]") for k, o in enumerate(obstacles)
         )
     world = World(**world_kw)
-    if world.dim != 2:
-        # the 3-D geometry and field exist (evade.Box, Sphere, Cylinder; PoissonField on a
-        # 3-D world); the agents and the simulator are planar for now
-        raise EvadeError(
-            "world: a 3-D room: 3-D worlds and fields work from Python (evade.World with "
-            "Box, Sphere, Cylinder; PoissonField) but the agents and the simulator are "
-            "planar so far, so a 3-D scenario cannot run yet"
-        )
     return world
 
 
@@ -142,7 +134,7 @@ def _evader_from_dict(value) -> EvaderConfig:
     if "policy" in e:
         ev_kw["policy"] = string(e["policy"], "evader.policy")
     if "start" in e:
-        ev_kw["start"] = point(e["start"], "evader.start", dim=2)
+        ev_kw["start"] = point(e["start"], "evader.start")  # 2 or 3: checked against the world
     if "speed" in e:
         ev_kw["speed"] = number(e["speed"], "evader.speed", positive=True)
     ev_params = {k: v for k, v in e.items() if k not in EVADER_KEYS}
@@ -162,9 +154,7 @@ def _pursuers_from_dict(value) -> PursuersConfig:
         starts = sequence(p["starts"], "pursuers.starts")
         if not starts:
             raise EvadeError("pursuers.starts: needs at least one pursuer, got []")
-        pu_kw["starts"] = tuple(
-            point(s, f"pursuers.starts[{k}]", dim=2) for k, s in enumerate(starts)
-        )
+        pu_kw["starts"] = tuple(point(s, f"pursuers.starts[{k}]") for k, s in enumerate(starts))
     if "ring" in p:
         pu_kw["ring"] = _ring_from_dict(p["ring"])
     if "speed" in p:

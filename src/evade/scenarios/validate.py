@@ -50,8 +50,7 @@ __all__ = ["validate_scenario"]
 def _where_is(world: World, at_point, where: str) -> None:
     """Raise unless ``at_point`` lies strictly inside the free space."""
     P = np.asarray([at_point], dtype=float)
-    x, y = (float(v) for v in at_point)
-    at = f"({x:g}, {y:g})"
+    at = "(" + ", ".join(f"{float(v):g}" for v in at_point) + ")"
     if world.boundary.signed_distance(P)[0] >= 0.0:
         raise EvadeError(f"{where}: {at} is outside the boundary (or on the wall)")
     for k, obstacle in enumerate(world.obstacles):
@@ -98,7 +97,7 @@ def validate_scenario(scenario: Scenario) -> Scenario:
 
     e = s.evader
     string(e.policy, "evader.policy")
-    start = point(e.start, "evader.start", dim=2)
+    start = point(e.start, "evader.start", dim=s.world.dim)
     number(e.speed, "evader.speed", positive=True)
     if not isinstance(e.params, dict):
         raise EvadeError("evader: params must be a dict of policy options")
@@ -126,7 +125,7 @@ def validate_scenario(scenario: Scenario) -> Scenario:
         if not starts:
             raise EvadeError("pursuers.starts: needs at least one pursuer, got []")
         positions = np.array(
-            [point(q, f"pursuers.starts[{k}]", dim=2) for k, q in enumerate(starts)]
+            [point(q, f"pursuers.starts[{k}]", dim=s.world.dim) for k, q in enumerate(starts)]
         )
         labels = [f"pursuers.starts[{k}]" for k in range(len(starts))]
     else:
@@ -140,7 +139,7 @@ def validate_scenario(scenario: Scenario) -> Scenario:
     _where_is(s.world, start, "evader.start")
     for label, q in zip(labels, positions, strict=True):
         _where_is(s.world, q, label)
-        d = math.hypot(q[0] - start[0], q[1] - start[1])
+        d = math.dist(q, start)
         if d <= capture:
             raise EvadeError(
                 f"{label}: starts {d:.3g} from the evader, within "

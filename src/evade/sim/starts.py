@@ -45,15 +45,15 @@ def sample_starts(scenario: Scenario, rng: np.random.Generator) -> Scenario:
     count = int(st.count if st.count is not None else pu.count)
     sep = float(st.min_separation)
     apart = 2.0 * float(pu.radius)
-    x0, y0, x1, y1 = world.bounds
-    lo, hi = np.array([x0, y0]), np.array([x1, y1])
+    d = world.dim
+    lo, hi = np.array(world.bounds[:d]), np.array(world.bounds[d:])
     for _ in range(_ATTEMPTS):
         evader = None
         placed: list[np.ndarray] = []
         for agent in range(count + 1):
             point = None
             for _ in range(_BATCHES):
-                C = rng.uniform(lo, hi, size=(_BATCH, 2))
+                C = rng.uniform(lo, hi, size=(_BATCH, d))
                 ok = world.signed_distance(C) < -clearance
                 if agent > 0:
                     ok &= np.linalg.norm(C - evader, axis=1) >= sep
@@ -72,9 +72,9 @@ def sample_starts(scenario: Scenario, rng: np.random.Generator) -> Scenario:
         if len(placed) == count:
             return replace(
                 scenario,
-                evader=replace(scenario.evader, start=(float(evader[0]), float(evader[1]))),
+                evader=replace(scenario.evader, start=tuple(float(v) for v in evader)),
                 pursuers=replace(
-                    pu, starts=tuple((float(q[0]), float(q[1])) for q in placed), ring=None
+                    pu, starts=tuple(tuple(float(v) for v in q) for q in placed), ring=None
                 ),
                 starts=None,
             )

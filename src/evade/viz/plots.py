@@ -116,6 +116,10 @@ def plot_trajectory(result, ax=None, path=None, title: str | None = None):
     A capture is marked with a star at the evader's final position.
     """
     s = result.scenario
+    if s.world.dim == 3:
+        from .plots3d import plot_trajectory_3d
+
+        return plot_trajectory_3d(result, ax=ax, path=path, title=title)
     _, E, P = _arrays(result)
     if ax is None:
         fig = new_figure((6.0, 6.6))
@@ -171,7 +175,10 @@ def plot_trajectories(results: Mapping, path=None):
         raise ValueError("plot_trajectories: no results to plot")
     n = len(results)
     fig = new_figure((min(5.0 * n, 20.0), 6.4))
-    axes = fig.subplots(1, n, squeeze=False)[0]
+    if next(iter(results.values())).scenario.world.dim == 3:
+        axes = [fig.add_subplot(1, n, k + 1, projection="3d") for k in range(n)]
+    else:
+        axes = fig.subplots(1, n, squeeze=False)[0]
     for ax, (label, result) in zip(axes, results.items(), strict=True):
         plot_trajectory(result, ax=ax, title=str(label))
     first = next(iter(results.values())).scenario
