@@ -122,7 +122,6 @@ def test_the_poisson_evader_climbs_the_3d_field_in_gradient_mode():
     ("evader", "team", "message"),
     [
         ("poisson", "pure-pursuit", r"^evader\.mode: 'equilibrium' works in 2-D worlds only"),
-        ("flee", "surround-block", r"^pursuers\.policy: 'surround-block' works in 2-D worlds"),
         ("flee", "voronoi", r"^pursuers\.policy: 'voronoi' works in 2-D worlds only"),
     ],
 )
@@ -149,3 +148,45 @@ def test_elevation_needs_a_3d_world_and_a_ring_lies_flat_around_a_3d_centre():
     pos = PursuersConfig(ring=Ring(4, 2.0)).positions((5.0, 5.0, 2.0))
     assert pos.shape == (4, 3) and np.allclose(pos[:, 2], 2.0)
     assert np.allclose(np.linalg.norm(pos[:, :2] - 5.0, axis=1), 2.0)
+
+
+def test_surround_block_in_3d_is_the_planar_law_in_a_plane_and_closes_in():
+    from evade.policies import PolicyContext, State, make_pursuers
+
+    rng = np.random.default_rng(3)
+    opts = {"closing_speed": 0.3, "turn_rate": 0.7}
+    common = dict(
+        speed=1.0, dt=0.05, rng=rng, field=FieldConfig(), pursuer_radius=0.3,
+        capture_radius=0.15, evader_speed=1.0, pursuer_speed=1.0, team_size=5,
+    )  # fmt: skip
+    ctx2 = PolicyContext(world=World(), **common)
+    ctx3 = PolicyContext(world=World(boundary=Box((0, 0, 0), (10, 10, 4))), **common)
+    team2, team3 = (
+        make_pursuers("surround-block", ctx2, opts),
+        make_pursuers("surround-block", ctx3, opts),
+    )
+    for _ in range(20):
+        x = rng.uniform(3, 7, 2)
+        P = x + rng.normal(0, 1.5, (5, 2))
+        v = rng.normal(0, 1, 2)
+        w2 = team2.act(
+            State(t=0.0, step=0, evader=x, pursuers=P, evader_velocity=v, pursuer_velocities=0 * P)
+        )
+        z = np.full((5, 1), 2.0)
+        w3 = team3.act(
+            State(t=0.0, step=0, evader=np.r_[x, 2.0], pursuers=np.hstack([P, z]),
+                  evader_velocity=np.r_[v, 0.0], pursuer_velocities=np.zeros((5, 3)))
+        )  # fmt: skip
+        assert np.allclose(w3[:, :2], w2, atol=1e-9) and np.allclose(w3[:, 2], 0.0)
+    # out of the plane: every pursuer closes in at the closing speed along its radius
+    x, v = np.array([5.0, 5.0, 2.0]), np.array([0.0, 0.0, 1.0])
+    u = rng.normal(0, 1.0, (6, 3))
+    P = x + 0.8 * u / np.linalg.norm(u, axis=1, keepdims=True)  # |W| stays under the cap
+    W = team3.act(
+        State(t=0.0, step=0, evader=x, pursuers=P, evader_velocity=v, pursuer_velocities=0 * P)
+    )
+    er = (P - x) / np.linalg.norm(P - x, axis=1, keepdims=True)
+    assert np.allclose(np.einsum("ij,ij->i", W, er), -0.3)
+    # and turns toward the heading: the tangential part points up (v is +z)
+    tang = W - np.einsum("ij,ij->i", W, er)[:, None] * er
+    assert np.all(tang[:, 2] >= -1e-12)

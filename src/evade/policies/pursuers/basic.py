@@ -9,7 +9,6 @@ import numpy as np
 from ...core import validate
 from ...core.numeric import TINY
 from ..base import PolicyBase, PolicyContext, State
-from ..common import planar_only
 
 __all__ = ["PurePursuit", "SurroundBlock"]
 
@@ -76,7 +75,6 @@ class SurroundBlock(PolicyBase):
         turn_rate: float = 0.5,
         feedforward: bool = False,
     ):
-        planar_only(ctx, "pursuers.policy", "surround-block")
         self.ctx = ctx
         self.closing_speed = (
             0.5 * ctx.speed
@@ -87,6 +85,8 @@ class SurroundBlock(PolicyBase):
         self.feedforward = bool(feedforward)
 
     def act(self, state: State) -> np.ndarray:
+        if self.ctx.world.dim == 3:
+            return self._act_3d(state)
         x = np.asarray(state.evader, dtype=float)
         xdot = np.asarray(state.evader_velocity, dtype=float).reshape(2)
         P = np.asarray(state.pursuers, dtype=float).reshape(-1, 2)
@@ -105,6 +105,31 @@ class SurroundBlock(PolicyBase):
         gap = np.abs(np.arctan2(sin_gap, cos_gap))
         omega = np.minimum(self.turn_rate, gap / self.ctx.dt)
         W = -self.closing_speed * er + (rho * omega * side)[:, None] * et
+        if self.feedforward:
+            W = W + xdot
+        return _cap_speed(W, self.ctx.speed)
+
+    def _act_3d(self, state: State) -> np.ndarray:
+        r"""Eq. 10 on the sphere round the evader: close in along :math:`e_{r,i}` and turn
+        toward the evader's heading, along the tangential part of its velocity,
+        :math:`e_{t,i} = \dot x_t/|\dot x_t|` with :math:`\dot x_t = \dot x - (\dot x\cdot
+        e_{r,i})e_{r,i}` (in the plane the two span; in 2-D this is
+        :math:`\mathrm{sgn}(\dot x\cdot e_t)\,e_t`), at the rate
+        :math:`\min(k, \gamma_i/dt)` with γ the angle from :math:`e_{r,i}` to the heading."""
+        x = np.asarray(state.evader, dtype=float)
+        xdot = np.asarray(state.evader_velocity, dtype=float).reshape(3)
+        P = np.asarray(state.pursuers, dtype=float).reshape(-1, 3)
+        r = P - x
+        rho = _row_norms(r)
+        er = _unit(r, rho[:, None])
+        along = er @ xdot
+        xt = xdot[None, :] - along[:, None] * er
+        nt = _row_norms(xt)
+        speed_e = float(np.linalg.norm(xdot))
+        et = np.where((nt > 1e-9 * speed_e)[:, None], _unit(xt, nt[:, None]), 0.0)
+        gap = np.arctan2(nt, along)
+        omega = np.minimum(self.turn_rate, gap / self.ctx.dt)
+        W = -self.closing_speed * er + (rho * omega)[:, None] * et
         if self.feedforward:
             W = W + xdot
         return _cap_speed(W, self.ctx.speed)
