@@ -190,3 +190,65 @@ def test_surround_block_in_3d_is_the_planar_law_in_a_plane_and_closes_in():
     # and turns toward the heading: the tangential part points up (v is +z)
     tang = W - np.einsum("ij,ij->i", W, er)[:, None] * er
     assert np.all(tang[:, 2] >= -1e-12)
+
+
+def test_shell_directions_are_even_and_rotated():
+    from evade import Shell
+
+    ico = Shell(12, 1.0).directions()
+    assert np.allclose(np.linalg.norm(ico, axis=1), 1.0)
+    D = np.linalg.norm(ico[:, None] - ico[None], axis=2)
+    nearest = np.sort(D, axis=1)[:, 1]
+    assert np.allclose(nearest, nearest[0])  # every vertex has its 5 neighbours equally near
+    assert np.allclose(ico.sum(axis=0), 0.0)
+    fib = Shell(30, 2.0).positions((0.0, 0.0, 0.0))
+    assert np.allclose(np.linalg.norm(fib, axis=1), 2.0)
+    Df = np.linalg.norm(fib[:, None] - fib[None], axis=2) + 10 * np.eye(30)
+    assert Df.min() > 0.5 * 2.0 * np.sqrt(4 * np.pi / 30)  # no two crowd together
+    q = np.array([0.3, -0.2, 0.8, 0.1])
+    turned = Shell(12, 1.0, tuple(q / np.linalg.norm(q))).directions()
+    G0, G1 = ico @ ico.T, turned @ turned.T
+    assert np.allclose(G0, G1) and not np.allclose(turned, ico)  # a rotation, not the same
+
+
+def test_shell_in_scenario_files_draws_a_rotation_per_seed(tmp_path):
+    from evade import load_scenario
+    from evade.scenarios import scenario_to_toml
+    from evade.sim import sample_starts
+
+    text = """name = "shell"
+[world]
+boundary = { box = [[0, 0, 0], [10, 10, 6]] }
+[field]
+cells = 30
+[evader]
+policy = "flee"
+start = [5, 5, 3]
+[pursuers]
+policy = "surround-block"
+shell = { count = 12, radius = 2.0 }
+radius = 0.6
+[starts]
+mode = "ring"
+"""
+    path = tmp_path / "s.toml"
+    path.write_text(text)
+    sc = load_scenario(path)
+    assert sc.pursuers.count == 12 and sc.pursuers.positions(sc.evader.start).shape == (12, 3)
+    a = sample_starts(sc, np.random.default_rng(1)).pursuers
+    b = sample_starts(sc, np.random.default_rng(1)).pursuers
+    c = sample_starts(sc, np.random.default_rng(2)).pursuers
+    assert a.shell.rotation == b.shell.rotation != c.shell.rotation
+    back = tmp_path / "back.toml"
+    back.write_text(scenario_to_toml(sc))
+    assert load_scenario(back).pursuers.shell == sc.pursuers.shell
+    for bad, msg in (
+        (text.replace("[world]\nboundary = { box = [[0, 0, 0], [10, 10, 6]] }",
+                      "[world]").replace("[5, 5, 3]", "[5, 5]"),
+         r"pursuers\.shell: a shell is for 3-D worlds"),
+        (text.replace("radius = 0.6", "radius = 0.6\nring = { count = 3, radius = 1 }"),
+         r"pursuers\.shell: give either pursuers\.ring or pursuers\.shell, not both"),
+    ):  # fmt: skip
+        path.write_text(bad)
+        with pytest.raises(EvadeError, match=msg):
+            load_scenario(path)

@@ -5,6 +5,7 @@ The layout of the document is described in :mod:`evade.scenarios.schema`.
 
 from __future__ import annotations
 
+import math
 import tomllib
 from pathlib import Path
 from typing import Any
@@ -13,7 +14,7 @@ from ..core.errors import EvadeError
 from ..core.validate import check_keys, integer, number, point, sequence, show, string, table
 from ..fields import FieldConfig
 from ..geometry import World
-from ..sim import EvaderConfig, PursuersConfig, Ring, Scenario, SimConfig, Starts
+from ..sim import EvaderConfig, PursuersConfig, Ring, Scenario, Shell, SimConfig, Starts
 from .options import check_params
 from .schema import (
     EVADER_KEYS,
@@ -21,6 +22,7 @@ from .schema import (
     MIN_CELLS,
     PURSUER_KEYS,
     RING_KEYS,
+    SHELL_KEYS,
     SIM_KEYS,
     STARTS_KEYS,
     STARTS_MODES,
@@ -148,8 +150,10 @@ def _pursuers_from_dict(value) -> PursuersConfig:
     pu_kw: dict[str, Any] = {}
     if "policy" in p:
         pu_kw["policy"] = string(p["policy"], "pursuers.policy")
-    if "starts" in p and "ring" in p:
-        raise EvadeError("pursuers.ring: give either pursuers.starts or pursuers.ring, not both")
+    given = [k for k in ("starts", "ring", "shell") if k in p]
+    if len(given) > 1:
+        a, b = given[0], given[1]
+        raise EvadeError(f"pursuers.{b}: give either pursuers.{a} or pursuers.{b}, not both")
     if "starts" in p:
         starts = sequence(p["starts"], "pursuers.starts")
         if not starts:
@@ -157,6 +161,8 @@ def _pursuers_from_dict(value) -> PursuersConfig:
         pu_kw["starts"] = tuple(point(s, f"pursuers.starts[{k}]") for k, s in enumerate(starts))
     if "ring" in p:
         pu_kw["ring"] = _ring_from_dict(p["ring"])
+    if "shell" in p:
+        pu_kw["shell"] = _shell_from_dict(p["shell"])
     if "speed" in p:
         pu_kw["speed"] = number(p["speed"], "pursuers.speed", nonnegative=True)
     if "radius" in p:
@@ -169,6 +175,31 @@ def _pursuers_from_dict(value) -> PursuersConfig:
     policy = pu_kw.get("policy", PursuersConfig.policy)
     pu_kw["params"] = check_params("pursuers", policy, pu_params, PURSUER_KEYS)
     return PursuersConfig(**pu_kw)
+
+
+def _shell_from_dict(value) -> Shell:
+    r = table(value, "pursuers.shell")
+    check_keys(r, SHELL_KEYS, "pursuers.shell")
+    for key in ("count", "radius"):
+        if key not in r:
+            raise EvadeError(
+                f"pursuers.shell.{key}: missing (a shell needs count and radius, rotation is "
+                "optional)"
+            )
+    kw: dict[str, Any] = {
+        "count": integer(r["count"], "pursuers.shell.count", minimum=1),
+        "radius": number(r["radius"], "pursuers.shell.radius", positive=True),
+    }
+    if "rotation" in r:
+        q = sequence(r["rotation"], "pursuers.shell.rotation")
+        q = [number(v, f"pursuers.shell.rotation[{k}]") for k, v in enumerate(q)]
+        if len(q) != 4 or math.hypot(*q) == 0.0:
+            raise EvadeError(
+                "pursuers.shell.rotation: expected a nonzero quaternion [w, x, y, z], got "
+                f"{show(q)}"
+            )
+        kw["rotation"] = tuple(q)
+    return Shell(**kw)
 
 
 def _ring_from_dict(value) -> Ring:

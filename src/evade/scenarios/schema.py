@@ -36,6 +36,7 @@ __all__ = [
     "PURSUER_KEYS",
     "RING_KEYS",
     "SHAPE_KINDS",
+    "SHELL_KEYS",
     "SIM_KEYS",
     "STARTS_KEYS",
     "STARTS_MODES",
@@ -63,8 +64,9 @@ FIELD_KEYS = ("cells", "C", "q", "g", "pursuer_q", "pursuer_g")
 #: The keys of ``[evader]`` that are not options of its policy.
 EVADER_KEYS = ("policy", "start", "speed")
 #: The keys of ``[pursuers]`` that are not options of its policy.
-PURSUER_KEYS = ("policy", "starts", "ring", "speed", "radius", "capture_radius")
+PURSUER_KEYS = ("policy", "starts", "ring", "shell", "speed", "radius", "capture_radius")
 RING_KEYS = ("count", "radius", "phase")
+SHELL_KEYS = ("count", "radius", "rotation")
 SIM_KEYS = ("dt", "steps", "seed")
 #: The one key of a shape table.
 SHAPE_KINDS = ("circle", "rectangle", "polygon", "box", "sphere", "cylinder")

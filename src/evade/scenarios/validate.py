@@ -112,9 +112,18 @@ def validate_scenario(scenario: Scenario) -> Scenario:
         raise EvadeError("pursuers: params must be a dict of policy options")
     check_params("pursuers", p.policy, p.params, PURSUER_KEYS)
 
-    if p.starts is not None and p.ring is not None:
-        raise EvadeError("pursuers.ring: give either pursuers.starts or pursuers.ring, not both")
-    if p.ring is not None:
+    given = [k for k in ("starts", "ring", "shell") if getattr(p, k, None) is not None]
+    if len(given) > 1:
+        a, b = given[0], given[1]
+        raise EvadeError(f"pursuers.{b}: give either pursuers.{a} or pursuers.{b}, not both")
+    if p.shell is not None:
+        if s.world.dim != 3:
+            raise EvadeError("pursuers.shell: a shell is for 3-D worlds; use pursuers.ring")
+        integer(p.shell.count, "pursuers.shell.count", minimum=1)
+        number(p.shell.radius, "pursuers.shell.radius", positive=True)
+        labels = [f"pursuers.shell member {k}" for k in range(p.shell.count)]
+        positions = p.shell.positions(start)
+    elif p.ring is not None:
         integer(p.ring.count, "pursuers.ring.count", minimum=1)
         number(p.ring.radius, "pursuers.ring.radius", positive=True)
         number(p.ring.phase, "pursuers.ring.phase")
@@ -129,7 +138,9 @@ def validate_scenario(scenario: Scenario) -> Scenario:
         )
         labels = [f"pursuers.starts[{k}]" for k in range(len(starts))]
     else:
-        raise EvadeError("pursuers: no pursuers; give pursuers.starts or pursuers.ring")
+        raise EvadeError(
+            "pursuers: no pursuers; give pursuers.starts, pursuers.ring or pursuers.shell"
+        )
 
     s_ = s.sim
     number(s_.dt, "sim.dt", positive=True)
@@ -173,8 +184,10 @@ def _validate_starts(s: Scenario) -> None:
                 f"{s.world.size:g}"
             )
     if mode == "ring":
-        if s.pursuers.ring is None:
-            raise EvadeError('starts.mode: "ring" needs pursuers.ring (a count and a radius)')
+        if s.pursuers.ring is None and s.pursuers.shell is None:
+            raise EvadeError(
+                'starts.mode: "ring" needs pursuers.ring (or a pursuers.shell in 3-D)'
+            )
         if st.count is not None:
             raise EvadeError(
                 'starts.count: only for mode = "uniform" (a ring has pursuers.ring.count)'

@@ -59,6 +59,13 @@ def scenario_to_dict(scenario: Scenario) -> dict:
             "radius": float(ring.radius),
             "phase": float(ring.phase),
         }
+    elif s.pursuers.shell is not None:
+        shell = s.pursuers.shell
+        pursuers["shell"] = {
+            "count": int(shell.count),
+            "radius": float(shell.radius),
+            "rotation": [float(v) for v in shell.rotation],
+        }
     elif s.pursuers.starts is not None:
         pursuers["starts"] = [_plain(p) for p in s.pursuers.starts]
     pursuers.update(

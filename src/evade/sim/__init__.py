@@ -1,6 +1,6 @@
 """The simulator: scenarios as frozen configuration, fixed-step kinematics, results."""
 
-from .config import EvaderConfig, PursuersConfig, Ring, Scenario, SimConfig, Starts
+from .config import EvaderConfig, PursuersConfig, Ring, Scenario, Shell, SimConfig, Starts
 from .engine import Engine, StepInfo, policy_context
 from .mover import Mover
 from .output import trajectory_columns, write_trajectory_csv
@@ -16,6 +16,7 @@ __all__ = [
     "Result",
     "Ring",
     "Scenario",
+    "Shell",
     "SimConfig",
     "Starts",
     "StepInfo",

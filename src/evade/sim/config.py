@@ -7,6 +7,7 @@ validates every field at that boundary.
 from __future__ import annotations
 
 import dataclasses
+import math
 from dataclasses import dataclass, replace
 from typing import Any
 
@@ -72,6 +73,60 @@ class Ring:
 
 
 @dataclass(frozen=True)
+class Shell:
+    """Pursuers spread evenly over a sphere around the evader's start (the 3-D ring).
+
+    Directions: the vertices of an icosahedron for 12, a Fibonacci sphere otherwise, turned
+    by the unit quaternion ``rotation`` ``(w, x, y, z)`` (drawn per seed with
+    ``[starts] mode = "ring"``).
+
+    Examples
+    --------
+    >>> from evade import Shell
+    >>> P = Shell(count=12, radius=2.0).positions((5.0, 5.0, 2.0))
+    >>> P.shape, bool(np.allclose(np.linalg.norm(P - (5.0, 5.0, 2.0), axis=1), 2.0))
+    ((12, 3), True)
+    """
+
+    count: int
+    radius: float
+    rotation: tuple[float, float, float, float] = (1.0, 0.0, 0.0, 0.0)
+
+    def directions(self) -> np.ndarray:
+        """The ``count`` unit vectors, rotated."""
+        n = int(self.count)
+        if n == 12:
+            t = (1.0 + math.sqrt(5.0)) / 2.0
+            base = []
+            for a in (-1.0, 1.0):
+                for b in (-t, t):
+                    base += [(0.0, a, b), (a, b, 0.0), (b, 0.0, a)]
+            U = np.array(base)
+        else:
+            k = np.arange(n) + 0.5
+            z = 1.0 - 2.0 * k / n
+            r = np.sqrt(np.maximum(1.0 - z * z, 0.0))
+            phi = np.pi * (3.0 - math.sqrt(5.0)) * np.arange(n)
+            U = np.column_stack([r * np.cos(phi), r * np.sin(phi), z])
+        U = U / np.linalg.norm(U, axis=1, keepdims=True)
+        return U @ _rotation_matrix(self.rotation).T
+
+    def positions(self, center) -> np.ndarray:
+        return np.asarray(center, dtype=float) + self.radius * self.directions()
+
+
+def _rotation_matrix(q) -> np.ndarray:
+    w, x, y, z = np.asarray(q, dtype=float) / np.linalg.norm(q)
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
+        ]
+    )
+
+
+@dataclass(frozen=True)
 class PursuersConfig:
     """The pursuer team: policy, starts (explicit or a ring), speed, δ and capture radius.
 
@@ -92,11 +147,14 @@ class PursuersConfig:
     radius: float = 0.3
     capture_radius: float = 0.15
     params: dict[str, Any] = dataclasses.field(default_factory=dict)
+    shell: Shell | None = None
 
     def positions(self, evader_start) -> np.ndarray:
         """Start positions, shape (L, d) with d the dimension of ``evader_start``."""
         if self.ring is not None:
             return self.ring.positions(evader_start)
+        if self.shell is not None:
+            return self.shell.positions(evader_start)
         d = np.asarray(evader_start, dtype=float).size
         return np.asarray(self.starts if self.starts is not None else [], dtype=float).reshape(
             -1, d
@@ -104,7 +162,11 @@ class PursuersConfig:
 
     @property
     def count(self) -> int:
-        return self.ring.count if self.ring is not None else len(self.starts or ())
+        if self.ring is not None:
+            return self.ring.count
+        if self.shell is not None:
+            return self.shell.count
+        return len(self.starts or ())
 
 
 @dataclass(frozen=True)

@@ -7,7 +7,7 @@ from dataclasses import replace
 import numpy as np
 
 from ..core.errors import EvadeError
-from .config import Ring, Scenario
+from .config import Ring, Scenario, Shell
 
 __all__ = ["sample_starts"]
 
@@ -28,6 +28,23 @@ def sample_starts(scenario: Scenario, rng: np.random.Generator) -> Scenario:
     world = scenario.world
     pu = scenario.pursuers
     clearance = float(pu.radius if st.clearance is None else st.clearance)
+    if st.mode == "ring" and pu.shell is not None:
+        shell = pu.shell
+        centre = np.asarray(scenario.evader.start, dtype=float)
+        for _ in range(_RING_TRIES):
+            q = rng.normal(size=4)  # a uniformly random rotation
+            sh = Shell(
+                int(shell.count),
+                float(shell.radius),
+                tuple(float(v) for v in q / np.linalg.norm(q)),
+            )
+            if np.all(world.signed_distance(sh.positions(centre)) < -clearance):
+                return replace(scenario, pursuers=replace(pu, shell=sh, starts=None), starts=None)
+        raise EvadeError(
+            f"starts: no rotation of the shell ({shell.count} pursuers, radius "
+            f"{shell.radius:g}) keeps every member {clearance:g} from the walls and obstacles "
+            f"after {_RING_TRIES} tries"
+        )
     if st.mode == "ring":
         ring = pu.ring
         centre = np.asarray(scenario.evader.start, dtype=float)
