@@ -172,8 +172,10 @@ def test_each_builtin_loads_validates_and_round_trips(name):
     assert validate_scenario(s) is s
     assert scenario_from_dict(scenario_to_dict(s)) == s
     assert scenario_from_dict(tomllib.loads(scenario_to_toml(s))) == s
-    # the grid resolves δ and a Poisson run stays affordable (see the brief)
-    assert 96 <= s.field.cells <= 128
+    # the grid resolves δ and a Poisson run stays affordable (see the brief; a 3-D field
+    # has cells³ unknowns and is re-assembled every step so far)
+    lo, hi = (96, 128) if s.world.dim == 2 else (16, 48)
+    assert lo <= s.field.cells <= hi
     assert s.pursuers.radius >= 1.5 * s.grid_spacing
 
 

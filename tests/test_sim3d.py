@@ -122,7 +122,6 @@ def test_the_poisson_evader_climbs_the_3d_field_in_gradient_mode():
     ("evader", "team", "message"),
     [
         ("poisson", "pure-pursuit", r"^evader\.mode: 'equilibrium' works in 2-D worlds only"),
-        ("flee", "voronoi", r"^pursuers\.policy: 'voronoi' works in 2-D worlds only"),
     ],
 )
 def test_policies_that_are_planar_so_far_refuse_a_3d_world(evader, team, message):
@@ -134,6 +133,18 @@ def test_policies_that_are_planar_so_far_refuse_a_3d_world(evader, team, message
         sim=SimConfig(steps=2),
     )
     with pytest.raises(EvadeError, match=message):
+        simulate(sc)
+
+
+def test_voronoi_in_3d_needs_a_box_room():
+    sc = Scenario(
+        world=World(boundary=Sphere((0, 0, 0), 5.0)),
+        field=FieldConfig(cells=20),
+        evader=EvaderConfig(policy="flee", start=(1, 1, 1)),
+        pursuers=PursuersConfig(policy="voronoi", starts=((-2, -2, 0),), radius=1.0),
+        sim=SimConfig(steps=2),
+    )
+    with pytest.raises(EvadeError, match=r"^pursuers\.policy: 'voronoi' in 3-D needs a box room"):
         simulate(sc)
 
 
@@ -252,3 +263,32 @@ mode = "ring"
         path.write_text(bad)
         with pytest.raises(EvadeError, match=msg):
             load_scenario(path)
+
+
+@pytest.mark.parametrize(
+    "evader",
+    ["flee", "random-walk", "straight", pytest.param("poisson", marks=pytest.mark.slow)],
+)
+def test_voronoi_pursuers_catch_every_evader_in_the_open_cube(evader):
+    from evade import load_scenario
+    from evade.scenarios import with_policies
+
+    sc = load_scenario("open-cube-3d")
+    assert sc.world.dim == 3 and sc.pursuers.policy == "voronoi"
+    res = simulate(with_policies(sc, evader=evader))
+    assert res.captured, (evader, res.dm.min())
+
+
+def test_voronoi_faces_in_a_box_are_the_bisector_rectangles():
+    from evade.policies.pursuers.voronoi import voronoi_faces_3d
+
+    room = (np.zeros(3), np.array([10.0, 10.0, 10.0]))
+    x = np.array([5.0, 5.0, 5.0])
+    P = np.array([[7.0, 5.0, 5.0], [3.0, 5.0, 5.0], [5.0, 8.0, 5.0], [5.0, 5.0, 9.9]])
+    faces = voronoi_faces_3d(room, x, P)
+    # the cell is 4 ≤ x ≤ 6, 0 ≤ y ≤ 6.5, 0 ≤ z ≤ 7.45
+    (c0, a0), (c2, a2), (c3, a3) = faces[0], faces[2], faces[3]
+    assert np.allclose(c0, [6.0, 3.25, 3.725]) and a0 == pytest.approx(6.5 * 7.45)
+    assert np.allclose(c2, [5.0, 6.5, 3.725]) and a2 == pytest.approx(2.0 * 7.45)
+    assert np.allclose(c3, [5.0, 3.25, 7.45]) and a3 == pytest.approx(2.0 * 6.5)
+    assert set(faces) == {0, 1, 2, 3}

@@ -5,10 +5,10 @@ from __future__ import annotations
 import numpy as np
 
 from ...core import validate
+from ...core.errors import EvadeError
 from ...core.numeric import TINY, unit
-from ...geometry import Circle, Polygon, Rectangle, World
+from ...geometry import Box, Circle, Polygon, Rectangle, World
 from ..base import PolicyBase, PolicyContext, State
-from ..common import planar_only
 
 __all__ = ["VoronoiPursuit", "room_polygon", "voronoi_cell"]
 
@@ -110,13 +110,18 @@ class VoronoiPursuit(PolicyBase):
     """
 
     def __init__(self, ctx: PolicyContext, *, min_edge: float = 1e-6, circle_sides: int = 64):
-        planar_only(ctx, "pursuers.policy", "voronoi")
         self.ctx = ctx
         self.min_edge = (
             validate.number(min_edge, "pursuers.min_edge", nonnegative=True) * ctx.world.size
         )
         sides = validate.integer(circle_sides, "pursuers.circle_sides", minimum=8)
-        self.room = room_polygon(ctx.world, sides)
+        if ctx.world.dim == 3:
+            b = ctx.world.boundary
+            if not isinstance(b, Box):
+                raise EvadeError("pursuers.policy: 'voronoi' in 3-D needs a box room")
+            self.room = (np.array(b.lower), np.array(b.upper))
+        else:
+            self.room = room_polygon(ctx.world, sides)
         self.targets = None
 
     def info(self) -> dict:
@@ -124,6 +129,8 @@ class VoronoiPursuit(PolicyBase):
         return {"targets": self.targets}
 
     def act(self, state: State) -> np.ndarray:
+        if self.ctx.world.dim == 3:
+            return self._act_3d(state)
         x = np.asarray(state.evader, dtype=float).reshape(2)
         P = np.asarray(state.pursuers, dtype=float).reshape(-1, 2)
         T = np.repeat(x[None, :], len(P), axis=0)
@@ -138,3 +145,73 @@ class VoronoiPursuit(PolicyBase):
                     T[lab] = 0.5 * (verts[k] + nxt[k])
         self.targets = T
         return self.ctx.speed * unit(T - P)
+
+    def _act_3d(self, state: State) -> np.ndarray:
+        """The same rule in a box room: the evader's Voronoi cell is the room cut by the
+        bisector half-spaces; a neighbour heads for the centroid of the face it shares with
+        the cell (faces of area at most ``min_edge²`` count as none), the others for the
+        evader."""
+        x = np.asarray(state.evader, dtype=float).reshape(3)
+        P = np.asarray(state.pursuers, dtype=float).reshape(-1, 3)
+        T = np.repeat(x[None, :], len(P), axis=0)
+        for i, (c, area) in voronoi_faces_3d(self.room, x, P).items():
+            if area > self.min_edge**2:
+                T[i] = c
+        self.targets = T
+        return self.ctx.speed * unit(T - P)
+
+
+def voronoi_faces_3d(room, x: np.ndarray, P: np.ndarray) -> dict:
+    """For the evader at ``x`` and pursuers ``P`` (L, 3) in the box ``room = (lower, upper)``:
+    ``{i: (centroid, area)}`` of the face the evader's Voronoi cell shares with pursuer i.
+
+    The cell is the intersection of the room's six half-spaces and, per pursuer, the
+    half-space nearer to ``x`` than to ``P[i]`` (SciPy's ``HalfspaceIntersection`` with ``x``
+    as the interior point); a face's vertices are those on its plane, ordered round their
+    mean, and its centroid is the area-weighted one of the fan of triangles.
+    """
+    from scipy.spatial import HalfspaceIntersection
+
+    lo, hi = room
+    rows = []  # a·y + b ≤ 0
+    for a in range(3):
+        e = np.zeros(3)
+        e[a] = 1.0
+        rows.append(np.r_[e, -hi[a]])
+        rows.append(np.r_[-e, lo[a]])
+    owner = []
+    for i, p in enumerate(P):
+        n = p - x
+        if np.linalg.norm(n) <= TINY:
+            continue
+        # |y − x| ≤ |y − p|  ⇔  (p − x)·y ≤ (|p|² − |x|²)/2
+        rows.append(np.r_[n, -0.5 * (p @ p - x @ x)])
+        owner.append(i)
+    H = np.array(rows)
+    try:
+        V = HalfspaceIntersection(H, x).intersections
+    except Exception:  # qhull: x on the cell's boundary (a pursuer on top of the evader)
+        return {}
+    out = {}
+    scale = float(np.max(hi - lo))
+    for k, i in enumerate(owner):
+        row = H[6 + k]
+        nrm = np.linalg.norm(row[:3])
+        on = np.abs(V @ row[:3] + row[3]) <= 1e-9 * nrm * max(scale, 1.0)
+        F = V[on]
+        if len(F) < 3:
+            continue
+        u = row[:3] / nrm
+        m = F.mean(axis=0)
+        a1 = np.cross(u, [1.0, 0.0, 0.0] if abs(u[0]) < 0.9 else [0.0, 1.0, 0.0])
+        a1 /= np.linalg.norm(a1)
+        a2 = np.cross(u, a1)
+        ang = np.arctan2((F - m) @ a2, (F - m) @ a1)
+        F = F[np.argsort(ang)]
+        tri = np.cross(F - m, np.roll(F, -1, axis=0) - m) @ u * 0.5
+        area = float(tri.sum())
+        if area <= 0.0:
+            continue
+        cents = (m + F + np.roll(F, -1, axis=0)) / 3.0
+        out[i] = ((tri[:, None] * cents).sum(axis=0) / area, area)
+    return out
