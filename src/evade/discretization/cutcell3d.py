@@ -126,12 +126,16 @@ def _face_apertures(phi: np.ndarray, axis: int) -> np.ndarray:
         return phi[tuple(sl)].ravel()
 
     c00, c10, c01, c11 = corner(0, 0), corner(1, 0), corner(0, 1), corner(1, 1)
-    t1 = _triangle_fraction(np.column_stack([c00, c10, c11]))
-    t2 = _triangle_fraction(np.column_stack([c00, c11, c01]))
+    inside = sum((c < 0.0).astype(np.int8) for c in (c00, c10, c01, c11))
+    out = (inside == 4).astype(float)  # whole faces open, faces with no free corner shut
+    cut = np.flatnonzero((inside > 0) & (inside < 4))
+    t1 = _triangle_fraction(np.column_stack([c00[cut], c10[cut], c11[cut]]))
+    t2 = _triangle_fraction(np.column_stack([c00[cut], c11[cut], c01[cut]]))
+    out[cut] = 0.5 * (t1 + t2)
     shape = list(phi.shape)
     for a in others:
         shape[a] -= 1
-    return (0.5 * (t1 + t2)).reshape(shape)
+    return out.reshape(shape)
 
 
 def cut_geometry_3d(phi: np.ndarray, h: float) -> CutGeometry3D:
@@ -139,16 +143,22 @@ def cut_geometry_3d(phi: np.ndarray, h: float) -> CutGeometry3D:
     phi = np.asarray(phi, dtype=float)
     nz, ny, nx = (n - 1 for n in phi.shape)
     ncell = nz * ny * nx
-    vol = np.zeros(ncell)
+
+    def corner(dx, dy, dz):
+        return phi[dz : dz + nz, dy : dy + ny, dx : dx + nx].ravel()
+
+    inside = sum((corner(*c) < 0.0).astype(np.int8) for c in itertools.product((0, 1), repeat=3))
+    # cells with all eight corners free are whole (volume 1, no wall); those with none have
+    # nothing; only the cut ones need their tetrahedra (the same numbers, far fewer cells)
+    vol = (inside == 8).astype(float)
     area = np.zeros(ncell)
+    cut = np.flatnonzero((inside > 0) & (inside < 8))
     for tet in _TETS:
-        F = np.column_stack(
-            [phi[dz : dz + nz, dy : dy + ny, dx : dx + nx].ravel() for dx, dy, dz in tet]
-        )
-        X = np.broadcast_to(tet.astype(float), (ncell, 4, 3))
+        F = np.column_stack([corner(dx, dy, dz)[cut] for dx, dy, dz in tet])
+        X = np.broadcast_to(tet.astype(float), (cut.size, 4, 3))
         v, a = tet_measures(X, F)
-        vol += v
-        area += a
+        vol[cut] += v
+        area[cut] += a
     faces = tuple(_face_apertures(phi, a) for a in range(3))
     for a, f in enumerate(faces):  # the grid's rim is wall
         f[(slice(None),) * a + (0,)] = 0.0
