@@ -243,3 +243,49 @@ def test_batch_input_is_checked():
         FieldBatch(PoissonField(World(), cells=32), size=0)
     with pytest.raises(EvadeError, match=r"^field: expected a PoissonField"):
         FieldBatch("field", size=2)
+
+
+@needs_numba
+@pytest.mark.parametrize("shape", [(1, 1, 5), (3, 4, 5), (9, 7, 12)])
+def test_compiled_3d_kernels_match_numpy(shape):
+    rng = np.random.default_rng(sum(shape))
+    nz, ny, nx = shape
+    active = (rng.random(shape) > 0.1).astype(np.uint8)
+    az, ay, ax = (
+        rng.random((nz + 1, ny, nx)),
+        rng.random((nz, ny + 1, nx)),
+        rng.random((nz, ny, nx + 1)),
+    )
+    az[[0, -1]] = 0.0
+    ay[:, [0, -1]] = 0.0
+    ax[:, :, [0, -1]] = 0.0
+    diag = ax[:, :, :-1] + ax[:, :, 1:] + ay[:, :-1] + ay[:, 1:] + az[:-1] + az[1:] + 0.2
+    st = mg.Stencil(diag, (az, ay, ax), active)
+    fast, slow = mg.kernels(True), mg.kernels(False)
+    x, b = rng.random(shape), rng.random(shape)
+    for color in (0, 1):
+        x1, x2 = x.copy(), x.copy()
+        fast.rbgs(st, x1, b, color)
+        slow.rbgs(st, x2, b, color)
+        assert np.allclose(x1, x2, rtol=1e-13, atol=1e-13)
+    r1, r2 = np.empty(shape), np.empty(shape)
+    fast.residual(st, x, b, r1)
+    slow.residual(st, x, b, r2)
+    assert np.allclose(r1, r2, rtol=1e-13, atol=1e-13)
+    a1, a2 = np.empty(shape), np.empty(shape)
+    assert fast.matvec_dot(st, x, a1) == pytest.approx(slow.matvec_dot(st, x, a2), rel=1e-12)
+    assert np.allclose(a1, a2, rtol=1e-13, atol=1e-13)
+    coarse = tuple((n + 1) // 2 for n in shape)
+    c1, c2 = np.empty(coarse), np.empty(coarse)
+    fast.restrict(r1, c1)
+    slow.restrict(r1, c2)
+    assert np.allclose(c1, c2, rtol=1e-13, atol=1e-13)
+    e = rng.random(coarse)
+    y1, y2 = x.copy(), x.copy()
+    fast.prolong_add(y1, e, active)
+    slow.prolong_add(y2, e, active)
+    assert np.array_equal(y1, y2)
+    # and whole solves agree
+    s1 = mg.multilevel_solver(st, use_numba=True).solve(b * active, tol=1e-10)
+    s2 = mg.multilevel_solver(st, use_numba=False).solve(b * active, tol=1e-10)
+    assert np.allclose(s1.x, s2.x, atol=1e-9 * np.abs(s2.x).max())

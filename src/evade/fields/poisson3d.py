@@ -5,7 +5,7 @@
 ``solve(pursuers=(L, 3), radius=δ)`` returns a :class:`FieldSolution3D` with the 2-D
 solution's ``value``, ``gradient``, ``inside``, ``equilibrium()`` (a 3-vector),
 ``residual_history`` and ``iterations``. This first 3-D version re-assembles the whole
-system each solve and runs the NumPy kernels (no incremental box update yet).
+system each solve (no incremental box update yet).
 """
 
 from __future__ import annotations
@@ -15,6 +15,7 @@ import math
 import numpy as np
 
 from ..core import validate
+from ..core.compiled import HAVE_NUMBA
 from ..core.errors import EvadeError
 from ..core.numeric import parabola_offset
 from ..discretization.assembly import check_resolved
@@ -92,6 +93,8 @@ class PoissonField3D:
 
     dim = 3
     maxiter = 100
+    #: the compiled 3-D smoother, residual and transfers (False: the NumPy reference kernels)
+    use_numba = HAVE_NUMBA
 
     def __init__(
         self, world: World, cells=32, C=1.0, q=1.0, g=1.0, pursuer_q=None, pursuer_g=None
@@ -203,7 +206,7 @@ class PoissonField3D:
                 start = np.asarray(x0, dtype=float)
                 if start.shape != self.shape or not np.all(np.isfinite(start)):
                     raise EvadeError(f"x0: expected finite cell values of shape {self.shape}")
-            self._solver = multilevel_solver(st, use_numba=False)
+            self._solver = multilevel_solver(st, use_numba=self.use_numba)
             out = self._solver.solve(b, start, tol=tol, maxiter=self.maxiter)
         else:
             raise EvadeError(f"method: unknown solver {method!r} (known: multigrid, direct)")

@@ -699,3 +699,85 @@ def nb_start(x, b, diag, wx, wy, active, r):
             bb += b[j, i] * b[j, i]
             rr += s * s
     return bb, rr
+
+
+# ---------------------------------------------------------------------------------------
+# 3-D kernels for the level-by-level cycle (7-point stencil; faces az (nz+1, ny, nx),
+# ay (nz, ny+1, nx), ax (nz, ny, nx+1)); their NumPy twins are the d-generic np_* of
+# multigrid.py. A row of cells is computed at once from clamped neighbours (a missing one
+# has a zero face), in a loop that vectorises.
+
+
+@_fast
+def _row3(x, az, ay, ax, k, j, out):
+    """``out[i] = Σ w·x_neighbour`` over the six neighbours of the cells of row (k, j)."""
+    nz, ny, nx = x.shape
+    xr = x[k, j]
+    xs = x[k, max(j - 1, 0)]
+    xn = x[k, min(j + 1, ny - 1)]
+    xd = x[max(k - 1, 0), j]
+    xu = x[min(k + 1, nz - 1), j]
+    wr, ws, wn, wd, wu = ax[k, j], ay[k, j], ay[k, j + 1], az[k, j], az[k + 1, j]
+    for i in range(nx):
+        out[i] = ws[i] * xs[i] + wn[i] * xn[i] + wd[i] * xd[i] + wu[i] * xu[i]
+    for i in range(1, nx):
+        out[i] += wr[i] * xr[i - 1]
+    for i in range(nx - 1):
+        out[i] += wr[i + 1] * xr[i + 1]
+
+
+@_jit
+def nb_rbgs3(x, b, diag, az, ay, ax, color, tmp):
+    """Gauss–Seidel on the cells with ``(i + j + k) % 2 == color`` (``tmp``: a work row)."""
+    nz, ny, nx = x.shape
+    for k in range(nz):
+        for j in range(ny):
+            _row3(x, az, ay, ax, k, j, tmp)
+            d, br, xr = diag[k, j], b[k, j], x[k, j]
+            for i in range((j + k + color) % 2, nx, 2):
+                xr[i] = (br[i] + tmp[i]) / d[i]
+
+
+@_jit
+def nb_residual3(x, b, diag, az, ay, ax, r, tmp):
+    nz, ny, nx = x.shape
+    for k in range(nz):
+        for j in range(ny):
+            _row3(x, az, ay, ax, k, j, tmp)
+            for i in range(nx):
+                r[k, j, i] = b[k, j, i] - diag[k, j, i] * x[k, j, i] + tmp[i]
+
+
+@_jit
+def nb_matvec_dot3(p, diag, az, ay, ax, Ap, tmp):
+    """``Ap ← A p``; returns ``pᵀAp``."""
+    nz, ny, nx = p.shape
+    s = 0.0
+    for k in range(nz):
+        for j in range(ny):
+            _row3(p, az, ay, ax, k, j, tmp)
+            for i in range(nx):
+                v = diag[k, j, i] * p[k, j, i] - tmp[i]
+                Ap[k, j, i] = v
+                s += p[k, j, i] * v
+    return s
+
+
+@_jit
+def nb_restrict3(r, rc):
+    nz, ny, nx = r.shape
+    rc[:, :, :] = 0.0
+    for k in range(nz):
+        for j in range(ny):
+            for i in range(nx):
+                rc[k // 2, j // 2, i // 2] += r[k, j, i]
+
+
+@_jit
+def nb_prolong_add3(x, ec, active):
+    nz, ny, nx = x.shape
+    for k in range(nz):
+        for j in range(ny):
+            for i in range(nx):
+                if active[k, j, i]:
+                    x[k, j, i] += ec[k // 2, j // 2, i // 2]

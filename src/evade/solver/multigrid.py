@@ -210,8 +210,9 @@ class LevelOps:
 
 
 class NumbaKernels(NumpyKernels):
-    """The compiled 2-D kernels (:mod:`evade.solver.kernels`); other dimensions fall back to
-    the NumPy reference."""
+    """The compiled kernels (:mod:`evade.solver.kernels`): all of them in 2-D; in 3-D the
+    smoother, residual, ``pᵀAp`` and transfers (coarsening stays NumPy); other dimensions
+    fall back to the NumPy reference."""
 
     name = "numba"
 
@@ -228,21 +229,29 @@ class NumbaKernels(NumpyKernels):
         return y
 
     def residual(self, st: Stencil, x, b, r) -> None:
+        if st.ndim == 3:
+            return self._nb.nb_residual3(x, b, st.diag, *st.faces, r, _row(st))
         if st.ndim != 2:
             return np_residual(st, x, b, r)
         self._nb.nb_residual(x, b, st.diag, st.wx, st.wy, r)
 
     def rbgs(self, st: Stencil, x, b, color: int) -> None:
+        if st.ndim == 3:
+            return self._nb.nb_rbgs3(x, b, st.diag, *st.faces, color, _row(st))
         if st.ndim != 2:
             return np_rbgs(st, x, b, color)
         self._nb.nb_rbgs(x, b, st.diag, st.wx, st.wy, color)
 
     def restrict(self, r, rc) -> None:
+        if r.ndim == 3:
+            return self._nb.nb_restrict3(r, rc)
         if r.ndim != 2:
             return np_restrict(r, rc)
         self._nb.nb_restrict(r, rc)
 
     def prolong_add(self, x, ec, active) -> None:
+        if x.ndim == 3:
+            return self._nb.nb_prolong_add3(x, ec, active)
         if x.ndim != 2:
             return np_prolong_add(x, ec, active)
         self._nb.nb_prolong_add(x, ec, active)
@@ -253,6 +262,8 @@ class NumbaKernels(NumpyKernels):
         self._nb.nb_coarsen(f.diag, f.wx, f.wy, f.active, c.diag, c.wx, c.wy, c.active)
 
     def matvec_dot(self, st: Stencil, p, Ap) -> float:
+        if st.ndim == 3:
+            return self._nb.nb_matvec_dot3(p, st.diag, *st.faces, Ap, _row(st))
         if st.ndim != 2:
             return NumpyKernels.matvec_dot(st, p, Ap)
         return self._nb.nb_matvec_dot(p, st.diag, st.wx, st.wy, Ap)
@@ -267,6 +278,13 @@ class NumbaKernels(NumpyKernels):
         return self._nb.nb_dot(a, b)
 
     def bind(self, st: Stencil) -> LevelOps:
+        if st.ndim == 3:
+            nb, d, (az, ay, ax), tmp = self._nb, st.diag, st.faces, _row(st)
+            return LevelOps(
+                rbgs=lambda x, b, color: nb.nb_rbgs3(x, b, d, az, ay, ax, color, tmp),
+                residual=lambda x, b, r: nb.nb_residual3(x, b, d, az, ay, ax, r, tmp),
+                matvec_dot=lambda p, Ap: nb.nb_matvec_dot3(p, d, az, ay, ax, Ap, tmp),
+            )
         if st.ndim != 2:
             return NumpyKernels.bind(self, st)
         nb, d, wx, wy = self._nb, st.diag, st.wx, st.wy
@@ -276,6 +294,11 @@ class NumbaKernels(NumpyKernels):
             residual=lambda x, b, r: res(x, b, d, wx, wy, r),
             matvec_dot=lambda p, Ap: mvd(p, d, wx, wy, Ap),
         )
+
+
+def _row(st: Stencil) -> np.ndarray:
+    """A work row of the level's length (the 3-D kernels' scratch)."""
+    return np.empty(st.shape[-1])
 
 
 def kernels(use_numba: bool = True) -> NumpyKernels:
