@@ -22,8 +22,9 @@ from ..discretization.assembly import check_resolved
 from ..discretization.cutcell3d import assemble_3d
 from ..geometry import World, as_points
 from ..solver import direct_solve, multilevel_solver
+from .solution import extend_nd
 
-__all__ = ["Balls", "FieldSolution3D", "PoissonField3D", "extend_nd"]
+__all__ = ["Balls", "FieldSolution3D", "PoissonField3D"]
 
 # layers of blocked cells given extrapolated values (for interpolation), as in 2-D
 _EXTENSION_LAYERS = 3
@@ -42,38 +43,6 @@ class Balls:
             return np.full(len(P), -np.inf)
         d = np.linalg.norm(P[:, None, :] - self.centres[None, :, :], axis=2)
         return self.radius - d.min(axis=1)
-
-
-def extend_nd(V: np.ndarray, layers: int) -> np.ndarray:
-    """NaN cells next to known ones filled, layer by layer, in any dimension: each takes the
-    mean over its known axis neighbours n1 of ``2·V(n1) − V(n2)`` (n2 the next cell the same
-    way) or of ``V(n1)`` where n2 is unknown; cells still unknown get the smallest value."""
-    E = np.array(V, dtype=float)
-    d = E.ndim
-    for _ in range(layers):
-        known = np.isfinite(E)
-        if known.all():
-            break
-        P = np.pad(E, 2, constant_values=np.nan)
-        acc = np.zeros_like(E)
-        cnt = np.zeros_like(E)
-        core = tuple(slice(2, 2 + n) for n in E.shape)
-        for a in range(d):
-            for s in (1, -1):
-                sl1 = list(core)
-                sl2 = list(core)
-                sl1[a] = slice(2 + s, 2 + s + E.shape[a])
-                sl2[a] = slice(2 + 2 * s, 2 + 2 * s + E.shape[a])
-                v1, v2 = P[tuple(sl1)], P[tuple(sl2)]
-                lin = np.where(np.isfinite(v2), 2 * v1 - v2, v1)
-                ok = np.isfinite(v1)
-                acc += np.where(ok, lin, 0.0)
-                cnt += ok
-        new = ~known & (cnt > 0)
-        E[new] = acc[new] / cnt[new]
-    if not np.isfinite(E).all():
-        E[~np.isfinite(E)] = np.nanmin(V)
-    return E
 
 
 class PoissonField3D:

@@ -10,7 +10,14 @@ from ..core.compiled import HAVE_NUMBA
 from ..core.numeric import parabola_offset
 from ..geometry import as_points
 
-__all__ = ["FieldGrid", "FieldSolution", "equilibrium_of", "extend", "window_samples"]
+__all__ = [
+    "FieldGrid",
+    "FieldSolution",
+    "equilibrium_of",
+    "extend",
+    "extend_nd",
+    "window_samples",
+]
 
 # layers of cells outside the free region that get extrapolated values (for interpolation)
 _EXTENSION_LAYERS = 3
@@ -283,22 +290,35 @@ def extend(V: np.ndarray, layers: int, use_numba: bool = HAVE_NUMBA) -> np.ndarr
         if not np.isfinite(E).all():
             E[~np.isfinite(E)] = np.nanmin(V)
         return E
-    E = V.copy()
-    ny, nx = E.shape
+    return extend_nd(V, layers)
+
+
+def extend_nd(V: np.ndarray, layers: int) -> np.ndarray:
+    """:func:`extend` in any dimension (the NumPy reference, also the 3-D field's).
+
+    Each missing cell next to known ones takes the mean over its known axis neighbours n1
+    (the last axis first, + then −) of ``2·V(n1) − V(n2)`` or ``V(n1)`` where n2 is unknown;
+    cells still unknown at the end get the smallest value of ``V``.
+    """
+    E = np.array(V, dtype=float)
     for _ in range(layers):
         known = np.isfinite(E)
         if known.all():
             break
+        P = np.pad(E, 2, constant_values=np.nan)
         acc = np.zeros_like(E)
         cnt = np.zeros_like(E)
-        P = np.pad(E, 2, constant_values=np.nan)
-        for dj, di in ((0, 1), (0, -1), (1, 0), (-1, 0)):
-            v1 = P[2 + dj : 2 + dj + ny, 2 + di : 2 + di + nx]
-            v2 = P[2 + 2 * dj : 2 + 2 * dj + ny, 2 + 2 * di : 2 + 2 * di + nx]
-            lin = np.where(np.isfinite(v2), 2 * v1 - v2, v1)
-            ok = np.isfinite(v1)
-            acc += np.where(ok, lin, 0.0)
-            cnt += ok
+        core = [slice(2, 2 + n) for n in E.shape]
+        for a in reversed(range(E.ndim)):
+            for step in (1, -1):
+                sl1, sl2 = list(core), list(core)
+                sl1[a] = slice(2 + step, 2 + step + E.shape[a])
+                sl2[a] = slice(2 + 2 * step, 2 + 2 * step + E.shape[a])
+                v1, v2 = P[tuple(sl1)], P[tuple(sl2)]
+                lin = np.where(np.isfinite(v2), 2 * v1 - v2, v1)
+                ok = np.isfinite(v1)
+                acc += np.where(ok, lin, 0.0)
+                cnt += ok
         new = ~known & (cnt > 0)
         E[new] = acc[new] / cnt[new]
     if not np.isfinite(E).all():

@@ -248,25 +248,26 @@ def nb_sweep(x, b, inv, wx, wy, first, tmp):
 
 
 @_jit
+def _residual_at(x, b, diag, wx, wy, j, i):
+    """``(b − A x)`` at cell (j, i), a missing neighbour read at a clamped index (its face is
+    zero), the terms added in :func:`nb_residual`'s order."""
+    ny, nx = x.shape
+    s = b[j, i] - diag[j, i] * x[j, i]
+    s += wx[j, i] * x[j, max(i - 1, 0)]
+    s += wx[j, i + 1] * x[j, min(i + 1, nx - 1)]
+    s += wy[j, i] * x[max(j - 1, 0), i]
+    s += wy[j + 1, i] * x[min(j + 1, ny - 1), i]
+    return s
+
+
+@_jit
 def nb_residual_restrict(x, b, diag, wx, wy, rc):
     """``rc ←`` the sum over each coarse cell's children of ``b − A x``."""
     ny, nx = x.shape
-    nyc, nxc = rc.shape
-    for J in range(nyc):
-        for I in range(nxc):
-            rc[J, I] = 0.0
+    rc[:, :] = 0.0
     for j in range(ny):
-        jm = max(j - 1, 0)
-        jp = min(j + 1, ny - 1)
         for i in range(nx):
-            im = max(i - 1, 0)
-            ip = min(i + 1, nx - 1)
-            s = b[j, i] - diag[j, i] * x[j, i]
-            s += wx[j, i] * x[j, im]
-            s += wx[j, i + 1] * x[j, ip]
-            s += wy[j, i] * x[jm, i]
-            s += wy[j + 1, i] * x[jp, i]
-            rc[j // 2, i // 2] += s
+            rc[j // 2, i // 2] += _residual_at(x, b, diag, wx, wy, j, i)
 
 
 @_jit
@@ -352,6 +353,16 @@ def nb_pcg_iterate(
 
 
 @_jit
+def _lowest(W):
+    """The smallest known (not NaN) value of ``W``; inf when there is none."""
+    lo = np.inf
+    for v in W.ravel():
+        if not np.isnan(v) and v < lo:
+            lo = v
+    return lo
+
+
+@_jit
 def nb_window_sample_at(V, active, use_active, h, x0, y0, P, window, layers, out):
     """:func:`nb_window_sample` at the points ``P`` (n, 2) of a grid with origin
     ``(x0, y0)``: the bilinear cell and weights found as ``fields.solution._locate`` does."""
@@ -392,11 +403,7 @@ def nb_window_sample(V, active, use_active, h, i0, j0, tx, ty, window, layers, o
                 W[j - ja, i - ia] = V[j, i] if ok else np.nan
         E = nb_extend(W, layers)
         m, n = E.shape
-        lo = np.inf
-        for j in range(m):
-            for i in range(n):
-                if not np.isnan(W[j, i]) and W[j, i] < lo:
-                    lo = W[j, i]
+        lo = _lowest(W)
         for j in range(m):
             for i in range(n):
                 if not np.isfinite(E[j, i]):
@@ -519,12 +526,9 @@ def nb_fill_uncovered(x, V, now, before, boxes, margin):
                     found = True
         if not found:
             continue
-        E = nb_extend(np.ascontiguousarray(V[ja:jb, ia:ib]), margin)
-        lo = np.inf
-        for j in range(ja, jb):
-            for i in range(ia, ib):
-                if not np.isnan(V[j, i]) and V[j, i] < lo:
-                    lo = V[j, i]
+        W = np.ascontiguousarray(V[ja:jb, ia:ib])
+        E = nb_extend(W, margin)
+        lo = _lowest(W)
         for j in range(ja, jb):
             for i in range(ia, ib):
                 if now[j, i] and not before[j, i]:
@@ -688,6 +692,7 @@ def nb_start(x, b, diag, wx, wy, active, r):
         jm = max(j - 1, 0)
         jp = min(j + 1, ny - 1)
         for i in range(nx):
+            # written out, not _residual_at: this kernel is compiled with fastmath
             im = max(i - 1, 0)
             ip = min(i + 1, nx - 1)
             s = b[j, i] - diag[j, i] * x[j, i]

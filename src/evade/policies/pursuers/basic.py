@@ -87,12 +87,7 @@ class SurroundBlock(PolicyBase):
     def act(self, state: State) -> np.ndarray:
         if self.ctx.world.dim == 3:
             return self._act_3d(state)
-        x = np.asarray(state.evader, dtype=float)
-        xdot = np.asarray(state.evader_velocity, dtype=float).reshape(2)
-        P = np.asarray(state.pursuers, dtype=float).reshape(-1, 2)
-        r = P - x
-        rho = _row_norms(r)
-        er = _unit(r, rho[:, None])
+        xdot, rho, er = _polar(state, 2)
         et = np.empty_like(er)  # (−e_r,y, e_r,x), C-ordered as np.column_stack makes it
         et[:, 0] = -er[:, 1]
         et[:, 1] = er[:, 0]
@@ -116,12 +111,7 @@ class SurroundBlock(PolicyBase):
         e_{r,i})e_{r,i}` (in the plane the two span; in 2-D this is
         :math:`\mathrm{sgn}(\dot x\cdot e_t)\,e_t`), at the rate
         :math:`\min(k, \gamma_i/dt)` with γ the angle from :math:`e_{r,i}` to the heading."""
-        x = np.asarray(state.evader, dtype=float)
-        xdot = np.asarray(state.evader_velocity, dtype=float).reshape(3)
-        P = np.asarray(state.pursuers, dtype=float).reshape(-1, 3)
-        r = P - x
-        rho = _row_norms(r)
-        er = _unit(r, rho[:, None])
+        xdot, rho, er = _polar(state, 3)
         along = er @ xdot
         xt = xdot[None, :] - along[:, None] * er
         nt = _row_norms(xt)
@@ -133,6 +123,15 @@ class SurroundBlock(PolicyBase):
         if self.feedforward:
             W = W + xdot
         return _cap_speed(W, self.ctx.speed)
+
+
+def _polar(state: State, d: int):
+    """The evader's velocity, and each pursuer's distance and unit vector from the evader."""
+    x = np.asarray(state.evader, dtype=float)
+    xdot = np.asarray(state.evader_velocity, dtype=float).reshape(d)
+    r = np.asarray(state.pursuers, dtype=float).reshape(-1, d) - x
+    rho = _row_norms(r)
+    return xdot, rho, _unit(r, rho[:, None])
 
 
 # The helpers below give the values of np.linalg.norm(·, axis=1), core.numeric.unit and
