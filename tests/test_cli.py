@@ -279,3 +279,40 @@ def test_console_script_exit_code(tmp_path):
     assert proc.stderr.startswith("evade: error: sim.steps: must be positive")
     assert proc.stderr.count("\n") == 1
     assert not (tmp_path / "o").exists()
+
+
+def check_3d_animation(folder: Path, frames: int):
+    """A 3-D run folder has every run file, the animation among them, and z in the CSV."""
+    assert {p.name for p in folder.iterdir()} == RUN_FILES
+    metrics = json.loads((folder / "metrics.json").read_text())
+    header = (folder / "trajectory.csv").read_text().splitlines()[0].split(",")
+    assert header[2:5] == ["evader_x", "evader_y", "evader_z"]
+    with Image.open(folder / "animation.gif") as im:
+        assert im.format == "GIF" and im.width > 200 and im.height > 200
+        assert im.n_frames == min(frames, metrics["steps"] + 1)
+    return metrics
+
+
+def test_run_3d_writes_the_animation(capsys, tmp_path):
+    out_dir = tmp_path / "cube"
+    code, out, err = run_cli(
+        capsys, "run", "open-cube-3d", "--evader", "flee", "--steps", 6,
+        "--out", out_dir, "--frames", 4,
+    )  # fmt: skip
+    assert code == 0, err
+    metrics = check_3d_animation(out_dir, frames=4)
+    assert metrics["scenario"] == "open-cube-3d" and metrics["steps"] == 6
+    assert "animation.gif" in out.splitlines()[-1]  # listed among the files written
+    assert no_leftovers(tmp_path)
+
+
+def test_compare_3d_writes_an_animation_per_evader(capsys, tmp_path):
+    out_dir = tmp_path / "cmp3"
+    code, _, err = run_cli(
+        capsys, "compare", "open-cube-3d", "--evaders", "flee,straight", "--steps", 3,
+        "--out", out_dir, "--frames", 2,
+    )  # fmt: skip
+    assert code == 0, err
+    for ev in ("flee", "straight"):
+        assert check_3d_animation(out_dir / ev, frames=2)["evader"] == ev
+    assert no_leftovers(tmp_path)

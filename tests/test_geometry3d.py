@@ -171,7 +171,8 @@ def test_a_3d_scenario_runs_from_the_command_line(tmp_path):
     assert main(["run", str(_cube(tmp_path)), "--out", str(out)]) == 0
     names = sorted(p.name for p in out.iterdir())
     assert names == [
-        "dm.png", "field.png", "metrics.json", "scenario.toml", "trajectory.csv", "trajectory.png",
+        "animation.gif", "dm.png", "field.png", "metrics.json", "scenario.toml",
+        "trajectory.csv", "trajectory.png",
     ]  # fmt: skip
     head = (out / "trajectory.csv").read_text().splitlines()[0]
     assert head.startswith("step,t,evader_x,evader_y,evader_z,p0_x,p0_y,p0_z")

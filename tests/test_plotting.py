@@ -1,5 +1,7 @@
 """Plots: every function returns a Figure, and the files it writes are valid PNG/GIF."""
 
+import itertools
+
 import numpy as np
 import pytest
 from matplotlib.figure import Figure
@@ -154,3 +156,171 @@ def test_animate_short_run_uses_every_step(poisson_result, tmp_path):
 def test_plots_do_not_need_pyplot():
     fig = new_figure((2, 2))
     assert type(fig.canvas).__name__ == "FigureCanvasAgg"
+
+
+# ---------------------------------------------------------------------------------------------
+# the 3-D animation
+
+
+def scenario_3d(**kw):
+    from evade import Box, Cylinder, Sphere
+
+    base = Scenario(
+        world=World(
+            boundary=Box((0, 0, 0), (10, 10, 4)),
+            obstacles=[Sphere((3.0, 7.0, 2.0), 0.8), Cylinder((7.0, 3.0), 0.6, (0.0, 4.0))],
+        ),
+        field=FieldConfig(cells=16),
+        evader=EvaderConfig(policy="flee", start=(5.0, 5.0, 2.0)),
+        pursuers=PursuersConfig(
+            policy="pure-pursuit", starts=((1.0, 1.0, 1.0), (9.0, 9.0, 3.0)), radius=0.5
+        ),
+        sim=SimConfig(dt=0.1, steps=12),
+        name="plot-test-3d",
+    )
+    return base.with_(**kw)
+
+
+@pytest.fixture(scope="module")
+def result_3d():
+    return simulate(scenario_3d())
+
+
+@pytest.fixture(scope="module")
+def poisson_result_3d():
+    r = simulate(
+        scenario_3d(
+            evader={"policy": "poisson", "params": {"mode": "gradient"}},
+            pursuers={"radius": 1.0},  # resolved by the 16-cell grid (h = 0.625)
+            sim={"steps": 4},
+        )
+    )
+    assert np.isfinite(r.equilibrium[0]).all()
+    return r
+
+
+@pytest.fixture(scope="module")
+def captured_result_3d():
+    r = simulate(
+        scenario_3d(
+            evader={"policy": "straight", "params": {"heading": 0.0}, "start": (5.0, 5.0, 2.0)},
+            pursuers={"starts": ((8.0, 5.0, 2.0),), "speed": 1.0},
+            sim={"steps": 80},
+        )
+    )
+    assert r.captured and r.steps < 80
+    return r
+
+
+def gif_frames(path):
+    """The frames of a GIF as RGB arrays, and each frame's duration in ms."""
+    frames, durations = [], []
+    with Image.open(path) as im:
+        assert im.format == "GIF" and im.info.get("loop") == 0
+        for k in range(im.n_frames):
+            im.seek(k)
+            durations.append(im.info.get("duration"))
+            frames.append(np.asarray(im.convert("RGB"), dtype=np.int16))
+    return frames, durations
+
+
+def artist(fig, gid):
+    (found,) = [a for a in fig.findobj() if a.get_gid() == gid]
+    return found
+
+
+def test_animate_3d_writes_a_gif_with_the_frames_asked_for(result_3d, tmp_path):
+    from evade.viz import plots3d
+
+    path = tmp_path / "a3.gif"
+    fig = plotting.animate(result_3d, path, frames=7, fps=10.0)  # dispatches on world.dim
+    assert isinstance(fig, Figure) and fig.axes[0].name == "3d"
+    frames, durations = gif_frames(path)
+    assert len(frames) == 7
+    assert frames[0].shape == (432, 432, 3)  # 6 x 6 inches at the default dpi = 72
+    assert durations[:-1] == [100] * 6 and durations[-1] == 1000  # the last frame is held
+    # the view turns by TURN_RATE degrees per second of playback
+    turned = plots3d.VIEW_AZIMUTH + plots3d.TURN_RATE / 10.0 * 6
+    assert fig.axes[0].azim == pytest.approx(turned)
+    # the returned figure shows the last frame: the whole evader path, the pursuers now
+    E, P = result_3d.evader, result_3d.pursuers
+    assert np.allclose(np.array(artist(fig, "evader-path").get_data_3d()).T, E)
+    assert np.allclose(np.array(artist(fig, "pursuers").get_data_3d()).T, P[-1])
+    trails = np.array(artist(fig, "pursuer-trails").get_data_3d()).T
+    assert np.isnan(trails).any(axis=1).sum() == P.shape[1]  # one trail per pursuer
+    assert f"t = {result_3d.times[-1]:6.2f}" in artist(fig, "clock").get_text()
+    assert not list(tmp_path.glob(".*"))  # no temporary files left
+    # the dpi argument sets the size of the frames
+    plotting.animate(result_3d, tmp_path / "small.gif", frames=2, dpi=40)
+    with Image.open(tmp_path / "small.gif") as im:
+        assert im.size == (240, 240) and im.n_frames == 2
+
+
+def test_animate_3d_frames_differ_because_the_agents_move(result_3d, tmp_path, monkeypatch):
+    from evade.viz import plots3d
+
+    monkeypatch.setattr(plots3d, "TURN_RATE", 0.0)  # a still camera: only the agents change
+    path = tmp_path / "still.gif"
+    fig = plotting.animate(result_3d, path, frames=4)
+    assert fig.axes[0].azim == pytest.approx(plots3d.VIEW_AZIMUTH)
+    frames, _ = gif_frames(path)
+    assert len(frames) == 4
+    for a, b in itertools.pairwise(frames):
+        changed = np.any(a != b, axis=2)[60:]  # below the title and the clock text
+        assert changed.sum() > 20  # the agents' pixels change from frame to frame ...
+        assert changed.mean() < 0.2  # ... but the room stays where it is
+
+
+def test_animate_3d_short_run_uses_every_step(poisson_result_3d, tmp_path):
+    path = tmp_path / "p3.gif"
+    fig = plotting.animate(poisson_result_3d, path)  # 120 frames asked, 5 steps recorded
+    with Image.open(path) as im:
+        assert im.n_frames == poisson_result_3d.steps + 1
+    labels = [t.get_text() for t in fig.legends[0].get_texts()]
+    assert "equilibrium N(t)" in labels and "captured" not in labels
+
+
+def test_animate_3d_marks_the_capture(captured_result_3d, tmp_path):
+    fig = plotting.animate(captured_result_3d, tmp_path / "c3.gif", frames=5)
+    labels = [t.get_text() for t in fig.legends[0].get_texts()]
+    assert "captured" in labels and "equilibrium N(t)" not in labels  # straight: no field
+    star = np.array(artist(fig, "capture").get_data_3d()).T
+    assert np.allclose(star, captured_result_3d.evader[-1:])
+    assert artist(fig, "clock").get_text().endswith("CAPTURED")
+    assert np.array(artist(fig, "equilibrium").get_data_3d()).size == 0
+
+
+@pytest.mark.parametrize("where", ["drawing", "saving"])
+def test_animate_3d_leaves_nothing_behind_on_error(result_3d, tmp_path, monkeypatch, where):
+    path = tmp_path / "a.gif"
+    path.write_bytes(b"the previous animation")
+    if where == "drawing":
+        calls = []
+
+        def fromarray(*args, **kwargs):
+            calls.append(1)
+            if len(calls) == 3:
+                raise RuntimeError("boom")
+            return real(*args, **kwargs)
+
+        real = Image.fromarray
+        monkeypatch.setattr(Image, "fromarray", fromarray)
+    else:
+
+        def save(self, fp, *args, **kwargs):
+            with open(fp, "wb") as fh:
+                fh.write(b"GIF89a half")  # a partial file under the temporary name
+            raise OSError("disk full")
+
+        monkeypatch.setattr(Image.Image, "save", save)
+    with pytest.raises((RuntimeError, OSError)):
+        plotting.animate(result_3d, path, frames=6)
+    assert path.read_bytes() == b"the previous animation"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a.gif"]
+
+
+def test_animate_3d_refuses_a_2d_result(result):
+    from evade.plotting import animate_3d
+
+    with pytest.raises(ValueError, match="3-D world"):
+        animate_3d(result, "never.gif")

@@ -4,10 +4,11 @@ Every function returns the :class:`matplotlib.figure.Figure`; see :mod:`evade.vi
 """
 
 from .viz.plots import animate, plot_dm, plot_field, plot_trajectories, plot_trajectory
-from .viz.plots3d import plot_field_slices, plot_trajectory_3d
+from .viz.plots3d import animate_3d, plot_field_slices, plot_trajectory_3d
 
 __all__ = [
     "animate",
+    "animate_3d",
     "plot_dm",
     "plot_field",
     "plot_field_slices",

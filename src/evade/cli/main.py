@@ -253,11 +253,12 @@ def _write_run(folder: Path, result, frames: int) -> list[str]:
         ("dm.png", lambda p: plotting.plot_dm(result, path=p)),
     ]
     if result.scenario.world.dim == 3:
-        # the field on three slices through the evader; no animation in 3-D yet
+        # the field on three slices through the evader
         pictures.append(("field.png", lambda p: plotting.plot_field_slices(result, path=p)))
     else:
         pictures.append(("field.png", lambda p: plotting.plot_field(result, path=p)))
-        pictures.append(("animation.gif", lambda p: plotting.animate(result, p, frames=frames)))
+    # animate picks the 3-D animation (a turning view of the room) for a 3-D world
+    pictures.append(("animation.gif", lambda p: plotting.animate(result, p, frames=frames)))
     for name, draw in pictures:
         fig = draw(folder / name)
         _close(fig)

@@ -138,8 +138,19 @@ def _face_apertures(phi: np.ndarray, axis: int) -> np.ndarray:
     return out.reshape(shape)
 
 
-def cut_geometry_3d(phi: np.ndarray, h: float) -> CutGeometry3D:
-    """The cut-cell measures of the node level set ``phi`` (nz+1, ny+1, nx+1), spacing h."""
+def _rim_flags(rim) -> tuple[tuple[bool, bool], ...]:
+    if isinstance(rim, bool):
+        return ((rim, rim),) * 3
+    return tuple((bool(lo), bool(hi)) for lo, hi in rim)
+
+
+def cut_geometry_3d(phi: np.ndarray, h: float, rim=True) -> CutGeometry3D:
+    """The cut-cell measures of the node level set ``phi`` (nz+1, ny+1, nx+1), spacing h.
+
+    ``rim`` says which outer faces of the array are the grid's edge, shut as wall: True (all
+    six), or ``((lo, hi),) * 3`` per array axis (a block of a larger grid has open faces
+    where it borders the rest).
+    """
     phi = np.asarray(phi, dtype=float)
     nz, ny, nx = (n - 1 for n in phi.shape)
     ncell = nz * ny * nx
@@ -160,9 +171,11 @@ def cut_geometry_3d(phi: np.ndarray, h: float) -> CutGeometry3D:
         vol[cut] += v
         area[cut] += a
     faces = tuple(_face_apertures(phi, a) for a in range(3))
-    for a, f in enumerate(faces):  # the grid's rim is wall
-        f[(slice(None),) * a + (0,)] = 0.0
-        f[(slice(None),) * a + (-1,)] = 0.0
+    for a, (f, (lo, hi)) in enumerate(zip(faces, _rim_flags(rim), strict=True)):
+        if lo:  # the grid's rim is wall
+            f[(slice(None),) * a + (0,)] = 0.0
+        if hi:
+            f[(slice(None),) * a + (-1,)] = 0.0
     shape = (nz, ny, nx)
     return CutGeometry3D(vol.reshape(shape) * h**3, area.reshape(shape) * h**2, faces)
 
@@ -175,6 +188,9 @@ def assemble_3d(
     q: float,
     g: float,
     parts=(),
+    *,
+    rim=True,
+    areas=None,
 ):
     """The 7-point system of ∇²V = −C with ∂V/∂n + qV = g on the walls, and its geometry.
 
@@ -185,12 +201,19 @@ def assemble_3d(
     ``(q, g)``; else ``parts`` lists its pieces, ``(the free region's node level set of the
     piece alone, q_p, g_p)`` (the walls, the pursuer balls), and a cell's wall area is split
     between them in proportion to the area each piece's own zero level has in the cell.
+    ``areas`` may give some pieces' own wall areas (a list with None for those to compute;
+    the walls' is fixed, so the moving field passes it), ``rim`` is
+    :func:`cut_geometry_3d`'s (a block of the grid assembled on its own).
     Returns ``(stencil, rhs, geometry)``; cells without free volume get identity rows.
     """
-    geo = cut_geometry_3d(phi_nodes, h)
+    geo = cut_geometry_3d(phi_nodes, h, rim)
     d = -np.asarray(phi_centres, dtype=float)
     if parts:
-        own = [cut_geometry_3d(p, h).area for p, _, _ in parts]
+        given = [None] * len(parts) if areas is None else list(areas)
+        own = [
+            cut_geometry_3d(p, h, rim).area if a is None else a
+            for (p, _, _), a in zip(parts, given, strict=True)
+        ]
         total = sum(own)
         with np.errstate(divide="ignore", invalid="ignore"):
             frac = [np.where(total > 0.0, a / total, 1.0 if k == 0 else 0.0) for k, a in

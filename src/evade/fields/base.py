@@ -14,7 +14,7 @@ from ..solver import direct_solve, multilevel_solver
 from .config import Accuracy
 from .solution import FieldSolution, equilibrium_of, extend, window_samples
 
-__all__ = ["AccuracyMonitor", "CutCellField", "pursuer_array"]
+__all__ = ["AccuracyMonitor", "CutCellField", "extrapolated", "pursuer_array"]
 
 # layers of extrapolation that fill the cells a moving disc uncovers, for a warm start
 _WARM_LAYERS = 8
@@ -69,7 +69,7 @@ class CutCellField(CutCellGrid):
         the discs can hold uncovered cells, so only they are extended.
         """
         if self.extrapolate and prev.prior is not None:
-            x = _extrapolated(prev.V, prev.prior, self.use_numba)
+            x = extrapolated(prev.V, prev.prior, self.use_numba)
         else:
             x = np.where(prev.active, prev.V, 0.0)
         boxes = self.changed_boxes()
@@ -97,11 +97,14 @@ class AccuracyMonitor:
     """The :class:`Accuracy` rule as the multigrid's ``monitor``: looks at every iterate.
 
     ``free`` marks the candidates for N (cells whose centre is free), ``active`` the cells
-    with free area; ``points`` (m, 2) are where the direction of ∇V must be accurate.
+    with free area; ``points`` (m, d) are where the direction of ∇V must be accurate.
+    ``look(x)``, when given, returns ``(N's cell, N, ∇V at the points or None)`` for an
+    iterate (the 3-D field's); else the 2-D grid's samplers are used.
     """
 
-    def __init__(self, grid, active, free, points, accuracy: Accuracy):
+    def __init__(self, grid, active, free, points, accuracy: Accuracy, look=None):
         self.grid = grid
+        self.look = look
         self.active = active
         self.candidates = free if np.any(free) else active
         self.points = np.zeros((0, 2)) if points is None else np.asarray(points, float)
@@ -109,6 +112,8 @@ class AccuracyMonitor:
         self._last = None
 
     def _look(self, x: np.ndarray):
+        if self.look is not None:
+            return self.look(x)
         k, N = equilibrium_of(self.grid, x, self.candidates)
         if len(self.points) == 0:
             return k, N, None
@@ -128,12 +133,15 @@ class AccuracyMonitor:
             return False
         if G is None:
             return True
-        cross = np.abs(G[:, 0] * last[2][:, 1] - G[:, 1] * last[2][:, 0])
+        if G.shape[1] == 2:
+            cross = np.abs(G[:, 0] * last[2][:, 1] - G[:, 1] * last[2][:, 0])
+        else:
+            cross = np.linalg.norm(np.cross(G, last[2]), axis=1)
         angle = np.degrees(np.arctan2(cross, np.sum(G * last[2], axis=1)))
         return bool(factor * float(np.max(angle)) <= self.accuracy.angle)
 
 
-def _extrapolated(V: np.ndarray, prior: np.ndarray, use_numba: bool) -> np.ndarray:
+def extrapolated(V: np.ndarray, prior: np.ndarray, use_numba: bool) -> np.ndarray:
     """``2·V − prior`` where both are known (not NaN), ``V`` where only it is, else 0."""
     if use_numba:
         from ..solver.kernels import nb_extrapolate

@@ -1,11 +1,16 @@
 """The evasion field in a 3-D workspace (issue 9): the cut cells of
-:mod:`evade.discretization.cutcell3d` and the same multigrid-CG, warm-started.
+:mod:`evade.discretization.cutcell3d` and the same multigrid-CG, set up once and updated.
 
 ``PoissonField(world, cells=n)`` on a 3-D world builds a :class:`PoissonField3D`; its
 ``solve(pursuers=(L, 3), radius=δ)`` returns a :class:`FieldSolution3D` with the 2-D
 solution's ``value``, ``gradient``, ``inside``, ``equilibrium()`` (a 3-vector),
-``residual_history`` and ``iterations``. This first 3-D version re-assembles the whole
-system each solve (no incremental box update yet).
+``residual_history`` and ``iterations``.
+
+Set up once, solve many times: the walls' system and the multigrid hierarchy are built at the
+first solve; each later solve re-assembles only the blocks of cells around the pursuer balls
+(where they are now and where they were), brings the coarse levels up to date above those
+blocks, and starts from the last solution extrapolated in time, stopping by the
+:class:`~evade.Accuracy` rule when one is given (docs/model.md §4).
 """
 
 from __future__ import annotations
@@ -22,12 +27,25 @@ from ..discretization.assembly import check_resolved
 from ..discretization.cutcell3d import assemble_3d
 from ..geometry import World, as_points
 from ..solver import direct_solve, multilevel_solver
+from .base import AccuracyMonitor, extrapolated
+from .config import Accuracy
 from .solution import extend_nd
 
 __all__ = ["Balls", "FieldSolution3D", "PoissonField3D"]
 
 # layers of blocked cells given extrapolated values (for interpolation), as in 2-D
 _EXTENSION_LAYERS = 3
+# value/gradient at a few points work on the block of cells around them, this many cells
+# wider on every side (more than the 2·layers + 2 cells the extension and the central
+# differences reach, so the block's numbers are the whole grid's)
+_WINDOW = 10
+# a ball's block reaches this many cells past its surface: a ball changes no node value
+# there that a cut edge (at most √3 cells long) could see, so nothing outside moves
+_BALL_MARGIN = 2
+# layers of extrapolation that fill the cells a moving ball uncovers, for a warm start
+_WARM_LAYERS = 8
+
+Block = tuple[tuple[int, int], tuple[int, int], tuple[int, int]]  # (lo, hi) per array axis
 
 
 class Balls:
@@ -43,6 +61,19 @@ class Balls:
             return np.full(len(P), -np.inf)
         d = np.linalg.norm(P[:, None, :] - self.centres[None, :, :], axis=2)
         return self.radius - d.min(axis=1)
+
+
+class _Workspace:
+    """The current system (updated in place block by block) and its cut-cell measures."""
+
+    def __init__(self, st, b, volume, area, phic):
+        self.st = st
+        self.b = b
+        self.volume = volume
+        self.area = area
+        self.phic = phic
+        self.wall_area = area.copy()  # the walls' own wall area per cell (fixed)
+        self.blocks: list[Block] = []  # the blocks that hold a ball's cells now
 
 
 class PoissonField3D:
@@ -61,9 +92,12 @@ class PoissonField3D:
     """
 
     dim = 3
+    #: iteration cap of the multigrid-CG solver (it raises past it)
     maxiter = 100
     #: the compiled 3-D smoother, residual and transfers (False: the NumPy reference kernels)
     use_numba = HAVE_NUMBA
+    #: warm starts extrapolate linearly in time from the last two solutions
+    extrapolate = True
 
     def __init__(
         self, world: World, cells=32, C=1.0, q=1.0, g=1.0, pursuer_q=None, pursuer_g=None
@@ -91,22 +125,39 @@ class PoissonField3D:
         self.xc, self.yc, self.zc = (
             lo[a] + h * (np.arange(n) + 0.5) for a, n in enumerate((self.nx, self.ny, self.nz))
         )
-        xn, yn, zn = (
+        self._xn, self._yn, self._zn = (
             lo[a] + h * np.arange(n + 1) for a, n in enumerate((self.nx, self.ny, self.nz))
         )
-        Z, Y, X = np.meshgrid(zn, yn, xn, indexing="ij")
-        self._nodes = np.stack([X, Y, Z], axis=-1).reshape(-1, 3)
-        Z, Y, X = np.meshgrid(self.zc, self.yc, self.xc, indexing="ij")
-        self._centres = np.stack([X, Y, Z], axis=-1).reshape(-1, 3)
-        node_shape = (self.nz + 1, self.ny + 1, self.nx + 1)
-        self.phi_nodes = world.signed_distance(self._nodes).reshape(node_shape)
-        self.phi_centres = world.signed_distance(self._centres).reshape(self.shape)
+        self.phi_nodes = self._sample(world.signed_distance, self._xn, self._yn, self._zn)
+        self.phi_centres = self._sample(world.signed_distance, self.xc, self.yc, self.zc)
+        self._ws = None
         self._solver = None
+        self._pending: list[Block] = []
+        self._changed: list[Block] = []
 
     @classmethod
     def from_config(cls, world: World, config) -> PoissonField3D:
         return cls(world, cells=config.cells, C=config.C, q=config.q, g=config.g,
                    pursuer_q=config.pursuer_q, pursuer_g=config.pursuer_g)  # fmt: skip
+
+    def replica(self) -> PoissonField3D:
+        """A field on the same grid with its own set-up (for solving in parallel)."""
+        return PoissonField3D(self.world, self.cells, self.C, self.q, self.g,
+                              self.pursuer_q, self.pursuer_g)  # fmt: skip
+
+    @staticmethod
+    def _sample(fn, x, y, z) -> np.ndarray:
+        """``fn`` at the grid points ``x × y × z``, array (len z, len y, len x), a z-layer
+        at a time (no whole-grid coordinate array)."""
+        out = np.empty((len(z), len(y), len(x)))
+        Y, X = np.meshgrid(y, x, indexing="ij")
+        XY = np.column_stack([X.ravel(), Y.ravel()])
+        P = np.empty((XY.shape[0], 3))
+        P[:, :2] = XY
+        for k, zk in enumerate(z):
+            P[:, 2] = zk
+            out[k] = fn(P).reshape(len(y), len(x))
+        return out
 
     def _balls(self, pursuers, radius) -> Balls | None:
         P = np.asarray(pursuers if pursuers is not None else [], dtype=float)
@@ -120,29 +171,174 @@ class PoissonField3D:
         r = validate.number(radius, "pursuers.radius", positive=True)
         return Balls(P, check_resolved(r, self.world.size, self.cells, "pursuers.radius"))
 
-    def _system(self, pursuers=(), radius=None):
+    # -- the system, set up once and updated around the balls --------------------------
+
+    def _workspace(self) -> _Workspace:
+        if self._ws is None:
+            st, b, geo = assemble_3d(
+                self.phi_nodes, self.phi_centres, self.h, self.C, self.q, self.g
+            )
+            self._ws = _Workspace(st, b, geo.volume, geo.area, self.phi_centres.copy())
+        return self._ws
+
+    def _ball_block(self, c: np.ndarray, r: float) -> Block:
+        """The cells whose nodes a ball at ``c`` can move, with the margin (clipped)."""
+        reach = r + _BALL_MARGIN * self.h
+        out = []
+        for axis, n in zip((2, 1, 0), self.shape, strict=True):
+            lo = math.floor((c[axis] - reach - self.origin[axis]) / self.h)
+            hi = math.floor((c[axis] + reach - self.origin[axis]) / self.h) + 1
+            out.append((min(max(lo, 0), n), min(max(hi, 0), n)))
+        return tuple(out)
+
+    def _update(self, balls: Balls | None) -> list[Block]:
+        """Bring the workspace to these balls: re-assemble the blocks around them, now and
+        before (which restores the walls' rows where a ball has left). Returns the blocks."""
+        ws = self._workspace()
+        new = [] if balls is None else [self._ball_block(c, balls.radius) for c in balls.centres]
+        todo = _pair_blocks(ws.blocks, new)
+        for block in todo:
+            self._assemble_block(ws, block, balls, new)
+        ws.blocks = new
+        self._pending.extend(todo)
+        self._changed = todo
+        return todo
+
+    def _assemble_block(self, ws: _Workspace, block: Block, balls, ball_blocks) -> None:
+        """Re-assemble the cells of ``block`` for the walls and the balls near it: compiled
+        (:mod:`~evade.discretization.boxkernel3d`) when :attr:`use_numba`, else
+        :func:`~evade.discretization.cutcell3d.assemble_3d` on the block (the reference)."""
+        (k0, k1), (j0, j1), (i0, i1) = block
+        if k0 >= k1 or j0 >= j1 or i0 >= i1:
+            return
+        cells = (slice(k0, k1), slice(j0, j1), slice(i0, i1))
+        nodes = (slice(k0, k1 + 1), slice(j0, j1 + 1), slice(i0, i1 + 1))
+        pn, pc = self.phi_nodes[nodes], self.phi_centres[cells]
+        near = []
+        if balls is not None:
+            near = [
+                c for c, bb in zip(balls.centres, ball_blocks, strict=True)
+                if all(a0 < b1 and b0 < a1 for (a0, a1), (b0, b1) in zip(bb, block, strict=True))
+            ]  # fmt: skip
+        if self.use_numba:
+            from ..discretization.boxkernel3d import nb_assemble_block3
+
+            st = ws.st
+            nb_assemble_block3(
+                np.array([k0, k1, j0, j1, i0, i1], dtype=np.int64),
+                np.array(near, dtype=float).reshape(-1, 3),
+                0.0 if balls is None else balls.radius, np.array(self.origin), self.h,
+                self.C, self.q, self.g, self.pursuer_q, self.pursuer_g,
+                self.phi_nodes, self.phi_centres, ws.wall_area,
+                st.diag, *st.faces, st.active, ws.b, ws.volume, ws.area, ws.phic,
+            )  # fmt: skip
+            return
+        rim = ((k0 == 0, k1 == self.nz), (j0 == 0, j1 == self.ny), (i0 == 0, i1 == self.nx))
+        if near:
+            mine = Balls(np.array(near), balls.radius)
+            bn = self._sample(mine.phi, self._xn[i0 : i1 + 1], self._yn[j0 : j1 + 1],
+                              self._zn[k0 : k1 + 1])  # fmt: skip
+            bc = self._sample(mine.phi, self.xc[i0:i1], self.yc[j0:j1], self.zc[k0:k1])
+            phic = np.maximum(pc, bc)
+            st, b, geo = assemble_3d(
+                np.maximum(pn, bn), phic, self.h, self.C, self.q, self.g,
+                parts=((pn, self.q, self.g), (bn, self.pursuer_q, self.pursuer_g)),
+                rim=rim, areas=(ws.wall_area[cells], None),
+            )  # fmt: skip
+        else:
+            phic = pc
+            st, b, geo = assemble_3d(pn, pc, self.h, self.C, self.q, self.g, rim=rim)
+        ws.st.diag[cells] = st.diag
+        ws.st.active[cells] = st.active
+        ws.b[cells] = b
+        ws.volume[cells] = geo.volume
+        ws.area[cells] = geo.area
+        ws.phic[cells] = phic
+        for a in range(3):
+            faces = list(cells)
+            faces[a] = nodes[a]
+            ws.st.faces[a][tuple(faces)] = st.faces[a]
+
+    def _reference_system(self, pursuers=(), radius=None):
+        """The whole system assembled at once (what the block updates must reproduce)."""
         balls = self._balls(pursuers, radius)
         phin, phic = self.phi_nodes, self.phi_centres
-        parts = ()
-        if balls is not None:
-            bn = balls.phi(self._nodes).reshape(phin.shape)
-            phic = np.maximum(phic, balls.phi(self._centres).reshape(phic.shape))
-            parts = ((phin, self.q, self.g), (bn, self.pursuer_q, self.pursuer_g))
-            phin = np.maximum(phin, bn)
-        st, b, geo = assemble_3d(phin, phic, self.h, self.C, self.q, self.g, parts=parts)
-        return st, b, geo, balls, phic
+        if balls is None:
+            return assemble_3d(phin, phic, self.h, self.C, self.q, self.g)
+        bn = self._sample(balls.phi, self._xn, self._yn, self._zn)
+        bc = self._sample(balls.phi, self.xc, self.yc, self.zc)
+        parts = ((phin, self.q, self.g), (bn, self.pursuer_q, self.pursuer_g))
+        return assemble_3d(np.maximum(phin, bn), np.maximum(phic, bc), self.h, self.C,
+                           self.q, self.g, parts=parts)  # fmt: skip
 
-    def system(self, pursuers=(), radius=None):
-        """The discrete system ``(A, b)`` for these pursuers (CSR matrix, vector)."""
+    def system(self, pursuers=(), radius=None, *, rebuild: bool = False):
+        """The discrete system ``(A, b)`` for these pursuers (CSR matrix, vector).
+
+        The workspace's, brought up to date block by block; ``rebuild=True`` assembles the
+        whole grid at once instead (the reference the block updates are tested against).
+        """
         from ..discretization.stencil import stencil_matrix
 
-        st, b, *_ = self._system(pursuers, radius)
-        return stencil_matrix(st), b.ravel()
+        if rebuild:
+            st, b, _ = self._reference_system(pursuers, radius)
+            return stencil_matrix(st), b.ravel()
+        self._update(self._balls(pursuers, radius))
+        ws = self._ws
+        return stencil_matrix(ws.st), ws.b.ravel().copy()
+
+    def changed_boxes(self) -> list[tuple[slice, slice, slice]]:
+        """The cell blocks the last system update re-assembled (one slice per array axis)."""
+        return [tuple(slice(lo, hi) for lo, hi in blk) for blk in self._changed]
 
     @property
     def hierarchy(self):
-        """The multigrid set-up of the last multigrid solve (None before the first)."""
+        """The multigrid set-up (None before the first multigrid solve)."""
         return self._solver
+
+    def _hierarchy(self):
+        """Set up once, then updated above the blocks the balls changed (not rebuilt)."""
+        ws = self._ws
+        if self._solver is None or self._solver.use_numba != self.use_numba:
+            self._solver = multilevel_solver(ws.st, use_numba=self.use_numba)
+        elif self._pending:
+            self._solver.update([tuple(slice(lo, hi) for lo, hi in b) for b in self._pending])
+        self._pending = []
+        return self._solver
+
+    # -- solving ---------------------------------------------------------------------------
+
+    def warm_start(self, prev: FieldSolution3D, active: np.ndarray) -> np.ndarray:
+        """The previous V extrapolated in time (``2·V − V_prior`` where :attr:`extrapolate`
+        and ``prev`` was itself warm-started), the cells a ball has just uncovered filled by
+        extrapolation in space and those it has just covered set to 0 (only the changed
+        blocks can hold either; the compiled fill stops extending as soon as it has reached
+        every uncovered cell, which gives them the same values)."""
+        if self.extrapolate and prev.prior is not None:
+            x = extrapolated(prev.V, prev.prior, self.use_numba)
+        else:
+            x = np.where(prev.active, prev.V, 0.0)
+        m = _WARM_LAYERS
+        if self.use_numba:
+            from ..solver.kernels import nb_fill_uncovered3
+
+            if self._changed:
+                blocks = np.array([[v for lohi in b for v in lohi] for b in self._changed])
+                nb_fill_uncovered3(x, prev.V, active, prev.active, blocks, m)
+            return x
+        for (k0, k1), (j0, j1), (i0, i1) in self._changed:
+            blk = (slice(k0, k1), slice(j0, j1), slice(i0, i1))
+            now, before = active[blk], prev.active[blk]
+            x[blk] = np.where(now, x[blk], 0.0)
+            new = now & ~before
+            if np.any(new):
+                w = (slice(max(k0 - m, 0), k1 + m), slice(max(j0 - m, 0), j1 + m),
+                     slice(max(i0 - m, 0), i1 + m))  # fmt: skip
+                E = extend_nd(prev.V[w], m)
+                inner = tuple(
+                    slice(b.start - a.start, b.stop - a.start) for a, b in zip(w, blk, strict=True)
+                )
+                x[blk] = np.where(new, E[inner], x[blk])
+        return x
 
     def solve(
         self,
@@ -152,54 +348,200 @@ class PoissonField3D:
         x0=None,
         tol: float = 1e-8,
         method: str = "multigrid",
-        accuracy=None,
+        accuracy: Accuracy | None = None,
         points=None,
     ) -> FieldSolution3D:
         """Solve for pursuer balls at ``pursuers`` (L, 3) of radius ``radius``.
 
-        ``x0`` (a previous solution of this field or a cell array) warm-starts the multigrid;
-        ``accuracy`` and ``points`` are accepted for the 2-D interface and ignored (this
-        version stops at ``tol``).
+        ``x0`` (a previous solution of this field or a cell array) warm-starts the multigrid.
+        It stops at the relative residual ``tol``, or, with ``accuracy`` (an
+        :class:`~evade.Accuracy`), as soon as the direction of ∇V at ``points`` (m, 3) and
+        the equilibrium N are within it (``tol`` still stops it if it comes first).
         """
         tol = float(tol)
         if not (math.isfinite(tol) and 0 < tol < 1):
             raise EvadeError(f"tol: must be a number in (0, 1), got {tol!r}")
-        st, b, geo, balls, phic = self._system(pursuers, radius)
-        if method == "direct":
-            out = direct_solve(st, b, tol=tol)
-        elif method == "multigrid":
-            start = None
-            if isinstance(x0, FieldSolution3D) and x0.field is self:
-                start = np.where(st.active > 0, x0.extended_values(), 0.0)
-            elif x0 is not None and not isinstance(x0, FieldSolution3D):
-                start = np.asarray(x0, dtype=float)
-                if start.shape != self.shape or not np.all(np.isfinite(start)):
-                    raise EvadeError(f"x0: expected finite cell values of shape {self.shape}")
-            self._solver = multilevel_solver(st, use_numba=self.use_numba)
-            out = self._solver.solve(b, start, tol=tol, maxiter=self.maxiter)
-        else:
+        if method not in ("multigrid", "direct"):
             raise EvadeError(f"method: unknown solver {method!r} (known: multigrid, direct)")
-        return FieldSolution3D(self, out.x, geo.volume, phic, balls, out.residuals,
-                               out.iterations, method)  # fmt: skip
+        if accuracy is not None and not isinstance(accuracy, Accuracy):
+            raise EvadeError(f"accuracy: expected an Accuracy, got {accuracy!r}")
+        P = None if points is None else as_points(points, 3)
+        start = None
+        if x0 is not None and not isinstance(x0, FieldSolution3D):
+            start = np.asarray(x0, dtype=float)
+            if start.shape != self.shape or not np.all(np.isfinite(start)):
+                raise EvadeError(f"x0: expected finite cell values of shape {self.shape}")
+            start = start.copy()
+        balls = self._balls(pursuers, radius)
+        self._update(balls)
+        ws = self._ws
+        active = ws.volume > 0.0
+        free = active & (ws.phic < 0.0)
+        prior = None
+        if method == "direct":
+            out = direct_solve(ws.st, ws.b, tol=tol)
+        else:
+            if isinstance(x0, FieldSolution3D) and x0.field is self:
+                start = self.warm_start(x0, active)
+                prior = x0.V
+            monitor = None
+            if accuracy is not None:
+                look = _Look(self, active, free, P)
+                monitor = AccuracyMonitor(self, active, free, P, accuracy, look=look)
+            out = self._hierarchy().solve(
+                ws.b, start, tol=tol, maxiter=self.maxiter, monitor=monitor,
+                overwrite_x0=start is not None,
+            )  # fmt: skip
+        return FieldSolution3D(self, out.x, active, free, balls, out.residuals,
+                               out.iterations, method, prior)  # fmt: skip
+
+
+def _pair_blocks(old: list[Block], new: list[Block]) -> list[Block]:
+    """The blocks to re-assemble: each ball's block now and before, as one block when the
+    two overlap (a ball moves a little per step), else both; blocks are not merged across
+    balls (a cluster's bounding block would hold far more cells than the balls' blocks)."""
+    if len(old) != len(new):
+        return list(old) + list(new)
+    out = []
+    for a, b in zip(old, new, strict=True):
+        if all(a0 <= b1 and b0 <= a1 for (a0, a1), (b0, b1) in zip(a, b, strict=True)):
+            out.append(
+                tuple((min(a0, b0), max(a1, b1)) for (a0, a1), (b0, b1) in zip(a, b, strict=True))
+            )
+        else:
+            out.extend((a, b))
+    return out
+
+
+def _window(o: PoissonField3D, P: np.ndarray, margin: int):
+    """The block of cells (slices per array axis) around the points ``P`` (n, 3), ``margin``
+    cells wider on every side, or None when it would be most of the grid."""
+    f = (P - np.array(o.origin)) / o.h - 0.5
+    n = np.array([o.nx, o.ny, o.nz])
+    lo = np.maximum(np.floor(f.min(axis=0)).astype(int) - margin, 0)
+    hi = np.minimum(np.floor(f.max(axis=0)).astype(int) + 2 + margin, n)
+    if np.prod(hi - lo) * 2 > np.prod(n):
+        return None
+    return tuple(slice(int(lo[a]), int(hi[a])) for a in (2, 1, 0))
+
+
+def _trilinear(o: PoissonField3D, F: np.ndarray, P: np.ndarray, at=(0, 0, 0)) -> np.ndarray:
+    """Trilinear interpolation in the cell values ``F``, a block of the grid whose first
+    cell is ``at`` (k, j, i); the block must hold every point's eight cells."""
+    n = np.array([o.nx, o.ny, o.nz])
+    f = np.clip((P - np.array(o.origin)) / o.h - 0.5, 0.0, n - 1.0)
+    i0 = np.minimum(np.floor(f).astype(int), np.maximum(n - 2, 0))
+    t = f - i0
+    out = np.zeros(len(P))
+    for dz in (0, 1):
+        for dy in (0, 1):
+            for dx in (0, 1):
+                w = (
+                    (t[:, 0] if dx else 1 - t[:, 0])
+                    * (t[:, 1] if dy else 1 - t[:, 1])
+                    * (t[:, 2] if dz else 1 - t[:, 2])
+                )
+                i = np.minimum(i0[:, 0] + dx, o.nx - 1) - at[2]
+                j = np.minimum(i0[:, 1] + dy, o.ny - 1) - at[1]
+                k = np.minimum(i0[:, 2] + dz, o.nz - 1) - at[0]
+                out += w * F[k, j, i]
+    return out
+
+
+def _extended(o: PoissonField3D, V: np.ndarray, window=None):
+    """``(E, ∂x, ∂y, ∂z)``: ``V`` (NaN off the free cells) extended a few layers, and its
+    central differences, on ``window`` (slices) or the whole grid."""
+    W = V if window is None else V[window]
+    if o.use_numba:
+        from ..solver.kernels import nb_extend3
+
+        E = nb_extend3(np.ascontiguousarray(W), _EXTENSION_LAYERS)
+        if np.isnan(E).any():
+            E[np.isnan(E)] = np.nanmin(W)
+    else:
+        E = extend_nd(W, _EXTENSION_LAYERS)
+    gz, gy, gx = (
+        np.gradient(E, o.h, axis=a) if E.shape[a] >= 2 else np.zeros_like(E) for a in range(3)
+    )
+    return E, gx, gy, gz
+
+
+def _equilibrium(o: PoissonField3D, V: np.ndarray, candidates: np.ndarray):
+    """``(cell, N)``: the highest candidate cell and N refined by a parabola per axis."""
+    if o.use_numba:
+        from ..solver.kernels import nb_argmax_where
+
+        flat = int(nb_argmax_where(V, candidates))
+    else:
+        flat = int(np.argmax(np.where(candidates, V, -np.inf)))
+    k, j, i = np.unravel_index(flat, V.shape)
+    Vm = _Masked(V, candidates)
+    p = np.array([o.xc[i], o.yc[j], o.zc[k]])
+    idx = [k, j, i]
+    for axis, comp in ((2, 0), (1, 1), (0, 2)):  # array axis → coordinate
+        m = idx[axis]
+        if 0 < m < Vm.shape[axis] - 1:
+            lo, hi = list(idx), list(idx)
+            lo[axis] -= 1
+            hi[axis] += 1
+            p[comp] += o.h * parabola_offset(Vm[tuple(lo)], Vm[tuple(idx)], Vm[tuple(hi)])
+    return flat, p
+
+
+class _Masked:
+    """``V`` read as −inf off ``mask`` (for the few neighbours N's refinement looks at)."""
+
+    def __init__(self, V, mask):
+        self.V, self.mask, self.shape = V, mask, V.shape
+
+    def __getitem__(self, idx):
+        return float(self.V[idx]) if self.mask[idx] else -np.inf
+
+
+class _Look:
+    """What the accuracy rule looks at in a 3-D iterate: N's cell, N, ∇V at the points."""
+
+    def __init__(self, field: PoissonField3D, active, free, points):
+        self.field = field
+        self.active = active
+        self.candidates = free if np.any(free) else active
+        self.points = points
+        self.window = None if points is None or len(points) == 0 else _window(
+            field, points, _WINDOW
+        )  # fmt: skip
+
+    def __call__(self, x: np.ndarray):
+        o = self.field
+        k, N = _equilibrium(o, x, self.candidates)
+        if self.points is None or len(self.points) == 0:
+            return k, N, None
+        w = self.window
+        V = np.where(self.active, x, np.nan) if w is None else np.where(
+            self.active[w], x[w], np.nan
+        )  # fmt: skip
+        _, gx, gy, gz = _extended(o, V)
+        at = (0, 0, 0) if w is None else (w[0].start, w[1].start, w[2].start)
+        return k, N, np.column_stack([_trilinear(o, F, self.points, at) for F in (gx, gy, gz)])
 
 
 class FieldSolution3D:
     """One solved 3-D field: trilinear V and ∇V, the equilibrium, diagnostics.
 
     ``V`` (nz, ny, nx) is NaN in cells with no free volume; ``free`` marks the cells whose
-    centre is in the free region (the candidates for N).
+    centre is in the free region (the candidates for N); ``prior`` is the V this solve was
+    warm-started from (None if it was not).
     """
 
-    def __init__(self, owner, V, volume, phi_centres, balls, residuals, iterations, method):
+    def __init__(self, owner, V, active, free, balls, residuals, iterations, method, prior):
         self._owner = owner
-        self.active = volume > 0.0
-        self.V = np.where(self.active, V, np.nan)
-        self.free = self.active & (phi_centres < 0)
+        self.active = active
+        self.V = np.where(active, V, np.nan)
+        self.free = free
         self._balls = balls
         self.residual_history = list(residuals)
         self.iterations = int(iterations)
         self.method = method
-        self.prior = None
+        self.prior = prior
         self._full = None
 
     @property
@@ -212,45 +554,29 @@ class FieldSolution3D:
 
     def extended_values(self) -> np.ndarray:
         """V on the whole grid, extrapolated a few cells past the free region's edge."""
-        return self._extended()[0]
+        return self._extended_at(None)[0]
 
-    def _extended(self):
+    def _extended_at(self, window):
+        if window is not None:
+            return _extended(self._owner, self.V, window)
         if self._full is None:
-            E = extend_nd(self.V, _EXTENSION_LAYERS)
-            gz, gy, gx = np.gradient(E, self._owner.h)
-            self._full = (E, gx, gy, gz)
+            self._full = _extended(self._owner, self.V)
         return self._full
 
-    def _trilinear(self, F: np.ndarray, P: np.ndarray) -> np.ndarray:
+    def _sample(self, P: np.ndarray, which) -> list[np.ndarray]:
         o = self._owner
-        n = np.array([o.nx, o.ny, o.nz])
-        f = np.clip((P - np.array(o.origin)) / o.h - 0.5, 0.0, n - 1.0)
-        i0 = np.minimum(np.floor(f).astype(int), np.maximum(n - 2, 0))
-        t = f - i0
-        out = np.zeros(len(P))
-        for dz in (0, 1):
-            for dy in (0, 1):
-                for dx in (0, 1):
-                    w = (
-                        (t[:, 0] if dx else 1 - t[:, 0])
-                        * (t[:, 1] if dy else 1 - t[:, 1])
-                        * (t[:, 2] if dz else 1 - t[:, 2])
-                    )
-                    i = np.minimum(i0[:, 0] + dx, o.nx - 1)
-                    j = np.minimum(i0[:, 1] + dy, o.ny - 1)
-                    k = np.minimum(i0[:, 2] + dz, o.nz - 1)
-                    out += w * F[k, j, i]
-        return out
+        w = None if self._full is not None else _window(o, P, _WINDOW)
+        arrays = self._extended_at(w)
+        at = (0, 0, 0) if w is None else (w[0].start, w[1].start, w[2].start)
+        return [_trilinear(o, arrays[k], P, at) for k in which]
 
     def value(self, points) -> np.ndarray:
         """V at ``points`` (n, 3), trilinear in the cell values."""
-        return self._trilinear(self._extended()[0], as_points(points, 3))
+        return self._sample(as_points(points, 3), (0,))[0]
 
     def gradient(self, points) -> np.ndarray:
         """∇V at ``points`` (n, 3): central differences, trilinearly interpolated."""
-        P = as_points(points, 3)
-        _, gx, gy, gz = self._extended()
-        return np.column_stack([self._trilinear(F, P) for F in (gx, gy, gz)])
+        return np.column_stack(self._sample(as_points(points, 3), (1, 2, 3)))
 
     def inside(self, points) -> np.ndarray:
         """Points in this solve's free region (outside obstacles and every ball)."""
@@ -263,17 +589,5 @@ class FieldSolution3D:
     def equilibrium(self) -> np.ndarray:
         """The emergent equilibrium N: the maximum of V over the free cells, refined along
         each axis by the parabola through the best cell and its two neighbours."""
-        o = self._owner
         ok = self.free if np.any(self.free) else self.active
-        Vm = np.where(ok, self.V, -np.inf)
-        k, j, i = np.unravel_index(int(np.argmax(Vm)), Vm.shape)
-        p = np.array([o.xc[i], o.yc[j], o.zc[k]])
-        idx = [k, j, i]
-        for axis, comp in ((2, 0), (1, 1), (0, 2)):  # array axis → coordinate
-            m = idx[axis]
-            if 0 < m < Vm.shape[axis] - 1:
-                lo, hi = list(idx), list(idx)
-                lo[axis] -= 1
-                hi[axis] += 1
-                p[comp] += o.h * parabola_offset(Vm[tuple(lo)], Vm[tuple(idx)], Vm[tuple(hi)])
-        return p
+        return _equilibrium(self._owner, self.V, ok)[1]

@@ -578,7 +578,7 @@ def _parabola_offset(lo, mid, hi):
 def _merge_boxes(B, n):
     """Greedy merge of the first ``n`` boxes ``(j0, j1, i0, i1)`` of ``B`` in place (each box
     that overlaps or touches an earlier merged box is folded into it; empty boxes dropped):
-    the compiled twin of :func:`evade.solver.multigrid._merge`. Returns the new count."""
+    the compiled twin of :func:`evade.solver.multigrid.merge_boxes`. Returns the new count."""
     out = np.empty((max(n, 1), 4), dtype=np.int64)
     c = 0
     for k in range(n):
@@ -743,6 +743,45 @@ def nb_rbgs3(x, b, diag, az, ay, ax, color, tmp):
                 xr[i] = (br[i] + tmp[i]) / d[i]
 
 
+@_fast
+def _half_plane3(x, b, inv, az, ay, ax, p, color, tmp):
+    """Gauss–Seidel on the cells of plane ``p`` with ``(i + j + p) % 2 == color``: a row's
+    ``b + Σ w·x_neighbour`` computed at once, then the colour's cells scaled by ``inv``."""
+    nz, ny, nx = x.shape
+    for j in range(ny):
+        xr = x[p, j]
+        xs = x[p, max(j - 1, 0)]
+        xn = x[p, min(j + 1, ny - 1)]
+        xd = x[max(p - 1, 0), j]
+        xu = x[min(p + 1, nz - 1), j]
+        wr, ws, wn, wd, wu = ax[p, j], ay[p, j], ay[p, j + 1], az[p, j], az[p + 1, j]
+        br, ir = b[p, j], inv[p, j]
+        for i in range(nx):
+            tmp[i] = br[i] + ws[i] * xs[i] + wn[i] * xn[i] + wd[i] * xd[i] + wu[i] * xu[i]
+        for i in range(1, nx):
+            tmp[i] += wr[i] * xr[i - 1]
+        for i in range(nx - 1):
+            tmp[i] += wr[i + 1] * xr[i + 1]
+        for i in range((j + p + color) % 2, nx, 2):
+            xr[i] = tmp[i] * ir[i]
+
+
+@_fast
+def nb_sweeps3(x, b, inv, az, ay, ax, first, count, tmp):
+    """``count`` Gauss–Seidel half-sweeps of alternating colour, ``first`` first, with the
+    inverse diagonal ``inv``, in one pass over the planes: half-sweep h works on plane
+    k − h while the first works on plane k, so a plane is used ``count`` times while it is
+    in cache. A colour's update reads only the other colour, and every plane it reads is
+    already where the sweeps one after the other would have it, so the result is theirs
+    (:func:`nb_rbgs3`, to rounding: a product with 1/diag for the division)."""
+    nz = x.shape[0]
+    for k in range(nz + count - 1):
+        for h in range(count):
+            p = k - h
+            if 0 <= p < nz:
+                _half_plane3(x, b, inv, az, ay, ax, p, (first + h) % 2, tmp)
+
+
 @_jit
 def nb_residual3(x, b, diag, az, ay, ax, r, tmp):
     nz, ny, nx = x.shape
@@ -786,3 +825,192 @@ def nb_prolong_add3(x, ec, active):
             for i in range(nx):
                 if active[k, j, i]:
                     x[k, j, i] += ec[k // 2, j // 2, i // 2]
+
+
+@_jit
+def nb_extend3(V, layers):
+    """Fill NaN cells next to known ones, layer by layer: :func:`.fields.solution.extend_nd`
+    in 3-D (axis neighbours x+, x−, y+, y−, z+, z−, each giving ``2·V(n1) − V(n2)`` or
+    ``V(n1)``), still unknown cells left NaN."""
+    E = V.copy()
+    nz, ny, nx = E.shape
+    known = np.empty((nz, ny, nx), dtype=np.bool_)
+    dk = (0, 0, 0, 0, 1, -1)
+    dj = (0, 0, 1, -1, 0, 0)
+    di = (1, -1, 0, 0, 0, 0)
+    for _ in range(layers):
+        missing = 0
+        for k in range(nz):
+            for j in range(ny):
+                for i in range(nx):
+                    known[k, j, i] = not np.isnan(E[k, j, i])
+                    if not known[k, j, i]:
+                        missing += 1
+        if missing == 0:
+            break
+        for k in range(nz):
+            for j in range(ny):
+                for i in range(nx):
+                    if known[k, j, i]:
+                        continue
+                    acc = 0.0
+                    cnt = 0
+                    for d in range(6):
+                        k1, j1, i1 = k + dk[d], j + dj[d], i + di[d]
+                        if not (0 <= k1 < nz and 0 <= j1 < ny and 0 <= i1 < nx):
+                            continue
+                        if not known[k1, j1, i1]:
+                            continue
+                        v1 = E[k1, j1, i1]
+                        k2, j2, i2 = k1 + dk[d], j1 + dj[d], i1 + di[d]
+                        if 0 <= k2 < nz and 0 <= j2 < ny and 0 <= i2 < nx and known[k2, j2, i2]:
+                            acc += 2.0 * v1 - E[k2, j2, i2]
+                        else:
+                            acc += v1
+                        cnt += 1
+                    if cnt > 0:
+                        E[k, j, i] = acc / cnt
+    return E
+
+
+@_jit
+def nb_fill_uncovered3(x, V, now, before, blocks, margin):
+    """The 3-D warm start's repair of each block ``(k0, k1, j0, j1, i0, i1)``: its cells no
+    longer active get 0, and those active ``now`` but not ``before`` (a moving ball
+    uncovered them) get ``V`` extended over the block and ``margin`` cells around it, a layer
+    at a time until they are all reached (at most ``margin`` layers; still unknown: the
+    window's smallest value)."""
+    nz, ny, nx = x.shape
+    for b in range(blocks.shape[0]):
+        k0, k1, j0, j1, i0, i1 = (blocks[b, 0], blocks[b, 1], blocks[b, 2], blocks[b, 3],
+                                  blocks[b, 4], blocks[b, 5])  # fmt: skip
+        found = 0
+        for k in range(k0, k1):
+            for j in range(j0, j1):
+                for i in range(i0, i1):
+                    if not now[k, j, i]:
+                        x[k, j, i] = 0.0
+                    elif not before[k, j, i]:
+                        found += 1
+        if found == 0:
+            continue
+        ka, kb = max(k0 - margin, 0), min(k1 + margin, nz)
+        ja, jb = max(j0 - margin, 0), min(j1 + margin, ny)
+        ia, ib = max(i0 - margin, 0), min(i1 + margin, nx)
+        W = np.ascontiguousarray(V[ka:kb, ja:jb, ia:ib])
+        lo = _lowest(W)
+        E = W
+        for _ in range(margin):
+            E = nb_extend3(E, 1)
+            left = 0
+            for k in range(k0, k1):
+                for j in range(j0, j1):
+                    for i in range(i0, i1):
+                        new = now[k, j, i] and not before[k, j, i]
+                        if new and np.isnan(E[k - ka, j - ja, i - ia]):
+                            left += 1
+            if left == 0:
+                break
+        for k in range(k0, k1):
+            for j in range(j0, j1):
+                for i in range(i0, i1):
+                    if now[k, j, i] and not before[k, j, i]:
+                        e = E[k - ka, j - ja, i - ia]
+                        x[k, j, i] = e if np.isfinite(e) else lo
+
+
+@_jit
+def nb_residual_restrict3(x, b, diag, az, ay, ax, rc, tmp):
+    """``rc ←`` the residual ``b − A x`` summed over the children of each coarse cell
+    (:func:`nb_residual3` then :func:`nb_restrict3` without the fine residual array)."""
+    nz, ny, nx = x.shape
+    rc[:, :, :] = 0.0
+    for k in range(nz):
+        for j in range(ny):
+            _row3(x, az, ay, ax, k, j, tmp)
+            out = rc[k // 2, j // 2]
+            for i in range(nx):
+                out[i // 2] += b[k, j, i] - diag[k, j, i] * x[k, j, i] + tmp[i]
+
+
+@_jit
+def _fsum3(diag_faces_z, fy, fx, k, j, i):
+    """A cell's face sum in :meth:`Stencil.face_sum`'s order (x−, x+, y−, y+, z−, z+)."""
+    s = fx[k, j, i] + fx[k, j, i + 1]
+    s = s + fy[k, j, i]
+    s = s + fy[k, j + 1, i]
+    s = s + diag_faces_z[k, j, i]
+    return s + diag_faces_z[k + 1, j, i]
+
+
+@_jit
+def nb_coarsen_box3(diag, fz, fy, fx, active, dc, cz, cy, cx, ac, box):
+    """Recompute the coarse cells ``box = (K0, K1, J0, J1, I0, I1)`` of a 3-D level and all
+    their faces in place from the fine level: :func:`.multigrid.np_coarsen` restricted to a
+    box, term for term in its order (children summed z-, y-, x-offset nested; a coarse face
+    is half the sum of the fine faces it covers, paired along the other axes in turn)."""
+    nz, ny, nx = diag.shape
+    ncz, ncy, ncx = dc.shape
+    K0, K1, J0, J1, I0, I1 = box[0], box[1], box[2], box[3], box[4], box[5]
+    for K in range(K0, K1):
+        for J in range(J0, J1):
+            for I in range(I0, I1):  # noqa: E741
+                acc = 0.0
+                on = 0
+                for k in range(2 * K, min(2 * K + 2, nz)):
+                    for j in range(2 * J, min(2 * J + 2, ny)):
+                        for i in range(2 * I, min(2 * I + 2, nx)):
+                            if active[k, j, i]:
+                                acc += diag[k, j, i] - _fsum3(fz, fy, fx, k, j, i)
+                                on += 1
+                dc[K, J, I] = acc
+                ac[K, J, I] = 1 if on > 0 else 0
+    for K in range(K0, K1 + 1):  # faces across z: pairs in y, then in x
+        for J in range(J0, J1):
+            for I in range(I0, I1):  # noqa: E741
+                if K == 0 or K == ncz:
+                    cz[K, J, I] = 0.0
+                    continue
+                k = 2 * K
+                tot = 0.0
+                for i in range(2 * I, min(2 * I + 2, nx)):
+                    s = fz[k, 2 * J, i]
+                    if 2 * J + 1 < ny:
+                        s += fz[k, 2 * J + 1, i]
+                    tot = s if i == 2 * I else tot + s
+                cz[K, J, I] = 0.5 * tot
+    for K in range(K0, K1):  # faces across y: pairs in z, then in x
+        for J in range(J0, J1 + 1):
+            for I in range(I0, I1):  # noqa: E741
+                if J == 0 or J == ncy:
+                    cy[K, J, I] = 0.0
+                    continue
+                j = 2 * J
+                tot = 0.0
+                for i in range(2 * I, min(2 * I + 2, nx)):
+                    s = fy[2 * K, j, i]
+                    if 2 * K + 1 < nz:
+                        s += fy[2 * K + 1, j, i]
+                    tot = s if i == 2 * I else tot + s
+                cy[K, J, I] = 0.5 * tot
+    for K in range(K0, K1):  # faces across x: pairs in z, then in y
+        for J in range(J0, J1):
+            for I in range(I0, I1 + 1):  # noqa: E741
+                if I == 0 or I == ncx:
+                    cx[K, J, I] = 0.0
+                    continue
+                i = 2 * I
+                tot = 0.0
+                for j in range(2 * J, min(2 * J + 2, ny)):
+                    s = fx[2 * K, j, i]
+                    if 2 * K + 1 < nz:
+                        s += fx[2 * K + 1, j, i]
+                    tot = s if j == 2 * J else tot + s
+                cx[K, J, I] = 0.5 * tot
+    for K in range(K0, K1):
+        for J in range(J0, J1):
+            for I in range(I0, I1):  # noqa: E741
+                if ac[K, J, I]:
+                    dc[K, J, I] = _fsum3(cz, cy, cx, K, J, I) + dc[K, J, I]
+                else:
+                    dc[K, J, I] = 1.0

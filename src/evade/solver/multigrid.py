@@ -199,14 +199,34 @@ class NumpyKernels:
         )
 
 
+def _alternating(rbgs):
+    """``sweeps(x, b, first, count)``: ``count`` half-sweeps of alternating colour."""
+
+    def sweeps(x, b, first: int, count: int) -> None:
+        for h in range(count):
+            rbgs(x, b, (first + h) % 2)
+
+    return sweeps
+
+
 @dataclass(frozen=True)
 class LevelOps:
     """A level's smoother, residual and ``pᵀAp`` with the level's arrays bound; the arrays
-    are patched in place, never replaced, so a binding stays valid."""
+    are patched in place, never replaced, so a binding stays valid. ``sweeps(x, b, first,
+    count)`` runs ``count`` half-sweeps of alternating colour (fused into one pass over the
+    grid by the compiled 3-D kernel; the same numbers as ``rbgs`` one after the other)."""
 
     rbgs: Any
     residual: Any
     matvec_dot: Any
+    sweeps: Any = None
+    #: ``(x, b, rc)``: the residual restricted to the next level at once (None: residual,
+    #: then restrict)
+    residual_restrict: Any = None
+
+    def __post_init__(self):
+        if self.sweeps is None:
+            object.__setattr__(self, "sweeps", _alternating(self.rbgs))
 
 
 class NumbaKernels(NumpyKernels):
@@ -277,13 +297,22 @@ class NumbaKernels(NumpyKernels):
     def dot(self, a, b) -> float:
         return self._nb.nb_dot(a, b)
 
-    def bind(self, st: Stencil) -> LevelOps:
+    def bind(self, st: Stencil, inv: np.ndarray | None = None) -> LevelOps:
+        """``inv``: the level's inverse diagonal, kept up to date by the caller (the 3-D
+        sweeps use it)."""
         if st.ndim == 3:
             nb, d, (az, ay, ax), tmp = self._nb, st.diag, st.faces, _row(st)
+            inv = 1.0 / d if inv is None else inv
             return LevelOps(
                 rbgs=lambda x, b, color: nb.nb_rbgs3(x, b, d, az, ay, ax, color, tmp),
                 residual=lambda x, b, r: nb.nb_residual3(x, b, d, az, ay, ax, r, tmp),
                 matvec_dot=lambda p, Ap: nb.nb_matvec_dot3(p, d, az, ay, ax, Ap, tmp),
+                sweeps=lambda x, b, first, count: nb.nb_sweeps3(
+                    x, b, inv, az, ay, ax, first, count, tmp
+                ),
+                residual_restrict=lambda x, b, rc: nb.nb_residual_restrict3(
+                    x, b, d, az, ay, ax, rc, tmp
+                ),
             )
         if st.ndim != 2:
             return NumpyKernels.bind(self, st)
@@ -343,7 +372,7 @@ def _widen(box: Box, shape: tuple[int, ...]) -> Box:
     return tuple((max(lo - 1, 0), min(hi + 1, n)) for (lo, hi), n in zip(box, shape, strict=True))
 
 
-def _merge(boxes: list[Box]) -> list[Box]:
+def merge_boxes(boxes: list[Box]) -> list[Box]:
     """Boxes with each one that overlaps or touches an earlier (merged) box folded into that
     box's bounding box: one greedy pass. Overlaps that remain cost work, not correctness
     (coarsening a cell twice gives the same values)."""
@@ -420,7 +449,13 @@ class VCycle:
         self.levels = levels
         self.nu = nu
         self.k = kernels(use_numba)
-        self.ops = [self.k.bind(lv) for lv in levels]
+        #: the levels' inverse diagonals where a compiled smoother multiplies by them
+        self._inv = None
+        if isinstance(self.k, NumbaKernels) and levels[0].ndim == 3:
+            self._inv = [1.0 / s.diag for s in levels]
+            self.ops = [self.k.bind(lv, inv) for lv, inv in zip(levels, self._inv, strict=True)]
+        else:
+            self.ops = [self.k.bind(lv) for lv in levels]
         self._dense = None
         self._x = [np.zeros(lv.shape) for lv in levels]
         self._b = [np.zeros(lv.shape) for lv in levels]
@@ -452,7 +487,7 @@ class VCycle:
     def refresh(self, level: int, boxes) -> None:
         """Recompute the compiled cycle's inverse diagonal of ``level`` in ``boxes`` (lists of
         ``(lo, hi)`` per axis; None: the whole level) after its diagonal changed."""
-        if not self.compiled:
+        if self._inv is None:
             return
         d, inv = self.levels[level].diag, self._inv[level]
         if boxes is None:
@@ -498,17 +533,16 @@ class VCycle:
             return
         k, op = self.k, self.ops[level]
         x[...] = 0.0
-        for _ in range(self.nu):
-            op.rbgs(x, b, 0)
-            op.rbgs(x, b, 1)
-        r = self._r[level]
-        op.residual(x, b, r)
-        k.restrict(r, self._b[level + 1])
+        op.sweeps(x, b, 0, 2 * self.nu)  # ν times red then black
+        if op.residual_restrict is not None:
+            op.residual_restrict(x, b, self._b[level + 1])
+        else:
+            r = self._r[level]
+            op.residual(x, b, r)
+            k.restrict(r, self._b[level + 1])
         self._cycle(level + 1)
         k.prolong_add(x, self._x[level + 1], lv.active)
-        for _ in range(self.nu):
-            op.rbgs(x, b, 1)
-            op.rbgs(x, b, 0)
+        op.sweeps(x, b, 1, 2 * self.nu)  # ν times black then red
 
 
 @dataclass(frozen=True)
@@ -553,7 +587,9 @@ class MultilevelSolver:
         self.use_numba = bool(use_numba)
         self._k = kernels(use_numba)
         self._cycle = VCycle(levels, nu=self.nu, use_numba=use_numba)
-        if self._cycle.compiled:
+        #: 3-D levels coarsened box by box in compiled code
+        self._box3 = isinstance(self._k, NumbaKernels) and levels[0].ndim == 3
+        if self._cycle.compiled or self._box3:
             from . import kernels as nb
 
             self._nb = nb
@@ -584,7 +620,7 @@ class MultilevelSolver:
             return
         k = self._k
         shape = self.fine.shape
-        cur = None if boxes is None else _merge([_widen(_bounds(b), shape) for b in boxes])
+        cur = None if boxes is None else merge_boxes([_widen(_bounds(b), shape) for b in boxes])
         self._cycle.refresh(0, cur)
         for lv, (f, c) in enumerate(zip(self.levels[:-1], self.levels[1:], strict=True)):
             if cur is not None and not cur:
@@ -613,10 +649,15 @@ class MultilevelSolver:
                             f.diag, f.wx, f.wy, f.active, c.diag, c.wx, c.wy, c.active,
                             j0, j1, i0, i1,
                         )  # fmt: skip
+                    elif self._box3:
+                        self._nb.nb_coarsen_box3(
+                            f.diag, *f.faces, f.active, c.diag, *c.faces, c.active,
+                            np.array([v for lohi in coarse for v in lohi], dtype=np.int64),
+                        )  # fmt: skip
                     else:
                         coarsen_box(f, c, coarse, k)
                     nxt.append(coarse)
-            cur = _merge(nxt)
+            cur = merge_boxes(nxt)
             self._cycle.refresh(lv + 1, cur)
         self._cycle.factorize()
 

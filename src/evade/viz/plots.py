@@ -413,8 +413,13 @@ def animate(result, path, frames: int = 120, *, fps: float = 15.0, dpi: int = 72
     """Write an animated GIF of the run to ``path`` (Pillow) and return the figure.
 
     At most ``frames`` frames, evenly spaced over the recorded steps (the last one is held
-    for a second). The artists are created once and updated per frame.
+    for a second). The artists are created once and updated per frame. A 3-D run (world
+    ``dim == 3``) goes to :func:`evade.viz.plots3d.animate_3d`, with the same arguments.
     """
+    if result.scenario.world.dim == 3:
+        from .plots3d import animate_3d
+
+        return animate_3d(result, path, frames, fps=fps, dpi=dpi)
     from PIL import Image
 
     from ..core.files import atomic_path

@@ -1,6 +1,6 @@
 """Pictures of 3-D runs (issue 9): trajectories on matplotlib's 3-D axes with the obstacles
-drawn as surfaces, and the field on three orthogonal slices through the evader with N
-marked (the 3-D counterpart of the paper's Fig. 10)."""
+drawn as surfaces, the field on three orthogonal slices through the evader with N marked
+(the 3-D counterpart of the paper's Fig. 10), and an animated GIF with a turning view."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ import numpy as np
 from ..geometry import Box, Cylinder, Sphere
 from .common import new_figure, save_figure
 
-__all__ = ["draw_world_3d", "plot_field_slices", "plot_trajectory_3d"]
+__all__ = ["animate_3d", "draw_world_3d", "plot_field_slices", "plot_trajectory_3d"]
 
 EVADER_COLOR = "#1f5fbf"
 PURSUER_COLOR = "#c0392b"
@@ -133,4 +133,210 @@ def plot_field_slices(result, path=None, step: int | None = None):
         fig.colorbar(im, ax=ax, shrink=0.8)
     fig.suptitle(f"{s.name}: the field V at step {k}", fontsize=10)
     save_figure(fig, path)
+    return fig
+
+
+# ---------------------------------------------------------------------------------------------
+# animation
+
+EQUILIBRIUM_COLOR = "gold"
+VIEW_ELEVATION = 24.0  # degrees above the floor
+VIEW_AZIMUTH = -60.0  # matplotlib's default azimuth, where the turn starts
+TURN_RATE = 12.0  # degrees of azimuth per second of playback
+BOX_ZOOM = 0.95  # the room's box, a little inside the axes so that no view clips it
+TRAIL_FRAMES = 12  # a pursuer's trail spans the steps of this many frames
+
+
+def _trails(P: np.ndarray, lo: int, hi: int) -> np.ndarray:
+    """Every pursuer's positions ``lo..hi`` as one polyline, the pursuers split by NaN rows."""
+    seg = P[lo : hi + 1].transpose(1, 0, 2)  # (L, n, 3)
+    gap = np.full((seg.shape[0], 1, 3), np.nan)
+    return np.concatenate([seg, gap], axis=1).reshape(-1, 3)
+
+
+def _marker_size(ax, world, radius: float, dpi: float) -> float:
+    """The diameter in points of a ball of ``radius`` at the room's centre, in the current view."""
+    from mpl_toolkits.mplot3d import proj3d
+
+    x0, y0, z0, x1, y1, z1 = world.bounds
+    c = np.array([(x0 + x1) / 2, (y0 + y1) / 2, (z0 + z1) / 2])
+    a = np.radians(ax.azim)
+    side = c + radius * np.array([-np.sin(a), np.cos(a), 0.0])  # across the line of sight
+    pts = [proj3d.proj_transform(*p, ax.get_proj())[:2] for p in (c, side)]
+    px = ax.transData.transform(np.array(pts, dtype=float))
+    r_px = float(np.linalg.norm(px[1] - px[0]))
+    return float(np.clip(2.0 * r_px * 72.0 / dpi, 4.0, 30.0))
+
+
+def _legend_handles(ax) -> list:
+    """Legend entries for the labelled lines of ``ax`` with their markers at a common size
+    (a pursuer's marker is as large as its ball, which would crowd the legend)."""
+    from matplotlib.lines import Line2D
+
+    handles = []
+    for line in ax.get_lines():
+        label = line.get_label()
+        if label.startswith("_"):
+            continue
+        handles.append(
+            Line2D(
+                [], [], ls="none", marker=line.get_marker(), ms=min(line.get_markersize(), 9),
+                color=line.get_color(), mec=line.get_mec(), alpha=line.get_alpha(), label=label,
+            )
+        )  # fmt: skip
+    return handles
+
+
+def animate_3d(result, path, frames: int = 120, *, fps: float = 15.0, dpi: int = 72):
+    """Write an animated GIF of a 3-D run to ``path`` (Pillow) and return the figure.
+
+    The 3-D counterpart of :func:`evade.viz.plots.animate`, which calls it for a result whose
+    world has ``dim == 3``. At most ``frames`` frames, evenly spaced over the recorded steps
+    (every step when the run is shorter; the last frame is held for a second), at ``fps``
+    frames per second and ``dpi`` dots per inch. The room and the obstacles are drawn once
+    (:func:`draw_world_3d`, light surfaces); the pursuers are markers as wide as a ball of
+    their radius δ at the room's centre, with short trails; the evader has its whole path so
+    far and a dotted plumb line to the floor; N(t) is a star where the result has an
+    equilibrium, and a capture is a large star on the last frame. The view turns about the
+    vertical axis (``TURN_RATE`` degrees per second of playback) so that depth reads.
+    The artists are created once and updated per frame; the file is written under a
+    temporary name and renamed into place, so an error leaves nothing behind.
+
+    Parameters
+    ----------
+    result : Result
+        A run in a 3-D world.
+    path : str or Path
+        Where the GIF goes.
+    frames : int
+        The most frames; a run of ``steps`` steps gives ``min(frames, steps + 1)``.
+    fps : float
+        Playback speed in frames per second (each frame lasts at least 20 ms).
+    dpi : int
+        Resolution of the frames: the figure is 6 x 6 inches.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The figure, showing the last frame.
+
+    Examples
+    --------
+    >>> from PIL import Image
+    >>> from evade import load_scenario, simulate
+    >>> from evade.scenarios import with_policies
+    >>> r = simulate(with_policies(load_scenario("open-cube-3d"), evader="flee", steps=20))
+    >>> fig = animate_3d(r, "cube.gif", frames=10)
+    >>> with Image.open("cube.gif") as im:
+    ...     im.n_frames, im.size
+    (10, (432, 432))
+    """
+    from PIL import Image
+
+    from ..core.files import atomic_path
+    from .plots import _snapshot_indices, _title
+
+    s = result.scenario
+    if s.world.dim != 3:
+        raise ValueError(f"animate_3d: needs a 3-D world, got dim = {s.world.dim}")
+    times = np.asarray(result.times, dtype=float)
+    E = np.asarray(result.evader, dtype=float).reshape(-1, 3)
+    P = np.asarray(result.pursuers, dtype=float).reshape(len(E), -1, 3)
+    dm = np.asarray(result.dm, dtype=float)
+    eq = result.equilibrium
+    Q = None if eq is None else np.asarray(eq, dtype=float).reshape(-1, 3)
+    has_q = Q is not None and bool(np.isfinite(Q).all(axis=1).any())
+    idx = _snapshot_indices(len(times), max(1, int(frames)))
+    stride = (idx[-1] - idx[0]) / max(1, len(idx) - 1)
+    trail = max(1, round(TRAIL_FRAMES * stride))  # steps
+
+    fig = new_figure((6.0, 6.0), agg=True)
+    fig.set_layout_engine("none")
+    fig.set_dpi(dpi)
+    ax = fig.add_axes((0.0, 0.04, 1.0, 0.88), projection="3d")
+    draw_world_3d(ax, s.world, alpha=0.22)
+    x0, y0, z0, x1, y1, z1 = s.world.bounds
+    ax.set_box_aspect((x1 - x0, y1 - y0, z1 - z0), zoom=BOX_ZOOM)
+    ax.view_init(elev=VIEW_ELEVATION, azim=VIEW_AZIMUTH)
+    ax.tick_params(labelsize=6, pad=0)
+    for axis in (ax.xaxis, ax.yaxis, ax.zaxis):
+        axis.label.set_size(7)
+        axis.labelpad = -4
+    limits = (ax.get_xlim(), ax.get_ylim(), ax.get_zlim())
+
+    ms = _marker_size(ax, s.world, s.pursuers.radius, dpi)
+    (p_trail,) = ax.plot([], [], [], color=PURSUER_COLOR, lw=0.8, alpha=0.6, gid="pursuer-trails")
+    (p_dots,) = ax.plot(
+        [], [], [], "o", ls="none", color=PURSUER_COLOR, mec="darkred", alpha=0.75, ms=ms,
+        label=f"pursuers (δ = {s.pursuers.radius:g})", gid="pursuers",
+    )  # fmt: skip
+    (e_line,) = ax.plot([], [], [], color=EVADER_COLOR, lw=1.4, gid="evader-path")
+    (e_drop,) = ax.plot(
+        [], [], [], color=EVADER_COLOR, lw=0.7, ls=":", alpha=0.8, gid="evader-drop"
+    )  # a plumb line to the floor
+    (e_dot,) = ax.plot(
+        [], [], [], "o", ls="none", color=EVADER_COLOR, mec="black", ms=6, label="evader",
+        gid="evader",
+    )  # fmt: skip
+    (q_dot,) = ax.plot(
+        [], [], [], "*", ls="none", color=EQUILIBRIUM_COLOR, mec="black", ms=11,
+        label="equilibrium N(t)" if has_q else None, gid="equilibrium",
+    )  # fmt: skip
+    (cap,) = ax.plot(
+        [], [], [], "*", ls="none", color=EQUILIBRIUM_COLOR, mec="red", ms=18,
+        label="captured" if result.captured else None, gid="capture",
+    )  # fmt: skip
+    ax.set_xlim(*limits[0])  # empty artists must not move the room's limits
+    ax.set_ylim(*limits[1])
+    ax.set_zlim(*limits[2])
+    fig.legend(handles=_legend_handles(ax), loc="lower right", fontsize=7, frameon=False, ncol=2)
+    fig.suptitle(_title(result), fontsize=9, y=0.975)
+    text = fig.text(
+        0.02, 0.915, "", va="top", ha="left", fontsize=8, family="monospace",
+        bbox={"facecolor": "white", "alpha": 0.75, "edgecolor": "none"}, gid="clock",
+    )  # fmt: skip
+
+    images = []
+    last = len(times) - 1
+    turn = TURN_RATE / max(float(fps), 1e-9)  # degrees per frame
+    canvas = fig.canvas
+    for j, k in enumerate(idx):
+        T = _trails(P, max(0, k - trail), k)
+        p_trail.set_data_3d(T[:, 0], T[:, 1], T[:, 2])
+        p_dots.set_data_3d(P[k, :, 0], P[k, :, 1], P[k, :, 2])
+        e_line.set_data_3d(E[: k + 1, 0], E[: k + 1, 1], E[: k + 1, 2])
+        e_dot.set_data_3d([E[k, 0]], [E[k, 1]], [E[k, 2]])
+        e_drop.set_data_3d([E[k, 0], E[k, 0]], [E[k, 1], E[k, 1]], [E[k, 2], z0])
+        if Q is not None and np.all(np.isfinite(Q[k])):
+            q_dot.set_data_3d([Q[k, 0]], [Q[k, 1]], [Q[k, 2]])
+        else:
+            q_dot.set_data_3d([], [], [])
+        captured_now = bool(result.captured) and k == last
+        if captured_now:
+            cap.set_data_3d([E[k, 0]], [E[k, 1]], [E[k, 2]])
+        else:
+            cap.set_data_3d([], [], [])
+        status = "  CAPTURED" if captured_now else ""
+        text.set_text(f"t = {times[k]:6.2f}   DM = {dm[k]:.3f}{status}")
+        ax.view_init(elev=VIEW_ELEVATION, azim=VIEW_AZIMUTH + turn * j)
+        canvas.draw()
+        rgba = np.asarray(canvas.buffer_rgba())
+        img = Image.fromarray(np.ascontiguousarray(rgba[..., :3]))
+        images.append(
+            img.quantize(colors=128, method=Image.Quantize.FASTOCTREE, dither=Image.Dither.NONE)
+        )
+
+    frame_ms = max(20, round(1000.0 / fps))
+    durations = [frame_ms] * len(images)
+    durations[-1] = max(frame_ms, 1000)
+    with atomic_path(path) as tmp:
+        images[0].save(
+            tmp,
+            format="GIF",
+            save_all=True,
+            append_images=images[1:],
+            duration=durations,
+            loop=0,
+            optimize=False,
+        )
     return fig
