@@ -954,7 +954,7 @@ def nb_coarsen_box3(diag, fz, fy, fx, active, dc, cz, cy, cx, ac, box):
     K0, K1, J0, J1, I0, I1 = box[0], box[1], box[2], box[3], box[4], box[5]
     for K in range(K0, K1):
         for J in range(J0, J1):
-            for I in range(I0, I1):  # noqa: E741
+            for I in range(I0, I1):
                 acc = 0.0
                 on = 0
                 for k in range(2 * K, min(2 * K + 2, nz)):
@@ -967,7 +967,7 @@ def nb_coarsen_box3(diag, fz, fy, fx, active, dc, cz, cy, cx, ac, box):
                 ac[K, J, I] = 1 if on > 0 else 0
     for K in range(K0, K1 + 1):  # faces across z: pairs in y, then in x
         for J in range(J0, J1):
-            for I in range(I0, I1):  # noqa: E741
+            for I in range(I0, I1):
                 if K == 0 or K == ncz:
                     cz[K, J, I] = 0.0
                     continue
@@ -981,7 +981,7 @@ def nb_coarsen_box3(diag, fz, fy, fx, active, dc, cz, cy, cx, ac, box):
                 cz[K, J, I] = 0.5 * tot
     for K in range(K0, K1):  # faces across y: pairs in z, then in x
         for J in range(J0, J1 + 1):
-            for I in range(I0, I1):  # noqa: E741
+            for I in range(I0, I1):
                 if J == 0 or J == ncy:
                     cy[K, J, I] = 0.0
                     continue
@@ -995,7 +995,7 @@ def nb_coarsen_box3(diag, fz, fy, fx, active, dc, cz, cy, cx, ac, box):
                 cy[K, J, I] = 0.5 * tot
     for K in range(K0, K1):  # faces across x: pairs in z, then in y
         for J in range(J0, J1):
-            for I in range(I0, I1 + 1):  # noqa: E741
+            for I in range(I0, I1 + 1):
                 if I == 0 or I == ncx:
                     cx[K, J, I] = 0.0
                     continue
@@ -1009,7 +1009,7 @@ def nb_coarsen_box3(diag, fz, fy, fx, active, dc, cz, cy, cx, ac, box):
                 cx[K, J, I] = 0.5 * tot
     for K in range(K0, K1):
         for J in range(J0, J1):
-            for I in range(I0, I1):  # noqa: E741
+            for I in range(I0, I1):
                 if ac[K, J, I]:
                     dc[K, J, I] = _fsum3(cz, cy, cx, K, J, I) + dc[K, J, I]
                 else:
