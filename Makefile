@@ -35,3 +35,4 @@ clean:
 
 bench: $(STAMP)
 	$(BIN)/python benchmarks/bench_field.py --write docs/performance.md
+	$(BIN)/python benchmarks/bench_field.py --dim 3 --write docs/performance3d.md

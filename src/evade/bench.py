@@ -206,6 +206,7 @@ class StepRow:
     step_ms: float
     pyamg_solve_ms: float  # PyAMG Ruge–Stüben solve alone (set up, warm) on the same grid
     iterations: float = math.nan  # multigrid-CG iterations per field solve (mean)
+    grid: str = ""  # the field's cells, e.g. "64×64" (default: cells × cells)
 
     @property
     def steps_per_s(self) -> float:
@@ -276,10 +277,12 @@ def step_breakdown(cells: int, steps: int = 100, scenario=None, peers: bool = Tr
             x0 = np.nan_to_num(ev.solution.V).ravel()
             pyamg_ms = _median_ms(lambda: ml.solve(b, x0=x0, tol=TOL, accel="cg"), 5)
     ms = 1e3 / n
+    shape = getattr(field, "shape", None)
+    grid = "×".join(str(v) for v in reversed(shape)) if shape is not None else ""
     return StepRow(
         cells, n, 1e3 * setup, solve * ms, (spent["evader"] - solve) * ms,
         spent["pursuers"] * ms, (total - spent["evader"] - spent["pursuers"]) * ms,
-        total * ms, pyamg_ms, float(np.mean(its)) if its else math.nan,
+        total * ms, pyamg_ms, float(np.mean(its)) if its else math.nan, grid,
     )  # fmt: skip
 
 
@@ -429,7 +432,8 @@ def step_table(rows: list[StepRow]) -> str:
     lines = [head, "|" + "---|" * 11]
     for r in rows:
         lines.append(
-            f"| {r.cells}×{r.cells} | {r.steps} | {r.setup_ms:.1f} | {r.solve_ms:.2f} "
+            f"| {r.grid or f'{r.cells}×{r.cells}'} | {r.steps} | {r.setup_ms:.1f} "
+            f"| {r.solve_ms:.2f} "
             f"({r.iterations:.2f}) "
             f"| {r.evader_ms:.2f} | {r.pursuers_ms:.3f} | {r.simulator_ms:.2f} "
             f"| {r.step_ms:.2f} | {r.steps_per_s:.0f} | {r.pyamg_solve_ms:.2f} "
@@ -495,6 +499,10 @@ def add_arguments(p) -> None:
     p.add_argument("--cells", type=int, nargs="*", help="grids to run (default 256 1024)")
     p.add_argument("--repeats", type=int, default=7, help="runs per timing (median)")
     p.add_argument("--write", metavar="PATH", help="also write the table (markdown) to PATH")
+    p.add_argument(
+        "--dim", type=int, choices=(2, 3), default=2,
+        help="2: the planar field (issue 8's table); 3: the 3-D field (issue 9's)",
+    )  # fmt: skip
 
 
 # issue 8's targets: (grid, × PyAMG solve only, × PyAMG set-up + solve)
@@ -563,6 +571,14 @@ def run(args) -> int:
         from .core.errors import EvadeError
 
         raise EvadeError("--cells: every grid needs at least 16 cells")
+    if getattr(args, "dim", 2) == 3:
+        from .bench3d import run_3d
+
+        text = run_3d(args)
+        print(text)
+        if args.write:
+            _write_report(args.write, text, args, dim=3)
+        return 0
     if args.quick:
         cells, repeats = args.cells or [64, 128], 3
     else:
@@ -616,11 +632,26 @@ def _git_rev() -> str:
         return "unknown"
 
 
-def _write_report(path: str, text: str, args) -> None:
+def _write_report(path: str, text: str, args, dim: int = 2) -> None:
     from .core.compiled import HAVE_NUMBA
     from .core.files import write_text
 
     cmd = "python benchmarks/bench_field.py" + (" --quick" if args.quick else "")
+    if dim == 3:
+        from . import bench3d
+
+        cmd += " --dim 3"
+        intro = bench3d.__doc__.split("\n\n", 1)[1].replace("\n", " ")
+        body = f"""# Field solver performance in 3-D
+
+Measured with `{cmd} --write {path}` at commit `{_git_rev()}` on {machine()}; one core
+(`OMP_NUM_THREADS=1 NUMBA_NUM_THREADS=1`), Numba kernels:
+{"yes" if HAVE_NUMBA else "no (NumPy fallback)"}. {intro}
+
+{text}
+"""
+        write_text(path, body)
+        return
     body = f"""# Field solver performance
 
 Measured with `{cmd} --write docs/performance.md` at commit `{_git_rev()}` on

@@ -39,6 +39,8 @@ _EXTENSION_LAYERS = 3
 # wider on every side (more than the 2·layers + 2 cells the extension and the central
 # differences reach, so the block's numbers are the whole grid's)
 _WINDOW = 10
+# up to this many points are sampled straight from the cells when they can be
+_QUICK_POINTS = 64
 # a ball's block reaches this many cells past its surface: a ball changes no node value
 # there that a cut edge (at most √3 cells long) could see, so nothing outside moves
 _BALL_MARGIN = 2
@@ -134,6 +136,7 @@ class PoissonField3D:
         self._solver = None
         self._pending: list[Block] = []
         self._changed: list[Block] = []
+        self._serial = 0  # solves so far (a solution knows its number)
 
     @classmethod
     def from_config(cls, world: World, config) -> PoissonField3D:
@@ -201,7 +204,7 @@ class PoissonField3D:
             self._assemble_block(ws, block, balls, new)
         ws.blocks = new
         self._pending.extend(todo)
-        self._changed = todo
+        self._changed.extend(todo)  # since the last solve (what its warm start must repair)
         return todo
 
     def _assemble_block(self, ws: _Workspace, block: Block, balls, ball_blocks) -> None:
@@ -287,7 +290,7 @@ class PoissonField3D:
         return stencil_matrix(ws.st), ws.b.ravel().copy()
 
     def changed_boxes(self) -> list[tuple[slice, slice, slice]]:
-        """The cell blocks the last system update re-assembled (one slice per array axis)."""
+        """The cell blocks re-assembled since the last solve (one slice per array axis)."""
         return [tuple(slice(lo, hi) for lo, hi in blk) for blk in self._changed]
 
     @property
@@ -313,6 +316,9 @@ class PoissonField3D:
         extrapolation in space and those it has just covered set to 0 (only the changed
         blocks can hold either; the compiled fill stops extending as soon as it has reached
         every uncovered cell, which gives them the same values)."""
+        if prev.serial != self._serial:
+            # not the last solution: the blocks changed since are not known, repair all
+            return np.where(active, prev.extended_values(), 0.0)
         if self.extrapolate and prev.prior is not None:
             x = extrapolated(prev.V, prev.prior, self.use_numba)
         else:
@@ -392,8 +398,12 @@ class PoissonField3D:
                 ws.b, start, tol=tol, maxiter=self.maxiter, monitor=monitor,
                 overwrite_x0=start is not None,
             )  # fmt: skip
-        return FieldSolution3D(self, out.x, active, free, balls, out.residuals,
-                               out.iterations, method, prior)  # fmt: skip
+        self._changed = []
+        self._serial += 1
+        sol = FieldSolution3D(self, out.x, active, free, balls, out.residuals,
+                              out.iterations, method, prior)  # fmt: skip
+        sol.serial = self._serial
+        return sol
 
 
 def _pair_blocks(old: list[Block], new: list[Block]) -> list[Block]:
@@ -488,6 +498,19 @@ def _equilibrium(o: PoissonField3D, V: np.ndarray, candidates: np.ndarray):
     return flat, p
 
 
+def _quick_samples(o: PoissonField3D, V: np.ndarray, active: np.ndarray, P: np.ndarray):
+    """``(V, ∇V)`` at a few points straight from the cells (compiled) when every point
+    is well inside the free cells (no extension needed), else None."""
+    if not o.use_numba or len(P) > _QUICK_POINTS:
+        return None
+    from ..solver.kernels import nb_sample3
+
+    val, grad, ok = np.empty(len(P)), np.empty((len(P), 3)), np.empty(len(P), dtype=bool)
+    nb_sample3(V, active, np.array(o.origin), o.h, np.ascontiguousarray(P, dtype=float),
+               val, grad, ok)  # fmt: skip
+    return (val, grad) if ok.all() else None
+
+
 class _Masked:
     """``V`` read as −inf off ``mask`` (for the few neighbours N's refinement looks at)."""
 
@@ -515,6 +538,9 @@ class _Look:
         k, N = _equilibrium(o, x, self.candidates)
         if self.points is None or len(self.points) == 0:
             return k, N, None
+        quick = _quick_samples(o, x, self.active, self.points)
+        if quick is not None:
+            return k, N, quick[1]
         w = self.window
         V = np.where(self.active, x, np.nan) if w is None else np.where(
             self.active[w], x[w], np.nan
@@ -542,6 +568,7 @@ class FieldSolution3D:
         self.iterations = int(iterations)
         self.method = method
         self.prior = prior
+        self.serial = 0  # which solve of its field made it
         self._full = None
 
     @property
@@ -565,6 +592,9 @@ class FieldSolution3D:
 
     def _sample(self, P: np.ndarray, which) -> list[np.ndarray]:
         o = self._owner
+        quick = _quick_samples(o, self.V, self.active, P)
+        if quick is not None:
+            return [quick[0]] if which == (0,) else [quick[1][:, a] for a in range(3)]
         w = None if self._full is not None else _window(o, P, _WINDOW)
         arrays = self._extended_at(w)
         at = (0, 0, 0) if w is None else (w[0].start, w[1].start, w[2].start)

@@ -3,6 +3,8 @@
 Each has a NumPy twin in :mod:`evade.solver.multigrid` that the tests compare it with.
 """
 
+import math
+
 import numba as nb
 import numpy as np
 
@@ -1014,3 +1016,57 @@ def nb_coarsen_box3(diag, fz, fy, fx, active, dc, cz, cy, cx, ac, box):
                     dc[K, J, I] = _fsum3(cz, cy, cx, K, J, I) + dc[K, J, I]
                 else:
                     dc[K, J, I] = 1.0
+
+
+@_jit
+def nb_sample3(V, active, origin, h, P, val, grad, ok):
+    """V and ∇V at the points ``P`` (n, 3), trilinear in the cell values and in their
+    central differences, for the points whose 4 × 4 × 4 cells (the eight around the point
+    and one more on every side) are all ``active`` and inside the grid: there the
+    extension of :func:`nb_extend3` changes nothing and the numbers are those of the
+    whole-grid path. ``ok[p]`` says which points were done; the others are left to it."""
+    nz, ny, nx = V.shape
+    n = (nx, ny, nz)
+    for p in range(P.shape[0]):
+        i0 = [0, 0, 0]
+        t = [0.0, 0.0, 0.0]
+        inside = True
+        for a in range(3):
+            f = (P[p, a] - origin[a]) / h - 0.5
+            f = min(max(f, 0.0), n[a] - 1.0)
+            c = min(int(math.floor(f)), max(n[a] - 2, 0))
+            i0[a] = c
+            t[a] = f - c
+            if c < 1 or c + 2 > n[a] - 1:
+                inside = False
+        ok[p] = False
+        if not inside:
+            continue
+        ia, ja, ka = i0[0], i0[1], i0[2]
+        full = True
+        for k in range(ka - 1, ka + 3):
+            for j in range(ja - 1, ja + 3):
+                for i in range(ia - 1, ia + 3):
+                    if not active[k, j, i]:
+                        full = False
+        if not full:
+            continue
+        v = 0.0
+        gx = 0.0
+        gy = 0.0
+        gz = 0.0
+        for dz in range(2):
+            for dy in range(2):
+                for dx in range(2):
+                    w = (t[0] if dx else 1 - t[0]) * (t[1] if dy else 1 - t[1])
+                    w = w * (t[2] if dz else 1 - t[2])
+                    k, j, i = ka + dz, ja + dy, ia + dx
+                    v += w * V[k, j, i]
+                    gx += w * ((V[k, j, i + 1] - V[k, j, i - 1]) / (2.0 * h))
+                    gy += w * ((V[k, j + 1, i] - V[k, j - 1, i]) / (2.0 * h))
+                    gz += w * ((V[k + 1, j, i] - V[k - 1, j, i]) / (2.0 * h))
+        val[p] = v
+        grad[p, 0] = gx
+        grad[p, 1] = gy
+        grad[p, 2] = gz
+        ok[p] = True
