@@ -1034,7 +1034,7 @@ def nb_sample3(V, active, origin, h, P, val, grad, ok):
         for a in range(3):
             f = (P[p, a] - origin[a]) / h - 0.5
             f = min(max(f, 0.0), n[a] - 1.0)
-            c = min(int(math.floor(f)), max(n[a] - 2, 0))
+            c = min(int(math.floor(f)), max(n[a] - 2, 0))  # noqa: RUF046 (Numba typing)
             i0[a] = c
             t[a] = f - c
             if c < 1 or c + 2 > n[a] - 1:
