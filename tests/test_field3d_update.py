@@ -9,10 +9,11 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from evade import Accuracy, Box, Cylinder, PoissonField, Sphere, World
+from evade import Accuracy, Box, Cylinder, EvadeError, HarmonicField, PoissonField, Sphere, World
 from evade.core.compiled import HAVE_NUMBA
 from evade.fields.solution import extend_nd
 from evade.solver import multigrid as mg
+from evade.testing.convergence import observed_order
 
 needs_numba = pytest.mark.skipif(not HAVE_NUMBA, reason="Numba (the `fast` extra) is missing")
 
@@ -243,3 +244,52 @@ def test_compiled_extension_and_point_samples_equal_the_references():
             f.use_numba = True
         assert val[0] == pytest.approx(v, rel=1e-13, abs=1e-13)
         assert np.allclose(grad[0], g, rtol=1e-12, atol=1e-12)
+
+
+def test_the_harmonic_field_in_3d_has_the_spherical_profile():
+    # target ball rt at the centre of a spherical room R, V = 1 on the wall, 0 on the
+    # target: V = (1/rt − 1/r) / (1/rt − 1/R)
+    R, rt = 1.0, 0.25
+    world = World(boundary=Sphere((0.0, 0.0, 0.0), R))
+    inner, means, hs = [], [], []
+    for cells in (16, 24, 32, 40):
+        hf = HarmonicField(world, cells=cells)
+        sol = hf.solve(target=(0.0, 0.0, 0.0), target_radius=rt, method="multigrid", tol=1e-10)
+        Z, Y, X = np.meshgrid(hf.zc, hf.yc, hf.xc, indexing="ij")
+        r = np.sqrt(X**2 + Y**2 + Z**2)
+        m = sol.active & (r > rt) & (r < R)
+        E = np.abs(sol.V - (1 / rt - 1 / r) / (1 / rt - 1 / R))
+        means.append(E[m].mean())
+        inner.append(E[m & (r > rt + 2 * hf.h) & (r < R - 2 * hf.h)].max())
+        hs.append(hf.h)
+    # Dirichlet values at the cell centres next to the walls: first order, as in 2-D (the
+    # cells right at the steep target ball are erratic in the max norm, so they are left
+    # out of the pointwise bound)
+    assert observed_order(hs, means) >= 0.9, means
+    assert all(e < h for e, h in zip(inner, hs, strict=True)), inner
+    # it descends toward the target, and says what it needs
+    sol = HarmonicField(world, cells=16).solve([(0.0, 0.6, 0.0)], 0.2, target=(0.0, -0.5, 0.0))
+    assert sol.value([[0.0, -0.3, 0.0]])[0] < sol.value([[0.0, 0.3, 0.0]])[0]
+    with pytest.raises(EvadeError, match=r"^target: the harmonic field needs a target"):
+        HarmonicField(world, cells=16).solve()
+
+
+def test_the_harmonic_evader_reaches_its_target_in_3d():
+    from evade import EvaderConfig, FieldConfig, PursuersConfig, Scenario, SimConfig, simulate
+
+    world = World(boundary=Box((0, 0, 0), (6, 6, 4)), obstacles=[Sphere((3.0, 3.0, 2.0), 0.8)])
+    target = (5.0, 5.0, 3.0)
+    sc = Scenario(
+        world=world,
+        field=FieldConfig(cells=24),
+        evader=EvaderConfig(policy="harmonic", start=(1.0, 1.0, 1.0), params={"target": target}),
+        pursuers=PursuersConfig(
+            policy="pure-pursuit", starts=((1.0, 5.0, 1.0),), speed=0.2, radius=0.5
+        ),  # fmt: skip
+        sim=SimConfig(dt=0.1, steps=120),
+    )
+    res = simulate(sc, stop_on_capture=False)
+    assert np.all(world.signed_distance(res.evader) <= 0.0)
+    assert np.linalg.norm(res.evader[-1] - np.array(target)) < 0.3
+    with pytest.raises(EvadeError, match=r"^evader\.target"):
+        simulate(sc.with_(evader=dict(params={"target": (5.0, 5.0)})))

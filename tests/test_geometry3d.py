@@ -7,7 +7,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from evade import Box, Circle, Cylinder, EvadeError, HarmonicField, Rectangle, Sphere, World
+from evade import Box, Circle, Cylinder, EvadeError, Rectangle, Sphere, World
 from evade.scenarios.shapes import shape_from_dict, shape_to_dict
 
 coords = st.floats(-6.0, 6.0, allow_nan=False)
@@ -111,8 +111,6 @@ def test_2d_and_3d_shapes_do_not_mix():
         World(boundary=Rectangle((0, 0), (1, 1)), obstacles=[Box((0, 0, 0), (1, 1, 1))])
     with pytest.raises(EvadeError, match=r"^world\.boundary: a 3-D room is a box or a sphere"):
         World(boundary=Cylinder((0, 0), 1.0, (0, 1)))
-    with pytest.raises(EvadeError, match=r"^world: this field is planar so far"):
-        HarmonicField(World(boundary=Box((0, 0, 0), (1, 1, 1))), cells=8)
 
 
 def test_3d_shapes_in_scenario_files_round_trip_and_explain_errors():

@@ -28,6 +28,14 @@ class HarmonicField(CutCellField):
     True
     """
 
+    def __new__(cls, world=None, *args, **kwargs):
+        # a 3-D world gets the 3-D field (same calls, a FieldSolution3D)
+        if cls is HarmonicField and isinstance(world, World) and world.dim == 3:
+            from .harmonic3d import HarmonicField3D
+
+            return HarmonicField3D(world, *args, **kwargs)
+        return super().__new__(cls)
+
     def __init__(self, world: World, cells: int = 128, penalty: float = 1e8):
         super().__init__(world, cells)
         self.Q = validate.number(penalty, "penalty", positive=True) / self.h

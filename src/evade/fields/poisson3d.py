@@ -31,7 +31,7 @@ from .base import AccuracyMonitor, extrapolated
 from .config import Accuracy
 from .solution import extend_nd
 
-__all__ = ["Balls", "FieldSolution3D", "PoissonField3D"]
+__all__ = ["Balls", "FieldSolution3D", "PoissonField3D", "sample_grid"]
 
 # layers of blocked cells given extrapolated values (for interpolation), as in 2-D
 _EXTENSION_LAYERS = 3
@@ -63,6 +63,19 @@ class Balls:
             return np.full(len(P), -np.inf)
         d = np.linalg.norm(P[:, None, :] - self.centres[None, :, :], axis=2)
         return self.radius - d.min(axis=1)
+
+
+def sample_grid(fn, x, y, z) -> np.ndarray:
+    """``fn`` (points (n, 3) → values (n,)) at the grid points ``x × y × z``, as an array
+    (len z, len y, len x), a z-layer at a time (no whole-grid coordinate array)."""
+    out = np.empty((len(z), len(y), len(x)))
+    Y, X = np.meshgrid(y, x, indexing="ij")
+    P = np.empty((X.size, 3))
+    P[:, 0], P[:, 1] = X.ravel(), Y.ravel()
+    for k, zk in enumerate(z):
+        P[:, 2] = zk
+        out[k] = fn(P).reshape(len(y), len(x))
+    return out
 
 
 class _Workspace:
@@ -130,8 +143,8 @@ class PoissonField3D:
         self._xn, self._yn, self._zn = (
             lo[a] + h * np.arange(n + 1) for a, n in enumerate((self.nx, self.ny, self.nz))
         )
-        self.phi_nodes = self._sample(world.signed_distance, self._xn, self._yn, self._zn)
-        self.phi_centres = self._sample(world.signed_distance, self.xc, self.yc, self.zc)
+        self.phi_nodes = sample_grid(world.signed_distance, self._xn, self._yn, self._zn)
+        self.phi_centres = sample_grid(world.signed_distance, self.xc, self.yc, self.zc)
         self._ws = None
         self._solver = None
         self._pending: list[Block] = []
@@ -148,19 +161,10 @@ class PoissonField3D:
         return PoissonField3D(self.world, self.cells, self.C, self.q, self.g,
                               self.pursuer_q, self.pursuer_g)  # fmt: skip
 
-    @staticmethod
-    def _sample(fn, x, y, z) -> np.ndarray:
-        """``fn`` at the grid points ``x × y × z``, array (len z, len y, len x), a z-layer
-        at a time (no whole-grid coordinate array)."""
-        out = np.empty((len(z), len(y), len(x)))
-        Y, X = np.meshgrid(y, x, indexing="ij")
-        XY = np.column_stack([X.ravel(), Y.ravel()])
-        P = np.empty((XY.shape[0], 3))
-        P[:, :2] = XY
-        for k, zk in enumerate(z):
-            P[:, 2] = zk
-            out[k] = fn(P).reshape(len(y), len(x))
-        return out
+    @property
+    def node_axes(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The grid nodes' x, y and z coordinates."""
+        return self._xn, self._yn, self._zn
 
     def _balls(self, pursuers, radius) -> Balls | None:
         P = np.asarray(pursuers if pursuers is not None else [], dtype=float)
@@ -239,9 +243,9 @@ class PoissonField3D:
         rim = ((k0 == 0, k1 == self.nz), (j0 == 0, j1 == self.ny), (i0 == 0, i1 == self.nx))
         if near:
             mine = Balls(np.array(near), balls.radius)
-            bn = self._sample(mine.phi, self._xn[i0 : i1 + 1], self._yn[j0 : j1 + 1],
+            bn = sample_grid(mine.phi, self._xn[i0 : i1 + 1], self._yn[j0 : j1 + 1],
                               self._zn[k0 : k1 + 1])  # fmt: skip
-            bc = self._sample(mine.phi, self.xc[i0:i1], self.yc[j0:j1], self.zc[k0:k1])
+            bc = sample_grid(mine.phi, self.xc[i0:i1], self.yc[j0:j1], self.zc[k0:k1])
             phic = np.maximum(pc, bc)
             st, b, geo = assemble_3d(
                 np.maximum(pn, bn), phic, self.h, self.C, self.q, self.g,
@@ -268,8 +272,8 @@ class PoissonField3D:
         phin, phic = self.phi_nodes, self.phi_centres
         if balls is None:
             return assemble_3d(phin, phic, self.h, self.C, self.q, self.g)
-        bn = self._sample(balls.phi, self._xn, self._yn, self._zn)
-        bc = self._sample(balls.phi, self.xc, self.yc, self.zc)
+        bn = sample_grid(balls.phi, self._xn, self._yn, self._zn)
+        bc = sample_grid(balls.phi, self.xc, self.yc, self.zc)
         parts = ((phin, self.q, self.g), (bn, self.pursuer_q, self.pursuer_g))
         return assemble_3d(np.maximum(phin, bn), np.maximum(phic, bc), self.h, self.C,
                            self.q, self.g, parts=parts)  # fmt: skip

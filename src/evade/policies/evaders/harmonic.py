@@ -26,7 +26,7 @@ class HarmonicEvader(PolicyBase):
     Parameters
     ----------
     ctx : PolicyContext
-    target : tuple of float (x, y)
+    target : tuple of float (x, y), or (x, y, z) in a 3-D world
         Where to go (required).
     """
 
@@ -34,7 +34,7 @@ class HarmonicEvader(PolicyBase):
         if target is None:
             raise EvadeError("evader.target: the harmonic evader needs a target [x, y]")
         self.ctx = ctx
-        self.target = point_option(target, "evader.target")
+        self.target = point_option(target, "evader.target", dim=ctx.world.dim)
         if not bool(ctx.world.contains(self.target)[0]):
             raise EvadeError(
                 f"evader.target: {tuple(self.target.tolist())} is not in the free space"
@@ -46,11 +46,12 @@ class HarmonicEvader(PolicyBase):
     def example_options(cls, world) -> dict:
         """A ``target`` in ``world``: the free point of a coarse lattice farthest from every
         wall and obstacle."""
-        x0, y0, x1, y1 = world.bounds
-        X, Y = np.meshgrid(np.linspace(x0, x1, 41), np.linspace(y0, y1, 41))
-        P = np.column_stack([X.ravel(), Y.ravel()])
+        d = world.dim
+        b = world.bounds
+        axes = [np.linspace(b[a], b[d + a], 41 if d == 2 else 17) for a in range(d)]
+        P = np.column_stack([A.ravel() for A in np.meshgrid(*axes)])  # x, y (, z) columns
         k = int(np.argmin(world.signed_distance(P)))
-        return {"target": (float(P[k, 0]), float(P[k, 1]))}
+        return {"target": tuple(float(v) for v in P[k])}
 
     def info(self) -> dict:
         """``target`` and the last ``solution``."""
@@ -59,20 +60,24 @@ class HarmonicEvader(PolicyBase):
     def act(self, state: State) -> np.ndarray:
         ctx = self.ctx
         x = np.asarray(state.evader, dtype=float)
-        P = np.asarray(state.pursuers, dtype=float).reshape(-1, 2)
+        P = np.asarray(state.pursuers, dtype=float).reshape(-1, x.size)
         s = ctx.speed * ctx.dt
         to_target = self.target - x
         dist = float(np.linalg.norm(to_target))
         if dist <= max(s, 2.0 * self.field.h):
             # on the target disc the field is flat: step onto the target
-            return to_target / max(ctx.dt, dist / ctx.speed) if dist > 0 else np.zeros(2)
-        sol = self.field.solve(pursuers=P, radius=ctx.pursuer_radius, target=self.target)
+            return to_target / max(ctx.dt, dist / ctx.speed) if dist > 0 else np.zeros(x.size)
+        if x.size == 3:  # in 3-D the multigrid, warm-started (a direct solve per step is slow)
+            sol = self.field.solve(pursuers=P, radius=ctx.pursuer_radius, target=self.target,
+                                   method="multigrid", x0=self.solution)  # fmt: skip
+        else:
+            sol = self.field.solve(pursuers=P, radius=ctx.pursuer_radius, target=self.target)
         self.solution = sol
         if not bool(sol.inside(x)[0]):
             return flee_nearest(x, P, ctx.speed)
         g = sol.gradient(x)[0]
         if np.linalg.norm(g) <= TINY:
-            return np.zeros(2)
+            return np.zeros(x.size)
         d = -unit(g)
         s = line_search_step(sol, x, d, s, sign=-1.0)
         return (s / ctx.dt) * d
