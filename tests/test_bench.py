@@ -38,3 +38,15 @@ def test_accuracy_along_a_run_and_batches_are_reported():
     row = _bench.batch_breakdown(64, size=2, steps=2)
     assert row.size == 2 and row.lone_ms > 0 and all(t > 0 for t in row.batch_ms.values())
     assert "64×64" in _bench.batch_table([row])
+
+
+def test_bench_3d_tiny_run_reports_its_targets():
+    row = _bench.measure_3d(32, steps=2, peers=False)
+    assert row.grid == (32, 32, 32) and row.steps == 2
+    assert row.control_ms > 0 and row.control_iterations >= 1
+    assert row.angle_deg < 0.5 and row.equilibrium_cells <= 1.0  # vs the 1e-12 solve
+    assert row.peak_mb > 0
+    text = _bench.table_3d([row])
+    assert "32×32×32" in text and "control update" in text
+    goals = _bench.targets_3d([row], None)
+    assert goals.startswith("| target | measured | met |")

@@ -285,7 +285,7 @@ def test_the_harmonic_evader_reaches_its_target_in_3d():
         evader=EvaderConfig(policy="harmonic", start=(1.0, 1.0, 1.0), params={"target": target}),
         pursuers=PursuersConfig(
             policy="pure-pursuit", starts=((1.0, 5.0, 1.0),), speed=0.2, radius=0.5
-        ),  # fmt: skip
+        ),
         sim=SimConfig(dt=0.1, steps=120),
     )
     res = simulate(sc, stop_on_capture=False)

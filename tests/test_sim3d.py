@@ -118,22 +118,30 @@ def test_the_poisson_evader_climbs_the_3d_field_in_gradient_mode():
     assert res.equilibrium.shape == (4, 3) and np.all(np.isfinite(res.equilibrium[:-1]))
 
 
-@pytest.mark.parametrize(
-    ("evader", "team", "message"),
-    [
-        ("poisson", "pure-pursuit", r"^evader\.mode: 'equilibrium' works in 2-D worlds only"),
-    ],
-)
-def test_policies_that_are_planar_so_far_refuse_a_3d_world(evader, team, message):
+def test_planar_only_names_the_policy_in_a_3d_world():
+    # the helper for policies that are 2-D so far (the Poisson evader's equilibrium mode
+    # used it until it ran in 3-D): one line naming the option and the world's dimension
+    from types import SimpleNamespace
+
+    from evade.policies.common import planar_only
+
+    ctx = SimpleNamespace(world=World(boundary=Box((0, 0, 0), (10, 10, 4))))
+    with pytest.raises(EvadeError, match=r"^evader\.mode: 'x' works in 2-D worlds only.*3-D"):
+        planar_only(ctx, "evader.mode", "x")
+    planar_only(SimpleNamespace(world=World()), "evader.mode", "x")  # a planar world passes
+
+
+def test_the_poisson_evader_runs_its_equilibrium_mode_in_a_3d_world():
     sc = Scenario(
         world=World(boundary=Box((0, 0, 0), (10, 10, 4))),
         field=FieldConfig(cells=20),
-        evader=EvaderConfig(policy=evader, start=(5, 5, 2)),
-        pursuers=PursuersConfig(policy=team, starts=((1, 1, 1),), radius=1.0),
+        evader=EvaderConfig(policy="poisson", start=(5, 5, 2)),  # the default mode
+        pursuers=PursuersConfig(policy="pure-pursuit", starts=((1, 1, 1),), radius=1.0),
         sim=SimConfig(steps=2),
     )
-    with pytest.raises(EvadeError, match=message):
-        simulate(sc)
+    res = simulate(sc)
+    assert res.evader.shape == (3, 3) and np.all(np.isfinite(res.equilibrium[:-1]))
+    assert np.linalg.norm(res.evader[1] - res.evader[0]) > 0.5 * 0.05  # it moves
 
 
 def test_voronoi_in_3d_needs_a_box_room():

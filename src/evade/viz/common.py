@@ -1,11 +1,13 @@
-"""The figure helpers every picture uses: a new figure, and an atomic save."""
+"""The figure helpers every picture uses: a new figure, an atomic save, titles, snapshots."""
 
 from __future__ import annotations
 
 import sys
 from pathlib import Path
 
-__all__ = ["close_figure", "new_figure", "save_figure"]
+import numpy as np
+
+__all__ = ["close_figure", "new_figure", "run_title", "save_figure", "snapshot_indices"]
 
 
 def new_figure(figsize, *, agg: bool = False):
@@ -45,3 +47,17 @@ def close_figure(fig) -> None:
         import matplotlib.pyplot as plt
 
         plt.close(fig)
+
+
+def run_title(result) -> str:
+    """The pictures' title: scenario, evader policy, pursuer count and policy."""
+    s = result.scenario
+    n = np.asarray(result.pursuers).shape[1]
+    return f"{s.name}: {s.evader.policy} evader vs {n} {s.pursuers.policy}"
+
+
+def snapshot_indices(n_states: int, snapshots: int) -> list[int]:
+    """At most ``snapshots`` state indices, evenly spread from the first to the last."""
+    snapshots = max(1, int(snapshots))
+    idx = np.unique(np.round(np.linspace(0, n_states - 1, min(snapshots, n_states))).astype(int))
+    return [int(k) for k in idx]

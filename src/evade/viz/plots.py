@@ -17,6 +17,8 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 
 from .common import new_figure, save_figure
+from .common import run_title as _title
+from .common import snapshot_indices as _snapshot_indices
 
 __all__ = ["animate", "plot_dm", "plot_field", "plot_trajectories", "plot_trajectory"]
 
@@ -29,12 +31,6 @@ EQUILIBRIUM_COLOR = "gold"
 
 # ---------------------------------------------------------------------------------------------
 # helpers
-
-
-def _title(result) -> str:
-    s = result.scenario
-    n = np.asarray(result.pursuers).shape[1]
-    return f"{s.name}: {s.evader.policy} evader vs {n} {s.pursuers.policy}"
 
 
 def _outline_orientation(P: np.ndarray) -> float:
@@ -250,12 +246,6 @@ def plot_dm(results, path=None, *, layout: str = "overlay", title: str | None = 
 
 # ---------------------------------------------------------------------------------------------
 # the evasion field
-
-
-def _snapshot_indices(n_states: int, snapshots: int) -> list[int]:
-    snapshots = max(1, int(snapshots))
-    idx = np.unique(np.round(np.linspace(0, n_states - 1, min(snapshots, n_states))).astype(int))
-    return [int(k) for k in idx]
 
 
 def _stream_grid(sol, world, n: int = 100):

@@ -234,7 +234,8 @@ def animate_3d(result, path, frames: int = 120, *, fps: float = 15.0, dpi: int =
     from PIL import Image
 
     from ..core.files import atomic_path
-    from .plots import _snapshot_indices, _title
+    from .common import run_title as _title
+    from .common import snapshot_indices as _snapshot_indices
 
     s = result.scenario
     if s.world.dim != 3:

@@ -1,68 +1,162 @@
-"""The field grid as a graph of cells: basins, passes and paths for the Poisson evader."""
+"""The field grid as a graph of cells: basins, passes and paths for the Poisson evader.
+
+The same code serves planar and spatial fields: the dimension d (2 or 3) is data. A cell's
+neighbours are the offsets in {−1, 0, 1}^d (8 in the plane, 26 in space); the passes
+between basins use the 2d face neighbours only, the paths all 3^d − 1 with their Euclidean
+step lengths (1, √2, √3).
+"""
 
 from __future__ import annotations
 
 import heapq
+import itertools
 import math
+from functools import cached_property
 
 import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.csgraph import dijkstra
 
 from ...core.compiled import HAVE_NUMBA
+from ...core.errors import EvadeError
 from ...core.numeric import parabola_offset
 
 __all__ = ["CellGraph", "lookahead_point"]
 
 
-class CellGraph:
-    """The field grid as a graph of cells (numbered row by row) for the equilibrium mode."""
+def _offsets(dim: int) -> np.ndarray:
+    """All of {−1, 0, 1}^dim in array-axis order, the zero offset first, then in
+    lexicographic order (in 2-D: (0, 0), (−1, −1), (−1, 0), (−1, 1), (0, −1), …)."""
+    cube = sorted(itertools.product((-1, 0, 1), repeat=dim), key=any)  # stable: zero first
+    return np.array(cube, dtype=np.int64)
 
-    _OFFSETS = ((0, 0), (-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1, 0), (1, 1))
+
+def _half_offsets(dim: int) -> list[tuple[int, ...]]:
+    """One offset of each ± pair (its first nonzero entry positive), each edge once.
+
+    Ordered by the number of axes moved along, then with steps along the later (faster)
+    array axes first: in 2-D (0, 1), (1, 0), (1, 1), (1, −1); in 3-D the face offsets are
+    (0, 0, 1), (0, 1, 0), (1, 0, 0), i.e. the cell steps 1, nx, nx·ny.
+    """
+    half = [o for o in itertools.product((-1, 0, 1), repeat=dim) if any(o)]
+    half = [o for o in half if next(v for v in o if v) > 0]
+    return sorted(half, key=lambda o: (sum(map(abs, o)), tuple(-v for v in o[::-1])))
+
+
+class CellGraph:
+    """The field grid as a graph of cells for the equilibrium mode, in 2-D or 3-D.
+
+    Cells are numbered row-major over the field's array shape, ``(ny, nx)`` in the plane and
+    ``(nz, ny, nx)`` in space, so that cell ``k``'s centre is ``centres[k]`` (x, y[, z]).
+
+    Parameters
+    ----------
+    field : PoissonField or PoissonField3D
+        Supplies ``h``, ``origin``, ``xc``, ``yc`` (``zc``) and ``shape``.
+
+    Attributes
+    ----------
+    dim : int
+        2 or 3.
+    shape : tuple of int
+        The field's array shape.
+    centres : ndarray (n, dim)
+        Cell centres, in cell order.
+    offsets : ndarray (3**dim, dim)
+        Neighbour offsets in array-axis order, the zero offset first.
+    """
+
     #: use the compiled kernels (False: the NumPy reference path)
     use_numba = HAVE_NUMBA
 
     def __init__(self, field):
         self.field = field
         self.h = float(field.h)
-        ny, nx = field.ny, field.nx
-        self.ny, self.nx = ny, nx
-        self.centres = np.stack(np.meshgrid(field.xc, field.yc), axis=-1).reshape(-1, 2)
-        j, i = np.indices((ny, nx))
-        off = np.array(self._OFFSETS)
-        self._nbr = np.stack(
-            [
-                np.clip(j + dj, 0, ny - 1) * nx + np.clip(i + di, 0, nx - 1)
-                for dj, di in self._OFFSETS
-            ]
-        ).reshape(len(off), -1)
-        # edges: 4-neighbour (passes) and 8-neighbour with lengths (paths)
-        a4, b4, a8, b8, w8 = [], [], [], [], []
-        for dj, di in ((0, 1), (1, 0), (1, 1), (1, -1)):
-            ok = (j + dj < ny) & (i + di >= 0) & (i + di < nx)
-            a, b = (j * nx + i)[ok], ((j + dj) * nx + i + di)[ok]
-            a8.append(a)
-            b8.append(b)
-            w8.append(np.full(a.size, math.hypot(dj, di)))
-            if dj == 0 or di == 0:
-                a4.append(a)
-                b4.append(b)
-        self._e4 = (np.concatenate(a4), np.concatenate(b4))
-        self._e8 = (np.concatenate(a8), np.concatenate(b8), np.concatenate(w8))
+        shape = tuple(int(n) for n in field.shape)
+        if len(shape) not in (2, 3):
+            raise EvadeError(f"CellGraph: a 2-D or 3-D field is needed, got shape {shape}")
+        self.dim = d = len(shape)
+        self.shape = shape
+        self.size = math.prod(shape)
+        self.ny, self.nx = shape[-2:]
+        self.nz = shape[0] if d == 3 else 1
+        self._counts = shape[::-1]  # cells along x, y(, z)
+        self._origin = tuple(float(v) for v in field.origin[:d])
+        self._strides = np.array([math.prod(shape[a + 1 :]) for a in range(d)], dtype=np.int64)
+        axes = (field.xc, field.yc, getattr(field, "zc", None))[:d]
+        grids = np.meshgrid(*axes[::-1], indexing="ij")  # array order: (z,) y, x
+        self.centres = np.stack(grids[::-1], axis=-1).reshape(-1, d)
+        self.offsets = _offsets(d)
+
+    # -- the NumPy reference path's tables (built on first use) --------------------------
+
+    @cached_property
+    def _index(self) -> np.ndarray:
+        """The array index of every cell, shape (dim, n)."""
+        return np.indices(self.shape).reshape(self.dim, -1)
+
+    @cached_property
+    def _nbr(self) -> np.ndarray:
+        """Every cell's neighbours at ``offsets`` (indices clamped to the grid), (3**d, n)."""
+        hi = np.array(self.shape)[:, None] - 1
+        return np.stack(
+            [np.clip(self._index + o[:, None], 0, hi).T @ self._strides for o in self.offsets]
+        )
+
+    def _edges(self, faces: bool):
+        """Each edge once as ``(a, b, length)``, grouped by offset (see :func:`_half_offsets`),
+        each group in increasing ``a``; ``faces``: the 2·dim face neighbours only."""
+        idx, hi = self._index, np.array(self.shape)[:, None]
+        flat = np.arange(self.size)
+        A, B, W = [], [], []
+        for o in _half_offsets(self.dim):
+            if faces and sum(map(abs, o)) != 1:
+                continue
+            nxt = idx + np.array(o)[:, None]
+            ok = np.all((nxt >= 0) & (nxt < hi), axis=0)
+            a = flat[ok]
+            A.append(a)
+            B.append(a + int(np.dot(o, self._strides)))
+            W.append(np.full(a.size, math.sqrt(sum(v * v for v in o))))
+        return np.concatenate(A), np.concatenate(B), np.concatenate(W)
+
+    @cached_property
+    def _face_edges(self):
+        """The face-neighbour edges ``(a, b)`` (4 in the plane, 6 in space per cell)."""
+        return self._edges(True)[:2]
+
+    @cached_property
+    def _all_edges(self):
+        """All neighbour edges with their lengths ``(a, b, w)`` (8 or 26 per cell)."""
+        return self._edges(False)
+
+    # -- cells of points -----------------------------------------------------------------
 
     def cell(self, p) -> int:
         """Row-major index of the cell holding the point ``p`` (clamped to the grid)."""
         f = self.field
-        i = min(max(math.floor((p[0] - f.origin[0]) / f.h), 0), self.nx - 1)
-        j = min(max(math.floor((p[1] - f.origin[1]) / f.h), 0), self.ny - 1)
-        return int(j * self.nx + i)
+        k = 0
+        for c in range(self.dim - 1, -1, -1):  # the slowest array axis first
+            n = self._counts[c]
+            k = k * n + min(max(math.floor((p[c] - f.origin[c]) / f.h), 0), n - 1)
+        return int(k)
 
     def cells_of(self, P: np.ndarray) -> np.ndarray:
-        """Row-major indices of the cells holding the points ``P`` (n, 2)."""
+        """Row-major indices of the cells holding the points ``P`` (m, dim)."""
         f = self.field
-        i = np.clip(np.floor((P[:, 0] - f.origin[0]) / f.h).astype(int), 0, self.nx - 1)
-        j = np.clip(np.floor((P[:, 1] - f.origin[1]) / f.h).astype(int), 0, self.ny - 1)
-        return j * self.nx + i
+        k = np.zeros(len(P), dtype=int)
+        for c in range(self.dim - 1, -1, -1):
+            n = self._counts[c]
+            k = k * n + np.clip(np.floor((P[:, c] - f.origin[c]) / f.h).astype(int), 0, n - 1)
+        return k
+
+    def _block(self, k: int) -> np.ndarray:
+        """Cell ``k`` and its neighbours at ``offsets`` (clamped), as ``_nbr[:, k]``."""
+        i = np.array(np.unravel_index(int(k), self.shape))
+        nb = np.clip(i[None, :] + self.offsets, 0, np.array(self.shape) - 1)
+        return nb @ self._strides
+
+    # -- the graph operations ------------------------------------------------------------
 
     def farthest_visible(self, pts: np.ndarray, x: np.ndarray, allowed: np.ndarray) -> int:
         """The last index k with the segment from ``x`` to ``pts[k]`` in ``allowed`` cells.
@@ -71,21 +165,27 @@ class CellGraph:
         Compiled when ``use_numba``; the NumPy code below is its reference.
         """
         if self.use_numba:
-            from .graphkernels import nb_farthest_visible
+            from .graphkernels import nb_farthest_visible, nb_farthest_visible3
 
             f = self.field
-            k = nb_farthest_visible(
-                np.ascontiguousarray(pts, dtype=float),
-                np.ascontiguousarray(x, dtype=float),
-                np.ascontiguousarray(allowed, dtype=bool),
-                float(f.origin[0]), float(f.origin[1]), self.h, self.ny, self.nx,
-            )  # fmt: skip
+            pts = np.ascontiguousarray(pts, dtype=float)
+            x = np.ascontiguousarray(x, dtype=float)
+            allowed = np.ascontiguousarray(allowed, dtype=bool)
+            if self.dim == 2:
+                k = nb_farthest_visible(
+                    pts, x, allowed, float(f.origin[0]), float(f.origin[1]), self.h,
+                    self.ny, self.nx,
+                )  # fmt: skip
+            else:
+                k = nb_farthest_visible3(
+                    pts, x, allowed, np.array(self._origin), self.h, self.nz, self.ny, self.nx
+                )
             return int(k)
         d = float(np.max(np.linalg.norm(pts - x, axis=1)))
         m = max(2, math.ceil(d / (0.5 * self.h)))
         t = np.arange(1, m + 1) / m
         S = x[None, None, :] + t[None, :, None] * (pts[:, None, :] - x[None, None, :])
-        ok = allowed[self.cells_of(S.reshape(-1, 2))].reshape(len(pts), m).all(axis=1)
+        ok = allowed[self.cells_of(S.reshape(-1, self.dim))].reshape(len(pts), m).all(axis=1)
         seen = np.flatnonzero(ok)
         return int(seen[-1]) if seen.size else 0
 
@@ -108,25 +208,36 @@ class CellGraph:
         k = self.cell(x)
         if np.isfinite(Vf[k]):
             return k
-        block = self._nbr[:, k]
+        block = self._block(k)
         best = int(block[np.argmax(Vf[block])])
         return best if np.isfinite(Vf[best]) else None
 
     def basins(self, Vf: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Steepest 8-neighbour ascent: the uphill neighbour and the maximum reached, per cell.
+        """Steepest ascent over all neighbours: the uphill neighbour and the maximum reached.
 
-        ``Vf`` is −inf off the free cells, which are their own maxima (never used). Cells are
-        ordered by ``(V, index)``: among equally high cells the one with the larger index is
-        higher, so exact ties (symmetric scenes make them: mirror-image cells get the very
-        same V) do not split a top into several one-cell basins.
-        Compiled when Numba is there (``use_numba``); the NumPy code below is its reference.
+        ``Vf`` (flat, in cell order) is −inf off the free cells, which are their own maxima
+        (never used). Each cell's uphill cell is the highest of itself and its 3^d − 1
+        neighbours. Cells are ordered by ``(V, index)``: among equally high cells the one
+        with the larger index is higher, so exact ties (symmetric scenes make them:
+        mirror-image cells get the very same V) do not split a top into several one-cell
+        basins. Compiled when Numba is there (``use_numba``); the NumPy code below is its
+        reference.
+
+        Returns
+        -------
+        up, roots : ndarray of int64 (n,)
+            The uphill cell and the local maximum climbed to, per cell.
         """
         if self.use_numba:
-            from .graphkernels import nb_basins
+            from .graphkernels import nb_basins, nb_basins3
 
             up = np.empty(Vf.size, dtype=np.int64)
             roots = np.empty(Vf.size, dtype=np.int64)
-            nb_basins(np.ascontiguousarray(Vf, dtype=float), self.ny, self.nx, up, roots)
+            Vc = np.ascontiguousarray(Vf, dtype=float)
+            if self.dim == 2:
+                nb_basins(Vc, self.ny, self.nx, up, roots)
+            else:
+                nb_basins3(Vc, self.nz, self.ny, self.nx, up, roots)
             return up, roots
         vals = Vf[self._nbr]
         top = vals.max(axis=0)
@@ -143,24 +254,26 @@ class CellGraph:
     def exits(self, Vf, roots, own: int, goal: int):
         """The ways out of basin ``own`` toward basin ``goal``: every edge that leaves it.
 
-        Returns ``(value, inner, outer)`` arrays over the 4-neighbour edges from a cell of
+        Returns ``(value, inner, outer)`` arrays over the face-neighbour edges from a cell of
         ``own`` (``inner``) to a cell of another basin (``outer``), with ``value`` the smallest
         V on the widest route through that edge: the lower of the edge's weight
         ``min(V_a, V_b)`` and of the widest (bottleneck) path on from the other basin to
         ``goal`` that does not come back through ``own``. On that path basins are joined by
         their pass, the highest edge between them. Edges that do not lead to ``goal`` are
-        left out; the arrays are empty when none does.
+        left out; the arrays are empty when none does. The edges come in the order of
+        ``_face_edges`` (by axis, the x steps first, each axis in cell order), those with
+        their first cell in ``own`` first.
         Compiled when ``use_numba``; the NumPy code below is its reference.
         """
         if self.use_numba:
-            from .graphkernels import nb_exits
+            from .graphkernels import nb_exits, nb_exits3
 
-            return nb_exits(
-                np.ascontiguousarray(Vf, dtype=float),
-                np.ascontiguousarray(roots, dtype=np.int64),
-                self.ny, self.nx, int(own), int(goal),
-            )  # fmt: skip
-        a, b = self._e4
+            Vc = np.ascontiguousarray(Vf, dtype=float)
+            rc = np.ascontiguousarray(roots, dtype=np.int64)
+            if self.dim == 2:
+                return nb_exits(Vc, rc, self.ny, self.nx, int(own), int(goal))
+            return nb_exits3(Vc, rc, self.nz, self.ny, self.nx, int(own), int(goal))
+        a, b = self._face_edges
         ok = np.isfinite(Vf[a]) & np.isfinite(Vf[b]) & (roots[a] != roots[b])
         a, b = a[ok], b[ok]
         w = np.minimum(Vf[a], Vf[b])
@@ -195,27 +308,31 @@ class CellGraph:
         return value[keep], inner[keep], outer[keep]
 
     def geodesic(self, Vf, region, start: int, goal: int, level: float) -> np.ndarray | None:
-        """Shortest 8-neighbour path of cells from ``start`` to ``goal`` within ``region``
-        where ``V ≥ level``; None if there is none.
+        """Shortest path of cells from ``start`` to ``goal`` within ``region`` where
+        ``V ≥ level`` (``start`` and ``goal`` always allowed); None if there is none.
 
+        Steps go to any of the 3^d − 1 neighbours at their Euclidean length (1, √2, √3).
         Compiled when ``use_numba``: a path of the same length as the SciPy reference below,
         though not always the same one where several are equally short.
         """
         if self.use_numba:
-            from .graphkernels import nb_geodesic
+            from .graphkernels import nb_geodesic, nb_geodesic3
 
-            path = nb_geodesic(
-                np.ascontiguousarray(Vf, dtype=float),
-                np.ascontiguousarray(region, dtype=bool),
-                float(level), int(start), int(goal), self.ny, self.nx,
-            )  # fmt: skip
+            Vc = np.ascontiguousarray(Vf, dtype=float)
+            rc = np.ascontiguousarray(region, dtype=bool)
+            if self.dim == 2:
+                path = nb_geodesic(Vc, rc, float(level), int(start), int(goal), self.ny, self.nx)
+            else:
+                path = nb_geodesic3(
+                    Vc, rc, float(level), int(start), int(goal), self.nz, self.ny, self.nx
+                )
             return path if path.size else None
         sel = region & (Vf >= level)
         sel[start] = sel[goal] = True
         ids = np.flatnonzero(sel)
         local = np.full(Vf.size, -1)
         local[ids] = np.arange(ids.size)
-        a, b, w = self._e8
+        a, b, w = self._all_edges
         ok = sel[a] & sel[b]
         m = ids.size
         G = sp.csr_matrix((w[ok], (local[a[ok]], local[b[ok]])), shape=(m, m))
@@ -229,24 +346,27 @@ class CellGraph:
         return ids[np.array(path)]
 
     def refine_max(self, Vf: np.ndarray, k: int) -> np.ndarray:
-        """Cell ``k``'s centre moved to the vertex of the parabolas through its neighbours."""
-        f, nx, ny = self.field, self.nx, self.ny
-        j, i = divmod(int(k), nx)
-        V = Vf.reshape(ny, nx)
-        p = np.array([f.xc[i], f.yc[j]], dtype=float)
-        c = V[j, i]
-        for axis, lo, hi in (
-            (0, V[j, i - 1] if i > 0 else -np.inf, V[j, i + 1] if i + 1 < nx else -np.inf),
-            (1, V[j - 1, i] if j > 0 else -np.inf, V[j + 1, i] if j + 1 < ny else -np.inf),
-        ):
-            p[axis] += f.h * parabola_offset(lo, c, hi)
+        """Cell ``k``'s centre moved, along each axis, to the vertex of the parabola through
+        it and its two neighbours on that axis (no move where one is missing or −inf)."""
+        V = Vf.reshape(self.shape)
+        idx = np.unravel_index(int(k), self.shape)
+        p = self.centres[int(k)].astype(float)
+        c = V[idx]
+        for axis in range(self.dim):  # coordinate axis; array axis dim − 1 − axis
+            a = self.dim - 1 - axis
+            lo, hi = list(idx), list(idx)
+            lo[a] -= 1
+            hi[a] += 1
+            vlo = V[tuple(lo)] if idx[a] > 0 else -np.inf
+            vhi = V[tuple(hi)] if idx[a] + 1 < self.shape[a] else -np.inf
+            p[axis] += self.field.h * parabola_offset(vlo, c, vhi)
         return p
 
 
 def lookahead_point(pts: np.ndarray, x: np.ndarray, radius: float) -> np.ndarray:
-    """Where the polyline ``pts`` first leaves the circle of ``radius`` around ``x``.
+    """Where the polyline ``pts`` first leaves the ball of ``radius`` around ``x``.
 
-    The polyline's end if it never does.
+    The polyline's end if it never does; in any dimension.
     """
     d = np.linalg.norm(pts - x, axis=1)
     out = np.flatnonzero(d > radius)

@@ -1,7 +1,10 @@
 """Compiled kernels of the Poisson evader's cell graph (Numba, cached on disk).
 
 Imported only when Numba is installed; each has a NumPy twin in :mod:`.cellgraph` that the
-tests compare it with, result for result.
+tests compare it with, result for result. The planar kernels take ``(ny, nx)``; their 3-D
+twins (``nb_basins3``, ``nb_exits3``, ``nb_geodesic3``, ``nb_farthest_visible3``) take
+``(nz, ny, nx)``. What does not depend on the grid (following the uphill chains, rating the
+ways out on the basin graph) is shared; the path search's heap is written out in each.
 """
 
 import numba as nb
@@ -29,6 +32,28 @@ def _uphill_clamped(Vf, ny, nx, j, i):
             best = q
             bv = Vf[q]
     return best
+
+
+@_jit
+def _follow_up(up, roots):
+    """``roots[k]``: the cell where the chain ``k, up[k], up[up[k]], …`` stops (any grid).
+
+    Each chain is walked once up to a cell already done, then written back.
+    """
+    n = up.size
+    for k in range(n):
+        roots[k] = -1
+    for k in range(n):
+        r = k
+        while roots[r] < 0 and up[r] != r:
+            r = up[r]
+        root = roots[r] if roots[r] >= 0 else r
+        r = k
+        while roots[r] < 0:
+            roots[r] = root
+            if up[r] == r:
+                break
+            r = up[r]
 
 
 @_jit
@@ -63,20 +88,7 @@ def nb_basins(Vf, ny, nx, up, roots):
                     bv = Vf[q]
             up[k] = best
         up[j * nx + nx - 1] = _uphill_clamped(Vf, ny, nx, j, nx - 1)
-    n = ny * nx
-    for k in range(n):
-        roots[k] = -1
-    for k in range(n):
-        r = k
-        while roots[r] < 0 and up[r] != r:
-            r = up[r]
-        root = roots[r] if roots[r] >= 0 else r
-        r = k
-        while roots[r] < 0:
-            roots[r] = root
-            if up[r] == r:
-                break
-            r = up[r]
+    _follow_up(up, roots)
 
 
 _BLOCK = 32
@@ -130,21 +142,13 @@ def _compact(r, cid, basin, nb):
 
 
 @_jit
-def nb_exits(Vf, roots, ny, nx, own, goal):
-    """The edges out of basin ``own``, rated by the widest route on to basin ``goal``.
+def _rate_exits(Vf, roots, ca, cb, n, own, goal):
+    """``nb_exits``'s work once the crossing edges are known (any grid of ``n`` cells).
 
-    Same result as ``CellGraph.exits``: ``(value, inner, outer)`` in the order of the
-    4-neighbour edges ``CellGraph._e4``, those with their first cell in ``own`` first.
+    ``(ca[t], cb[t])`` are the face edges between two free cells of different basins, in
+    the order of ``CellGraph._face_edges``. Returns ``(value, inner, outer)``.
     """
-    n = ny * nx
-    # the edges between two basins, both ends free, in the order of CellGraph._e4: those
-    # along the rows (to k + 1), then those down the columns (to k + nx), each row by row
-    cells = np.empty(ny * (nx - 1) + (ny - 1) * nx, dtype=np.int64)
-    c_row = _crossing_step(Vf, roots, 1, True, nx, cells, 0)
-    c = _crossing_step(Vf, roots, nx, False, nx, cells, c_row)
-    ca = cells[:c]
-    cb = ca + 1
-    cb[c_row:] += nx - 1
+    c = ca.size
     # compact ids of the basins met (cid is left uninitialised: a sparse set)
     cid = np.empty(n, dtype=np.int64)
     basin = np.empty(min(n, 2 * c + 1), dtype=np.int64)
@@ -294,6 +298,25 @@ def nb_exits(Vf, roots, ny, nx, own, goal):
                 outer[r] = b
                 r += 1
     return value[:r], inner[:r], outer[:r]
+
+
+@_jit
+def nb_exits(Vf, roots, ny, nx, own, goal):
+    """The edges out of basin ``own``, rated by the widest route on to basin ``goal``.
+
+    Same result as ``CellGraph.exits``: ``(value, inner, outer)`` in the order of the
+    4-neighbour edges ``CellGraph._face_edges``, those with their first cell in ``own`` first.
+    """
+    n = ny * nx
+    # the edges between two basins, both ends free, in the order of CellGraph._face_edges:
+    # those along the rows (to k + 1), then those down the columns (to k + nx), each row by row
+    cells = np.empty(ny * (nx - 1) + (ny - 1) * nx, dtype=np.int64)
+    c_row = _crossing_step(Vf, roots, 1, True, nx, cells, 0)
+    c = _crossing_step(Vf, roots, nx, False, nx, cells, c_row)
+    ca = cells[:c]
+    cb = ca + 1
+    cb[c_row:] += nx - 1
+    return _rate_exits(Vf, roots, ca, cb, n, own, goal)
 
 
 _SQRT2 = np.sqrt(2.0)
@@ -448,3 +471,230 @@ def nb_ascent(up, start, n):
         chain[m] = nxt
         m += 1
     return chain[:m]
+
+
+# -- the 3-D twins: cells numbered (z·ny + y)·nx + x, 26 neighbours, 6 faces ----------------
+
+
+@_jit
+def nb_basins3(Vf, nz, ny, nx, up, roots):
+    """Steepest 26-neighbour ascent (``up``) and the maximum each cell climbs to (``roots``).
+
+    The 3-D ``nb_basins``: cells ordered by ``(V, index)`` (ties to the larger index), the
+    neighbours of a cell on the grid's surface clamped to the grid.
+    """
+    plane = ny * nx
+    for z in range(nz):
+        for j in range(ny):
+            for i in range(nx):
+                k = (z * ny + j) * nx + i
+                inner = 0 < z < nz - 1 and 0 < j < ny - 1 and 0 < i < nx - 1
+                best = k
+                bv = Vf[k]
+                for dz in range(-1, 2):
+                    for dy in range(-1, 2):
+                        for dx in range(-1, 2):
+                            if inner:
+                                q = k + dz * plane + dy * nx + dx
+                            else:
+                                zz = min(max(z + dz, 0), nz - 1)
+                                jj = min(max(j + dy, 0), ny - 1)
+                                ii = min(max(i + dx, 0), nx - 1)
+                                q = (zz * ny + jj) * nx + ii
+                            vq = Vf[q]
+                            if vq > bv or (vq == bv and q > best and bv > -np.inf):
+                                best = q
+                                bv = vq
+                up[k] = best
+    _follow_up(up, roots)
+
+
+@_jit
+def _crossing_axis(Vf, roots, step, extent, cells, c):
+    """Append the cells k of the edges (k, k + ``step``) between two free cells of different
+    basins to ``cells[c:]``, in increasing k; returns the new count.
+
+    ``step`` is the cell step along one array axis of ``extent`` cells: pairs from the
+    axis' last slice, ``(k // step) % extent == extent − 1``, are no edges. Blocks of
+    ``_BLOCK`` pairs without a crossing are skipped after a branch-free count.
+    """
+    m = roots.size - step
+    ra, rb = roots[:m], roots[step:]
+    va, vb = Vf[:m], Vf[step:]
+    for blk in range((m + _BLOCK - 1) // _BLOCK):
+        k0 = blk * _BLOCK
+        if k0 + _BLOCK <= m:
+            hits = 0
+            for t in range(_BLOCK):
+                k = k0 + t
+                hits += (ra[k] != rb[k]) & (np.abs(va[k]) < np.inf) & (np.abs(vb[k]) < np.inf)
+            if hits == 0:
+                continue
+        for k in range(k0, min(k0 + _BLOCK, m)):
+            if (
+                ra[k] != rb[k]
+                and np.abs(va[k]) < np.inf
+                and np.abs(vb[k]) < np.inf
+                and (k // step) % extent != extent - 1
+            ):
+                cells[c] = k
+                c += 1
+    return c
+
+
+@_jit
+def nb_exits3(Vf, roots, nz, ny, nx, own, goal):
+    """The 3-D ``nb_exits``: the 6-neighbour edges out of basin ``own``, rated by the widest
+    route on to basin ``goal``; the same result as ``CellGraph.exits``."""
+    n = nz * ny * nx
+    # the crossing edges in the order of CellGraph._face_edges: the x steps (to k + 1),
+    # then the y steps (to k + nx), then the z steps (to k + nx·ny), each in cell order
+    cells = np.empty(nz * ny * (nx - 1) + nz * (ny - 1) * nx + (nz - 1) * ny * nx, np.int64)
+    c1 = _crossing_axis(Vf, roots, 1, nx, cells, 0)
+    c2 = _crossing_axis(Vf, roots, nx, ny, cells, c1)
+    c = _crossing_axis(Vf, roots, nx * ny, nz, cells, c2)
+    ca = cells[:c]
+    cb = ca.copy()
+    cb[:c1] += 1
+    cb[c1:c2] += nx
+    cb[c2:] += nx * ny
+    return _rate_exits(Vf, roots, ca, cb, n, own, goal)
+
+
+# step lengths by the number of axes a step moves along
+_LENGTH3 = np.array([0.0, 1.0, np.sqrt(2.0), np.sqrt(3.0)])
+
+
+@_jit
+def nb_geodesic3(Vf, region, level, start, goal, nz, ny, nx):
+    """The 3-D ``nb_geodesic``: the shortest 26-neighbour path from ``start`` to ``goal``.
+
+    Steps cost 1, √2 and √3; allowed cells, the order of the search and the ties are as in
+    ``nb_geodesic``. Returns the cells from ``start`` to ``goal``, empty when there is none.
+    The heap is written out here as in ``nb_geodesic``: as called helpers it took a fifth
+    (3-D, 30 cells) to a third (2-D, 128 cells) longer.
+    """
+    n = nz * ny * nx
+    plane = ny * nx
+    state = np.zeros(n, dtype=np.uint8)  # 0 unseen, 1 in the heap, 2 settled
+    dist = np.empty(n)
+    pred = np.empty(n, dtype=np.int64)
+    pos = np.empty(n, dtype=np.int64)
+    heap = np.empty(n, dtype=np.int64)
+    dist[goal] = 0.0
+    pred[goal] = goal
+    heap[0] = goal
+    pos[goal] = 0
+    state[goal] = 1
+    size = 1
+    found = False
+    while size > 0:
+        u = heap[0]
+        state[u] = 2
+        size -= 1
+        if size > 0:
+            last = heap[size]
+            i = 0
+            while True:
+                ch = 2 * i + 1
+                if ch >= size:
+                    break
+                if ch + 1 < size and _before(dist, heap[ch + 1], heap[ch]):
+                    ch += 1
+                if not _before(dist, heap[ch], last):
+                    break
+                heap[i] = heap[ch]
+                pos[heap[i]] = i
+                i = ch
+            heap[i] = last
+            pos[last] = i
+        if u == start:
+            found = True
+            break
+        z, r = divmod(u, plane)
+        j, i0 = divmod(r, nx)
+        for dz in range(-1, 2):
+            zz = z + dz
+            if zz < 0 or zz >= nz:
+                continue
+            for dj in range(-1, 2):
+                jj = j + dj
+                if jj < 0 or jj >= ny:
+                    continue
+                for di in range(-1, 2):
+                    ii = i0 + di
+                    moves = abs(dz) + abs(dj) + abs(di)
+                    if moves == 0 or ii < 0 or ii >= nx:
+                        continue
+                    v = (zz * ny + jj) * nx + ii
+                    sv = state[v]
+                    if sv == 2:
+                        continue
+                    if sv == 0 and v != start and v != goal and not (region[v] and Vf[v] >= level):
+                        continue
+                    nd = dist[u] + _LENGTH3[moves]
+                    if sv == 1 and nd >= dist[v]:
+                        continue
+                    dist[v] = nd
+                    pred[v] = u
+                    if sv == 0:
+                        state[v] = 1
+                        i = size
+                        size += 1
+                    else:
+                        i = pos[v]
+                    while i > 0:  # sift up
+                        par = (i - 1) // 2
+                        if not _before(dist, v, heap[par]):
+                            break
+                        heap[i] = heap[par]
+                        pos[heap[i]] = i
+                        i = par
+                    heap[i] = v
+                    pos[v] = i
+    if not found:
+        return np.empty(0, dtype=np.int64)
+    m = 1
+    k = start
+    while k != goal:
+        k = pred[k]
+        m += 1
+    path = np.empty(m, dtype=np.int64)
+    k = start
+    for t in range(m):
+        path[t] = k
+        k = pred[k]
+    return path
+
+
+@_jit
+def nb_farthest_visible3(pts, x, allowed, origin, h, nz, ny, nx):
+    """The 3-D ``nb_farthest_visible``: the last index k with the segment from ``x`` to
+    ``pts[k]`` over ``allowed`` cells (``origin``: the grid's corner, x, y, z); the same
+    sampling and rounding as ``CellGraph.farthest_visible``, 0 if none is in sight."""
+    npts = pts.shape[0]
+    d = 0.0
+    for k in range(npts):
+        dx = pts[k, 0] - x[0]
+        dy = pts[k, 1] - x[1]
+        dz = pts[k, 2] - x[2]
+        r = np.sqrt(dx * dx + dy * dy + dz * dz)
+        if r > d:
+            d = r
+    m = max(2, int(np.ceil(d / (0.5 * h))))
+    for k in range(npts - 1, -1, -1):
+        dx = pts[k, 0] - x[0]
+        dy = pts[k, 1] - x[1]
+        dz = pts[k, 2] - x[2]
+        ok = True
+        for s in range(1, m + 1):
+            t = s / m
+            i = min(max(int(np.floor((x[0] + t * dx - origin[0]) / h)), 0), nx - 1)
+            j = min(max(int(np.floor((x[1] + t * dy - origin[1]) / h)), 0), ny - 1)
+            kz = min(max(int(np.floor((x[2] + t * dz - origin[2]) / h)), 0), nz - 1)
+            if not allowed[(kz * ny + j) * nx + i]:
+                ok = False
+                break
+        if ok:
+            return k
+    return 0

@@ -11,7 +11,7 @@ from ...core.errors import EvadeError
 from ...core.numeric import TINY, unit
 from ...fields import Accuracy, PoissonField
 from ..base import PolicyBase, PolicyContext, State
-from ..common import flee_nearest, line_search_step, planar_only
+from ..common import flee_nearest, line_search_step
 from .cellgraph import CellGraph, lookahead_point
 
 __all__ = ["PoissonEvader"]
@@ -44,7 +44,8 @@ class PoissonEvader(PolicyBase):
     the widest gap between the pursuers, away from walls):
 
     1. The free cells (centre outside every obstacle and disc) are split into the basins of
-       the local maxima of V by steepest ascent on the 8-neighbour grid.
+       the local maxima of V by steepest ascent over all neighbours of a cell (8 in the
+       plane, 26 in a 3-D world).
     2. Target: the maximum tracked so far (the local maximum whose basin holds the last
        target's position; at the start N itself). It is replaced by N when N is higher by
        more than ``switch_margin·(max V − min V)`` over the free cells (hysteresis: two
@@ -54,20 +55,25 @@ class PoissonEvader(PolicyBase):
        pass, where the grid's basins and the continuous field's differ by a cell and ∇V may
        still point back, it follows the grid's steepest-ascent chain instead until ∇V agrees.
     4. Otherwise it leaves its basin through a pass on the maximin path to the target. The
-       pass between two neighbouring basins is their highest common edge (4-neighbour,
-       weight :math:`\min(V_a, V_b)`); a widest-path (bottleneck) search on the small graph
-       of basins and passes rates every edge out of the evader's basin by the smallest V on
-       the best route through it to the target. (Every maximin path of the cell grid
-       crosses the same passes, since any cell climbs to its basin's maximum without going
-       lower; this replaces a maximum spanning tree of the whole grid.) The evader takes the
-       widest way out (ways within ``switch_margin`` of it count as equal, and the shortest
-       of those is taken) and keeps it, followed as it moves with the pursuers, until
-       another is wider by ``pass_margin·(max V − min V)`` or it closes.
-    5. The path: the shortest 8-neighbour path of cells inside its basin from its cell to
-       the pass that never goes below ``min(V(x), V(pass))``, continued through the pass and
-       ``lookahead`` cells up the next basin. The evader heads at full speed for the
-       farthest point of that path it sees along a straight segment over cells no lower than
-       that level (so it moves at any angle, not along the grid's staircase).
+       pass between two neighbouring basins is their highest common edge (between face
+       neighbours: 4 per cell in the plane, 6 in space; weight :math:`\min(V_a, V_b)`); a
+       widest-path (bottleneck) search on the small graph of basins and passes rates every
+       edge out of the evader's basin by the smallest V on the best route through it to the
+       target. (Every maximin path of the cell grid crosses the same passes, since any cell
+       climbs to its basin's maximum without going lower; this replaces a maximum spanning
+       tree of the whole grid.) The evader takes the widest way out (ways within
+       ``switch_margin`` of it count as equal, and the shortest of those is taken) and keeps
+       it, followed as it moves with the pursuers, until another is wider by
+       ``pass_margin·(max V − min V)`` or it closes.
+    5. The path: the shortest path of cells (steps to any neighbour, of length 1, √2 or
+       √3) inside its basin from its cell to the pass that never goes below
+       ``min(V(x), V(pass))``, continued through the pass and ``lookahead`` cells up the
+       next basin. The evader heads at full speed for the farthest point of that path it
+       sees along a straight segment over cells no lower than that level (so it moves at any
+       angle, not along the grid's staircase).
+
+    Both modes work in 2-D and 3-D worlds: the cell graph (:class:`.cellgraph.CellGraph`)
+    takes the dimension from the field's grid, and in 3-D the pursuer discs are balls.
 
     A path step that would end inside a pursuer's disc is halved (up to six times, then
     replaced by the gradient step). When the evader is not in the free region of the solve
@@ -108,12 +114,12 @@ class PoissonEvader(PolicyBase):
     ----------
     solution : FieldSolution or None
         The last field solved.
-    equilibrium : ndarray (2,) or None
+    equilibrium : ndarray (2,) or (3,), or None
         Its global maximum, the paper's emergent equilibrium N(t).
-    target : ndarray (2,) or None
+    target : ndarray (2,) or (3,), or None
         The maximum being tracked (equilibrium mode; it is N(t) unless the hysteresis keeps
         a maximum of nearly equal height).
-    path : ndarray (m, 2) or None
+    path : ndarray (m, 2) or (m, 3), or None
         Cell centres of the last path followed toward a pass (None when the evader climbed
         ∇V in the target's basin).
     """
@@ -162,8 +168,6 @@ class PoissonEvader(PolicyBase):
         self._pass = None  # the pass the evader is heading for
         # a pass moves by about a step of the pursuers' per step: look for it that far
         self._keep_radius = max(3.0 * self.field.h, 3.0 * (ctx.speed + ctx.pursuer_speed) * ctx.dt)
-        if mode != "gradient":
-            planar_only(ctx, "evader.mode", "equilibrium")  # the cell graph is 2-D so far
         self._grid = None if mode == "gradient" else CellGraph(self.field)
 
     def info(self) -> dict:

@@ -1,4 +1,4 @@
-"""The field-solver benchmark behind ``benchmarks/bench_field.py`` and ``evade bench``.
+"""The planar field-solver benchmark (``benchmarks/bench_field.py``, ``evade bench``).
 
 Workload (issues 3 and 8): the default scenario (``ring-of-eight``) run at the benchmark's
 grid for a few steps; then the evader's next field solve, the *control update*: warm-started
@@ -81,8 +81,8 @@ def copy_ms(cells: int, arrays: int = 5, repeats: int = 30) -> float:
 
 def workload(scenario=None):
     """(scenario, pursuers before, pursuers after one step, the evader's position)."""
-    from .scenarios import load_scenario
-    from .sim import simulate
+    from ..scenarios import load_scenario
+    from ..sim import simulate
 
     sc = load_scenario("ring-of-eight") if scenario is None else scenario
     res = simulate(sc.with_(sim=dict(steps=1)), stop_on_capture=False)
@@ -93,8 +93,8 @@ def control_workload(cells: int, scenario=None, steps: int = WARM_STEPS):
     """The default simulation at ``cells`` after ``steps`` steps: ``(scenario, evader policy,
     its last solution, the pursuers and the evader now)``; the next control update solves
     for these pursuers from that solution."""
-    from .scenarios import load_scenario
-    from .sim import Engine
+    from ..scenarios import load_scenario
+    from ..sim import Engine
 
     sc = load_scenario("ring-of-eight") if scenario is None else scenario
     sc = sc.with_(field=dict(cells=cells), sim=dict(steps=steps + 1))
@@ -115,7 +115,7 @@ def measure(cells: int, repeats: int = 5, scenario=None, peers: bool = True) -> 
     """One row of the table for a grid of ``cells`` along the longer side."""
     import scipy.sparse.linalg as spla
 
-    from .fields import PoissonField
+    from ..fields import PoissonField
 
     sc, ev, prev, P, x = control_workload(cells, scenario)
     field, delta = ev.field, sc.pursuers.radius
@@ -181,8 +181,8 @@ def measure(cells: int, repeats: int = 5, scenario=None, peers: bool = True) -> 
 
 def simulation_rate(cells: int = 256, steps: int = 100) -> float:
     """Steps per second of the default simulation with the field at ``cells``."""
-    from .scenarios import load_scenario
-    from .sim import simulate
+    from ..scenarios import load_scenario
+    from ..sim import simulate
 
     sc = load_scenario("ring-of-eight")
     sc = sc.with_(field=dict(cells=cells), sim=dict(steps=steps))
@@ -220,8 +220,8 @@ def step_breakdown(cells: int, steps: int = 100, scenario=None, peers: bool = Tr
     without stopping at capture, after one warm-up run (compiled kernels loaded). The field
     solve is timed inside the evader's step, so "evader" is what the policy does besides.
     """
-    from .scenarios import load_scenario
-    from .sim import Engine
+    from ..scenarios import load_scenario
+    from ..sim import Engine
 
     sc = load_scenario("ring-of-eight") if scenario is None else scenario
     sc = sc.with_(field=dict(cells=cells), sim=dict(steps=steps))
@@ -301,8 +301,8 @@ class AccuracyRow:
 def accuracy_along_run(cells: int, steps: int = 300, every: int = 5, scenario=None):
     """Run the default simulation at ``cells`` and compare the evader's field, every
     ``every`` steps, with a direct solve for the same pursuers (where the evader is free)."""
-    from .scenarios import load_scenario
-    from .sim import Engine
+    from ..scenarios import load_scenario
+    from ..sim import Engine
 
     sc = load_scenario("ring-of-eight") if scenario is None else scenario
     sc = sc.with_(field=dict(cells=cells), sim=dict(steps=steps))
@@ -354,7 +354,7 @@ class BatchRow:
 def batch_breakdown(cells: int, size: int = 8, steps: int = 10, scenario=None) -> BatchRow:
     """Control updates of ``size`` fields of the default scenario's world, each with its own
     pursuers (the default run's, jittered), solved one field at a time and as a batch."""
-    from .fields import FieldBatch, PoissonField
+    from ..fields import FieldBatch, PoissonField
 
     sc, ev, _, P, x = control_workload(cells, scenario)
     cfg, delta, acc = ev.field, sc.pursuers.radius, ev.accuracy
@@ -493,18 +493,6 @@ def table(rows: list[Row], rate: float | None, rate_cells: int = 256) -> str:
     return "\n".join(lines)
 
 
-def add_arguments(p) -> None:
-    """The benchmark's options, shared by the script and ``evade bench``."""
-    p.add_argument("--quick", action="store_true", help="small grids, a few seconds")
-    p.add_argument("--cells", type=int, nargs="*", help="grids to run (default 256 1024)")
-    p.add_argument("--repeats", type=int, default=7, help="runs per timing (median)")
-    p.add_argument("--write", metavar="PATH", help="also write the table (markdown) to PATH")
-    p.add_argument(
-        "--dim", type=int, choices=(2, 3), default=2,
-        help="2: the planar field (issue 8's table); 3: the 3-D field (issue 9's)",
-    )  # fmt: skip
-
-
 # issue 8's targets: (grid, × PyAMG solve only, × PyAMG set-up + solve)
 TARGETS = {256: (15.0, 30.0), 1024: (15.0, 50.0)}
 RATIO_TARGET = 18.0  # time(1024²) / time(256²)
@@ -557,28 +545,8 @@ def targets(rows: list[Row], rate: float | None, rate_cells: int, steps=(), runs
     return "\n".join(out)
 
 
-def main(argv: list[str] | None = None) -> int:
-    import argparse
-
-    p = argparse.ArgumentParser(prog="bench_field", description=__doc__.splitlines()[0])
-    add_arguments(p)
-    return run(p.parse_args(argv))
-
-
 def run(args) -> int:
-    """Run the benchmark for parsed ``args``; print the table (and write it)."""
-    if args.cells is not None and any(c < 16 for c in args.cells):
-        from .core.errors import EvadeError
-
-        raise EvadeError("--cells: every grid needs at least 16 cells")
-    if getattr(args, "dim", 2) == 3:
-        from .bench3d import run_3d
-
-        text = run_3d(args)
-        print(text)
-        if args.write:
-            _write_report(args.write, text, args, dim=3)
-        return 0
+    """Run the planar benchmark for parsed ``args``; print the table (and write it)."""
     if args.quick:
         cells, repeats = args.cells or [64, 128], 3
     else:
@@ -632,26 +600,11 @@ def _git_rev() -> str:
         return "unknown"
 
 
-def _write_report(path: str, text: str, args, dim: int = 2) -> None:
-    from .core.compiled import HAVE_NUMBA
-    from .core.files import write_text
+def _write_report(path: str, text: str, args) -> None:
+    from ..core.compiled import HAVE_NUMBA
+    from ..core.files import write_text
 
     cmd = "python benchmarks/bench_field.py" + (" --quick" if args.quick else "")
-    if dim == 3:
-        from . import bench3d
-
-        cmd += " --dim 3"
-        intro = bench3d.__doc__.split("\n\n", 1)[1].replace("\n", " ")
-        body = f"""# Field solver performance in 3-D
-
-Measured with `{cmd} --write {path}` at commit `{_git_rev()}` on {machine()}; one core
-(`OMP_NUM_THREADS=1 NUMBA_NUM_THREADS=1`), Numba kernels:
-{"yes" if HAVE_NUMBA else "no (NumPy fallback)"}. {intro}
-
-{text}
-"""
-        write_text(path, body)
-        return
     body = f"""# Field solver performance
 
 Measured with `{cmd} --write docs/performance.md` at commit `{_git_rev()}` on

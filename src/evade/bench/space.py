@@ -25,7 +25,7 @@ import tracemalloc
 
 import numpy as np
 
-from .bench import TOL, StepRow, _median_ms, step_breakdown, step_table
+from .plane import TOL, StepRow, _git_rev, _median_ms, machine, step_breakdown, step_table
 
 #: issue 9's targets
 SOLVE_TARGET = 10.0  # 64³ control update vs PyAMG solve alone
@@ -37,8 +37,8 @@ MEMORY_TARGET_MB = 1024.0  # a 128³ field
 
 def cube_cage(cells: int, steps: int = 20):
     """The benchmark's scenario: cage-3d in a 10³ cube at ``cells`` along each side."""
-    from .geometry import Box, Cylinder, World
-    from .scenarios import load_scenario
+    from ..geometry import Box, Cylinder, World
+    from ..scenarios import load_scenario
 
     sc = load_scenario("cage-3d")
     obstacles = [
@@ -77,7 +77,7 @@ class Row3:
 def _run(sc, steps: int, warmup: int = 3):
     """Step ``sc`` and time the evader's field solves: ``(ms list, iterations list, engine,
     the last solve's (pursuers, radius, x0, solution))``."""
-    from .sim import Engine
+    from ..sim import Engine
 
     eng = Engine(sc.with_(sim=dict(steps=warmup + steps)), stop_on_capture=False)
     eng.reset()
@@ -143,7 +143,7 @@ def measure_3d(cells: int, steps: int = 20, peers: bool = True) -> Row3:
     )
     del eng, field, last, fast, ref, prev
     # the memory of a field alone (walls, set-up, workspace, hierarchy, two solutions)
-    from .fields import PoissonField
+    from ..fields import PoissonField
 
     cfg = sc.field
     tracemalloc.start()
@@ -214,9 +214,37 @@ def targets_3d(rows: list[Row3], step: StepRow | None) -> str:
     return "\n".join(out)
 
 
-def run_3d(args) -> str:
-    """The 3-D section of the report (printed by the caller)."""
-    from .scenarios import load_scenario
+def run_3d(args) -> int:
+    """Run the 3-D benchmark for parsed ``args``; print the tables (and write them)."""
+    text = report_3d(args)
+    print(text)
+    if args.write:
+        _write_report_3d(args.write, text, args)
+    return 0
+
+
+def _write_report_3d(path: str, text: str, args) -> None:
+    from ..core.compiled import HAVE_NUMBA
+    from ..core.files import write_text
+
+    cmd = "python benchmarks/bench_field.py --dim 3" + (" --quick" if args.quick else "")
+    intro = __doc__.split("\n\n", 1)[1].replace("\n", " ").strip()
+    write_text(
+        path,
+        f"""# Field solver performance in 3-D
+
+Measured with `{cmd} --write {path}` at commit `{_git_rev()}` on {machine()}; one core
+(`OMP_NUM_THREADS=1 NUMBA_NUM_THREADS=1`), Numba kernels:
+{"yes" if HAVE_NUMBA else "no (NumPy fallback)"}. {intro}
+
+{text}
+""",
+    )
+
+
+def report_3d(args) -> str:
+    """The 3-D tables as markdown."""
+    from ..scenarios import load_scenario
 
     cells = args.cells or ([32, 40] if args.quick else [64, 128])
     steps = 4 if args.quick else 20
