@@ -1,5 +1,5 @@
-"""The simulator and the first agents in a 3-D workspace (issue 9): moves never enter an
-obstacle, speeds are capped, trajectories carry z, and the 2-D-only policies say so."""
+"""The simulator and the agents in a 3-D workspace (issue 9): moves never enter an obstacle,
+speeds are capped, trajectories carry z, both Poisson modes run in 3-D."""
 
 import numpy as np
 import pytest
