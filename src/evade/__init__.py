@@ -8,7 +8,17 @@ viz → tournament, bench, testing → cli; each layer imports only the layers b
 from .core.errors import EvadeError, SolverError
 from .core.version import __version__ as __version__
 from .fields import Accuracy, FieldBatch, FieldConfig, FieldSolution, HarmonicField, PoissonField
-from .geometry import Box, Circle, Cylinder, Polygon, Rectangle, Shape, Sphere, World
+from .geometry import (
+    Box,
+    Circle,
+    Cylinder,
+    OccupancyGrid,
+    Polygon,
+    Rectangle,
+    Shape,
+    Sphere,
+    World,
+)
 from .policies import (
     Policy,
     PolicyContext,
@@ -52,6 +62,7 @@ __all__ = [
     "FieldConfig",
     "FieldSolution",
     "HarmonicField",
+    "OccupancyGrid",
     "PoissonField",
     "Policy",
     "PolicyContext",

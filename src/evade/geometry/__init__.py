@@ -1,5 +1,6 @@
 """Geometry: shapes and the world (the room minus its obstacles); the bottom of the layers."""
 
+from .occupancy import OccupancyGrid, load_map
 from .shapes import Circle, Polygon, Rectangle, Shape, as_points
 from .solids import Box, Cylinder, Sphere
 from .world import World
@@ -8,10 +9,12 @@ __all__ = [
     "Box",
     "Circle",
     "Cylinder",
+    "OccupancyGrid",
     "Polygon",
     "Rectangle",
     "Shape",
     "Sphere",
     "World",
     "as_points",
+    "load_map",
 ]

@@ -4,12 +4,13 @@ in the free space."""
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from functools import cached_property
 
 import numpy as np
 
 from ..core.errors import EvadeError
+from .occupancy import OccupancyGrid, load_map
 from .shapes import Circle, Polygon, Rectangle, Shape, as_points
 from .solids import Box, Sphere
 
@@ -36,6 +37,10 @@ class World:
         The outer wall: a :class:`Rectangle`, :class:`Circle` or :class:`Polygon`.
     obstacles : sequence of Shape
         Forbidden regions. They may overlap each other and the wall.
+    grid : OccupancyGrid, optional
+        An occupancy grid (a ROS map, see :meth:`from_map`): its cells that are not free, and
+        everything outside it, are forbidden as well. Without a ``boundary`` the room is the
+        grid's rectangle.
 
     Examples
     --------
@@ -47,10 +52,18 @@ class World:
     -2.0
     """
 
-    boundary: Shape = field(default_factory=lambda: Rectangle((0.0, 0.0), (10.0, 10.0)))
+    # None: the 10 x 10 room at the origin, or the grid's rectangle when there is a grid
+    boundary: Shape = None  # type: ignore[assignment]
     obstacles: tuple[Shape, ...] = ()
+    grid: OccupancyGrid | None = None
 
     def __post_init__(self):
+        g = self.grid
+        if g is not None and not isinstance(g, OccupancyGrid):
+            raise EvadeError(f"world.map: expected an OccupancyGrid, got {g!r}")
+        if self.boundary is None:
+            room = g.rectangle if g is not None else Rectangle((0.0, 0.0), (10.0, 10.0))
+            object.__setattr__(self, "boundary", room)
         b = self.boundary
         if not isinstance(b, Shape):
             raise EvadeError(f"world.boundary: expected a shape, got {b!r}")
@@ -66,6 +79,38 @@ class World:
                     f"(a {_name(b)}); 2-D and 3-D shapes do not mix"
                 )
         object.__setattr__(self, "obstacles", obs)
+        if g is not None and b.dim != 2:
+            raise EvadeError(f"world.map: an occupancy grid is planar; the room is a {_name(b)}")
+
+    @classmethod
+    def from_map(cls, path, obstacles=()) -> World:
+        """The world of a ROS map_server / nav2 map: its free cells, inside its rectangle.
+
+        Parameters
+        ----------
+        path : str or Path
+            The map's YAML file (keys ``image``, ``resolution``, ``origin``, ``negate``,
+            ``occupied_thresh``, ``free_thresh`` and optionally ``mode``), read as map_server
+            reads it (see :mod:`evade.geometry.occupancy`). Unknown cells are obstacles.
+        obstacles : sequence of Shape, optional
+            More obstacles on top of the map's.
+
+        Raises
+        ------
+        EvadeError
+            One line starting with ``world.map`` for a bad map.
+
+        Examples
+        --------
+        >>> from evade import World
+        >>> from evade.scenarios import builtin_dir
+        >>> w = World.from_map(builtin_dir() / "maps" / "depot.yaml")
+        >>> [round(v, 9) for v in w.bounds], w.grid.shape
+        ([0.0, 0.0, 30.2, 15.35], (307, 604))
+        >>> w.contains([[5.0, 5.0], [-1.0, 5.0]]).tolist()
+        [True, False]
+        """
+        return cls(grid=load_map(path), obstacles=tuple(obstacles))
 
     def signed_distance(self, points) -> np.ndarray:
         """Level set of the free space: negative inside it, zero on walls and obstacles.
@@ -76,6 +121,8 @@ class World:
         phi = self.boundary.signed_distance(points)
         for o in self.obstacles:
             phi = np.maximum(phi, -o.signed_distance(points))
+        if self.grid is not None:
+            phi = np.maximum(phi, self.grid.signed_distance(points))
         return phi
 
     def contains(self, points) -> np.ndarray:
@@ -107,8 +154,10 @@ class World:
 
     @cached_property
     def _fast_ok(self) -> bool:
-        """Whether the room and every obstacle are exactly built-in shapes."""
-        return all(type(s) in _BUILTIN for s in (self.boundary, *self.obstacles))
+        """Whether the room and every obstacle are exactly built-in shapes (and no grid)."""
+        return self.grid is None and all(
+            type(s) in _BUILTIN for s in (self.boundary, *self.obstacles)
+        )
 
     @cached_property
     def _normal_eps(self) -> float:
@@ -210,4 +259,7 @@ class World:
     @property
     def feature_size(self) -> float:
         """Thinnest obstacle (or room) scale; moves are checked at a finer spacing."""
-        return min([self.boundary.inradius, *(o.inradius for o in self.obstacles)])
+        sizes = [self.boundary.inradius, *(o.inradius for o in self.obstacles)]
+        if self.grid is not None:
+            sizes.append(self.grid.resolution)  # a wall may be one pixel thick
+        return min(sizes)

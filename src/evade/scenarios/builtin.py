@@ -92,7 +92,8 @@ def load_scenario(path_or_name) -> Scenario:
             text = raw.decode("utf-8")
         except UnicodeDecodeError:
             raise EvadeError(f"{path}: not a UTF-8 text file") from None
-        return scenario_from_dict(parse_toml(text, str(path)), source=str(path))
+        doc = parse_toml(text, str(path))
+        return scenario_from_dict(doc, source=str(path), folder=path.parent)
     builtins = _builtin_files()
     name = str(path_or_name)
     if isinstance(path_or_name, str) and name in builtins:
@@ -100,7 +101,7 @@ def load_scenario(path_or_name) -> Scenario:
         source = f"built-in scenario {name}"
         doc = parse_toml(text, source)
         doc.setdefault("name", name)
-        return scenario_from_dict(doc, source=source)
+        return scenario_from_dict(doc, source=source, folder=Path(str(builtin_dir())))
     if path.exists():
         raise EvadeError(f"scenario: {path} is not a file")
     raise EvadeError(

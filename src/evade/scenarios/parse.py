@@ -13,7 +13,7 @@ from typing import Any
 from ..core.errors import EvadeError
 from ..core.validate import check_keys, integer, number, point, sequence, show, string, table
 from ..fields import FieldConfig
-from ..geometry import World
+from ..geometry import World, load_map
 from ..sim import EvaderConfig, PursuersConfig, Ring, Scenario, Shell, SimConfig, Starts
 from .options import check_params
 from .schema import (
@@ -45,10 +45,11 @@ def parse_toml(text: str, source: str) -> dict:
         raise EvadeError(f"{source}: invalid TOML: {msg}") from None
 
 
-def scenario_from_dict(d: dict, source: str | None = None) -> Scenario:
+def scenario_from_dict(d: dict, source: str | None = None, *, folder=None) -> Scenario:
     """Build and validate a :class:`Scenario` from a parsed TOML document.
 
-    ``source`` (a file name) is appended to error messages.
+    ``source`` (a file name) is appended to error messages. A relative ``world.map`` is read
+    from ``folder`` (the scenario file's folder; default: the current directory).
 
     Examples
     --------
@@ -59,7 +60,7 @@ def scenario_from_dict(d: dict, source: str | None = None) -> Scenario:
     ('duel', (5.0, 5.0), 1, (0.0, 0.0, 10.0, 10.0))
     """
     try:
-        scenario = _from_dict(d, source)
+        scenario = _from_dict(d, source, folder)
         return validate_scenario(scenario)
     except EvadeError as exc:
         if source is None:
@@ -67,7 +68,7 @@ def scenario_from_dict(d: dict, source: str | None = None) -> Scenario:
         raise EvadeError(f"{exc} (in {source})") from None
 
 
-def _from_dict(d: dict, source: str | None) -> Scenario:
+def _from_dict(d: dict, source: str | None, folder=None) -> Scenario:
     d = table(d, "scenario")
     check_keys(d, TOP_KEYS, "")
     parts: dict[str, Any] = {}
@@ -79,7 +80,7 @@ def _from_dict(d: dict, source: str | None) -> Scenario:
     if "description" in d:
         parts["description"] = string(d["description"], "description")
 
-    parts["world"] = _world_from_dict(d.get("world", {}))
+    parts["world"] = _world_from_dict(d.get("world", {}), folder)
     parts["field"] = _field_from_dict(d.get("field", {}))
     parts["evader"] = _evader_from_dict(d.get("evader", {}))
     parts["pursuers"] = _pursuers_from_dict(d.get("pursuers", {}))
@@ -103,10 +104,15 @@ def _from_dict(d: dict, source: str | None) -> Scenario:
     return Scenario(**parts)
 
 
-def _world_from_dict(value) -> World:
+def _world_from_dict(value, folder=None) -> World:
     w = table(value, "world")
     check_keys(w, WORLD_KEYS, "world")
     world_kw: dict[str, Any] = {}
+    if "map" in w:
+        path = Path(string(w["map"], "world.map"))
+        if not path.is_absolute() and folder is not None:
+            path = Path(folder) / path
+        world_kw["grid"] = load_map(path)
     if "boundary" in w:
         world_kw["boundary"] = shape_from_dict(w["boundary"], "world.boundary")
     if "obstacles" in w:

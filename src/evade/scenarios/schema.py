@@ -7,6 +7,7 @@ The file format mirrors the dataclasses of :mod:`evade.sim.config` (and
     description = "..."
     [world]
     boundary = { rectangle = [[0, 0], [10, 10]] }  # or circle = {..}, polygon = [..]
+    # or map = "depot.yaml": a ROS map_server / nav2 map, relative to the scenario file
     obstacles = [{ circle = { center = [3, 3], radius = 1 } }, { rectangle = [[6, 1], [7, 4]] }]
     [field]
     cells = 128          # C, q, g, and the optional pursuer_q, pursuer_g
@@ -59,7 +60,7 @@ TOP_KEYS = (
     "starts",
     "sweep",
 )
-WORLD_KEYS = ("boundary", "obstacles")
+WORLD_KEYS = ("boundary", "obstacles", "map")
 FIELD_KEYS = ("cells", "C", "q", "g", "pursuer_q", "pursuer_g")
 #: The keys of ``[evader]`` that are not options of its policy.
 EVADER_KEYS = ("policy", "start", "speed")

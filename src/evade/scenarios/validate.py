@@ -15,7 +15,8 @@ Rules checked by :func:`validate_scenario` (also for scenarios built in Python):
   negative;
 * there is at least one pursuer, given either by ``starts`` or by ``ring``, not both;
 * every agent starts strictly inside the free space (inside the boundary, outside every
-  obstacle), and no pursuer starts within the capture radius of the evader;
+  obstacle, in a free cell of ``world.map``), and no pursuer starts within the capture
+  radius of the evader;
 * the field grid resolves the pursuer circles: ``pursuers.radius >= 1.5 h`` with
   ``h = world.size / field.cells``;
 * the policies exist and their options are known and of the annotated type;
@@ -58,6 +59,20 @@ def _where_is(world: World, at_point, where: str) -> None:
             raise EvadeError(
                 f"{where}: {at} is inside world.obstacles[{k}] ({shape_label(obstacle)})"
             )
+    grid = world.grid
+    if grid is not None:
+        i, j = (int(v[0]) for v in grid.cell_of(P))
+        if i < 0:
+            raise EvadeError(f"{where}: {at} is outside world.map")
+        value = int(grid.cells[i, j])
+        if value != 0:
+            kind = {-1: "an unknown", 100: "an occupied"}.get(value, "a partly occupied")
+            raise EvadeError(
+                f"{where}: {at} is in {kind} cell of world.map (row {grid.shape[0] - 1 - i} "
+                f"from the image's top, column {j}; value {value})"
+            )
+        if grid.signed_distance(P)[0] >= 0.0:
+            raise EvadeError(f"{where}: {at} is on the edge of a blocked cell of world.map")
 
 
 def validate_scenario(scenario: Scenario) -> Scenario:

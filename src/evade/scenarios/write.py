@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+from pathlib import Path
 from typing import Any
 
 from ..core.errors import EvadeError
@@ -77,16 +78,34 @@ def scenario_to_dict(scenario: Scenario) -> dict:
     return {
         "name": s.name,
         "description": s.description,
-        "world": {
-            "boundary": shape_to_dict(s.world.boundary),
-            "obstacles": [shape_to_dict(o) for o in s.world.obstacles],
-        },
+        "world": _world_to_dict(s.world),
         "field": field,
         "evader": evader,
         "pursuers": pursuers,
         "sim": {"dt": float(s.sim.dt), "steps": int(s.sim.steps), "seed": int(s.sim.seed)},
         **_extras_to_dict(s),
     }
+
+
+def _world_to_dict(world) -> dict:
+    """``[world]``: boundary and obstacles; a map world names its map (an absolute path, so
+    the scenario reads back from any folder) and its boundary only if it is not the map's."""
+    grid = world.grid
+    if grid is None:
+        return {
+            "boundary": shape_to_dict(world.boundary),
+            "obstacles": [shape_to_dict(o) for o in world.obstacles],
+        }
+    if grid.source is None:
+        raise EvadeError(
+            "world.map: this occupancy grid was not read from a map file, so a scenario "
+            "cannot name it (load it with World.from_map)"
+        )
+    out: dict[str, Any] = {"map": str(Path(grid.source).resolve())}
+    if world.boundary != grid.rectangle:
+        out["boundary"] = shape_to_dict(world.boundary)
+    out["obstacles"] = [shape_to_dict(o) for o in world.obstacles]
+    return out
 
 
 def _extras_to_dict(s: Scenario) -> dict:
@@ -149,7 +168,10 @@ def scenario_to_toml(scenario: Scenario) -> str:
     """
     d = scenario_to_dict(scenario)
     lines = [f"name = {_toml_value(d['name'])}", f"description = {_toml_value(d['description'])}"]
-    lines += ["", "[world]", f"boundary = {_toml_value(d['world']['boundary'])}"]
+    lines += ["", "[world]"]
+    for key in ("map", "boundary"):
+        if key in d["world"]:
+            lines.append(f"{key} = {_toml_value(d['world'][key])}")
     obstacles = d["world"]["obstacles"]
     if obstacles:
         lines.append("obstacles = [")

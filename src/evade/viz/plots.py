@@ -64,6 +64,8 @@ def _draw_world(ax, world, *, obstacle_alpha: float = 1.0) -> None:
             alpha=obstacle_alpha,
         )
     )
+    if getattr(world, "grid", None) is not None:
+        _draw_grid(ax, world.grid, alpha=obstacle_alpha)
     for ob in world.obstacles:
         P = np.asarray(ob.outline(), dtype=float)
         ax.fill(
@@ -80,6 +82,25 @@ def _draw_world(ax, world, *, obstacle_alpha: float = 1.0) -> None:
     ax.set_ylim(Y0, Y1)
     ax.set_aspect("equal")
     ax.tick_params(labelsize=7)
+
+
+def _draw_grid(ax, grid, *, alpha: float = 1.0) -> None:
+    """An occupancy grid's blocked cells as an image: occupied dark, unknown (and partly
+    occupied) in the obstacle colour, free cells transparent."""
+    from matplotlib.colors import to_rgba
+
+    cells = np.asarray(grid.cells)
+    rgba = np.zeros((*cells.shape, 4))
+    rgba[cells != 0] = to_rgba(OBSTACLE_COLOR, alpha)
+    rgba[cells == 100] = to_rgba("0.25", alpha)
+    x0, y0, x1, y1 = grid.bounds
+    ax.imshow(
+        rgba,
+        origin="lower",  # row 0 of the grid is its smallest y
+        extent=(x0, x1, y0, y1),
+        interpolation="nearest",
+        zorder=2.4,
+    )
 
 
 def _pursuer_discs(ax, points, radius, **kw):
