@@ -671,3 +671,21 @@ def test_equilibrium_mode_in_3d_goes_through_the_doorway_and_stays_free():
     # the gradient mode stays in the small room's local maximum: the test can tell them apart
     _, _, grad = _two_rooms("gradient", 100)
     assert np.all(grad.evader[:, 0] < door[0][0])
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_touching_marks_the_cells_a_ball_meets(dim):
+    """``touching``: exactly the cells whose box is nearer than the radius to a centre (a
+    brute-force distance from every cell's box), in cell order."""
+    rng = np.random.default_rng(7 + dim)
+    G = _graph(7, 9) if dim == 2 else _graph3(5, 6, 7)
+    hi = np.array(G.shape[::-1], dtype=float)
+    for _ in range(20):
+        m = int(rng.integers(0, 4))
+        P = rng.uniform(-1.0, 1.0, (m, dim)) + rng.uniform(0.0, 1.0, (m, dim)) * hi
+        radius = float(rng.uniform(0.1, 2.0))
+        gap = np.maximum(np.abs(G.centres[:, None, :] - P[None, :, :]) - 0.5 * G.h, 0.0)
+        want = np.any(np.sum(gap**2, axis=2) < radius**2, axis=1)
+        got = G.touching(P, radius)
+        assert got.dtype == bool and got.shape == (G.size,)
+        np.testing.assert_array_equal(got, want)

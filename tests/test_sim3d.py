@@ -1,6 +1,8 @@
 """The simulator and the agents in a 3-D workspace (issue 9): moves never enter an obstacle,
 speeds are capped, trajectories carry z, both Poisson modes run in 3-D."""
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
@@ -19,6 +21,7 @@ from evade import (
     SimConfig,
     Sphere,
     World,
+    load_scenario,
     simulate,
 )
 from evade.sim import trajectory_columns, write_trajectory_csv
@@ -300,3 +303,43 @@ def test_voronoi_faces_in_a_box_are_the_bisector_rectangles():
     assert np.allclose(c2, [5.0, 6.5, 3.725]) and a2 == pytest.approx(2.0 * 7.45)
     assert np.allclose(c3, [5.0, 3.25, 7.45]) and a3 == pytest.approx(2.0 * 6.5)
     assert set(faces) == {0, 1, 2, 3}
+
+
+def test_the_poisson_evader_breaks_out_of_the_cage_3d_shell():
+    """cage-3d (a shell of 12 surround-and-block pursuers round the evader): for a few shell
+    rotations the equilibrium mode gets out through a gap and is not caught, and no route
+    it follows crosses a cell that a pursuer's ball touches (but the evader's own)."""
+    from evade.policies.evaders import poisson as pm
+    from evade.sim import Engine, sample_starts
+
+    base = load_scenario("cage-3d").with_(sim=dict(steps=160))
+    routes = []
+    orig = pm.PoissonEvader._widest_route
+
+    def spy(self, sol, x, Vf, e, cur, width):
+        v = orig(self, sol, x, Vf, e, cur, width)
+        if v is not None:
+            G = self._grid
+            bad = G.touching(self._P, self.ctx.pursuer_radius)
+            cells = G.cells_of(self.path)
+            routes.append(bool(np.any(bad[cells[cells != e]])))  # the evader's own cell aside
+        return v
+
+    pm.PoissonEvader._widest_route = spy
+    try:
+        for seed in range(3):
+            sc = replace(sample_starts(base, np.random.default_rng(seed)), starts=None)
+            eng = Engine(sc)
+            eng.reset()
+            while not eng.done:
+                eng.step()
+            res = eng.result()
+            assert not res.metrics()["captured"]
+            # out of the shell: farther from the pursuers' centre than they are, at some time
+            c = res.pursuers.mean(axis=1)
+            out = np.linalg.norm(res.evader - c, axis=1)
+            shell = np.linalg.norm(res.pursuers - c[:, None, :], axis=2).mean(axis=1)
+            assert np.any(out > shell)
+    finally:
+        pm.PoissonEvader._widest_route = orig
+    assert routes and not any(routes)

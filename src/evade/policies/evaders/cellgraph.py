@@ -150,6 +150,31 @@ class CellGraph:
             k = k * n + np.clip(np.floor((P[:, c] - f.origin[c]) / f.h).astype(int), 0, n - 1)
         return k
 
+    def touching(self, P: np.ndarray, radius: float) -> np.ndarray:
+        """Flat mask (in cell order) of the cells that a ball (disc) of ``radius`` round any
+        point of ``P`` (m, dim) meets: the distance from its centre to the cell's box is
+        below ``radius``."""
+        f = self.field
+        mask = np.zeros(self.shape, dtype=bool)
+        axes = [
+            np.asarray(a, dtype=float) for a in (f.xc, f.yc, getattr(f, "zc", None))[: self.dim]
+        ]
+        half = 0.5 * self.h
+        for p in np.asarray(P, dtype=float).reshape(-1, self.dim):
+            gaps, sel = [], []
+            for c in range(self.dim):
+                g = np.maximum(np.abs(axes[c] - p[c]) - half, 0.0)
+                idx = np.flatnonzero(g < radius)
+                if idx.size == 0:
+                    break
+                gaps.append(g[idx] ** 2)
+                sel.append(idx)
+            else:
+                # array axes run (z,) y, x: the coordinate axes reversed
+                d2 = sum(np.ix_(*gaps[::-1]))
+                mask[np.ix_(*sel[::-1])] |= d2 < radius**2
+        return mask.ravel()
+
     def _block(self, k: int) -> np.ndarray:
         """Cell ``k`` and its neighbours at ``offsets`` (clamped), as ``_nbr[:, k]``."""
         i = np.array(np.unravel_index(int(k), self.shape))

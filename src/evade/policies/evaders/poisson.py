@@ -71,6 +71,21 @@ class PoissonEvader(PolicyBase):
        next basin. The evader heads at full speed for the farthest point of that path it
        sees along a straight segment over cells no lower than that level (so it moves at any
        angle, not along the grid's staircase).
+    6. In a 3-D world the boundary of a basin is a surface, not a chain of isolated passes,
+       and a shell of pursuer balls does not separate space as a ring of discs separates
+       the plane: round an evader inside such a shell the boundary is nearly level (its
+       best pass slides across it from step to step), the basin past a pass can wrap round
+       the inner one with its maximum on the far side, and a maximum on the far side is
+       reached straight back through the shell. So in 3-D, steps 3-5 become one route:
+       the shortest path of cells from the evader's cell to the target's maximum over the
+       cells no lower than ``w − switch_margin·(max V − min V)``, ``w = min(V(x), widest
+       way out)`` the widest any path from the evader can be (every such path is as wide
+       within the tie tolerance), avoiding the cells that a pursuer's ball touches (a
+       straight segment between free cell centres can cut a ball). The route headed for
+       is kept while it stays above ``w − pass_margin·(max V − min V)`` and is at most
+       ``lookahead`` cells longer than the new one, and the target is replaced by N only
+       when N is higher by ``pass_margin`` (not ``switch_margin``) of the range. The
+       planar steps 3-5 apply where no such route is there.
 
     Both modes work in 2-D and 3-D worlds: the cell graph (:class:`.cellgraph.CellGraph`)
     takes the dimension from the field's grid, and in 3-D the pursuer discs are balls.
@@ -166,6 +181,9 @@ class PoissonEvader(PolicyBase):
         self.target = None
         self.path = None
         self._pass = None  # the pass the evader is heading for
+        self._aim = None  # 3-D: the point of the route headed for
+        self._P = None  # the pursuers' positions at this step
+        self._span = 0.0  # max V − min V over the free cells at this step
         # a pass moves by about a step of the pursuers' per step: look for it that far
         self._keep_radius = max(3.0 * self.field.h, 3.0 * (ctx.speed + ctx.pursuer_speed) * ctx.dt)
         self._grid = None if mode == "gradient" else CellGraph(self.field)
@@ -193,6 +211,7 @@ class PoissonEvader(PolicyBase):
                 pursuers=P, radius=ctx.pursuer_radius, x0=self.solution, tol=self.tol
             )
         self.solution = sol
+        self._P = P
         self.equilibrium = np.asarray(sol.equilibrium(), dtype=float)
         self.path = None
         if not bool(sol.inside(x)[0]):
@@ -233,7 +252,12 @@ class PoissonEvader(PolicyBase):
             if np.isfinite(Vf[k]):
                 cur = int(roots[k])
         span = Vf[top] - float(np.min(Vf[np.isfinite(Vf)]))
-        if cur != top and Vf[top] - Vf[cur] > self.switch_margin * span:
+        self._span = span
+        # in space the shell of pursuers does not cut the evader off from a maximum on its far
+        # side: a new target there draws it straight back through the shell, so it takes the
+        # larger margin (in the plane the ring separates, and the route goes round it)
+        margin = self.pass_margin if G.dim == 3 else self.switch_margin
+        if cur != top and Vf[top] - Vf[cur] > margin * span:
             cur = top
         self.target = self.equilibrium.copy() if cur == top else G.refine_max(Vf, cur)
         own = int(roots[e])
@@ -244,7 +268,12 @@ class PoissonEvader(PolicyBase):
             # there): then follow the grid's steepest-ascent chain, until near the maximum
             self._pass = None
             if np.linalg.norm(G.centres[cur] - x) <= radius:
+                self._aim = None
                 return None
+            if G.dim == 3:
+                v = self._widest_route(sol, x, Vf, e, cur, float(Vf[e]))
+                if v is not None:
+                    return v
             chain = G.ascent(up, e, math.ceil(self.lookahead) + 1)
             aim = lookahead_point(G.centres[chain], x, radius)
             d = unit(aim - x)
@@ -256,6 +285,10 @@ class PoissonEvader(PolicyBase):
         if value.size == 0:
             return None
         widest = float(np.max(value))
+        if G.dim == 3:
+            v = self._widest_route(sol, x, Vf, e, cur, min(float(Vf[e]), widest))
+            if v is not None:
+                return v
         k = -1
         if self._pass is not None:
             # keep the pass taken so far unless the widest is wider by the margin
@@ -288,6 +321,50 @@ class PoissonEvader(PolicyBase):
         aim = pts[k] if k > 0 else lookahead_point(pts, x, radius)
         return self._safe_step(sol, x, unit(aim - x))
 
+    def _widest_route(self, sol, x, Vf, e: int, cur: int, width: float) -> np.ndarray | None:
+        """3-D: a step along the shortest of the (nearly) widest paths to the target's maximum.
+
+        ``width`` is the widest any path from the evader's cell can be (``min(V(x), widest
+        way out)``). The path runs over cells no lower than ``width − switch_margin·span``
+        that no pursuer's ball touches (the field's free cells only need their centres
+        outside a ball; a straight segment between such centres can still cut through it);
+        the route headed for the step before is kept while it stays above ``width −
+        pass_margin·span`` and is no longer than the new one by more than ``lookahead``
+        cells. None when no such path is there.
+        """
+        G = self._grid
+        span = self._span
+        Vr = np.where(G.touching(self._P, self.ctx.pursuer_radius), -np.inf, Vf)
+        Vr[e] = Vf[e]
+        free = np.isfinite(Vr)
+        level = width - self.switch_margin * span
+        cells = G.geodesic(Vr, free, e, cur, level)
+        if cells is None:
+            self._aim = None
+            return None
+        pts = G.centres[cells]
+        allowed = Vr >= level
+        k = G.farthest_visible(pts, x, allowed)
+        aim = pts[k] if k > 0 else lookahead_point(pts, x, self.lookahead * G.h)
+        if self._aim is not None:
+            # keep the route taken unless it closed or the new one is shorter by the margin
+            w, keep = self._aim, width - self.pass_margin * span
+            kept = Vr >= keep
+            kw = G.cell(w)
+            if kept[kw] and G.farthest_visible(np.array([x, w]), x, kept) == 1:
+                cw = G.geodesic(Vr, free, kw, cur, keep)
+                if cw is not None:
+                    pw = np.vstack([w, G.centres[cw]])
+                    old = np.linalg.norm(w - x) + _length(pw)
+                    new = np.linalg.norm(aim - x) + _length(np.vstack([aim, pts[k + 1 :]]))
+                    if old <= new + self.lookahead * G.h:
+                        pts, allowed = pw, kept
+                        k = G.farthest_visible(pts, x, allowed)
+                        aim = pts[k] if k > 0 else pts[0]
+        self._aim = aim.copy()
+        self.path = pts
+        return self._safe_step(sol, x, unit(aim - x))
+
     def _safe_step(self, sol, x: np.ndarray, d: np.ndarray) -> np.ndarray | None:
         """Full speed along ``d``, the step halved while it would end in a pursuer's disc."""
         ctx = self.ctx
@@ -299,3 +376,8 @@ class PoissonEvader(PolicyBase):
                 return (s / ctx.dt) * d
             s *= 0.5
         return None
+
+
+def _length(pts: np.ndarray) -> float:
+    """The length of the polyline ``pts``."""
+    return float(np.sum(np.linalg.norm(np.diff(pts, axis=0), axis=1)))
