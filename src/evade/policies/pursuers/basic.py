@@ -7,6 +7,7 @@ import math
 import numpy as np
 
 from ...core import validate
+from ...core.errors import EvadeError
 from ...core.numeric import TINY
 from ..base import PolicyBase, PolicyContext, State
 
@@ -16,17 +17,76 @@ __all__ = ["PurePursuit", "SurroundBlock"]
 class PurePursuit(PolicyBase):
     r"""Pure pursuit: :math:`\dot x_{p_i} = v_p\,(x - x_{p_i})/|x - x_{p_i}|`.
 
+    With ``metric = "geodesic"`` each pursuer follows the shortest free path to the evader
+    instead (:mod:`evade.geometry.geodesic`: a Dijkstra search over the free cells from the
+    evader's cell, once per step at most, pulled taut): at full speed toward the first
+    corner of its path, straight at the evader when it sees it.
+
     Parameters
     ----------
     ctx : PolicyContext
+    metric : {"euclidean", "geodesic"}, default "euclidean"
+        Head straight for the evader, or along the shortest path in the free space.
+    geodesic_cells : int, optional
+        Cells along the room's longest side of the geodesic grid (default: the field's
+        ``cells``, at most 48 in 3-D).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from evade import FieldConfig, PolicyContext, Rectangle, State, World
+    >>> from evade.policies.pursuers.basic import PurePursuit
+    >>> world = World(obstacles=[Rectangle((4.0, 0.0), (6.0, 8.0))])
+    >>> ctx = PolicyContext(world=world, speed=1.0, dt=0.05, rng=np.random.default_rng(0),
+    ...                     field=FieldConfig(cells=40), pursuer_radius=0.5,
+    ...                     capture_radius=0.15, evader_speed=1.0, pursuer_speed=1.0,
+    ...                     team_size=1)
+    >>> s = State(t=0.0, step=0, evader=np.array([8.0, 1.0]), evader_velocity=np.zeros(2),
+    ...           pursuers=np.array([[2.0, 1.0]]), pursuer_velocities=np.zeros((1, 2)))
+    >>> PurePursuit(ctx).act(s).round(2).tolist()  # into the wall
+    [[1.0, 0.0]]
+    >>> v = PurePursuit(ctx, metric="geodesic").act(s)  # up, round the wall's end
+    >>> bool(v[0, 1] > 0.9), round(float(np.linalg.norm(v)), 6)
+    (True, 1.0)
     """
 
-    def __init__(self, ctx: PolicyContext):
+    _METRICS = ("euclidean", "geodesic")
+
+    def __init__(
+        self,
+        ctx: PolicyContext,
+        *,
+        metric: str = "euclidean",
+        geodesic_cells: int | None = None,
+    ):
         self.ctx = ctx
+        if metric not in self._METRICS:
+            raise EvadeError(
+                f"pursuers.metric: unknown metric {metric!r} (known: {', '.join(self._METRICS)})"
+            )
+        self.metric = metric
+        if geodesic_cells is None:
+            cells = int(ctx.field.cells) if ctx.world.dim == 2 else min(int(ctx.field.cells), 48)
+        else:
+            cells = validate.integer(geodesic_cells, "pursuers.geodesic_cells", minimum=2)
+        self.geodesic_cells = cells
+        self._grid = None  # built on the first geodesic step
 
     def act(self, state: State) -> np.ndarray:
         P = np.asarray(state.pursuers, dtype=float).reshape(-1, self.ctx.world.dim)
+        if self.metric == "geodesic":
+            return self._act_geodesic(P, np.asarray(state.evader, dtype=float))
         r = np.asarray(state.evader, dtype=float) - P
+        return self.ctx.speed * _unit(r, _row_norms(r)[:, None])
+
+    def _act_geodesic(self, P: np.ndarray, x: np.ndarray) -> np.ndarray:
+        if self._grid is None:
+            from ...geometry.geodesic import GeodesicGrid
+
+            self._grid = GeodesicGrid(self.ctx.world, cells=self.geodesic_cells)
+        field = self._grid.field(x)
+        targets = np.stack([field.waypoint(p) for p in P])
+        r = targets - P
         return self.ctx.speed * _unit(r, _row_norms(r)[:, None])
 
 
