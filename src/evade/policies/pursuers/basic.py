@@ -29,7 +29,7 @@ class PurePursuit(PolicyBase):
         Head straight for the evader, or along the shortest path in the free space.
     geodesic_cells : int, optional
         Cells along the room's longest side of the geodesic grid (default: the field's
-        ``cells``, at most 48 in 3-D).
+        ``cells``, or 64 without one; at most 48 in 3-D).
 
     Examples
     --------
@@ -66,7 +66,9 @@ class PurePursuit(PolicyBase):
             )
         self.metric = metric
         if geodesic_cells is None:
-            cells = int(ctx.field.cells) if ctx.world.dim == 2 else min(int(ctx.field.cells), 48)
+            # the field's grid (a context without a field: 64 cells)
+            base = int(ctx.field.cells) if getattr(ctx, "field", None) is not None else 64
+            cells = base if ctx.world.dim == 2 else min(base, 48)
         else:
             cells = validate.integer(geodesic_cells, "pursuers.geodesic_cells", minimum=2)
         self.geodesic_cells = cells
