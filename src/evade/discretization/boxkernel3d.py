@@ -24,6 +24,9 @@ for _t, (_a, _b, _c) in enumerate(_PERMS):
     _KUHN[_t, 1, _a] = 1.0
     _KUHN[_t, 2, _a] = _KUHN[_t, 2, _b] = 1.0
     _KUHN[_t, 3, :] = 1.0
+# the same as corner numbers dx + 2 dy + 4 dz, and each corner's offsets
+_KUHN_CORNERS = (_KUHN @ np.array([1.0, 2.0, 4.0])).astype(np.int64)
+_CORNER_XYZ = np.array([[c & 1, (c >> 1) & 1, (c >> 2) & 1] for c in range(8)], dtype=float)
 
 
 @_jit
@@ -87,15 +90,16 @@ def _tet(X, F):
 
 
 @_jit
-def _cell(phi, k, j, i, X, F, kuhn):
+def _cell(phi, k, j, i, X, F, C8, kc, cxyz):
     """Free volume and wall area (unit-cell measure) of cell (k, j, i) of node values
-    ``phi``; ``X``, ``F``: scratch (4, 3) and (4,)."""
+    ``phi``; ``X``, ``F``, ``C8``: scratch (4, 3), (4,), (8,); ``kc`` the Kuhn tetrahedra
+    as corner numbers ``dx + 2 dy + 4 dz``, ``cxyz`` the corners' offsets."""
     neg = 0
-    for dz in range(2):
-        for dy in range(2):
-            for dx in range(2):
-                if phi[k + dz, j + dy, i + dx] < 0.0:
-                    neg += 1
+    for c in range(8):
+        f = phi[k + (c >> 2), j + ((c >> 1) & 1), i + (c & 1)]
+        C8[c] = f
+        if f < 0.0:
+            neg += 1
     if neg == 8:
         return 1.0, 0.0
     if neg == 0:
@@ -103,14 +107,23 @@ def _cell(phi, k, j, i, X, F, kuhn):
     vol = 0.0
     area = 0.0
     for t in range(6):
+        inside = 0
+        for c in range(4):
+            if C8[kc[t, c]] < 0.0:
+                inside += 1
+        if inside == 0:
+            continue  # nothing free, no wall (adds 0 to both)
+        if inside == 4:
+            vol += 1.0 / 6.0  # the whole tetrahedron (|det| = 1 of the unit Kuhn one)
+            continue
         # the tetrahedron's vertices, negative ones first (a stable order)
         m = 0
         for want in range(2):
             for c in range(4):
-                dx, dy, dz = int(kuhn[t, c, 0]), int(kuhn[t, c, 1]), int(kuhn[t, c, 2])
-                f = phi[k + dz, j + dy, i + dx]
+                q = kc[t, c]
+                f = C8[q]
                 if (f < 0.0) == (want == 0):
-                    X[m, 0], X[m, 1], X[m, 2] = kuhn[t, c, 0], kuhn[t, c, 1], kuhn[t, c, 2]
+                    X[m, 0], X[m, 1], X[m, 2] = cxyz[q, 0], cxyz[q, 1], cxyz[q, 2]
                     F[m] = f
                     m += 1
         v, a = _tet(X, F)
@@ -194,6 +207,7 @@ def nb_assemble_block3(
                     pn[k, j, i] = w
     X = np.empty((4, 3))
     F = np.empty(4)
+    C8 = np.empty(8)
     h2, h3 = h * h, h * h * h
     # faces of the block's cells (the rim of the grid is wall)
     for k in range(nk):
@@ -229,7 +243,7 @@ def nb_assemble_block3(
                 if balls:
                     pc = max(pc, _ball_phi(origin[0] + h * (I + 0.5), yc, zc, centres, r))
                 phic[K, J, I] = pc
-                v, a = _cell(pn, k, j, i, X, F, _KUHN)
+                v, a = _cell(pn, k, j, i, X, F, C8, _KUHN_CORNERS, _CORNER_XYZ)
                 vol = v * h3
                 A = a * h2
                 volume[K, J, I] = vol
@@ -245,7 +259,7 @@ def nb_assemble_block3(
                             for dx in range(2):
                                 if bn[k + dz, j + dy, i + dx] != pn[k + dz, j + dy, i + dx]:
                                     same = False
-                    ab = a if same else _cell(bn, k, j, i, X, F, _KUHN)[1]
+                    ab = a if same else _cell(bn, k, j, i, X, F, C8, _KUHN_CORNERS, _CORNER_XYZ)[1]
                     ab *= h2
                     total = wall_area[K, J, I] + ab
                     if total > 0.0:

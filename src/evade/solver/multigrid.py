@@ -699,8 +699,9 @@ class MultilevelSolver:
         if self._cycle.compiled:
             return _pcg_compiled(self._cycle, b, x0, tol, maxiter, monitor, overwrite_x0)
         return _pcg(
-            self.fine, self._cycle, self._k, self._cycle.ops[0], b, x0, tol, maxiter, monitor
-        )
+            self.fine, self._cycle, self._k, self._cycle.ops[0], b, x0, tol, maxiter, monitor,
+            own=overwrite_x0,
+        )  # fmt: skip
 
 
 def multilevel_solver(fine: Stencil, nu: int = 2, use_numba: bool = True) -> MultilevelSolver:
@@ -728,9 +729,16 @@ def mg_pcg(
     )
 
 
-def _start(fine: Stencil, x0) -> np.ndarray:
-    x = np.zeros(fine.shape) if x0 is None else np.array(x0, dtype=float).reshape(fine.shape)
-    x *= fine.active  # unused cells are exactly zero
+def _start(fine: Stencil, x0, own: bool = False) -> np.ndarray:
+    """The starting iterate: ``x0`` (copied unless ``own``: the caller's scratch array) with
+    the unused cells exactly zero."""
+    if x0 is None:
+        return np.zeros(fine.shape)
+    if own and isinstance(x0, np.ndarray) and x0.dtype == float and x0.flags.c_contiguous:
+        x = x0.reshape(fine.shape)
+    else:
+        x = np.array(x0, dtype=float).reshape(fine.shape)
+    x *= fine.active
     return x
 
 
@@ -782,9 +790,18 @@ def _pcg_compiled(M: VCycle, b, x0, tol: float, maxiter: int, monitor, own=False
 
 
 def _pcg(
-    fine: Stencil, M, k, op: LevelOps, b, x0, tol: float, maxiter: int, monitor=None
+    fine: Stencil,
+    M,
+    k,
+    op: LevelOps,
+    b,
+    x0,
+    tol: float,
+    maxiter: int,
+    monitor=None,
+    own: bool = False,
 ) -> MGResult:
-    x = _start(fine, x0)
+    x = _start(fine, x0, own)
     bn = math.sqrt(k.dot(b, b)) or 1.0
     r = np.empty_like(x)
     op.residual(x, b, r)

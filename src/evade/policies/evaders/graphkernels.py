@@ -477,34 +477,71 @@ def nb_ascent(up, start, n):
 
 
 @_jit
+def _up_clamped3(Vf, nz, ny, nx, z, j, i, up):
+    """``up`` of a cell on the grid's surface: its neighbours clamped to the grid."""
+    k = (z * ny + j) * nx + i
+    best = k
+    bv = Vf[k]
+    for dz in range(-1, 2):
+        zz = min(max(z + dz, 0), nz - 1)
+        for dy in range(-1, 2):
+            jj = min(max(j + dy, 0), ny - 1)
+            for dx in range(-1, 2):
+                ii = min(max(i + dx, 0), nx - 1)
+                q = (zz * ny + jj) * nx + ii
+                vq = Vf[q]
+                if vq > bv or (vq == bv and q > best and bv > -np.inf):
+                    best = q
+                    bv = vq
+    up[k] = best
+
+
+@_jit
 def nb_basins3(Vf, nz, ny, nx, up, roots):
     """Steepest 26-neighbour ascent (``up``) and the maximum each cell climbs to (``roots``).
 
-    The 3-D ``nb_basins``: cells ordered by ``(V, index)`` (ties to the larger index), the
-    neighbours of a cell on the grid's surface clamped to the grid.
+    The 3-D ``nb_basins``: cells ordered by ``(V, index)`` (ties to the larger index; a
+    blocked cell, −inf, points to its highest neighbour, to itself when all are blocked),
+    the neighbours of a cell on the grid's surface clamped to the grid. The order in which
+    the neighbours are looked at does not matter (the largest in that order wins), so the
+    inner cells run over a table of flat offsets.
     """
     plane = ny * nx
+    off = np.empty(26, dtype=np.int64)
+    m = 0
+    for dz in range(-1, 2):
+        for dy in range(-1, 2):
+            for dx in range(-1, 2):
+                if dz != 0 or dy != 0 or dx != 0:
+                    off[m] = dz * plane + dy * nx + dx
+                    m += 1
     for z in range(nz):
         for j in range(ny):
-            for i in range(nx):
-                k = (z * ny + j) * nx + i
-                inner = 0 < z < nz - 1 and 0 < j < ny - 1 and 0 < i < nx - 1
+            if z == 0 or z == nz - 1 or j == 0 or j == ny - 1 or nx < 3:
+                for i in range(nx):
+                    _up_clamped3(Vf, nz, ny, nx, z, j, i, up)
+                continue
+            _up_clamped3(Vf, nz, ny, nx, z, j, 0, up)
+            _up_clamped3(Vf, nz, ny, nx, z, j, nx - 1, up)
+            base = (z * ny + j) * nx
+            for i in range(1, nx - 1):
+                k = base + i
                 best = k
                 bv = Vf[k]
-                for dz in range(-1, 2):
-                    for dy in range(-1, 2):
-                        for dx in range(-1, 2):
-                            if inner:
-                                q = k + dz * plane + dy * nx + dx
-                            else:
-                                zz = min(max(z + dz, 0), nz - 1)
-                                jj = min(max(j + dy, 0), ny - 1)
-                                ii = min(max(i + dx, 0), nx - 1)
-                                q = (zz * ny + jj) * nx + ii
-                            vq = Vf[q]
-                            if vq > bv or (vq == bv and q > best and bv > -np.inf):
-                                best = q
-                                bv = vq
+                if bv == -np.inf:
+                    for t in range(26):
+                        q = k + off[t]
+                        vq = Vf[q]
+                        if vq > bv or (vq == bv and q > best and bv > -np.inf):
+                            best = q
+                            bv = vq
+                else:
+                    for t in range(26):
+                        q = k + off[t]
+                        vq = Vf[q]
+                        if vq > bv or (vq == bv and q > best):
+                            best = q
+                            bv = vq
                 up[k] = best
     _follow_up(up, roots)
 
