@@ -329,8 +329,10 @@ def test_cli_writes_the_files_and_prints_the_table(capsys, files, tmp_path, refe
         "summary.csv",
         "capture_rate.png",
         "survival.png",
+        "sweep_pursuers.count.png",  # the capture rate against the swept team size
         "tournament.json",
     }
+    assert "sweep_pursuers.count.png" in captured.out.splitlines()[-1]
     assert "capture rate [95% CI]" in captured.out and "tiny-uniform" in captured.out
     assert "36 episodes: 36 run now" in captured.out
     assert "tournament: 36/36 episodes (100%)" in captured.err
@@ -338,7 +340,7 @@ def test_cli_writes_the_files_and_prints_the_table(capsys, files, tmp_path, refe
     with open(out / "summary.csv") as f:
         summary = list(csv.DictReader(f))
     assert len(summary) == 18 and "capture_rate_lo" in summary[0]
-    for png in ("capture_rate.png", "survival.png"):
+    for png in ("capture_rate.png", "survival.png", "sweep_pursuers.count.png"):
         assert (out / png).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     manifest = json.loads((out / MANIFEST).read_text())
     assert manifest["evaders"] == EVADERS.split(",") and manifest["seeds"] == [0, 1]

@@ -13,6 +13,7 @@ from ..tournament import (
     PLOTS,
     SUMMARY,
     format_summary,
+    sweep_plot,
     tournament,
 )
 from .args import nonnegative_int, positive_int
@@ -64,7 +65,10 @@ def add_arguments(p) -> None:
         metavar="local|ADDRESS",
         help="run on a Dask LocalCluster or the cluster at ADDRESS (tcp://host:port)",
     )
-    p.add_argument("--no-plots", action="store_true", help="skip capture_rate.png, survival.png")
+    p.add_argument(
+        "--no-plots", action="store_true",
+        help="skip capture_rate.png, survival.png and the sweep plots",
+    )  # fmt: skip
 
 
 def _sigterm(signum, frame):
@@ -118,6 +122,7 @@ def run_cli(args) -> int:
         f"{len(table.episodes)} episodes: {info['ran']} run now ({how}, {info['wall_s']:.1f} s, "
         f"{rate:.2f}/s), {info['resumed']} already done"
     )
-    files = [EPISODES, SUMMARY, *([] if args.no_plots else PLOTS), MANIFEST]
+    sweeps = [sweep_plot(p) for p in params]
+    files = [EPISODES, SUMMARY, *([] if args.no_plots else [*PLOTS, *sweeps]), MANIFEST]
     print(f"wrote {args.out}/: {' '.join(files)}")
     return 0

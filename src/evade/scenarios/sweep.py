@@ -8,6 +8,7 @@ from typing import Any
 
 from ..core.errors import EvadeError
 from ..core.validate import integer, number
+from ..policies import policy_options
 from ..sim import Scenario
 
 __all__ = ["SWEEPABLE", "apply_sweep", "not_sweepable", "sweep_points", "sweep_value"]
@@ -29,6 +30,9 @@ SWEEPABLE: dict[str, tuple[str, int | None]] = {
     "sim.steps": ("int", 1),
     "starts.min_separation": ("positive", None),
     "starts.clearance": ("nonnegative", None),
+    # policy options (paper eq. 10's gains): set where the team's policy takes them
+    "pursuers.params.closing_speed": ("nonnegative", None),
+    "pursuers.params.turn_rate": ("nonnegative", None),
 }
 
 
@@ -65,7 +69,9 @@ def sweep_points(scenario: Scenario) -> list[tuple[tuple[str, Any], ...]]:
 def apply_sweep(scenario: Scenario, point) -> Scenario:
     """The scenario with the swept values of ``point`` (pairs or a dict) set, sweep removed.
 
-    ``pursuers.count`` sets ``starts.count`` in uniform mode, else ``pursuers.ring.count``.
+    ``pursuers.count`` sets ``starts.count`` in uniform mode, else ``pursuers.ring.count``;
+    ``pursuers.params.NAME`` sets the team's option NAME where its policy takes one (a team
+    without it, e.g. ``voronoi`` for the surround-and-block gains, runs unchanged).
     """
     s = scenario
     items = point.items() if isinstance(point, dict) else point
@@ -88,6 +94,10 @@ def apply_sweep(scenario: Scenario, point) -> Scenario:
             if s.pursuers.ring is None:
                 raise EvadeError("sweep.pursuers.ring.radius: the scenario has no pursuers.ring")
             s = s.with_(pursuers={"ring": replace(s.pursuers.ring, radius=value)})
+        elif key.startswith("params."):
+            name = key[len("params.") :]
+            if name in policy_options("pursuer", s.pursuers.policy):
+                s = s.with_(pursuers={"params": {**s.pursuers.params, name: value}})
         elif section == "starts":
             if s.starts is None:
                 raise EvadeError(f"sweep.{path}: the scenario has no [starts] section")

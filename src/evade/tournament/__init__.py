@@ -58,6 +58,7 @@ from .layout import (
     RESULT_COLUMNS,
     SUMMARY,
     SUMMARY_COLUMNS,
+    sweep_plot,
 )
 from .plan import plan_tournament
 from .run import tournament
@@ -85,5 +86,6 @@ __all__ = [
     "plan_tournament",
     "run_episode",
     "sample_starts",
+    "sweep_plot",
     "tournament",
 ]

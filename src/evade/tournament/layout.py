@@ -39,6 +39,14 @@ MANIFEST = "tournament.json"
 EPISODES = "episodes.csv"
 SUMMARY = "summary.csv"
 PLOTS = ("capture_rate.png", "survival.png")
+
+
+def sweep_plot(param: str) -> str:
+    """The file of the capture rate against the swept ``param``, e.g.
+    ``sweep_pursuers.speed.png``."""
+    return f"sweep_{param}.png"
+
+
 FORMAT = "evade-tournament/1"
 
 

@@ -12,7 +12,7 @@ from ..core.tables import write_table
 from ..scenarios import DEFAULT_SCENARIO
 from .episode import label
 from .executors import cpu_count, run_dask, run_pool, run_serial
-from .layout import KEY_COLUMNS, PLOTS, RESULT_COLUMNS, SUMMARY, SUMMARY_COLUMNS
+from .layout import KEY_COLUMNS, PLOTS, RESULT_COLUMNS, SUMMARY, SUMMARY_COLUMNS, sweep_plot
 from .plan import plan_tournament
 from .progress import Progress
 from .store import EpisodeLog
@@ -153,6 +153,8 @@ def tournament(
 
             tp.plot_capture_rate(summary, plan.params, out_path / PLOTS[0])
             tp.plot_survival(survival, plan, out_path / PLOTS[1])
+            for param in plan.params:  # the strength study's curves
+                tp.plot_sweep(summary, param, out_path / sweep_plot(param))
     info = {
         "ran": len(seconds),
         "resumed": len(plan.episodes) - len(seconds),

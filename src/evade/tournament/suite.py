@@ -45,6 +45,8 @@ _SUITE_KEYS = (
     "base_seed",
     "steps",
     "scenario",
+    "extends",
+    "sweep",
 )
 
 
@@ -76,24 +78,8 @@ def _merge(base: dict, over: dict) -> dict:
     return out
 
 
-def load_suite(name_or_path) -> Suite:
-    """Load a suite by built-in name (``paper``) or from a TOML file.
-
-    The file holds ``name``, ``description``, ``evaders``, ``pursuers`` (lists), ``seeds`` (a
-    count), optional ``base_seed`` and ``steps``, and one ``[[scenario]]`` table per scenario:
-    a scenario document (as in a scenario file) or ``base = "NAME_OR_FILE"`` plus the keys
-    that override the base's (tables merge key by key; in ``pursuers`` a ``starts`` replaces
-    the base's ``ring`` and vice versa).
-
-    Examples
-    --------
-    >>> from evade import load_suite
-    >>> suite = load_suite("paper")
-    >>> suite.name, suite.evaders, suite.seeds
-    ('paper', ('poisson', 'flee', 'random-walk'), 40)
-    >>> suite.scenarios[0].name, suite.scenarios[0].field.cells, suite.scenarios[0].starts.mode
-    ('ring-of-eight', 64, 'ring')
-    """
+def _read(name_or_path):
+    """``(doc, source, folder)`` of a suite file or built-in suite (folder None for those)."""
     files = _suite_files()
     path = Path(name_or_path)
     if path.is_file():
@@ -110,11 +96,13 @@ def load_suite(name_or_path) -> Suite:
     for key in doc:
         if key not in _SUITE_KEYS:
             raise EvadeError(f"{key}: unknown key in {source} (allowed: {', '.join(_SUITE_KEYS)})")
-    for key in ("evaders", "pursuers", "seeds", "scenario"):
-        if key not in doc:
-            raise EvadeError(f"{key}: missing in {source}")
-    scenarios = []
-    for k, entry in enumerate(doc["scenario"]):
+    return doc, source, here
+
+
+def _entries(doc: dict, source: str, here) -> list[tuple[dict, str]]:
+    """The suite's own ``[[scenario]]`` tables as scenario documents (bases merged in)."""
+    out = []
+    for k, entry in enumerate(doc.get("scenario", [])):
         if not isinstance(entry, dict):
             raise EvadeError(f"scenario[{k}]: expected a table in {source}")
         entry = dict(entry)
@@ -129,13 +117,67 @@ def load_suite(name_or_path) -> Suite:
                 base["pursuers"].pop("ring", None)
                 base["pursuers"].pop("starts", None)
             entry = _merge(base, entry)
-        scenarios.append(scenario_from_dict(entry, source=f"{source}, scenario[{k}]"))
+        out.append((entry, f"{source}, scenario[{k}]"))
+    return out
+
+
+def load_suite(name_or_path) -> Suite:
+    """Load a suite by built-in name (``paper``) or from a TOML file.
+
+    The file holds ``name``, ``description``, ``evaders``, ``pursuers`` (lists), ``seeds`` (a
+    count), optional ``base_seed`` and ``steps``, and one ``[[scenario]]`` table per scenario:
+    a scenario document (as in a scenario file) or ``base = "NAME_OR_FILE"`` plus the keys
+    that override the base's (tables merge key by key; in ``pursuers`` a ``starts`` replaces
+    the base's ``ring`` and vice versa). ``extends = "SUITE"`` (a built-in name or a file)
+    takes that suite's scenarios first, and its evaders, teams and seeds where the file does
+    not give them; a suite-wide ``sweep`` table is added to every scenario's own sweep (the
+    strength study: ``sweep = { "pursuers.speed" = [0.6, 0.8, 1.0] }``).
+
+    Examples
+    --------
+    >>> from evade import load_suite
+    >>> suite = load_suite("paper")
+    >>> suite.name, suite.evaders, suite.seeds
+    ('paper', ('poisson', 'flee', 'random-walk'), 40)
+    >>> suite.scenarios[0].name, suite.scenarios[0].field.cells, suite.scenarios[0].starts.mode
+    ('ring-of-eight', 64, 'ring')
+    >>> strength = load_suite("strength")
+    >>> [p for p, _ in strength.scenarios[0].sweep]
+    ['pursuers.speed']
+    """
+    doc, source, here = _read(name_or_path)
+    entries = _entries(doc, source, here)
+    parent = doc.get("extends")
+    if parent is not None:
+        if not isinstance(parent, str):
+            raise EvadeError(f"extends: expected a suite name or file, got {parent!r} in {source}")
+        ref = Path(parent)
+        if here is not None and not ref.is_absolute() and (here / ref).is_file():
+            parent = str(here / ref)
+        pdoc, psource, phere = _read(parent)
+        if "extends" in pdoc:
+            raise EvadeError(f"extends: {parent!r} extends another suite itself (in {source})")
+        entries = _entries(pdoc, psource, phere) + entries
+        doc = {**{k: v for k, v in pdoc.items() if k != "scenario"}, **doc}
+    for key in ("evaders", "pursuers", "seeds"):
+        if key not in doc:
+            raise EvadeError(f"{key}: missing in {source}")
+    if not entries:
+        raise EvadeError(f"scenario: missing in {source}")
+    wide = doc.get("sweep")
+    if wide is not None and not isinstance(wide, dict):
+        raise EvadeError(f"sweep: expected a table of parameter lists in {source}")
+    scenarios = []
+    for entry, where in entries:
+        if wide:
+            entry = {**entry, "sweep": {**entry.get("sweep", {}), **wide}}
+        scenarios.append(scenario_from_dict(entry, source=where))
     try:
         seeds = validate.integer(doc["seeds"], "seeds", minimum=1)
     except EvadeError as exc:
         raise EvadeError(f"{exc} (in {source})") from None
     return Suite(
-        name=str(doc.get("name", path.stem)),
+        name=str(doc.get("name", Path(str(name_or_path)).stem)),
         description=str(doc.get("description", "")),
         scenarios=tuple(scenarios),
         evaders=tuple(parse_policy_names(doc["evaders"], "evader", "evaders")),

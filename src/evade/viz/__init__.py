@@ -5,7 +5,7 @@ matplotlib is imported inside each function, so importing this package stays lig
 
 from .common import close_figure, new_figure, save_figure
 from .plots import animate, plot_dm, plot_field, plot_trajectories, plot_trajectory
-from .tournament import plot_capture_rate, plot_survival
+from .tournament import plot_capture_rate, plot_survival, plot_sweep
 
 __all__ = [
     "animate",
@@ -15,6 +15,7 @@ __all__ = [
     "plot_dm",
     "plot_field",
     "plot_survival",
+    "plot_sweep",
     "plot_trajectories",
     "plot_trajectory",
     "save_figure",

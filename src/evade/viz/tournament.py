@@ -1,4 +1,5 @@
-"""Tournament plots: capture-rate heat maps and Kaplan–Meier survival curves.
+"""Tournament plots: capture-rate heat maps, Kaplan–Meier survival curves, and the capture
+rate against a swept parameter (the strength study).
 
 matplotlib is imported inside the functions; figures are drawn on a bare Agg canvas and saved
 atomically. Both functions return the Figure.
@@ -11,9 +12,10 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 
+from ..core.numeric import wilson_interval
 from .common import new_figure, save_figure
 
-__all__ = ["plot_capture_rate", "plot_survival"]
+__all__ = ["plot_capture_rate", "plot_survival", "plot_sweep"]
 
 
 def _variant_label(scenario: str, point: Sequence[tuple[str, object]]) -> str:
@@ -138,6 +140,68 @@ def plot_survival(survival: Mapping[tuple, object], plan, path=None):
     if handles:
         fig.legend(handles, labels, loc="outside lower center", ncols=len(handles), fontsize=8)
     fig.suptitle("Kaplan–Meier survival (uncaught episodes censored)", fontsize=11)
+    if path is not None:
+        save_figure(fig, path)
+    return fig
+
+
+def plot_sweep(summary: Sequence[Mapping], param: str, path=None, *, title: str | None = None):
+    """The capture rate against the swept parameter ``param``, with its 95 % Wilson interval:
+    one panel per pursuer team, a line per evader, the episodes pooled over the scenarios
+    (and over any other swept parameter) at each value.
+
+    Rows without a value of ``param`` (scenarios that do not sweep it) are left out.
+
+    Examples
+    --------
+    >>> rows = [dict(evader="flee", pursuers="voronoi", captures=k, episodes=10,
+    ...              **{"pursuers.speed": v}) for k, v in ((2, 0.6), (5, 0.8), (9, 1.0))]
+    >>> fig = plot_sweep(rows, "pursuers.speed")
+    >>> len(fig.axes), fig.axes[0].get_title()
+    (1, 'vs voronoi')
+    """
+    rows = [r for r in summary if r.get(param) not in (None, "")]
+    evaders = list(dict.fromkeys(r["evader"] for r in rows))
+    teams = list(dict.fromkeys(r["pursuers"] for r in rows))
+    values = sorted({float(r[param]) for r in rows})
+    ncols = min(3, max(1, len(teams)))
+    nrows = max(1, math.ceil(len(teams) / ncols))
+    fig = new_figure((0.6 + 3.4 * ncols, 0.9 + 2.6 * nrows), agg=True)
+    axes = fig.subplots(nrows, ncols, squeeze=False, sharey=True)
+    for ax, team in zip(axes.flat, teams, strict=False):
+        for e, ev in enumerate(evaders):
+            k = np.zeros(len(values))
+            n = np.zeros(len(values))
+            for r in rows:
+                if r["pursuers"] == team and r["evader"] == ev:
+                    i = values.index(float(r[param]))
+                    k[i] += float(r["captures"])
+                    n[i] += float(r["episodes"])
+            seen = n > 0
+            if not seen.any():
+                continue
+            x = np.array(values)[seen]
+            rate = k[seen] / n[seen]
+            ci = np.array(
+                [wilson_interval(int(a), int(b)) for a, b in zip(k[seen], n[seen], strict=True)]
+            )
+            color = f"C{e % 10}"
+            ax.plot(x, rate, "o-", color=color, lw=1.4, ms=4, label=ev)
+            ax.fill_between(x, ci[:, 0], ci[:, 1], color=color, alpha=0.15, lw=0)
+        ax.set_title(f"vs {team}", fontsize=9)
+        ax.set_ylim(-0.03, 1.03)
+        ax.set_xticks(values)
+        ax.grid(alpha=0.3)
+        ax.set_xlabel(param, fontsize=8)
+        ax.tick_params(labelsize=7)
+    for ax in list(axes.flat)[len(teams) :]:
+        ax.set_axis_off()
+    for ax in axes[:, 0]:
+        ax.set_ylabel("capture rate (95 % CI)", fontsize=8)
+    handles, labels = axes.flat[0].get_legend_handles_labels()
+    if handles:
+        fig.legend(handles, labels, loc="outside lower center", ncols=len(handles), fontsize=8)
+    fig.suptitle(title or f"Capture rate against {param}", fontsize=11)
     if path is not None:
         save_figure(fig, path)
     return fig
