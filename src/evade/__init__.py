@@ -7,7 +7,15 @@ viz → tournament, bench, testing → cli; each layer imports only the layers b
 
 from .core.errors import EvadeError, SolverError
 from .core.version import __version__ as __version__
-from .fields import Accuracy, FieldBatch, FieldConfig, FieldSolution, HarmonicField, PoissonField
+from .fields import (
+    Accuracy,
+    FieldBatch,
+    FieldConfig,
+    FieldSolution,
+    HarmonicField,
+    ModifiedHarmonicField,
+    PoissonField,
+)
 from .geometry import (
     Box,
     Circle,
@@ -62,6 +70,7 @@ __all__ = [
     "FieldConfig",
     "FieldSolution",
     "HarmonicField",
+    "ModifiedHarmonicField",
     "OccupancyGrid",
     "PoissonField",
     "Policy",

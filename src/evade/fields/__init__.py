@@ -3,6 +3,7 @@
 from .batch import FieldBatch
 from .config import Accuracy, FieldConfig
 from .harmonic import HarmonicField
+from .modified_hpf import ModifiedHarmonicField, ModifiedHarmonicSolution
 from .poisson import PoissonField
 from .solution import FieldGrid, FieldSolution
 
@@ -13,5 +14,7 @@ __all__ = [
     "FieldGrid",
     "FieldSolution",
     "HarmonicField",
+    "ModifiedHarmonicField",
+    "ModifiedHarmonicSolution",
     "PoissonField",
 ]

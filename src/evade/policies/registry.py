@@ -49,6 +49,7 @@ __all__ = [
 EVADERS: dict[str, str | type] = {
     "poisson": "evade.policies.evaders.poisson:PoissonEvader",
     "harmonic": "evade.policies.evaders.harmonic:HarmonicEvader",
+    "modified-hpf": "evade.policies.evaders.modified_hpf:ModifiedHPFEvader",
     "random-walk": "evade.policies.evaders.basic:RandomWalkEvader",
     "flee": "evade.policies.evaders.basic:FleeEvader",
     "straight": "evade.policies.evaders.basic:StraightEvader",
