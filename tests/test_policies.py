@@ -67,7 +67,11 @@ def test_builtins_are_registered_with_documented_options():
         "closing_speed",
         "turn_rate",
         "feedforward",
+        "metric",
+        "geodesic_cells",
     }
+    for name in ("pure-pursuit", "voronoi"):
+        assert {"metric", "geodesic_cells"} <= set(policy_options("pursuer", name))
     assert "heading" in policy_options("evader", "straight")
     assert "target" in policy_options("evader", "harmonic")
 

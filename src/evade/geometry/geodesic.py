@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import itertools
 import math
+from collections import OrderedDict
 
 import numpy as np
 
@@ -55,6 +56,9 @@ class GeodesicGrid:
         A planar or spatial world.
     cells : int, default 64
         Cells along the room's longest side (spacing ``h = world.size / cells``).
+    cache : int, default 1
+        How many searches :meth:`field` keeps, by source cell, the least recently used
+        dropped first (a team that needs a field per pursuer keeps one per pursuer).
 
     Attributes
     ----------
@@ -81,10 +85,11 @@ class GeodesicGrid:
     13.4
     """
 
-    def __init__(self, world: World, cells: int = 64):
+    def __init__(self, world: World, cells: int = 64, cache: int = 1):
         cells = int(cells)
         if cells < 2:
             raise EvadeError(f"geodesic.cells: must be at least 2, got {cells}")
+        self.cache_size = max(1, int(cache))
         from scipy.sparse import coo_matrix
 
         self.world = world
@@ -128,7 +133,8 @@ class GeodesicGrid:
             shape=(n, n),
         ).tocsr()
         self.spacing = min(0.5 * h, 0.45 * float(world.feature_size))
-        self._cache: tuple[int, GeodesicField] | None = None
+        self._cache: OrderedDict[int, GeodesicField] = OrderedDict()
+        self._edges: tuple[np.ndarray, np.ndarray] | None = None
 
     def cell_of(self, points) -> np.ndarray:
         """The flat index of the cell holding each point (clipped to the grid)."""
@@ -165,11 +171,14 @@ class GeodesicGrid:
 
     def field(self, source) -> GeodesicField:
         """The geodesic distance from ``source``, a point of the free space (cached by the
-        source's cell: a new search only when the source moves to another cell)."""
+        source's cell: a new search only when the source moves to another cell; the last
+        ``cache`` cells' searches are kept)."""
         s = np.asarray(source, dtype=float).reshape(self.dim)
         key = int(self.cell_of(s)[0])
-        if self._cache is not None and self._cache[0] == key:
-            return self._cache[1].at(s)
+        hit = self._cache.get(key)
+        if hit is not None:
+            self._cache.move_to_end(key)
+            return hit.at(s)
         from scipy.sparse.csgraph import dijkstra
 
         starts = self.neighbourhood(s)
@@ -182,8 +191,19 @@ class GeodesicGrid:
         root = int(starts[int(np.argmin(d0))])
         dist, pred = dijkstra(self.graph, directed=True, indices=root, return_predecessors=True)
         f = GeodesicField(self, s, root, dist, pred)
-        self._cache = (key, f)
+        self._cache[key] = f
+        while len(self._cache) > self.cache_size:
+            self._cache.popitem(last=False)
         return f
+
+    def edges(self) -> tuple[np.ndarray, np.ndarray]:
+        """The graph's directed edges ``(a, b)``, both ways round: the pairs of free cells
+        joined by a segment that clears the walls (for adjacency between regions)."""
+        if self._edges is None:
+            g = self.graph
+            a = np.repeat(np.arange(g.shape[0], dtype=np.intp), np.diff(g.indptr))
+            self._edges = (a, g.indices.astype(np.intp, copy=False))
+        return self._edges
 
 
 class GeodesicField:
@@ -216,6 +236,12 @@ class GeodesicField:
         self.node_distance = dist
         self.predecessors = pred
         self._root_offset = float(np.linalg.norm(grid.centres[root] - self.source))
+
+    @property
+    def source_distance(self) -> np.ndarray:
+        """The distance of every cell centre from the source point: ``node_distance`` plus
+        the straight step from the source to ``root`` (inf where unreachable)."""
+        return self.node_distance + self._root_offset
 
     def at(self, source) -> GeodesicField:
         """The same search seen from another source point in the same cell."""
@@ -275,6 +301,33 @@ class GeodesicField:
         itself in sight), found from the first ``_CHAIN`` nodes of its graph path."""
         P = self.path(point, limit=_CHAIN)
         return P[1] if len(P) > 1 else self.source  # unreachable: straight at it
+
+    def toward(self, point) -> np.ndarray:
+        """Where the source heads to reach ``point``: the first corner of a short free path
+        from the source to ``point`` (``point`` itself when in sight).
+
+        The reverse of :meth:`waypoint`, from the same search: the shortest graph path from
+        the best free centre near ``point`` back to the root, read from the root end and
+        pulled taut from the source (the last of the first ``_CHAIN`` nodes that the source
+        sees before one it does not). An unreachable ``point`` gives ``point``.
+        """
+        g = self.grid
+        p = np.asarray(point, dtype=float).reshape(g.dim)
+        if g.visible(self.source, p)[0]:
+            return p
+        near = g.neighbourhood(p)
+        near = near[np.isfinite(self.node_distance[near])]
+        if near.size == 0:
+            return p
+        cost = self.node_distance[near] + np.sqrt(np.sum((g.centres[near] - p) ** 2, axis=1))
+        nodes = self.chain(int(near[int(np.argmin(cost))]), g.centres.shape[0])[::-1]
+        W = g.centres[nodes[:_CHAIN]]
+        seen = g.visible(np.broadcast_to(self.source, W.shape), W)
+        j = len(seen) - 1 if seen.all() else max(1, int(np.argmin(seen))) - 1
+        if np.sum((W[j] - self.source) ** 2) <= (1e-9 * g.h) ** 2:
+            # on the node: on to the next one (an edge, so in sight), or the point itself
+            return g.centres[nodes[j + 1]] if j + 1 < len(nodes) else p
+        return W[j]
 
     def distance(self, points) -> np.ndarray:
         """The geodesic distance from each point to the source: its :meth:`path`'s length

@@ -127,6 +127,34 @@ class SurroundBlock(PolicyBase):
         evader's moving frame. Off by default, as docs/model.md §6 composes only the radial and
         tangential parts; with it on and equal speeds the ring ahead of a running evader
         closes at ``c`` whatever the evader does.
+    metric : {"euclidean", "geodesic"}, default "euclidean"
+        The closing part :math:`-c\,e_{r,i}` along the straight line to the evader, or
+        :math:`c\,u_i` along the shortest free path to it, :math:`u_i` the unit vector toward
+        the first corner of the pursuer's path (:mod:`evade.geometry.geodesic`, as
+        ``pure-pursuit`` with ``metric = "geodesic"``; :math:`u_i = -e_{r,i}` in sight of the
+        evader), so that the pursuers close in round the obstacles. The tangential
+        (blocking) part is the same in both.
+    geodesic_cells : int, optional
+        Cells along the room's longest side of the geodesic grid (default: the field's
+        ``cells``, or 64 without one; at most 48 in 3-D).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from evade import FieldConfig, PolicyContext, Rectangle, State, World
+    >>> from evade.policies.pursuers.basic import SurroundBlock
+    >>> world = World(obstacles=[Rectangle((4.9, 0.0), (5.1, 8.0))])
+    >>> ctx = PolicyContext(world=world, speed=1.0, dt=0.05, rng=np.random.default_rng(0),
+    ...                     field=FieldConfig(cells=40), pursuer_radius=0.5,
+    ...                     capture_radius=0.15, evader_speed=1.0, pursuer_speed=1.0,
+    ...                     team_size=1)
+    >>> s = State(t=0.0, step=0, evader=np.array([8.0, 1.0]), evader_velocity=np.zeros(2),
+    ...           pursuers=np.array([[2.0, 1.0]]), pursuer_velocities=np.zeros((1, 2)))
+    >>> (SurroundBlock(ctx).act(s) + 0.0).round(2).tolist()  # closes in at c = 0.5, into the wall
+    [[0.5, 0.0]]
+    >>> v = SurroundBlock(ctx, metric="geodesic").act(s)  # up, round the wall's end
+    >>> bool(v[0, 1] > 0.45), round(float(np.linalg.norm(v)), 6)
+    (True, 0.5)
     """
 
     def __init__(
@@ -136,8 +164,13 @@ class SurroundBlock(PolicyBase):
         closing_speed: float | None = None,
         turn_rate: float = 0.5,
         feedforward: bool = False,
+        metric: str = "euclidean",
+        geodesic_cells: int | None = None,
     ):
         self.ctx = ctx
+        self.metric = check_metric(metric)
+        self.geodesic_cells = geodesic_grid_cells(ctx, geodesic_cells)
+        self._grid = None  # built on the first geodesic step
         self.closing_speed = (
             0.5 * ctx.speed
             if closing_speed is None
@@ -161,7 +194,7 @@ class SurroundBlock(PolicyBase):
         # the discrete sgn: never turn past the heading within one step
         gap = np.abs(np.arctan2(sin_gap, cos_gap))
         omega = np.minimum(self.turn_rate, gap / self.ctx.dt)
-        W = -self.closing_speed * er + (rho * omega * side)[:, None] * et
+        W = -self.closing_speed * self._closing(state, er) + (rho * omega * side)[:, None] * et
         if self.feedforward:
             W = W + xdot
         return _cap_speed(W, self.ctx.speed)
@@ -181,10 +214,46 @@ class SurroundBlock(PolicyBase):
         et = np.where((nt > 1e-9 * speed_e)[:, None], _unit(xt, nt[:, None]), 0.0)
         gap = np.arctan2(nt, along)
         omega = np.minimum(self.turn_rate, gap / self.ctx.dt)
-        W = -self.closing_speed * er + (rho * omega)[:, None] * et
+        W = -self.closing_speed * self._closing(state, er) + (rho * omega)[:, None] * et
         if self.feedforward:
             W = W + xdot
         return _cap_speed(W, self.ctx.speed)
+
+    def _closing(self, state: State, er: np.ndarray) -> np.ndarray:
+        """The unit vectors the closing part runs against: ``e_r`` (Euclidean), or minus the
+        direction to each pursuer's next corner of its shortest free path to the evader."""
+        if self.metric != "geodesic":
+            return er
+        if self._grid is None:
+            from ...geometry.geodesic import GeodesicGrid
+
+            self._grid = GeodesicGrid(self.ctx.world, cells=self.geodesic_cells)
+        d = self.ctx.world.dim
+        P = np.asarray(state.pursuers, dtype=float).reshape(-1, d)
+        field = self._grid.field(np.asarray(state.evader, dtype=float).reshape(d))
+        r = P - np.stack([field.waypoint(p) for p in P]).reshape(-1, d)
+        return _unit(r, _row_norms(r)[:, None])
+
+
+METRICS = ("euclidean", "geodesic")
+
+
+def check_metric(metric) -> str:
+    """``metric`` if it is one of :data:`METRICS`, else one clear line (``pursuers.metric``)."""
+    if metric not in METRICS:
+        raise EvadeError(
+            f"pursuers.metric: unknown metric {metric!r} (known: {', '.join(METRICS)})"
+        )
+    return metric
+
+
+def geodesic_grid_cells(ctx: PolicyContext, cells: int | None) -> int:
+    """The geodesic grid's cells: ``cells`` checked, or by default the field's ``cells`` (64
+    without a field), at most 48 in 3-D."""
+    if cells is None:
+        base = int(ctx.field.cells) if getattr(ctx, "field", None) is not None else 64
+        return base if ctx.world.dim == 2 else min(base, 48)
+    return validate.integer(cells, "pursuers.geodesic_cells", minimum=2)
 
 
 def _polar(state: State, d: int):

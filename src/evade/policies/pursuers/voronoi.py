@@ -9,8 +9,9 @@ from ...core.errors import EvadeError
 from ...core.numeric import TINY, unit
 from ...geometry import Box, Circle, Polygon, Rectangle, World
 from ..base import PolicyBase, PolicyContext, State
+from .basic import check_metric, geodesic_grid_cells
 
-__all__ = ["VoronoiPursuit", "room_polygon", "voronoi_cell"]
+__all__ = ["VoronoiPursuit", "geodesic_partition", "room_polygon", "voronoi_cell"]
 
 
 def room_polygon(world: World, circle_sides: int = 64) -> np.ndarray:
@@ -83,6 +84,96 @@ def voronoi_cell(room: np.ndarray, evader, pursuers) -> tuple[np.ndarray, np.nda
     return np.array(verts), np.array(labels, dtype=int)
 
 
+def geodesic_partition(evader_field, pursuer_fields) -> np.ndarray:
+    """The geodesic Voronoi partition of a geodesic grid's cells.
+
+    Each free cell reachable from a source goes to the source nearest to it along the
+    free space (:attr:`~evade.geometry.geodesic.GeodesicField.source_distance`): to the
+    evader when it is strictly nearer than every pursuer, else to the nearest pursuer (the
+    lowest index on a tie).
+
+    Parameters
+    ----------
+    evader_field : GeodesicField
+        The search from the evader.
+    pursuer_fields : sequence of GeodesicField
+        One search from each pursuer, on the same grid.
+
+    Returns
+    -------
+    ndarray (N,) of int
+        Per cell of the grid: −1 for the evader's region, ``i`` for pursuer i's, −2 for a
+        cell in a wall or reached by no source.
+    """
+    grid = evader_field.grid
+    de = evader_field.source_distance
+    labels = np.full(de.shape, -1, dtype=np.intp)
+    if len(pursuer_fields):
+        D = np.stack([f.source_distance for f in pursuer_fields])
+        owner = np.argmin(D, axis=0)
+        dp = np.take_along_axis(D, owner[None, :], axis=0)[0]
+        labels = np.where(de < dp, -1, owner)
+        reached = np.isfinite(np.minimum(de, dp))
+    else:
+        reached = np.isfinite(de)
+    labels[~(reached & grid.free)] = -2
+    return labels
+
+
+def shared_boundaries(labels: np.ndarray, pursuer_fields) -> tuple[np.ndarray, list]:
+    """Where each pursuer's region meets the evader's: its cells joined by an edge of the
+    grid's graph (so never across a wall) to a cell of the evader's region.
+
+    A pursuer's boundary may come in pieces (round an obstacle, or in a room that is not
+    convex; pieces are connected by the graph's edges). The piece kept is the one nearest
+    to the pursuer along the free space: heading for it keeps it the nearest, where the
+    largest piece (the Euclidean rule's longest edge) can flip from step to step between
+    two of about the same size on either side of an obstacle, and stall the pursuer.
+
+    Parameters
+    ----------
+    labels : ndarray (N,) of int
+        The partition, as :func:`geodesic_partition` gives it.
+    pursuer_fields : sequence of GeodesicField
+        The search from each pursuer.
+
+    Returns
+    -------
+    centroids : ndarray (L, d)
+        The mean of the centres of each pursuer's kept boundary cells (NaN for none).
+    cells : list of ndarray
+        Each pursuer's kept boundary cells (flat indices).
+    """
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    count = len(pursuer_fields)
+    grid = pursuer_fields[0].grid if count else None
+    out = [np.zeros(0, dtype=np.intp) for _ in range(count)]
+    if grid is None:
+        return np.zeros((0, 0)), out
+    C = np.full((count, grid.dim), np.nan)
+    a, b = grid.edges()
+    hit = (labels[a] == -1) & (labels[b] >= 0)
+    cells = np.unique(b[hit])
+    if cells.size == 0:
+        return C, out
+    owner = labels[cells]
+    # the pieces: components of the graph among boundary cells of one owner
+    sub = grid.graph[cells][:, cells].tocoo()
+    same = owner[sub.row] == owner[sub.col]
+    sub = coo_matrix((np.ones(int(same.sum())), (sub.row[same], sub.col[same])), sub.shape)
+    _, piece = connected_components(sub, directed=False)
+    for i in np.unique(owner):
+        mine = cells[owner == i]
+        pid = piece[owner == i]
+        near = pid[int(np.argmin(pursuer_fields[i].source_distance[mine]))]
+        keep = mine[pid == near]
+        out[i] = keep
+        C[i] = grid.centres[keep].mean(axis=0)
+    return C, out
+
+
 class VoronoiPursuit(PolicyBase):
     r"""Voronoi-partition pursuit (Zhou, Zhang, Ding, Huang, Stipanović & Tomlin 2016).
 
@@ -100,6 +191,19 @@ class VoronoiPursuit(PolicyBase):
     In a bounded convex room with equal speeds the cell's area decreases and the evader is
     caught. Obstacles are ignored by the partition (the simulator slides pursuers along them).
 
+    With ``metric = "geodesic"`` the partition is by the distance along the free space
+    instead, for rooms that are not convex and for clutter (in the plane or in space, any
+    room): on the geodesic grid (:mod:`evade.geometry.geodesic`, one search from the evader
+    and one from each pursuer per step, each kept while its source stays in its cell) the
+    evader's region is the free cells strictly nearer to the evader than to every pursuer
+    and the others go to their nearest pursuer (:func:`geodesic_partition`). A pursuer whose
+    region has cells joined by a free grid edge to the evader's (its shared boundary,
+    :func:`shared_boundaries`; of a boundary in pieces, the piece nearest to the pursuer)
+    heads at full speed along its shortest free path toward that boundary's centroid (the
+    boundary cell nearest to it when the centroid is not in that cell's free sight); every
+    other pursuer follows its shortest free path to the evader.
+    ``min_edge`` and ``circle_sides`` play no part there.
+
     Parameters
     ----------
     ctx : PolicyContext
@@ -107,28 +211,50 @@ class VoronoiPursuit(PolicyBase):
         Shared edges shorter than this fraction of the room size count as no edge.
     circle_sides : int, default 64
         Sides of the polygon that stands for a round room.
+    metric : {"euclidean", "geodesic"}, default "euclidean"
+        The partition by the straight-line distance in the room polygon (obstacles ignored),
+        or by the shortest free-path distance on the geodesic grid.
+    geodesic_cells : int, optional
+        Cells along the room's longest side of the geodesic grid (default: the field's
+        ``cells``, or 64 without one; at most 48 in 3-D).
     """
 
-    def __init__(self, ctx: PolicyContext, *, min_edge: float = 1e-6, circle_sides: int = 64):
+    def __init__(
+        self,
+        ctx: PolicyContext,
+        *,
+        min_edge: float = 1e-6,
+        circle_sides: int = 64,
+        metric: str = "euclidean",
+        geodesic_cells: int | None = None,
+    ):
         self.ctx = ctx
         self.min_edge = (
             validate.number(min_edge, "pursuers.min_edge", nonnegative=True) * ctx.world.size
         )
         sides = validate.integer(circle_sides, "pursuers.circle_sides", minimum=8)
-        if ctx.world.dim == 3:
+        self.metric = check_metric(metric)
+        self.geodesic_cells = geodesic_grid_cells(ctx, geodesic_cells)
+        self._grid = None  # built on the first geodesic step
+        self.targets = None
+        if self.metric == "geodesic":
+            self.room = None
+        elif ctx.world.dim == 3:
             b = ctx.world.boundary
             if not isinstance(b, Box):
                 raise EvadeError("pursuers.policy: 'voronoi' in 3-D needs a box room")
             self.room = (np.array(b.lower), np.array(b.upper))
         else:
             self.room = room_polygon(ctx.world, sides)
-        self.targets = None
 
     def info(self) -> dict:
-        """``targets``: the point each pursuer headed for at the last step, shape (L, 2)."""
+        """``targets``: the point each pursuer headed for at the last step, shape (L, d)
+        (geodesic: its boundary's centroid or the evader, not the corner on the way)."""
         return {"targets": self.targets}
 
     def act(self, state: State) -> np.ndarray:
+        if self.metric == "geodesic":
+            return self._act_geodesic(state)
         if self.ctx.world.dim == 3:
             return self._act_3d(state)
         x = np.asarray(state.evader, dtype=float).reshape(2)
@@ -145,6 +271,38 @@ class VoronoiPursuit(PolicyBase):
                     T[lab] = 0.5 * (verts[k] + nxt[k])
         self.targets = T
         return self.ctx.speed * unit(T - P)
+
+    def _act_geodesic(self, state: State) -> np.ndarray:
+        """The rule on the geodesic partition (class docstring)."""
+        d = self.ctx.world.dim
+        x = np.asarray(state.evader, dtype=float).reshape(d)
+        P = np.asarray(state.pursuers, dtype=float).reshape(-1, d)
+        if self._grid is None:
+            from ...geometry.geodesic import GeodesicGrid
+
+            # a search per pursuer and the evader's, kept while they stay in their cells
+            self._grid = GeodesicGrid(self.ctx.world, cells=self.geodesic_cells, cache=len(P) + 2)
+        g = self._grid
+        fe = g.field(x)
+        fp = [g.field(p) for p in P]
+        labels = geodesic_partition(fe, fp)
+        C, cells = shared_boundaries(labels, fp)
+        T = np.repeat(x[None, :], len(P), axis=0)
+        W = np.empty_like(P)
+        for i, p in enumerate(P):
+            if len(cells[i]):
+                c = C[i]
+                own = cells[i]
+                k = int(own[int(np.argmin(np.sum((g.centres[own] - c) ** 2, axis=1)))])
+                if not g.visible(g.centres[k], c)[0]:
+                    c = g.centres[k]  # the centroid off the free space: the nearest cell
+                if float(np.sum((c - p) ** 2)) > TINY:
+                    T[i] = c
+                    W[i] = fp[i].toward(c)
+                    continue
+            W[i] = fe.waypoint(p)
+        self.targets = T
+        return self.ctx.speed * unit(W - P)
 
     def _act_3d(self, state: State) -> np.ndarray:
         """The same rule in a box room: the evader's Voronoi cell is the room cut by the
