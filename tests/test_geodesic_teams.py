@@ -285,3 +285,28 @@ def test_geodesic_teams_run_in_3d(team):
     r = simulate(s)
     step = np.linalg.norm(np.diff(r.pursuers, axis=0), axis=2)
     assert np.all(step <= s.pursuers.speed * s.sim.dt * (1.0 + 1e-9))
+
+
+def test_the_geodesic_teams_have_their_own_names():
+    from evade.policies import make_pursuers, policy_names, policy_options
+
+    names = policy_names("pursuer")
+    for base in ("pure-pursuit", "surround-block", "voronoi"):
+        name = f"{base}-geodesic"
+        assert name in names
+        assert set(policy_options("pursuer", name)) == set(policy_options("pursuer", base))
+        assert policy_options("pursuer", name)["metric"].default == "geodesic"
+        ctx = _ctx_for_alias()
+        team = make_pursuers(name, ctx, {})
+        assert team.metric == "geodesic"
+        assert make_pursuers(name, ctx, {"metric": "euclidean"}).metric == "euclidean"
+
+
+def _ctx_for_alias():
+    from evade import FieldConfig, PolicyContext, World
+
+    return PolicyContext(
+        world=World(), speed=1.0, dt=0.05, rng=np.random.default_rng(0),
+        field=FieldConfig(cells=32), pursuer_radius=0.5, capture_radius=0.15,
+        evader_speed=1.0, pursuer_speed=1.0, team_size=2,
+    )  # fmt: skip

@@ -59,6 +59,10 @@ PURSUERS: dict[str, str | type] = {
     "pure-pursuit": "evade.policies.pursuers.basic:PurePursuit",
     "surround-block": "evade.policies.pursuers.basic:SurroundBlock",
     "voronoi": "evade.policies.pursuers.voronoi:VoronoiPursuit",
+    # the same teams measuring distance along the free space (metric = "geodesic")
+    "pure-pursuit-geodesic": "evade.policies.pursuers.basic:GeodesicPurePursuit",
+    "surround-block-geodesic": "evade.policies.pursuers.basic:GeodesicSurroundBlock",
+    "voronoi-geodesic": "evade.policies.pursuers.voronoi:GeodesicVoronoi",
 }
 
 _KINDS = ("evader", "pursuer")

@@ -11,7 +11,7 @@ from ...core.errors import EvadeError
 from ...core.numeric import TINY
 from ..base import PolicyBase, PolicyContext, State
 
-__all__ = ["PurePursuit", "SurroundBlock"]
+__all__ = ["GeodesicPurePursuit", "GeodesicSurroundBlock", "PurePursuit", "SurroundBlock"]
 
 
 class PurePursuit(PolicyBase):
@@ -50,8 +50,6 @@ class PurePursuit(PolicyBase):
     (True, 1.0)
     """
 
-    _METRICS = ("euclidean", "geodesic")
-
     def __init__(
         self,
         ctx: PolicyContext,
@@ -60,18 +58,8 @@ class PurePursuit(PolicyBase):
         geodesic_cells: int | None = None,
     ):
         self.ctx = ctx
-        if metric not in self._METRICS:
-            raise EvadeError(
-                f"pursuers.metric: unknown metric {metric!r} (known: {', '.join(self._METRICS)})"
-            )
-        self.metric = metric
-        if geodesic_cells is None:
-            # the field's grid (a context without a field: 64 cells)
-            base = int(ctx.field.cells) if getattr(ctx, "field", None) is not None else 64
-            cells = base if ctx.world.dim == 2 else min(base, 48)
-        else:
-            cells = validate.integer(geodesic_cells, "pursuers.geodesic_cells", minimum=2)
-        self.geodesic_cells = cells
+        self.metric = check_metric(metric)
+        self.geodesic_cells = geodesic_grid_cells(ctx, geodesic_cells)
         self._grid = None  # built on the first geodesic step
 
     def act(self, state: State) -> np.ndarray:
@@ -286,3 +274,34 @@ def _cap_speed(W: np.ndarray, vmax: float) -> np.ndarray:
     if not over.any():
         return W  # W * 1.0 has the same values
     return W * np.divide(vmax, n, out=np.ones_like(n), where=over)
+
+
+# -- the geodesic teams under their own names (a tournament names teams, not options) -----
+
+
+class GeodesicPurePursuit(PurePursuit):
+    """``pure-pursuit`` with ``metric = "geodesic"`` by default: the tournament's
+    ``pure-pursuit-geodesic`` (options as :class:`PurePursuit`'s)."""
+
+    def __init__(self, ctx: PolicyContext, *, metric: str = "geodesic",
+                 geodesic_cells: int | None = None):  # fmt: skip
+        super().__init__(ctx, metric=metric, geodesic_cells=geodesic_cells)
+
+
+class GeodesicSurroundBlock(SurroundBlock):
+    """``surround-block`` with ``metric = "geodesic"`` by default: the tournament's
+    ``surround-block-geodesic`` (options as :class:`SurroundBlock`'s)."""
+
+    def __init__(
+        self,
+        ctx: PolicyContext,
+        *,
+        closing_speed: float | None = None,
+        turn_rate: float = 0.5,
+        feedforward: bool = False,
+        metric: str = "geodesic",
+        geodesic_cells: int | None = None,
+    ):
+        super().__init__(ctx, closing_speed=closing_speed, turn_rate=turn_rate,
+                         feedforward=feedforward, metric=metric,
+                         geodesic_cells=geodesic_cells)  # fmt: skip

@@ -11,7 +11,9 @@ from ...geometry import Box, Circle, Polygon, Rectangle, World
 from ..base import PolicyBase, PolicyContext, State
 from .basic import check_metric, geodesic_grid_cells
 
-__all__ = ["VoronoiPursuit", "geodesic_partition", "room_polygon", "voronoi_cell"]
+__all__ = [
+    "GeodesicVoronoi", "VoronoiPursuit", "geodesic_partition", "room_polygon", "voronoi_cell",
+]  # fmt: skip
 
 
 def room_polygon(world: World, circle_sides: int = 64) -> np.ndarray:
@@ -373,3 +375,20 @@ def voronoi_faces_3d(room, x: np.ndarray, P: np.ndarray) -> dict:
         cents = (m + F + np.roll(F, -1, axis=0)) / 3.0
         out[i] = ((tri[:, None] * cents).sum(axis=0) / area, area)
     return out
+
+
+class GeodesicVoronoi(VoronoiPursuit):
+    """``voronoi`` with ``metric = "geodesic"`` by default: the tournament's
+    ``voronoi-geodesic`` (options as :class:`VoronoiPursuit`'s)."""
+
+    def __init__(
+        self,
+        ctx: PolicyContext,
+        *,
+        min_edge: float = 1e-6,
+        circle_sides: int = 64,
+        metric: str = "geodesic",
+        geodesic_cells: int | None = None,
+    ):
+        super().__init__(ctx, min_edge=min_edge, circle_sides=circle_sides, metric=metric,
+                         geodesic_cells=geodesic_cells)  # fmt: skip
