@@ -30,7 +30,9 @@ def test_a_gain_sweep_sets_the_option_where_the_team_takes_it():
 def test_a_suite_extends_another_with_a_suite_wide_sweep(tmp_path):
     paper, strength = load_suite("paper"), load_suite("strength")
     assert [s.name for s in strength.scenarios] == [s.name for s in paper.scenarios]
-    assert strength.evaders == paper.evaders and strength.pursuers == paper.pursuers
+    assert strength.evaders == paper.evaders  # inherited
+    assert strength.pursuers[: len(paper.pursuers)] == paper.pursuers  # its own list
+    assert all(p.endswith("-geodesic") for p in strength.pursuers[len(paper.pursuers) :])
     assert strength.seeds == 10
     for a, b in zip(paper.scenarios, strength.scenarios, strict=True):
         sw = dict(b.sweep)
