@@ -124,6 +124,19 @@ class PoissonEvader(PolicyBase):
     angle_tol, equilibrium_tol : float, default 0.05
         The accuracy rule's bounds (degrees, cells), ten times inside what the benchmarks
         check against the direct solve (0.5°, one cell).
+    lead : float, default 0.0
+        In seconds (≥ 0): solve the field for the pursuers where they will be ``lead``
+        seconds ahead, :math:`x_{p_i} + \text{lead}\,\dot x_{p_i}` with the velocities of
+        the state (``state.pursuer_velocities``, the last step's), instead of where they are.
+        Each extrapolated centre is clipped to the free space along its segment from the
+        pursuer: it stops (to a quarter cell) where the segment first leaves the free space
+        (signed distance above 0, or above the pursuer's own where that is positive), so a
+        pursuer running at a wall keeps its disc on this side of it. It also stops where
+        its disc would come nearer the evader than ``δ + 2h`` (h the field's cell; or than
+        the pursuer is now, if nearer), so the lead never puts the evader inside a disc.
+        The evader's own escape when it is inside a disc (``flee_nearest``) still runs from
+        the pursuers' real positions. 0 (the default) is the plain field, step for step the
+        same.
 
     Attributes
     ----------
@@ -153,6 +166,7 @@ class PoissonEvader(PolicyBase):
         tol: float | None = None,
         angle_tol: float = 0.05,
         equilibrium_tol: float = 0.05,
+        lead: float = 0.0,
     ):
         if mode not in self._MODES:
             raise EvadeError(
@@ -175,6 +189,7 @@ class PoissonEvader(PolicyBase):
             angle=validate.number(angle_tol, "evader.angle_tol", positive=True),
             equilibrium=validate.number(equilibrium_tol, "evader.equilibrium_tol", positive=True),
         )
+        self.lead = validate.number(lead, "evader.lead", nonnegative=True)
         self.field = PoissonField.from_config(ctx.world, ctx.field)
         self.solution = None
         self.equilibrium = None
@@ -200,7 +215,9 @@ class PoissonEvader(PolicyBase):
     def act(self, state: State) -> np.ndarray:
         ctx = self.ctx
         x = np.asarray(state.evader, dtype=float)
-        P = np.asarray(state.pursuers, dtype=float).reshape(-1, x.size)
+        real = P = np.asarray(state.pursuers, dtype=float).reshape(-1, x.size)
+        if self.lead > 0.0 and len(P):
+            P = self.led_pursuers(state)
         if self.tol is None:
             sol = self.field.solve(
                 pursuers=P, radius=ctx.pursuer_radius, x0=self.solution, tol=1e-8,
@@ -215,12 +232,44 @@ class PoissonEvader(PolicyBase):
         self.equilibrium = np.asarray(sol.equilibrium(), dtype=float)
         self.path = None
         if not bool(sol.inside(x)[0]):
-            return flee_nearest(x, P, ctx.speed)
+            return flee_nearest(x, real, ctx.speed)
         if self.mode == "equilibrium":
             v = self._track(sol, x)
             if v is not None:
                 return v
         return self._ascent(sol, x)
+
+    def led_pursuers(self, state: State) -> np.ndarray:
+        """The disc centres the field is solved for with ``lead > 0``: each pursuer moved on
+        by ``lead`` seconds at its velocity, clipped to the free space along the way (see the
+        class's ``lead``); shape (L, d)."""
+        d = np.asarray(state.evader, dtype=float).size
+        P = np.asarray(state.pursuers, dtype=float).reshape(-1, d)
+        V = np.asarray(state.pursuer_velocities, dtype=float).reshape(-1, d)
+        step = self.lead * V
+        out = P.copy()
+        world = self.ctx.world
+        # samples a quarter cell apart along each segment: the first one out of the free space
+        # or too near the evader stops it
+        n = max(1, math.ceil(float(np.max(np.linalg.norm(step, axis=1))) / (0.25 * self.field.h)))
+        ts = np.linspace(0.0, 1.0, n + 1)[1:]
+        floor = np.maximum(world.signed_distance(P), 0.0)
+        x = np.asarray(state.evader, dtype=float)
+        gap = np.minimum(
+            np.linalg.norm(P - x, axis=1), self.ctx.pursuer_radius + 2.0 * self.field.h
+        )
+        for i in range(len(P)):
+            if not np.any(step[i]):
+                continue
+            pts = P[i] + ts[:, None] * step[i]
+            bad = np.flatnonzero(
+                (world.signed_distance(pts) > floor[i])
+                | (np.linalg.norm(pts - x, axis=1) < gap[i])
+            )
+            m = len(ts) if bad.size == 0 else int(bad[0])
+            if m > 0:
+                out[i] = pts[m - 1]
+        return out
 
     def _ascent(self, sol, x: np.ndarray) -> np.ndarray:
         """The gradient mode's step: up ∇V, secant-shortened at the maximum."""

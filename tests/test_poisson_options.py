@@ -1,0 +1,104 @@
+"""The Poisson evader's ``lead`` option: discs where the pursuers will be, off by default."""
+
+import numpy as np
+import pytest
+
+from evade import (
+    EvadeError,
+    FieldConfig,
+    PolicyContext,
+    Rectangle,
+    State,
+    World,
+    load_scenario,
+    make_evader,
+    simulate,
+)
+
+
+def _ctx(world=None, cells=64):
+    return PolicyContext(
+        world=world if world is not None else World(),
+        speed=1.0,
+        dt=0.05,
+        rng=np.random.default_rng(0),
+        field=FieldConfig(cells=cells),
+        pursuer_radius=0.3,
+        capture_radius=0.15,
+        evader_speed=1.0,
+        pursuer_speed=0.8,
+        team_size=2,
+    )
+
+
+def _state(evader, pursuers, velocities):
+    P = np.asarray(pursuers, dtype=float)
+    return State(
+        t=0.0,
+        step=1,
+        evader=np.asarray(evader, dtype=float),
+        evader_velocity=np.zeros(2),
+        pursuers=P,
+        pursuer_velocities=np.asarray(velocities, dtype=float).reshape(P.shape),
+    )
+
+
+def test_lead_solves_for_the_extrapolated_pursuers_inside_the_free_space():
+    world = World(obstacles=[Rectangle((6.0, 0.0), (7.0, 10.0))])
+    ev = make_evader("poisson", _ctx(world), {"lead": 1.0})
+    # one pursuer in the open, one running at the obstacle's face (x = 6) from x = 5.4
+    s = _state([2.0, 8.0], [[2.0, 2.0], [5.4, 5.0]], [[0.5, 0.3], [0.8, 0.0]])
+    ev.act(s)
+    centres = ev.solution._groups[0].centres
+    np.testing.assert_allclose(centres[0], [2.5, 2.3])  # x_p + lead·v, far from walls
+    assert centres[1][0] < 6.0 and centres[1][0] > 5.4 + 0.4  # stopped short of the face
+    np.testing.assert_allclose(centres[1][1], 5.0)
+    assert np.all(world.signed_distance(centres) < 0.0)
+    np.testing.assert_allclose(ev.led_pursuers(s), centres)
+    # the pursuers' real positions are not changed
+    np.testing.assert_allclose(s.pursuers, [[2.0, 2.0], [5.4, 5.0]])
+
+
+def test_lead_keeps_a_pursuer_at_a_wall_from_going_deeper_into_it():
+    ev = make_evader("poisson", _ctx(), {"lead": 2.0})
+    # on the room's wall y = 0 already (signed distance 0), moving along it and into it
+    s = _state([5.0, 6.0], [[3.0, 0.1], [7.0, 4.0]], [[0.4, -0.4], [0.0, 0.0]])
+    c = ev.led_pursuers(s)
+    phi = World().signed_distance(c)
+    assert phi[0] <= 0.0
+    assert c[0][0] > 3.0  # it still moves on along the wall's side
+    np.testing.assert_allclose(c[1], [7.0, 4.0])  # a pursuer at rest stays
+
+
+def test_lead_is_checked():
+    with pytest.raises(EvadeError, match="evader.lead"):
+        make_evader("poisson", _ctx(), {"lead": -0.5})
+
+
+@pytest.mark.parametrize("lead", [0.0, 0.5])
+def test_lead_zero_is_the_default_step_for_step(lead):
+    s = load_scenario("round-room").with_(
+        field=dict(cells=64), pursuers=dict(speed=0.8), sim=dict(steps=60)
+    )
+    base = simulate(s)
+    other = simulate(s.with_(evader=dict(params={"lead": lead})))
+    if lead == 0.0:
+        np.testing.assert_array_equal(other.evader, base.evader)
+        np.testing.assert_array_equal(other.pursuers, base.pursuers)
+    else:
+        # the option does something: the evader's path differs once the pursuers move
+        assert not np.array_equal(other.evader, base.evader)
+
+
+def test_lead_never_puts_the_evader_inside_a_disc():
+    ctx = _ctx()
+    ev = make_evader("poisson", ctx, {"lead": 3.0})
+    # a pursuer running straight at the evader, 2 away, would pass through it in 3 s
+    s = _state([5.0, 5.0], [[3.0, 5.0], [8.0, 8.0]], [[0.8, 0.0], [0.0, 0.0]])
+    v = ev.act(s)
+    c = ev.solution._groups[0].centres
+    gap = ctx.pursuer_radius + 2.0 * ev.field.h
+    assert gap <= np.linalg.norm(c[0] - s.evader) < gap + 0.25 * ev.field.h + 1e-9
+    assert c[0][0] > 3.0 and c[0][1] == 5.0
+    assert bool(ev.solution.inside(s.evader)[0])  # the field is solved around the evader
+    assert np.linalg.norm(v) > 0.0
