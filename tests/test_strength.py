@@ -81,3 +81,26 @@ def test_the_sweep_plot_pools_episodes_with_wilson_intervals(tmp_path):
     rate = {v: np.mean([r["capture_rate"] for r in table.rows if r["pursuers.speed"] == v])
             for v in (0.4, 1.2)}  # fmt: skip
     assert rate[1.2] >= rate[0.4]
+
+
+def test_a_map_in_a_suite_entry_is_read_from_the_suite_files_folder(tmp_path, monkeypatch):
+    import shutil
+
+    from evade.scenarios import builtin_dir
+
+    maps = tmp_path / "suite" / "maps"
+    maps.mkdir(parents=True)
+    for name in ("depot.yaml", "depot.pgm"):
+        shutil.copy(builtin_dir() / "maps" / name, maps / name)
+    f = tmp_path / "suite" / "mine.toml"
+    f.write_text(
+        'evaders = ["flee"]\npursuers = ["pure-pursuit"]\nseeds = 1\n'
+        "[[scenario]]\n"
+        'name = "hall"\nworld = { map = "maps/depot.yaml" }\nfield = { cells = 160 }\n'
+        'evader = { policy = "flee", start = [5.0, 5.0] }\n'
+        'pursuers = { policy = "pure-pursuit", starts = [[20.0, 10.0]] }\n'
+    )
+    monkeypatch.chdir(tmp_path)  # not the suite's folder
+    suite = load_suite(f)
+    assert suite.scenarios[0].world.grid is not None
+    assert suite.scenarios[0].world.bounds[2] > 30.0  # the depot's 30 m hall

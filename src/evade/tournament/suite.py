@@ -99,8 +99,10 @@ def _read(name_or_path):
     return doc, source, here
 
 
-def _entries(doc: dict, source: str, here) -> list[tuple[dict, str]]:
-    """The suite's own ``[[scenario]]`` tables as scenario documents (bases merged in)."""
+def _entries(doc: dict, source: str, here) -> list[tuple[dict, str, Any]]:
+    """The suite's own ``[[scenario]]`` tables as scenario documents (bases merged in), each
+    with where it came from and the folder its relative paths (``world.map``) start in: the
+    suite file's, or the built-ins' for a built-in suite."""
     out = []
     for k, entry in enumerate(doc.get("scenario", [])):
         if not isinstance(entry, dict):
@@ -117,7 +119,9 @@ def _entries(doc: dict, source: str, here) -> list[tuple[dict, str]]:
                 base["pursuers"].pop("ring", None)
                 base["pursuers"].pop("starts", None)
             entry = _merge(base, entry)
-        out.append((entry, f"{source}, scenario[{k}]"))
+        out.append(
+            (entry, f"{source}, scenario[{k}]", here if here is not None else builtin_dir())
+        )
     return out
 
 
@@ -168,10 +172,10 @@ def load_suite(name_or_path) -> Suite:
     if wide is not None and not isinstance(wide, dict):
         raise EvadeError(f"sweep: expected a table of parameter lists in {source}")
     scenarios = []
-    for entry, where in entries:
+    for entry, where, folder in entries:
         if wide:
             entry = {**entry, "sweep": {**entry.get("sweep", {}), **wide}}
-        scenarios.append(scenario_from_dict(entry, source=where))
+        scenarios.append(scenario_from_dict(entry, source=where, folder=folder))
     try:
         seeds = validate.integer(doc["seeds"], "seeds", minimum=1)
     except EvadeError as exc:
