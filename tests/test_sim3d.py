@@ -276,10 +276,7 @@ mode = "ring"
             load_scenario(path)
 
 
-@pytest.mark.parametrize(
-    "evader",
-    ["flee", "random-walk", "straight", pytest.param("poisson", marks=pytest.mark.slow)],
-)
+@pytest.mark.parametrize("evader", ["flee", "random-walk", "straight", "poisson"])
 def test_voronoi_pursuers_catch_every_evader_in_the_open_cube(evader):
     from evade import load_scenario
     from evade.scenarios import with_policies
