@@ -111,11 +111,25 @@ def _angle(a: np.ndarray, b: np.ndarray) -> float:
     return math.degrees(math.atan2(abs(a[0] * b[1] - a[1] * b[0]), float(np.dot(a, b))))
 
 
+def field_peak_mb(sc, cells: int, P, radius: float, x, accuracy):
+    """``(MB, field)``: the peak memory (tracemalloc) of a field of ``sc`` alone at ``cells``,
+    its grid, set-up, workspace and hierarchy and two solutions (a cold one, then a control
+    update from it for the evader at ``x``)."""
+    from ..fields import PoissonField
+
+    tracemalloc.start()
+    try:
+        lone = PoissonField.from_config(sc.world, dataclasses.replace(sc.field, cells=cells))
+        first = lone.solve(P, radius)
+        lone.solve(P, radius, x0=first, accuracy=accuracy, points=np.asarray(x)[None, :])
+        return tracemalloc.get_traced_memory()[1] / 2**20, lone
+    finally:
+        tracemalloc.stop()
+
+
 def measure(cells: int, repeats: int = 5, scenario=None, peers: bool = True) -> Row:
     """One row of the table for a grid of ``cells`` along the longer side."""
     import scipy.sparse.linalg as spla
-
-    from ..fields import PoissonField
 
     sc, ev, prev, P, x = control_workload(cells, scenario)
     field, delta = ev.field, sc.pursuers.radius
@@ -124,18 +138,7 @@ def measure(cells: int, repeats: int = 5, scenario=None, peers: bool = True) -> 
     def control():
         return field.solve(P, delta, x0=prev, tol=TOL, accuracy=accuracy, points=x[None, :])
 
-    # the memory of a field alone (grid, set-up, workspace, hierarchy, two solutions)
-    tracemalloc.start()
-    cfg = sc.field
-    lone = PoissonField(
-        sc.world, cells=cells, C=cfg.C, q=cfg.q, g=cfg.g,
-        pursuer_q=cfg.pursuer_q, pursuer_g=cfg.pursuer_g,
-    )  # fmt: skip
-    first = lone.solve(P, delta)
-    lone.solve(P, delta, x0=first, accuracy=accuracy, points=x[None, :])
-    peak_mb = tracemalloc.get_traced_memory()[1] / 2**20
-    tracemalloc.stop()
-    del lone, first
+    peak_mb = field_peak_mb(sc, cells, P, delta, x, accuracy)[0]
 
     control_ms = _median_ms(control, repeats)
     warm_ms = _median_ms(lambda: field.solve(P, delta, x0=prev, tol=TOL), repeats)

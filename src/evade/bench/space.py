@@ -21,11 +21,19 @@ import math
 import statistics
 import sys
 import time
-import tracemalloc
 
 import numpy as np
 
-from .plane import TOL, StepRow, _git_rev, _median_ms, machine, step_breakdown, step_table
+from .plane import (
+    TOL,
+    StepRow,
+    _git_rev,
+    _median_ms,
+    field_peak_mb,
+    machine,
+    step_breakdown,
+    step_table,
+)  # fmt: skip
 
 #: issue 9's targets
 SOLVE_TARGET = 10.0  # 64³ control update vs PyAMG solve alone
@@ -143,18 +151,7 @@ def measure_3d(cells: int, steps: int = 20, peers: bool = True) -> Row3:
     )
     del eng, field, last, fast, ref, prev
     # the memory of a field alone (walls, set-up, workspace, hierarchy, two solutions)
-    from ..fields import PoissonField
-
-    cfg = sc.field
-    tracemalloc.start()
-    lone = PoissonField(
-        sc.world, cells=cells, C=cfg.C, q=cfg.q, g=cfg.g,
-        pursuer_q=cfg.pursuer_q, pursuer_g=cfg.pursuer_g,
-    )  # fmt: skip
-    first = lone.solve(P, r)
-    lone.solve(P, r, x0=first, accuracy=accuracy, points=x[None, :])
-    peak = tracemalloc.get_traced_memory()[1] / 2**20
-    tracemalloc.stop()
+    peak, lone = field_peak_mb(sc, cells, P, r, x, accuracy)
     grid = (lone.nx, lone.ny, lone.nz)
     return Row3(
         grid, len(times), statistics.median(times), float(np.mean(its)),

@@ -17,7 +17,7 @@ from ..discretization.assembly import MIN_RADIUS_CELLS, check_resolved
 from ..discretization.cutcell3d import assemble_3d
 from ..geometry import World, as_points
 from ..solver import direct_solve, multilevel_solver
-from .poisson3d import Balls, FieldSolution3D, PoissonField3D, sample_grid
+from .poisson3d import Balls, FieldSolution3D, PoissonField3D, pursuer_balls, sample_grid
 
 __all__ = ["HarmonicField3D"]
 
@@ -72,15 +72,7 @@ class HarmonicField3D:
         tr = MIN_RADIUS_CELLS * self.h if target_radius is None else target_radius
         tball = self._ball(T, tr, "target_radius")
         g = self._grid
-        P = np.asarray(pursuers if pursuers is not None else [], dtype=float)
-        balls = None
-        if P.size:
-            P = P.reshape(-1, 3) if P.ndim == 1 and P.size == 3 else P
-            if P.ndim != 2 or P.shape[1] != 3 or not np.all(np.isfinite(P)):
-                raise EvadeError(
-                    f"pursuers: expected a finite (L, 3) array of positions, got {P.shape}"
-                )
-            balls = self._ball(P, radius, "pursuers.radius")
+        balls = pursuer_balls(pursuers, radius, self.world.size, self.cells)
         walls = g.phi_nodes
         parts = [(walls, self.Q, self.Q)]
         phin, phic = walls, g.phi_centres

@@ -31,7 +31,7 @@ from .base import AccuracyMonitor, extrapolated
 from .config import Accuracy
 from .solution import extend_nd
 
-__all__ = ["Balls", "FieldSolution3D", "PoissonField3D", "sample_grid"]
+__all__ = ["Balls", "FieldSolution3D", "PoissonField3D", "pursuer_balls", "sample_grid"]
 
 # layers of blocked cells given extrapolated values (for interpolation), as in 2-D
 _EXTENSION_LAYERS = 3
@@ -76,6 +76,22 @@ def sample_grid(fn, x, y, z) -> np.ndarray:
         P[:, 2] = zk
         out[k] = fn(P).reshape(len(y), len(x))
     return out
+
+
+def pursuer_balls(pursuers, radius, size: float, cells: int) -> Balls | None:
+    """The pursuers' balls checked at the boundary: positions ``(L, 3)`` (or one point),
+    finite; ``radius`` positive and resolved by a grid of ``cells`` over ``size``. None when
+    there are no pursuers."""
+    P = np.asarray(pursuers if pursuers is not None else [], dtype=float)
+    if P.size == 0:
+        return None
+    P = P.reshape(-1, 3) if P.ndim == 1 and P.size == 3 else P
+    if P.ndim != 2 or P.shape[1] != 3:
+        raise EvadeError(f"pursuers: expected an (L, 3) array of positions, got {P.shape}")
+    if not np.all(np.isfinite(P)):
+        raise EvadeError("pursuers: positions must be finite")
+    r = validate.number(radius, "pursuers.radius", positive=True)
+    return Balls(P, check_resolved(r, size, cells, "pursuers.radius"))
 
 
 class _Workspace:
@@ -167,16 +183,7 @@ class PoissonField3D:
         return self._xn, self._yn, self._zn
 
     def _balls(self, pursuers, radius) -> Balls | None:
-        P = np.asarray(pursuers if pursuers is not None else [], dtype=float)
-        if P.size == 0:
-            return None
-        P = P.reshape(-1, 3) if P.ndim == 1 and P.size == 3 else P
-        if P.ndim != 2 or P.shape[1] != 3:
-            raise EvadeError(f"pursuers: expected an (L, 3) array of positions, got {P.shape}")
-        if not np.all(np.isfinite(P)):
-            raise EvadeError("pursuers: positions must be finite")
-        r = validate.number(radius, "pursuers.radius", positive=True)
-        return Balls(P, check_resolved(r, self.world.size, self.cells, "pursuers.radius"))
+        return pursuer_balls(pursuers, radius, self.world.size, self.cells)
 
     # -- the system, set up once and updated around the balls --------------------------
 

@@ -1,4 +1,5 @@
-"""The figure helpers every picture uses: a new figure, an atomic save, titles, snapshots."""
+"""The figure helpers every picture uses: a new figure, an atomic save, titles, snapshots,
+and the frames and file of an animated GIF."""
 
 from __future__ import annotations
 
@@ -7,7 +8,10 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["close_figure", "new_figure", "run_title", "save_figure", "snapshot_indices"]
+__all__ = [
+    "canvas_frame", "close_figure", "new_figure", "run_title", "save_figure", "snapshot_indices",
+    "write_gif",
+]  # fmt: skip
 
 
 def new_figure(figsize, *, agg: bool = False):
@@ -61,3 +65,32 @@ def snapshot_indices(n_states: int, snapshots: int) -> list[int]:
     snapshots = max(1, int(snapshots))
     idx = np.unique(np.round(np.linspace(0, n_states - 1, min(snapshots, n_states))).astype(int))
     return [int(k) for k in idx]
+
+
+def canvas_frame(canvas):
+    """The canvas as drawn now, as a 128-colour Pillow image (one frame of a GIF)."""
+    from PIL import Image
+
+    rgba = np.asarray(canvas.buffer_rgba())
+    img = Image.fromarray(np.ascontiguousarray(rgba[..., :3]))
+    return img.quantize(colors=128, method=Image.Quantize.FASTOCTREE, dither=Image.Dither.NONE)
+
+
+def write_gif(images, path, fps: float) -> None:
+    """Write the frames ``images`` to ``path`` atomically as a looping GIF at ``fps``, the
+    last frame held for a second."""
+    from ..core.files import atomic_path
+
+    frame_ms = max(20, round(1000.0 / fps))
+    durations = [frame_ms] * len(images)
+    durations[-1] = max(frame_ms, 1000)
+    with atomic_path(path) as tmp:
+        images[0].save(
+            tmp,
+            format="GIF",
+            save_all=True,
+            append_images=images[1:],
+            duration=durations,
+            loop=0,
+            optimize=False,
+        )

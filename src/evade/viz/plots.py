@@ -16,7 +16,7 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 
-from .common import new_figure, save_figure
+from .common import canvas_frame, new_figure, save_figure, write_gif
 from .common import run_title as _title
 from .common import snapshot_indices as _snapshot_indices
 
@@ -431,9 +431,6 @@ def animate(result, path, frames: int = 120, *, fps: float = 15.0, dpi: int = 72
         from .plots3d import animate_3d
 
         return animate_3d(result, path, frames, fps=fps, dpi=dpi)
-    from PIL import Image
-
-    from ..core.files import atomic_path
 
     s = result.scenario
     times, E, P = _arrays(result)
@@ -495,25 +492,9 @@ def animate(result, path, frames: int = 120, *, fps: float = 15.0, dpi: int = 72
         canvas.restore_region(background)
         for a in dynamic:
             ax.draw_artist(a)
-        rgba = np.asarray(canvas.buffer_rgba())
-        img = Image.fromarray(np.ascontiguousarray(rgba[..., :3]))
-        images.append(
-            img.quantize(colors=128, method=Image.Quantize.FASTOCTREE, dither=Image.Dither.NONE)
-        )
+        images.append(canvas_frame(canvas))
     for a in dynamic:
         a.set_animated(False)  # the returned figure shows the last frame when drawn
 
-    frame_ms = max(20, round(1000.0 / fps))
-    durations = [frame_ms] * len(images)
-    durations[-1] = max(frame_ms, 1000)
-    with atomic_path(path) as tmp:
-        images[0].save(
-            tmp,
-            format="GIF",
-            save_all=True,
-            append_images=images[1:],
-            duration=durations,
-            loop=0,
-            optimize=False,
-        )
+    write_gif(images, path, fps)
     return fig

@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..geometry import Box, Cylinder, Sphere
-from .common import new_figure, save_figure
+from .common import canvas_frame, new_figure, run_title, save_figure, snapshot_indices, write_gif
 
 __all__ = ["animate_3d", "draw_world_3d", "plot_field_slices", "plot_trajectory_3d"]
 
@@ -231,12 +231,6 @@ def animate_3d(result, path, frames: int = 120, *, fps: float = 15.0, dpi: int =
     ...     im.n_frames, im.size
     (10, (432, 432))
     """
-    from PIL import Image
-
-    from ..core.files import atomic_path
-    from .common import run_title as _title
-    from .common import snapshot_indices as _snapshot_indices
-
     s = result.scenario
     if s.world.dim != 3:
         raise ValueError(f"animate_3d: needs a 3-D world, got dim = {s.world.dim}")
@@ -247,7 +241,7 @@ def animate_3d(result, path, frames: int = 120, *, fps: float = 15.0, dpi: int =
     eq = result.equilibrium
     Q = None if eq is None else np.asarray(eq, dtype=float).reshape(-1, 3)
     has_q = Q is not None and bool(np.isfinite(Q).all(axis=1).any())
-    idx = _snapshot_indices(len(times), max(1, int(frames)))
+    idx = snapshot_indices(len(times), max(1, int(frames)))
     stride = (idx[-1] - idx[0]) / max(1, len(idx) - 1)
     trail = max(1, round(TRAIL_FRAMES * stride))  # steps
 
@@ -291,7 +285,7 @@ def animate_3d(result, path, frames: int = 120, *, fps: float = 15.0, dpi: int =
     ax.set_ylim(*limits[1])
     ax.set_zlim(*limits[2])
     fig.legend(handles=_legend_handles(ax), loc="lower right", fontsize=7, frameon=False, ncol=2)
-    fig.suptitle(_title(result), fontsize=9, y=0.975)
+    fig.suptitle(run_title(result), fontsize=9, y=0.975)
     text = fig.text(
         0.02, 0.915, "", va="top", ha="left", fontsize=8, family="monospace",
         bbox={"facecolor": "white", "alpha": 0.75, "edgecolor": "none"}, gid="clock",
@@ -321,23 +315,7 @@ def animate_3d(result, path, frames: int = 120, *, fps: float = 15.0, dpi: int =
         text.set_text(f"t = {times[k]:6.2f}   DM = {dm[k]:.3f}{status}")
         ax.view_init(elev=VIEW_ELEVATION, azim=VIEW_AZIMUTH + turn * j)
         canvas.draw()
-        rgba = np.asarray(canvas.buffer_rgba())
-        img = Image.fromarray(np.ascontiguousarray(rgba[..., :3]))
-        images.append(
-            img.quantize(colors=128, method=Image.Quantize.FASTOCTREE, dither=Image.Dither.NONE)
-        )
+        images.append(canvas_frame(canvas))
 
-    frame_ms = max(20, round(1000.0 / fps))
-    durations = [frame_ms] * len(images)
-    durations[-1] = max(frame_ms, 1000)
-    with atomic_path(path) as tmp:
-        images[0].save(
-            tmp,
-            format="GIF",
-            save_all=True,
-            append_images=images[1:],
-            duration=durations,
-            loop=0,
-            optimize=False,
-        )
+    write_gif(images, path, fps)
     return fig
