@@ -105,3 +105,9 @@ __all__ = [
     "tournament",
     "validate_scenario",
 ]
+
+# Gymnasium ids evade/Evade-v0 and evade/Pursue-v0 (and PettingZoo's registry entry), when
+# the `rl` extra is installed; the environments themselves load only when one is made
+from .envs import register_envs as _register_envs
+
+_register_envs()

@@ -1,7 +1,7 @@
 """The stepping engine: it owns the state of one simulation and advances it a step at a time.
 
-:func:`evade.simulate`, the tournament and (later) the RL environments are thin loops over an
-:class:`Engine`. Every step both policies act on the same :class:`~evade.State`; each velocity
+For :func:`evade.simulate`, the tournament and the RL environments (:mod:`evade.envs`) it is
+the one loop: every step both policies act on the same :class:`~evade.State`; each velocity
 is capped at the agent's maximum speed and each move is kept in the free space (cut at the
 first wall it meets, then slid along the wall). Capture is ``DM ≤ capture_radius`` (paper
 eq. 12, docs/model.md §1), looked for also inside each step.
@@ -146,6 +146,19 @@ class Engine:
         self._require_reset("state")
         return _state(self.t, self._k, self._x, self._xv, self._P, self._Pv)
 
+    def agent_arrays(self) -> tuple[np.ndarray, np.ndarray]:
+        """Every agent's position and last velocity as two new (L + 1, d) arrays, the evader
+        in row 0 (what :attr:`state` holds, without building a :class:`~evade.State`)."""
+        self._require_reset("agent_arrays")
+        L, d = self.team_size, self.dim
+        X = np.empty((L + 1, d))
+        X[0] = self._x
+        X[1:] = self._P
+        V = np.empty((L + 1, d))
+        V[0] = self._xv
+        V[1:] = self._Pv
+        return X, V
+
     @property
     def captured(self) -> bool:
         return self._captured
@@ -208,21 +221,26 @@ class Engine:
         """Advance one step of ``dt``.
 
         Both policies act on the current state; a velocity given here replaces the policy's
-        (an externally controlled agent, e.g. a learner). Velocities are capped at the
-        agent's speed; moves stop at walls and slide along them.
+        (an externally controlled agent, e.g. a learner), and that policy is then not asked
+        (it neither acts nor draws from its random stream in this step). Velocities are capped
+        at the agent's speed; moves stop at walls and slide along them.
         """
         self._require_reset("step")
         if self.done:
             raise RuntimeError("Engine.step: the run is over (done); call reset()")
         s = self.scenario
         d, L = self.dim, self.team_size
-        state = self.state
-        ve = _velocities(self.evader.act(state), (d,), "evader", s.evader.policy)
-        vp = _velocities(self.pursuers.act(state), (L, d), "pursuers", s.pursuers.policy)
-        self._N[-1] = _equilibrium(self.evader, d, self._nan)
-        if evader_velocity is not None:
+        state = None
+        if evader_velocity is None or pursuer_velocities is None:
+            state = self.state
+        if evader_velocity is None:
+            ve = _velocities(self.evader.act(state), (d,), "evader", s.evader.policy)
+            self._N[-1] = _equilibrium(self.evader, d, self._nan)
+        else:
             ve = _velocities(evader_velocity, (d,), "evader", "the given action")
-        if pursuer_velocities is not None:
+        if pursuer_velocities is None:
+            vp = _velocities(self.pursuers.act(state), (L, d), "pursuers", s.pursuers.policy)
+        else:
             vp = _velocities(pursuer_velocities, (L, d), "pursuers", "the given action")
         # every agent's velocity, capped at its speed (the values core.numeric.cap_speed gives)
         V = np.empty((L + 1, d))

@@ -1,0 +1,335 @@
+"""The simulation behind every RL environment: one :class:`~evade.Engine`, the observations
+and the rewards. No Gymnasium or PettingZoo here: the API classes are thin adapters over it.
+
+Agents are named ``"evader"`` and ``"pursuer_0"`` … ``"pursuer_{L-1}"``. Each is either
+*learned* (its velocity comes from an action) or *scripted* (the scenario's registered
+policy moves it: the evader's policy, or the pursuer team's, whose rows of the scripted
+pursuers are used). An action is a vector in [-1, 1]^d, the velocity as a fraction of the
+agent's top speed; it is clipped to that box, and the engine then caps the speed (a diagonal
+action of norm √2 moves at top speed) and keeps the move out of the walls.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..core import validate
+from ..core.errors import EvadeError
+from ..fields import Accuracy, PoissonField
+from ..geometry.rays import RayCaster, ray_directions
+from ..policies import policy_info
+from ..scenarios import load_scenario
+from ..sim import Engine, Scenario, sample_starts
+
+__all__ = ["AGENT_EVADER", "EnvCore", "Rewards", "agent_names", "resolve_scenario"]
+
+AGENT_EVADER = "evader"
+
+
+def agent_names(team_size: int) -> list[str]:
+    """``["evader", "pursuer_0", …]`` for a team of ``team_size``."""
+    return [AGENT_EVADER] + [f"pursuer_{i}" for i in range(team_size)]
+
+
+@dataclass(frozen=True)
+class Rewards:
+    """The evader's reward per step; the pursuers get its negative (a zero-sum game).
+
+    Parameters
+    ----------
+    survive : float, default 0.05
+        Paid to the evader for every step it is not caught (with ``dt = 0.05`` the return of
+        an uncaught evader is the seconds it survived).
+    capture : float, default 10.0
+        Taken from the evader in the step it is caught.
+    dm_shaping : float, default 0.0
+        Potential-based shaping by DM: ``dm_shaping · (DM(t+1) − DM(t))`` is added (it does
+        not change which policies are optimal; Ng, Harada and Russell 1999).
+    """
+
+    survive: float = 0.05
+    capture: float = 10.0
+    dm_shaping: float = 0.0
+
+    @classmethod
+    def from_kwargs(cls, value) -> Rewards:
+        if value is None:
+            return cls()
+        if isinstance(value, Rewards):
+            return value
+        if not isinstance(value, Mapping):
+            raise EvadeError(f"rewards: expected a mapping of terms, got {value!r}")
+        known = {"survive", "capture", "dm_shaping"}
+        extra = sorted(set(value) - known)
+        if extra:
+            names = ", ".join(sorted(known))
+            raise EvadeError(f"rewards: unknown term {extra[0]!r} (known: {names})")
+        return cls(**{k: validate.number(v, f"rewards.{k}") for k, v in value.items()})
+
+
+def resolve_scenario(scenario, evader=None, pursuers=None) -> Scenario:
+    """The scenario of an environment: a built-in name, a TOML path or a :class:`Scenario`,
+    with its evader or pursuer policy replaced when ``evader`` / ``pursuers`` is given (a
+    registered name, or a mapping ``{"policy": NAME, **options}``)."""
+    s = load_scenario("open-square" if scenario is None else scenario)
+    for role, spec in (("evader", evader), ("pursuers", pursuers)):
+        if spec is None:
+            continue
+        if isinstance(spec, str):
+            part = {"policy": spec, "params": {}}
+        elif isinstance(spec, Mapping):
+            if "policy" not in spec:
+                raise EvadeError(f"{role}: a mapping needs a 'policy' key, got {dict(spec)!r}")
+            opts = {k: v for k, v in spec.items() if k != "policy"}
+            part = {"policy": spec["policy"], "params": opts}
+        else:
+            raise EvadeError(f"{role}: expected a policy name or a mapping, got {spec!r}")
+        s = s.with_(**{role: part})
+    return load_scenario(s)
+
+
+class EnvCore:
+    """One episode at a time of a scenario, stepped with the learned agents' actions.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        Its ``[starts]`` section, if any, is drawn anew at every reset from the reset's seed.
+    learned : iterable of str
+        The agents whose velocities come from actions; the others are scripted.
+    max_steps : int, optional
+        Truncation after this many steps (default ``scenario.sim.steps``).
+    n_rays : int, optional
+        Range readings per agent (default 8 in the plane, 14 in space).
+    field_features : bool, default False
+        Add the Poisson field's features (below) to every observation.
+    rewards : Rewards or mapping, optional
+
+    Notes
+    -----
+    The observation of an agent (float32, every entry in [-1, 1] or [0, 1]):
+
+    1. its position, ``2(x − lo)/(hi − lo) − 1`` over the room's bounding box (d values);
+    2. its velocity over its top speed (d);
+    3. the others, each as its position relative to the agent over the room's diagonal and
+       its velocity relative to the agent's over twice the fastest top speed (2d each):
+       for the evader the pursuers sorted by distance; for a pursuer the evader first,
+       then its team mates sorted by distance;
+    4. ``n_rays`` range readings along fixed directions over the room's diagonal
+       (:class:`~evade.geometry.rays.RayCaster`);
+    5. with ``field_features``: for the evader the unit ∇V at its position and the unit
+       direction to the field's equilibrium N; for a pursuer the unit direction to N and
+       the unit ∇V at the evader (the way the field would send it). Zero where undefined.
+       The field is the evader's Poisson field for the pursuers where they are
+       (``scenario.field``), solved at every step, warm-started, stopped by the accuracy
+       rule.
+    """
+
+    def __init__(
+        self,
+        scenario: Scenario,
+        learned,
+        *,
+        max_steps: int | None = None,
+        n_rays: int | None = None,
+        field_features: bool = False,
+        rewards=None,
+    ):
+        self.scenario = scenario
+        self.dim = scenario.world.dim
+        self.team_size = int(scenario.pursuers.count)
+        self.agents = agent_names(self.team_size)
+        learned = list(learned)
+        for a in learned:
+            if a not in self.agents:
+                raise EvadeError(
+                    f"agents: unknown agent {a!r} (this scenario has {', '.join(self.agents)})"
+                )
+        self.learned = [a for a in self.agents if a in learned]
+        self.evader_learned = AGENT_EVADER in self.learned
+        self.learned_rows = np.array(
+            [i for i, a in enumerate(self.agents[1:]) if a in self.learned], dtype=int
+        )
+        self.max_steps = validate.integer(
+            scenario.sim.steps if max_steps is None else max_steps, "max_episode_steps", minimum=1
+        )
+        d = self.dim
+        k = 8 if d == 2 else 14
+        if n_rays is not None:
+            k = validate.integer(n_rays, "n_rays", minimum=0)
+        self.n_rays = k
+        self.field_features = bool(field_features)
+        self.rewards = Rewards.from_kwargs(rewards)
+        w = scenario.world
+        b = np.asarray(w.bounds, dtype=float)
+        self.lo, self.hi = b[:d], b[d:]
+        self.diag = float(np.linalg.norm(self.hi - self.lo))
+        L = self.team_size
+        self.speeds = np.array([scenario.evader.speed] + [scenario.pursuers.speed] * L)
+        self.vmax = float(self.speeds.max())
+        self.rays = RayCaster(w, ray_directions(d, k), self.diag) if k else None
+        self.obs_size = 2 * d + self.team_size * 2 * d + k + (2 * d if self.field_features else 0)
+        self._field = None
+        if self.field_features:
+            self._field = PoissonField.from_config(w, scenario.field)
+        self._accuracy = Accuracy()
+        self._engine = None
+        self._episode_scenario = None
+        self._sol = None
+        self.captured = False
+
+    # -- episodes ------------------------------------------------------------------------
+
+    @property
+    def engine(self) -> Engine:
+        """The :class:`~evade.Engine` of the current episode."""
+        if self._engine is None:
+            raise RuntimeError("call reset() first")
+        return self._engine
+
+    def reset(self, seed: int) -> np.ndarray:
+        """A new episode from ``seed``; returns every agent's observation, (L + 1, n)."""
+        s = self.scenario
+        if s.starts is not None:
+            # the starts from their own stream of the seed, the run from the seed itself
+            s = sample_starts(s, np.random.default_rng([int(seed), 1]))
+        if self._engine is None or s is not self._episode_scenario:
+            self._engine = Engine(s)
+            self._episode_scenario = s
+        eng = self._engine
+        eng.max_steps = self.max_steps
+        eng.reset(seed=int(seed))
+        self._sol = None
+        self.captured = eng.captured
+        self._dm = eng.dm
+        return self.observe()
+
+    def step(self, actions: np.ndarray) -> tuple[np.ndarray, float, bool, bool]:
+        """One step with the learned agents' actions, rows in the order of :attr:`learned`
+        (each already checked and in [-1, 1]^d). Returns (observations, the evader's reward,
+        terminated, truncated)."""
+        eng = self.engine
+        d = self.dim
+        A = np.asarray(actions, dtype=float).reshape(len(self.learned), d)
+        ve = vp = None
+        r = 0
+        if self.evader_learned:
+            ve = A[0] * self.speeds[0]
+            r = 1
+        if len(self.learned_rows):
+            if len(self.learned_rows) == self.team_size:
+                vp = A[r:] * self.speeds[1]
+            else:
+                vp = np.asarray(eng.pursuers.act(eng.state), dtype=float).reshape(-1, d).copy()
+                vp[self.learned_rows] = A[r:] * self.speeds[1]
+        info = eng.step(evader_velocity=ve, pursuer_velocities=vp)
+        newly = info.captured and not self.captured
+        self.captured = info.captured
+        rw = self.rewards
+        reward = -rw.capture if newly else rw.survive
+        if rw.dm_shaping:
+            reward += rw.dm_shaping * (info.dm - self._dm)
+        self._dm = info.dm
+        terminated = bool(info.captured)
+        truncated = bool(not terminated and eng.step_count >= self.max_steps)
+        return self.observe(), float(reward), terminated, truncated
+
+    # -- observations ----------------------------------------------------------------------
+
+    def positions(self) -> tuple[np.ndarray, np.ndarray]:
+        """Every agent's position and last velocity, (L + 1, d) each (the evader first)."""
+        return self.engine.agent_arrays()
+
+    def observe(self) -> np.ndarray:
+        """Every agent's observation, (L + 1, :attr:`obs_size`) float32 (docs: class notes)."""
+        X, V = self.positions()
+        n, d = X.shape
+        out = np.empty((n, self.obs_size))
+        out[:, :d] = 2.0 * (X - self.lo) / (self.hi - self.lo) - 1.0
+        out[:, d : 2 * d] = V / self.speeds[:, None]
+        # the others, in each agent's order: the evader sees the pursuers by distance; a
+        # pursuer sees the evader, then its mates by distance
+        R = X[None, :, :] - X[:, None, :]  # R[i, j] = X[j] − X[i]
+        dist = np.einsum("ijk,ijk->ij", R, R)
+        np.fill_diagonal(dist, np.inf)
+        dist[1:, 0] = -1.0  # the evader first for every pursuer
+        order = np.argsort(dist, axis=1, kind="stable")[:, : n - 1]
+        rows = np.arange(n)[:, None]
+        RP = R[rows, order] / self.diag
+        RV = (V[order] - V[:, None, :]) / (2.0 * self.vmax)
+        others = np.concatenate([RP, RV], axis=2).reshape(n, -1)
+        c = 2 * d + others.shape[1]
+        out[:, 2 * d : c] = others
+        if self.rays is not None:
+            out[:, c : c + self.n_rays] = self.rays(X) / self.diag
+            c += self.n_rays
+        if self.field_features:
+            out[:, c:] = self._field_features(X)
+        np.clip(out, -1.0, 1.0, out=out)
+        return out.astype(np.float32)
+
+    def _field_features(self, X: np.ndarray) -> np.ndarray:
+        d = self.dim
+        sc = self.scenario
+        x, P = X[0], X[1:]
+        self._sol = sol = self._field.solve(
+            pursuers=P, radius=float(sc.pursuers.radius), x0=self._sol, tol=1e-8,
+            accuracy=self._accuracy, points=x[None, :],
+        )  # fmt: skip
+        N = np.asarray(sol.equilibrium(), dtype=float).reshape(d)
+        g = np.zeros(d)
+        if bool(sol.inside(x[None, :])[0]):
+            g = _unit(np.asarray(sol.gradient(x[None, :]), dtype=float).reshape(d))
+        F = np.zeros((len(X), 2 * d))
+        F[0, :d] = g
+        F[0, d:] = _unit(N - x)
+        F[1:, :d] = [_unit(N - p) for p in P]
+        F[1:, d:] = g
+        return F
+
+    def equilibrium(self) -> np.ndarray | None:
+        """The field's N at the last observation (field features), else the scripted evader's."""
+        if self._sol is not None:
+            return np.asarray(self._sol.equilibrium(), dtype=float)
+        if self._engine is not None and not self.evader_learned:
+            e = policy_info(self._engine.evader).get("equilibrium")
+            return None if e is None else np.asarray(e, dtype=float)
+        return None
+
+    def info(self) -> dict:
+        """What every step reports: time, DM, capture, the step count."""
+        eng = self.engine
+        return {
+            "t": float(eng.t),
+            "dm": float(eng.dm),
+            "captured": bool(eng.captured),
+            "step": int(eng.step_count),
+        }
+
+
+def _unit(v: np.ndarray) -> np.ndarray:
+    n = math.sqrt(float(v @ v))
+    return v / n if n > 1e-12 else np.zeros_like(v)
+
+
+def check_action(action, shape: tuple[int, ...], who: str) -> np.ndarray:
+    """An action as a float array of ``shape``, clipped to [-1, 1]; a clear error naming the
+    agent for a wrong shape or a non-finite entry."""
+    try:
+        a = np.asarray(action, dtype=float)
+    except (TypeError, ValueError):
+        raise EvadeError(
+            f"action of {who}: expected numbers of shape {shape}, got {action!r}"
+        ) from None
+    if a.shape != shape:
+        if a.size == math.prod(shape) and a.ndim <= 1 and len(shape) == 1:
+            a = a.reshape(shape)
+        else:
+            raise EvadeError(f"action of {who}: expected shape {shape}, got {a.shape}")
+    if not np.all(np.isfinite(a)):
+        raise EvadeError(f"action of {who}: every entry must be finite, got {a.tolist()}")
+    return np.clip(a, -1.0, 1.0)
