@@ -6,6 +6,8 @@ import tomllib
 import numpy as np
 import pytest
 import yaml
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 from PIL import Image
 
 from evade import (
@@ -284,3 +286,179 @@ def test_short_run_on_each_builtin_map_stays_in_free_cells(name):
     assert (i >= 0).all()
     assert (g.cells[i, j] == 0).all()
     assert (s.world.signed_distance(pts) <= 0).all()
+
+
+# -- the exact signed distance of the union of the blocked squares -------------------------
+
+
+def square_union_distance(grid, P):
+    """Brute force: the signed distance of the union of ALL blocked squares (and the outside)."""
+    free = np.pad(grid.free, 1, constant_values=False)
+    h, (x0, y0) = grid.resolution, grid.origin
+    ii, jj = np.mgrid[0 : free.shape[0], 0 : free.shape[1]]
+    lo = np.stack([x0 + (jj - 1) * h, y0 + (ii - 1) * h], axis=-1)
+    xmin, ymin, xmax, ymax = grid.bounds
+    out = []
+    for p in np.asarray(P, dtype=float):
+        gap = np.maximum(np.maximum(lo - p, p - (lo + h)), 0.0)
+        dist = np.hypot(gap[..., 0], gap[..., 1])
+        to_blocked, to_free = dist[~free].min(), dist[free].min()
+        on_map = xmin <= p[0] <= xmax and ymin <= p[1] <= ymax
+        out.append(-to_blocked if on_map and to_blocked > 0 else to_free)
+    return np.array(out)
+
+
+def random_grid(seed, shape, density):
+    rng = np.random.default_rng(seed)
+    cells = np.where(rng.random(shape) < density, 0, rng.choice([100, -1, 50], size=shape))
+    cells.flat[rng.integers(cells.size)] = 0
+    h = float(rng.choice([0.05, 0.3, 1.0]))
+    return OccupancyGrid(cells, resolution=h, origin=tuple(rng.normal(size=2))), rng
+
+
+@pytest.fixture(params=["numba", "numpy"])
+def search(request, monkeypatch):
+    """Both the compiled distance search and its NumPy reference."""
+    if request.param == "numba":
+        pytest.importorskip("numba")
+    monkeypatch.setattr(OccupancyGrid, "use_numba", request.param == "numba")
+    return request.param
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(
+    seed=st.integers(0, 2**32 - 1),
+    shape=st.tuples(st.integers(1, 9), st.integers(1, 9)),
+    density=st.floats(0.1, 0.95),
+)
+def test_signed_distance_is_that_of_the_blocked_squares(seed, shape, density):
+    g, rng = random_grid(seed, shape, density)
+    x0, y0, x1, y1 = g.bounds
+    m = 2.5 * g.resolution
+    P = np.column_stack([rng.uniform(x0 - m, x1 + m, 60), rng.uniform(y0 - m, y1 + m, 60)])
+    exact = square_union_distance(g, P)
+    assert (exact < 0).any() or (exact > 0).any()
+    for use in (True, False):
+        g2 = OccupancyGrid(g.cells, g.resolution, g.origin)
+        object.__setattr__(g2, "use_numba", use)  # a frozen dataclass
+        np.testing.assert_allclose(g2.signed_distance(P), exact, rtol=0, atol=1e-12)
+
+
+def test_zero_level_is_on_the_pixel_edges_and_corners_are_not_cut(search):
+    # an L-shaped block: a convex corner at (3, 3) (pixel units), a concave one at (2, 2)
+    cells = np.zeros((6, 6), dtype=int)
+    cells[1:3, 1:3] = 100
+    cells[1:5, 1] = 100
+    cells[3, 4] = -1  # and one unknown pixel on its own
+    g = OccupancyGrid(cells, resolution=0.1, origin=(-0.3, 0.2))
+    h, (x0, y0) = g.resolution, g.origin
+    free = np.pad(g.free, 1, constant_values=False)  # the outside is blocked
+    edges, inside = [], []
+    for i, j in zip(*np.nonzero(~free), strict=True):
+        r, c = i - 1, j - 1  # map pixel
+        lo = np.array([x0 + c * h, y0 + r * h])
+        for di, dj in ((0, 1), (0, -1), (1, 0), (-1, 0)):
+            ni, nj = i + di, j + dj
+            if 0 <= ni < free.shape[0] and 0 <= nj < free.shape[1] and free[ni, nj]:
+                edges.append(lo + h * (0.5 + 0.5 * np.array([dj, di])))
+        eps = 1e-9 * h
+        box = np.array([[eps, eps], [h - eps, eps], [eps, h - eps], [h - eps, h - eps]])
+        inside.extend(lo + box)  # just inside each corner of the pixel
+        inside.append(lo + 0.5 * h)
+    assert len(edges) > 20
+    np.testing.assert_allclose(g.signed_distance(np.array(edges)), 0.0, atol=1e-12)
+    assert (g.signed_distance(np.array(inside)) > 0).all()
+    # the convex corner of the block: diagonally off it the distance is to the corner point
+    corner = np.array([x0 + 3 * h, y0 + 3 * h])
+    for t in (1e-9, 1e-4, 0.3):
+        p = corner + t * h * np.array([1.0, 1.0])
+        assert g.signed_distance(p[None])[0] == pytest.approx(-np.sqrt(2) * t * h, rel=1e-9)
+        p = corner - t * h * np.array([1.0, 1.0])
+        assert g.signed_distance(p[None])[0] > 0
+    # free pixels strictly inside: negative; the map's outer edges: zero where free inside
+    assert g.signed_distance([[x0 + 0.5 * h, y0 + 0.5 * h]])[0] == pytest.approx(-0.5 * h)
+    assert g.signed_distance([[x0, y0 + 0.5 * h]])[0] == pytest.approx(0.0, abs=1e-15)
+
+
+def test_signed_distance_is_1_lipschitz_and_grows_off_the_map(search):
+    g, rng = random_grid(7, (30, 40), 0.7)
+    x0, y0, x1, y1 = g.bounds
+    P = np.column_stack([rng.uniform(x0 - 1, x1 + 1, 3000), rng.uniform(y0 - 1, y1 + 1, 3000)])
+    for scale in (1e-3, 0.3, 2.0, 10.0):
+        Q = P + rng.normal(scale=scale * g.resolution, size=P.shape)
+        dist = np.linalg.norm(Q - P, axis=1)
+        change = np.abs(g.signed_distance(Q) - g.signed_distance(P))
+        assert (change <= dist * (1 + 1e-9) + 1e-12).all()
+    # off the map: positive, and growing as the point moves away
+    far = np.array([[x1 + 1.0, y0], [x1 + 5.0, y0], [x1 + 50.0, y0], [x0 - 500.0, y1 + 500.0]])
+    d = g.signed_distance(far)
+    assert (d > 0).all() and (np.diff(d[:3]) > 0).all() and d[3] > 700
+
+
+def test_gradient_is_the_unit_direction_and_matches_differences(search):
+    g, rng = random_grid(3, (25, 25), 0.75)
+    x0, y0, x1, y1 = g.bounds
+    P = np.column_stack([rng.uniform(x0 - 0.5, x1 + 0.5, 2000), rng.uniform(y0, y1, 2000)])
+    G = g.gradient(P)
+    e = 1e-6 * g.resolution
+    ex, ey = np.array([e, 0.0]), np.array([0.0, e])
+    fd = np.column_stack(
+        [
+            (g.signed_distance(P + ex) - g.signed_distance(P - ex)) / (2 * e),
+            (g.signed_distance(P + ey) - g.signed_distance(P - ey)) / (2 * e),
+        ]
+    )
+    np.testing.assert_allclose(np.linalg.norm(G, axis=1), 1.0, atol=1e-12)
+    # away from ties (where the differences see two squares), they agree
+    smooth = np.linalg.norm(fd, axis=1) > 1 - 1e-6
+    assert smooth.mean() > 0.9
+    np.testing.assert_allclose(G[smooth], fd[smooth], atol=1e-5)
+    # on the zero level: the outward normal of the side
+    cells = np.zeros((3, 3))
+    cells[1, 1] = 100
+    one = OccupancyGrid(cells, resolution=1.0)
+    np.testing.assert_allclose(
+        one.gradient([[1.0, 1.5], [2.0, 1.5], [1.5, 2.0]]), [[1.0, 0.0], [-1.0, 0.0], [0.0, -1.0]]
+    )
+
+
+def test_far_field_is_a_close_continuous_lower_bound():
+    # a large open room: beyond WINDOW pixels from every wall, a lower bound within 1.62 px
+    from evade.geometry.occupancy import WINDOW
+
+    n = 2 * WINDOW + 60
+    g = OccupancyGrid(np.zeros((n, n)), resolution=1.0)
+    rng = np.random.default_rng(5)
+    P = rng.uniform(0.0, n, size=(3000, 2))
+    exact = -np.minimum(P, n - P).min(axis=1)
+    d = g.signed_distance(P)
+    near = exact > -WINDOW
+    np.testing.assert_allclose(d[near], exact[near], atol=1e-9)
+    assert (d >= exact - 1e-9).all() and (d <= exact + 1.62).all()
+    Q = P + rng.normal(scale=0.05, size=P.shape)
+    ratio = np.abs(g.signed_distance(Q) - d) / np.linalg.norm(Q - P, axis=1)
+    assert ratio.max() <= np.sqrt(2) + 1e-9
+
+
+def test_pickled_grid_drops_its_tables():
+    g = World.from_map(MAPS / "depot.yaml").grid
+    before = g.signed_distance([[5.0, 5.0]])
+    assert "_tables" in g.__dict__
+    h = pickle.loads(pickle.dumps(g))
+    assert "_tables" not in h.__dict__ and h == g
+    assert h.signed_distance([[5.0, 5.0]]) == before
+
+
+@settings(max_examples=6, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(seed=st.integers(0, 2**16), name=st.sampled_from(["depot", "tb3-arena"]))
+def test_short_runs_never_enter_a_blocked_or_unknown_pixel(seed, name):
+    # the smallest field grids the pursuers' radii allow on each map
+    cells = {"depot": 120, "tb3-arena": 120}[name]
+    s = load_scenario(name).with_(field=dict(cells=cells), sim=dict(steps=30, seed=seed))
+    r = simulate(s)
+    g = s.world.grid
+    pts = np.vstack([np.asarray(r.evader).reshape(-1, 2), np.asarray(r.pursuers).reshape(-1, 2)])
+    i, j = g.cell_of(pts)
+    assert (i >= 0).all()
+    assert g.free[i, j].all()
+    assert (g.signed_distance(pts) <= 0).all()
