@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 
-__all__ = ["closest_approach"]
+__all__ = ["closest_approach", "closest_approach_batch"]
 
 
 def closest_approach(r0: np.ndarray, r1: np.ndarray, eps: float) -> tuple[float | None, float]:
@@ -34,3 +34,32 @@ def closest_approach(r0: np.ndarray, r1: np.ndarray, eps: float) -> tuple[float 
         disc = max(b[i] ** 2 - a[i] * ci, 0.0)
         taus.append(float(np.clip((-b[i] - math.sqrt(disc)) / a[i], 0.0, 1.0)))
     return min(taus), float(closest.min())
+
+
+def closest_approach_batch(
+    R0: np.ndarray, R1: np.ndarray, eps: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`closest_approach` for a batch of episodes, ``R0``, ``R1`` of shape (B, L, d).
+
+    Returns the first τ of each episode (NaN where none) and its smallest distance, (B,)
+    each: the values :func:`closest_approach` gives episode by episode.
+    """
+    D = R1 - R0
+    a = np.einsum("bij,bij->bi", D, D)
+    b = np.einsum("bij,bij->bi", R0, D)
+    c = np.einsum("bij,bij->bi", R0, R0)
+    ts = np.divide(-b, a, out=np.zeros_like(a), where=a > 0).clip(0.0, 1.0)
+    closest = np.sqrt(np.maximum(c + 2 * b * ts + a * ts**2, 0.0))
+    hit = closest <= eps
+    tau = np.full(len(R0), np.nan)
+    for e in np.flatnonzero(hit.any(axis=1)):
+        taus = []
+        for i in np.flatnonzero(hit[e]):
+            ci = c[e, i] - eps**2
+            if ci <= 0.0:
+                taus.append(0.0)
+                continue
+            disc = max(b[e, i] ** 2 - a[e, i] * ci, 0.0)
+            taus.append(float(np.clip((-b[e, i] - math.sqrt(disc)) / a[e, i], 0.0, 1.0)))
+        tau[e] = min(taus)
+    return tau, closest.min(axis=1)

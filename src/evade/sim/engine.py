@@ -23,7 +23,7 @@ from .config import Scenario
 from .mover import Mover
 from .result import Result
 
-__all__ = ["Engine", "StepInfo", "policy_context"]
+__all__ = ["Engine", "StepInfo", "build_policies", "policy_context"]
 
 
 @dataclass(frozen=True)
@@ -187,18 +187,7 @@ class Engine:
         """
         s = self.scenario
         self._seed = int(s.sim.seed if seed is None else seed)
-        root = np.random.default_rng(self._seed)
-        ev_rng, pu_rng = root.spawn(2)
-        self.evader = make_evader(
-            s.evader.policy,
-            policy_context(s, "evader", ev_rng, self.team_size),
-            dict(s.evader.params),
-        )
-        self.pursuers = make_pursuers(
-            s.pursuers.policy,
-            policy_context(s, "pursuer", pu_rng, self.team_size),
-            dict(s.pursuers.params),
-        )
+        self.evader, self.pursuers = build_policies(s, self._seed, self.team_size)
         d = self.dim
         self._k = 0
         self._x = self._x0.copy()
@@ -369,6 +358,24 @@ def policy_context(scenario: Scenario, kind: str, rng, team_size: int | None = N
         pursuer_speed=float(pu.speed),
         team_size=int(pu.count if team_size is None else team_size),
     )
+
+
+def build_policies(scenario: Scenario, seed: int, team_size: int):
+    """The evader's and the pursuer team's policies of a run seeded with ``seed``: one
+    ``np.random.default_rng(seed)`` spawns their two independent streams."""
+    root = np.random.default_rng(int(seed))
+    ev_rng, pu_rng = root.spawn(2)
+    evader = make_evader(
+        scenario.evader.policy,
+        policy_context(scenario, "evader", ev_rng, team_size),
+        dict(scenario.evader.params),
+    )
+    pursuers = make_pursuers(
+        scenario.pursuers.policy,
+        policy_context(scenario, "pursuer", pu_rng, team_size),
+        dict(scenario.pursuers.params),
+    )
+    return evader, pursuers
 
 
 def _equilibrium(policy, d: int, nan: np.ndarray) -> np.ndarray:
