@@ -28,6 +28,7 @@ from pettingzoo.utils.conversions import parallel_to_aec, parallel_to_aec_wrappe
 
 from ..core import validate
 from ..core.errors import EvadeError
+from ..scenarios import load_scenario
 from .core import AGENT_EVADER, EnvCore, agent_names, check_action, resolve_scenario
 from .render import Renderer
 
@@ -111,7 +112,7 @@ class PursuitEvasionEnv(ParallelEnv):
         )
         if field_cells is not None:
             cells = validate.integer(field_cells, "field_cells", minimum=8)
-            s = s.with_(field=dict(cells=cells))
+            s = load_scenario(s.with_(field=dict(cells=cells)))
         self.scenario = s
         learned = [a for a in names if a not in scripted]
         if not learned:
@@ -126,10 +127,7 @@ class PursuitEvasionEnv(ParallelEnv):
         self.render_mode = render_mode
         self.metadata = dict(self.metadata, render_fps=max(1, round(1.0 / float(s.sim.dt))))
         d, n = self._core.dim, self._core.obs_size
-        L = int(s.pursuers.count)
-        low = np.full(n, -1.0, dtype=np.float32)
-        c = 2 * d + L * 2 * d
-        low[c : c + self._core.n_rays] = 0.0
+        low = self._core.observer.low(self._core.field_features)
         high = np.ones(n, dtype=np.float32)
         self._obs_spaces = {a: spaces.Box(low, high, dtype=np.float32) for a in learned}
         self._act_spaces = {a: spaces.Box(-1.0, 1.0, (d,), dtype=np.float32) for a in learned}
@@ -165,10 +163,21 @@ class PursuitEvasionEnv(ParallelEnv):
         if not self.agents:
             raise EvadeError("step: the episode is over; call reset()")
         d = self._core.dim
-        A = np.zeros((len(self.possible_agents), d))
-        for k, a in enumerate(self.possible_agents):
-            if a in actions and actions[a] is not None:
-                A[k] = check_action(actions[a], (d,), a)
+        A = None
+        if len(actions) == len(self.possible_agents):
+            try:  # every learned agent acted: check them all at once
+                A = np.array([actions[a] for a in self.possible_agents], dtype=float)
+            except (KeyError, TypeError, ValueError):
+                A = None
+            if A is not None and (A.shape != (len(actions), d) or not np.isfinite(A).all()):
+                A = None
+        if A is None:  # name the agent whose action is wrong, or stand the idle still
+            A = np.zeros((len(self.possible_agents), d))
+            for k, a in enumerate(self.possible_agents):
+                if a in actions and actions[a] is not None:
+                    A[k] = check_action(actions[a], (d,), a)
+        else:
+            np.clip(A, -1.0, 1.0, out=A)
         O, r, terminated, truncated = self._core.step(A)
         obs = self._split(O)
         rewards = {a: (r if a == AGENT_EVADER else -r) for a in self.agents}

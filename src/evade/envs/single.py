@@ -11,6 +11,7 @@ from gymnasium import spaces
 
 from ..core import validate
 from ..core.errors import EvadeError
+from ..scenarios import load_scenario
 from .core import AGENT_EVADER, EnvCore, check_action, resolve_scenario
 from .render import Renderer
 
@@ -54,6 +55,7 @@ def _scenario(scenario, evader, pursuers, field_cells):
     s = resolve_scenario("two-in-clutter" if scenario is None else scenario, evader, pursuers)
     if field_cells is not None:
         s = s.with_(field=dict(cells=validate.integer(field_cells, "field_cells", minimum=8)))
+        s = load_scenario(s)  # validated again: the discs must be resolved by the new grid
     return s
 
 
@@ -98,10 +100,8 @@ class _EvadeGym(gym.Env):
         k = len(learned)
         self._action_shape = (k * d,) if k > 1 else (d,)
         self.action_space = spaces.Box(-1.0, 1.0, self._action_shape, dtype=np.float32)
-        low = np.full((k, n), -1.0, dtype=np.float32)
-        c = 2 * d + L * 2 * d
-        low[:, c : c + self.core.n_rays] = 0.0  # range readings are not negative
-        self.observation_space = spaces.Box(low.ravel(), np.ones(k * n, dtype=np.float32))
+        low = np.tile(self.core.observer.low(self.core.field_features), k)
+        self.observation_space = spaces.Box(low, np.ones(k * n, dtype=np.float32))
         self._render_width = validate.integer(render_width, "render_width", minimum=16)
         self._renderer = None
         self._window = None

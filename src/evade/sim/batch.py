@@ -170,7 +170,8 @@ class BatchEngine:
         tau, closest = closest_approach_batch(R0, R1, self.capture_radius)
         self.min_distance[idx] = np.minimum(self.min_distance[idx], closest)
         caught = ~np.isnan(tau) & ~self.captured[idx]
-        self.capture_time[idx[caught]] = (self.steps[idx[caught]] + tau[caught]) * self.dt
+        # as Engine computes it: k·dt + τ·dt
+        self.capture_time[idx[caught]] = self.steps[idx[caught]] * self.dt + tau[caught] * self.dt
         self.captured[idx[caught]] = True
         self.velocities[idx] = (X1 - X) / self.dt
         self.positions[idx] = X1

@@ -1,0 +1,235 @@
+"""Throughput of evade's RL environments against PettingZoo MPE2's ``simple_tag_v3`` (issue 11).
+
+    python benchmarks/bench_envs.py                      # the table, writes nothing
+    python benchmarks/bench_envs.py --write docs/rl_performance.md
+    python benchmarks/bench_envs.py --tiny               # a few steps of each (the tests)
+
+Every configuration is measured in the same run, in interleaved rounds (the best round of
+each is kept), on one core (thread counts pinned before NumPy is imported):
+
+- MPE2 ``simple_tag_v3``, parallel API, continuous actions, one good agent against 3
+  adversaries and 2 obstacles, and against 8 adversaries and 5 obstacles; fixed actions
+  (every agent 0.5 on each of its action entries), as the issue measured it, and a row with
+  the same pre-drawn random actions evade gets.
+- evade's ``pursuit_evasion_v0`` ParallelEnv with the same agents and obstacles (a 10 × 10
+  room, circular obstacles of radius 0.6 at seeded places), every agent learned (no field
+  solved), actions a pre-drawn random sequence in [-1, 1] (a fixed action drives every agent
+  into a corner, where each step slides along two walls: that is measured too).
+- The same ParallelEnv with the Poisson evader scripted (64 cells) against 8 learned pursuers.
+- ``evade/Evade-v0`` and ``evade/Pursue-v0``: the single environment against the natively
+  batched vector one (``gymnasium.make_vec(..., vectorization_mode="vector_entry_point")``),
+  environment steps per second.
+
+Episodes that end are reset inside the timed loop, as a training loop would.
+"""
+
+import argparse
+import os
+import sys
+import time
+
+for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_NUM_THREADS"):
+    os.environ.setdefault(var, "1")
+
+import numpy as np  # noqa: E402
+
+
+def _mpe(adversaries: int, obstacles: int, steps: int, fixed: bool) -> float:
+    from mpe2 import simple_tag_v3
+
+    env = simple_tag_v3.parallel_env(
+        num_good=1, num_adversaries=adversaries, num_obstacles=obstacles,
+        max_cycles=10**9, continuous_actions=True,
+    )  # fmt: skip
+    env.reset(seed=0)
+    agents = list(env.agents)
+    rng = np.random.default_rng(1)
+    shapes = {a: env.action_space(a).shape for a in agents}
+    if fixed:
+        seq = [{a: np.full(shapes[a], 0.5, dtype=np.float32) for a in agents}] * steps
+    else:  # MPE2's continuous actions are in [0, 1]
+        seq = [
+            {a: rng.uniform(0, 1, shapes[a]).astype(np.float32) for a in agents}
+            for _ in range(steps)
+        ]
+    t = time.perf_counter()
+    for acts in seq:
+        env.step(acts)
+    return steps / (time.perf_counter() - t)
+
+
+def _scene(pursuers: int, obstacles: int):
+    from evade import Circle, World, load_scenario
+
+    rng = np.random.default_rng(7)
+    shapes = []
+    while len(shapes) < obstacles:
+        c = rng.uniform(1.5, 8.5, 2)
+        if (
+            all(np.hypot(*(c - np.array(o.center))) > 1.6 for o in shapes)
+            and np.hypot(*(c - 5.0)) > 1.2
+        ):
+            shapes.append(Circle(tuple(c), 0.6))
+    angles = 2 * np.pi * np.arange(pursuers) / pursuers
+    starts = tuple((5.0 + 4.0 * np.cos(a), 5.0 + 4.0 * np.sin(a)) for a in angles)
+    s = load_scenario("open-square")
+    return s.with_(
+        world=World(obstacles=shapes),
+        evader=dict(start=(5.0, 5.0), policy="poisson", params={}),
+        pursuers=dict(starts=starts, radius=0.3, policy="pure-pursuit", params={}),
+        field=dict(cells=64),
+        sim=dict(steps=10**6),
+    )
+
+
+def _evade_parallel(scene, steps: int, scripted=None, fixed: bool = False) -> float:
+    from evade.envs import pursuit_evasion_v0
+
+    env = pursuit_evasion_v0.parallel_env(scenario=scene, scripted=scripted, max_cycles=500)
+    env.reset(seed=0)
+    names = list(env.possible_agents)
+    rng = np.random.default_rng(1)
+    if fixed:
+        A = np.full((steps, len(names), 2), 0.5, dtype=np.float32)
+    else:
+        A = rng.uniform(-1, 1, (steps, len(names), 2)).astype(np.float32)
+    t = time.perf_counter()
+    for k in range(steps):
+        env.step(dict(zip(names, A[k], strict=True)))
+        if not env.agents:
+            env.reset(seed=k)
+    return steps / (time.perf_counter() - t)
+
+
+def _gym_single(env_id: str, kwargs: dict, steps: int) -> float:
+    import gymnasium as gym
+
+    import evade  # noqa: F401  (registers the ids)
+
+    env = gym.make(env_id, disable_env_checker=True, **kwargs).unwrapped
+    env.reset(seed=0)
+    env.action_space.seed(1)
+    acts = [env.action_space.sample() for _ in range(steps)]
+    t = time.perf_counter()
+    for k in range(steps):
+        _, _, term, trunc, _ = env.step(acts[k])
+        if term or trunc:
+            env.reset(seed=k)
+    return steps / (time.perf_counter() - t)
+
+
+def _gym_vector(env_id: str, kwargs: dict, steps: int, num_envs: int) -> float:
+    import gymnasium as gym
+
+    import evade  # noqa: F401
+
+    envs = gym.make_vec(env_id, num_envs=num_envs, vectorization_mode="vector_entry_point",
+                        **kwargs)  # fmt: skip
+    envs.reset(seed=0)
+    envs.action_space.seed(1)
+    rounds = max(1, steps // num_envs)
+    acts = [envs.action_space.sample() for _ in range(rounds)]
+    t = time.perf_counter()
+    for k in range(rounds):
+        envs.step(acts[k])
+    rate = rounds * num_envs / (time.perf_counter() - t)
+    envs.close()
+    return rate
+
+
+def measure(steps: int, rounds: int, num_envs: int) -> list[tuple[str, str, float]]:
+    """(group, configuration, steps per second) rows, the best of ``rounds``."""
+    small, large = _scene(3, 2), _scene(8, 5)
+    single_kw = {"scenario": small, "pursuers": "pure-pursuit"}
+    pursue_kw = {"scenario": large, "evader": "poisson", "field_cells": 64}
+    jobs = {
+        ("3 pursuers, 2 obstacles", "MPE2 simple_tag_v3, fixed actions"): lambda: _mpe(
+            3, 2, steps, True
+        ),
+        ("3 pursuers, 2 obstacles", "MPE2 simple_tag_v3, random actions"): lambda: _mpe(
+            3, 2, steps, False
+        ),
+        ("3 pursuers, 2 obstacles", "evade ParallelEnv, all learned"): lambda: _evade_parallel(
+            small, steps
+        ),
+        ("3 pursuers, 2 obstacles", "evade ParallelEnv, all learned, fixed actions"): (
+            lambda: _evade_parallel(small, steps, fixed=True)
+        ),
+        ("8 pursuers, 5 obstacles", "MPE2 simple_tag_v3, fixed actions"): lambda: _mpe(
+            8, 5, steps, True
+        ),
+        ("8 pursuers, 5 obstacles", "evade ParallelEnv, all learned"): lambda: _evade_parallel(
+            large, steps
+        ),
+        ("8 pursuers, 5 obstacles", "evade ParallelEnv, Poisson evader scripted (64 cells)"): (
+            lambda: _evade_parallel(large, max(steps // 4, 10), scripted={"evader": "poisson"})
+        ),
+        ("Evade-v0 vs pure pursuit (3, 2)", "single environment"): lambda: _gym_single(
+            "evade/Evade-v0", single_kw, steps
+        ),
+        ("Evade-v0 vs pure pursuit (3, 2)", f"vector environment, {num_envs} episodes"): (
+            lambda: _gym_vector("evade/Evade-v0", single_kw, 4 * steps, num_envs)
+        ),
+        ("Pursue-v0 vs Poisson (8, 5)", "single environment"): lambda: _gym_single(
+            "evade/Pursue-v0", pursue_kw, max(steps // 4, 10)
+        ),
+        ("Pursue-v0 vs Poisson (8, 5)", f"vector environment, {num_envs} episodes"): (
+            lambda: _gym_vector("evade/Pursue-v0", pursue_kw, steps, num_envs)
+        ),
+    }
+    best: dict = {}
+    for _ in range(rounds):
+        for key, job in jobs.items():
+            best[key] = max(best.get(key, 0.0), job())
+    return [(g, c, v) for (g, c), v in best.items()]
+
+
+def table(rows) -> str:
+    base = {}
+    for g, c, v in rows:
+        if c.startswith("MPE2") and "fixed" in c:
+            base[g] = v
+    first = {}
+    for g, _c, v in rows:
+        first.setdefault(g, v)
+    out = [
+        "| group | configuration | steps/s | ratio |",
+        "|---|---|---|---|",
+    ]
+    for g, c, v in rows:
+        ref = base.get(g, first[g])
+        name = "MPE2 (fixed)" if g in base else "the single environment"
+        out.append(f"| {g} | {c} | {v:,.0f} | {v / ref:.2f}× {name} |")
+    return "\n".join(out)
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--steps", type=int, default=3000, help="steps per measurement")
+    ap.add_argument("--rounds", type=int, default=3, help="interleaved rounds (best kept)")
+    ap.add_argument("--num-envs", type=int, default=32, help="episodes of the vector envs")
+    ap.add_argument("--tiny", action="store_true", help="a few steps of everything")
+    ap.add_argument("--write", metavar="FILE", help="also write the table (markdown) here")
+    args = ap.parse_args(argv)
+    if args.tiny:
+        args.steps, args.rounds, args.num_envs = 20, 1, 4
+    rows = measure(args.steps, args.rounds, args.num_envs)
+    text = table(rows)
+    print(text)
+    if args.write:
+        import platform
+
+        head = (
+            "# RL environment throughput (issue 11)\n\n"
+            "`python benchmarks/bench_envs.py --write docs/rl_performance.md` "
+            f"({args.steps} steps a measurement, best of {args.rounds} interleaved rounds, one "
+            f"core, {platform.processor() or platform.machine()}). Timings on this machine move "
+            "by ±25 %; compare the ratios, measured in the same run.\n\n"
+        )
+        with open(args.write, "w", encoding="utf-8") as fh:
+            fh.write(head + text + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,139 @@
+"""Many episodes of an environment stepped together, over :class:`~evade.sim.batch.BatchEngine`
+(the physics of every episode in one call) and one :class:`~evade.envs.core.Observer` call.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..core import validate
+from ..fields import Accuracy, FieldBatch, PoissonField
+from ..sim import sample_starts
+from ..sim.batch import BatchEngine
+from .core import AGENT_EVADER, Observer, Rewards, agent_names, field_features
+
+__all__ = ["BatchCore"]
+
+
+class BatchCore:
+    """``size`` episodes of :class:`~evade.envs.core.EnvCore`'s game, stepped together.
+
+    The same observations, rewards and ends as ``size`` separate :class:`EnvCore` (tested);
+    with ``field_features`` the fields are a :class:`~evade.FieldBatch` (one set-up, shared).
+    """
+
+    def __init__(
+        self,
+        scenario,
+        learned,
+        size: int,
+        *,
+        max_steps: int | None = None,
+        n_rays: int | None = None,
+        field_features: bool = False,
+        rewards=None,
+    ):
+        self.scenario = scenario
+        self.dim = scenario.world.dim
+        self.team_size = L = int(scenario.pursuers.count)
+        self.agents = agent_names(L)
+        self.learned = [a for a in self.agents if a in set(learned)]
+        self.evader_learned = AGENT_EVADER in self.learned
+        self.learned_rows = np.array(
+            [i for i, a in enumerate(self.agents[1:]) if a in self.learned], dtype=int
+        )
+        self.max_steps = validate.integer(
+            scenario.sim.steps if max_steps is None else max_steps, "max_episode_steps", minimum=1
+        )
+        self.size = validate.integer(size, "num_envs", minimum=1)
+        self.observer = Observer(scenario, n_rays)
+        self.n_rays = self.observer.n_rays
+        self.field_features = bool(field_features)
+        self.obs_size = self.observer.size + (2 * self.dim if self.field_features else 0)
+        self.speeds = self.observer.speeds
+        self.rewards = Rewards.from_kwargs(rewards)
+        self.engine = BatchEngine(scenario.with_(sim=dict(steps=self.max_steps)), self.size)
+        self._fields = None
+        if self.field_features:
+            field = PoissonField.from_config(scenario.world, scenario.field)
+            if isinstance(field, PoissonField):
+                self._fields = FieldBatch(field, self.size)
+            else:  # a 3-D field: replicas (the set-up shared), solved one after the other
+                self._fields = [field] + [field.replica() for _ in range(self.size - 1)]
+        self._sols = [None] * self.size
+        self._accuracy = Accuracy()
+        self._dm = np.zeros(self.size)
+
+    def reset(self, index: int, seed: int) -> None:
+        """Start episode ``index`` from ``seed`` (starts drawn as :class:`EnvCore` draws them)."""
+        s = self.scenario
+        if s.starts is not None:
+            s = sample_starts(s, np.random.default_rng([int(seed), 1]))
+        self.engine.reset(index, int(seed), s)
+        self._sols[index] = None
+        self._dm[index] = self.engine.dm[index]
+
+    def step(self, actions: np.ndarray, active: np.ndarray):
+        """Step the ``active`` episodes with the learned agents' actions (B, k, d), each row in
+        [-1, 1]^d. Returns the evader's rewards, terminated and truncated, (B,) each (zero and
+        False for inactive episodes)."""
+        eng = self.engine
+        B, d = self.size, self.dim
+        A = np.asarray(actions, dtype=float).reshape(B, len(self.learned), d)
+        ve = vp = None
+        r = 0
+        if self.evader_learned:
+            ve = A[:, 0] * self.speeds[0]
+            r = 1
+        if len(self.learned_rows):
+            vp = np.full((B, self.team_size, d), np.nan)
+            vp[:, self.learned_rows] = A[:, r:] * self.speeds[1]
+        was = eng.captured.copy()
+        eng.step(ve, vp, active=active)
+        dm = eng.dm
+        rw = self.rewards
+        newly = eng.captured & ~was
+        reward = np.where(newly, -rw.capture, rw.survive)
+        if rw.dm_shaping:
+            reward = reward + rw.dm_shaping * (dm - self._dm)
+        self._dm = np.where(active, dm, self._dm)
+        terminated = eng.captured & active
+        truncated = ~terminated & (eng.steps >= self.max_steps) & active
+        reward = np.where(active, reward, 0.0)
+        return reward, terminated, truncated
+
+    def observe(self) -> np.ndarray:
+        """Every episode's observations, (B, L + 1, :attr:`obs_size`) float32."""
+        X, V = self.engine.positions, self.engine.velocities
+        F = None
+        if self.field_features:
+            radius = float(self.scenario.pursuers.radius)
+            if isinstance(self._fields, FieldBatch):
+                sols = self._fields.solve(
+                    pursuers=list(X[:, 1:]), radius=radius, x0=self._sols, tol=1e-8,
+                    accuracy=self._accuracy, points=list(X[:, :1]),
+                )  # fmt: skip
+            else:
+                sols = [
+                    f.solve(pursuers=X[b, 1:], radius=radius, x0=self._sols[b], tol=1e-8,
+                            accuracy=self._accuracy, points=X[b, :1])
+                    for b, f in enumerate(self._fields)
+                ]  # fmt: skip
+            self._sols = list(sols)
+            F = np.stack([field_features(sol, X[b]) for b, sol in enumerate(sols)])
+        return self.observer(X, V, F)
+
+    def close(self) -> None:
+        """Stop the field batch's threads, if any."""
+        if isinstance(self._fields, FieldBatch):
+            self._fields.close()
+
+    def info(self) -> dict:
+        """Per-episode time, DM, capture and step count, arrays (B,)."""
+        eng = self.engine
+        return {
+            "t": eng.steps * eng.dt,
+            "dm": eng.dm,
+            "captured": eng.captured.copy(),
+            "step": eng.steps.copy(),
+        }

@@ -1,0 +1,69 @@
+"""BatchEngine: many episodes stepped together are each the run of its own Engine."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from evade import Engine, EvadeError, load_scenario
+from evade.sim.batch import BatchEngine
+
+
+@pytest.mark.parametrize(
+    "name, policy, learned",
+    [
+        ("two-in-clutter", "flee", True),
+        ("round-room", "random-walk", False),
+        ("cage-3d", "random-walk", False),
+        ("tb3-arena", "flee", True),
+    ],
+)
+def test_each_episode_is_its_own_engines_run(name, policy, learned):
+    s = load_scenario(name).with_(evader=dict(policy=policy, params={}), sim=dict(steps=120))
+    B = 3
+    be = BatchEngine(s, B)
+    engs = [Engine(s) for _ in range(B)]
+    for k in range(B):
+        be.reset(k, seed=20 + k)
+        engs[k].reset(seed=20 + k)
+    rng = np.random.default_rng(0)
+    d = be.dim
+    for _ in range(120):
+        act = ~be.done
+        if not act.any():
+            break
+        A = rng.uniform(-2, 2, (B, d)) if learned else None
+        be.step(evader_velocities=A, active=act)
+        for k in range(B):
+            if act[k]:
+                engs[k].step(evader_velocity=None if A is None else A[k])
+    for k in range(B):
+        X, V = engs[k].agent_arrays()
+        np.testing.assert_array_equal(be.positions[k], X)
+        np.testing.assert_array_equal(be.velocities[k], V)
+        assert be.captured[k] == engs[k].captured
+        assert be.steps[k] == engs[k].step_count
+        if engs[k].captured:
+            assert be.capture_time[k] == engs[k].capture_time
+
+
+def test_partly_given_pursuer_velocities_and_errors():
+    s = load_scenario("ring-of-eight").with_(evader=dict(policy="flee", params={}))
+    be = BatchEngine(s, 2)
+    ref = Engine(s)
+    be.reset(0, seed=1)
+    be.reset(1, seed=1)
+    ref.reset(seed=1)
+    vp = np.full((2, 8, 2), np.nan)  # NaN rows: the team policy moves those pursuers
+    vp[:, 0] = [0.0, 0.0]
+    info = ref.step()
+    be.step(pursuer_velocities=vp)
+    team = info.pursuer_velocities
+    moved = be.velocities[0, 2:]
+    np.testing.assert_allclose(moved, team[1:], atol=1e-12)
+    np.testing.assert_array_equal(be.velocities[0, 1], [0.0, 0.0])
+    with pytest.raises(EvadeError, match="same world"):
+        be.reset(0, seed=0, scenario=load_scenario("open-square"))
+    be.captured[1] = True
+    with pytest.raises(RuntimeError, match="over"):
+        be.step()
