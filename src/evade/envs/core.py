@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..core import validate
-from ..core.compiled import HAVE_NUMBA
+from ..core.compiled import HAVE_NUMBA, kernels
 from ..core.errors import EvadeError
 from ..fields import Accuracy, PoissonField
 from ..geometry.rays import RayCaster, ray_directions
@@ -268,12 +268,8 @@ class EnvCore:
     def info(self) -> dict:
         """What every step reports: time, DM, capture, the step count."""
         eng = self.engine
-        return {
-            "t": float(eng.t),
-            "dm": float(eng.dm),
-            "captured": bool(eng.captured),
-            "step": int(eng.step_count),
-        }
+        k = eng.step_count
+        return {"t": k * eng.dt, "dm": float(self._dm), "captured": self.captured, "step": k}
 
 
 class Observer:
@@ -319,9 +315,8 @@ class Observer:
         out = np.empty((B, n, self.size + extra))
         c = 2 * d * n
         if self.use_numba:
-            from .obskernel import observe
-
-            observe(X, V, self.lo, self.hi, self.speeds, self.diag, self.vmax, out)
+            k = kernels("evade.envs.obskernel")
+            k.observe(X, V, self.lo, self.hi, self.speeds, self.diag, self.vmax, out)
         else:
             self._others(X, V, out)
         if self.rays is not None:

@@ -175,3 +175,36 @@ def grid(P, U, free, x0, y0, h, best):
                 t = ti
                 ti += dti
                 i += si
+
+
+@_jit
+def cast_all(O, D, room_kind, room_lo, room_hi, room_c, room_r, C, R, LO, HI, A, E, Q,
+             has_grid, free, x0, y0, h, max_range):  # fmt: skip
+    """Every reading from origins ``O`` (n, d) along ``D`` (k, d) in one call: the room
+    (``room_kind`` 0 box or rectangle, 1 ball or disc, else none here), balls, boxes,
+    polygon edges, cylinders and the grid; returns (n·k,) readings, origin-major."""
+    n, d = O.shape
+    k = D.shape[0]
+    P = np.empty((n * k, d))
+    U = np.empty((n * k, d))
+    for i in range(n):
+        for j in range(k):
+            for a in range(d):
+                P[i * k + j, a] = O[i, a]
+                U[i * k + j, a] = D[j, a]
+    best = np.full(n * k, max_range)
+    if room_kind == 0:
+        room_box_exit(P, U, room_lo, room_hi, best)
+    elif room_kind == 1:
+        room_ball_exit(P, U, room_c, room_r, best)
+    if R.shape[0]:
+        balls(P, U, C, R, best)
+    if LO.shape[0]:
+        boxes(P, U, LO, HI, best)
+    if A.shape[0]:
+        edges(P, U, A, E, best)
+    if Q.shape[0]:
+        cylinders(P, U, Q, best)
+    if has_grid:
+        grid(P, U, free, x0, y0, h, best)
+    return best

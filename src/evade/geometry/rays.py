@@ -10,9 +10,11 @@ The reading of a ray is the smallest over the room's wall and every obstacle, ca
 
 from __future__ import annotations
 
+from functools import cached_property
+
 import numpy as np
 
-from ..core.compiled import HAVE_NUMBA
+from ..core.compiled import HAVE_NUMBA, kernels
 from .shapes import Circle, Polygon, Rectangle, Shape
 from .solids import Box, Cylinder, Sphere
 from .world import World
@@ -107,11 +109,34 @@ class RayCaster:
         self._grid = None if g is None else (np.ascontiguousarray(g.free), *g.origin,
                                              g.resolution)  # fmt: skip
 
+    @cached_property
+    def _packed(self) -> tuple:
+        """The arguments of :func:`.raykernel.cast_all` but the origins."""
+        kind, b = self._room
+        d = self.world.dim
+        code, lo, hi, c, r = 2, np.zeros(d), np.zeros(d), np.zeros(d), 0.0
+        if kind in (Rectangle, Box):
+            bb = np.asarray(b.bounds, dtype=float)
+            code, lo, hi = 0, bb[:d].copy(), bb[d:].copy()
+        elif kind in (Circle, Sphere):
+            code, c, r = 1, np.asarray(b.center, dtype=float), float(b.radius)
+        g = self._grid
+        free, x0, y0, h = g if g is not None else (np.zeros((1, 1), dtype=bool), 0.0, 0.0, 1.0)
+        return (
+            self.directions, code, lo, hi, c, r, *self._balls, *self._boxes, *self._edges,
+            self._cylinders, g is not None, free, float(x0), float(y0), float(h),
+            self.max_range,
+        )  # fmt: skip
+
     def __call__(self, origins) -> np.ndarray:
         """Readings from each origin (n, d) of the free space along every direction: (n, k)."""
         O = np.asarray(origins, dtype=float).reshape(-1, self.world.dim)
         D = self.directions
         n, k = len(O), len(D)
+        fallback = self._other or self._room[0] not in (Rectangle, Box, Circle, Sphere, Polygon)
+        if self.use_numba and not fallback:
+            best = kernels("evade.geometry.raykernel").cast_all(O, *self._packed)
+            return best.reshape(n, k)
         P = np.repeat(O, k, axis=0)
         U = np.tile(D, (n, 1))
         best = np.full(n * k, self.max_range)
@@ -124,7 +149,7 @@ class RayCaster:
         return best.reshape(n, k)
 
     def _compiled(self, P, U, best) -> None:
-        from . import raykernel as rk
+        rk = kernels("evade.geometry.raykernel")
 
         kind, b = self._room
         d = P.shape[1]

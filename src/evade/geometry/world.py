@@ -9,6 +9,7 @@ from functools import cached_property
 
 import numpy as np
 
+from ..core.compiled import HAVE_NUMBA, kernels
 from ..core.errors import EvadeError
 from .occupancy import OccupancyGrid, load_map
 from .shapes import Circle, Polygon, Rectangle, Shape, as_points
@@ -175,6 +176,50 @@ class World:
         lo = np.array([r[1:3] for r in rows], dtype=float).reshape(-1, 2)
         hi = np.array([r[3:5] for r in rows], dtype=float).reshape(-1, 2)
         return rows, lo, hi, slack
+
+    @cached_property
+    def _clear_args(self):
+        """The pieces as arrays for :func:`.clearkernel.surely_free` (None: not planar
+        built-in shapes, or no Numba)."""
+        if not (HAVE_NUMBA and self._fast_ok and self.dim == 2):
+            return None
+        b = self.boundary
+        room_poly = np.zeros((0, 2))
+        if type(b) is Rectangle:
+            (cx, cy), (hx, hy) = b._centre_half_floats
+            kind, room = 0, np.array([cx, cy, hx, hy])
+        elif type(b) is Circle:
+            kind, room = 1, np.array([*b.center, b.radius], dtype=float)
+        else:
+            kind, room = 2, np.zeros(4)
+            room_poly = np.asarray(b.vertices, dtype=float).reshape(-1, 2)
+        circ = [o for o in self.obstacles if type(o) is Circle]
+        rect = [o for o in self.obstacles if type(o) is Rectangle]
+        poly = [np.asarray(o.vertices, dtype=float) for o in self.obstacles if type(o) is Polygon]
+        circles = np.array([(*o.center, o.radius) for o in circ], dtype=float).reshape(-1, 3)
+        rects = np.array(
+            [(*o._centre_half_floats[0], *o._centre_half_floats[1]) for o in rect], dtype=float
+        ).reshape(-1, 4)
+        polys = np.concatenate(poly).reshape(-1, 2) if poly else np.zeros((0, 2))
+        offsets = np.cumsum([0] + [len(v) for v in poly]).astype(np.int64)
+        slack = _SLACK * (1.0 + self.size + max(abs(float(v)) for v in self.bounds))
+        return slack, kind, room, room_poly, circles, rects, polys, offsets
+
+    def surely_free(self, P: np.ndarray, level: float) -> bool:
+        """Whether ``signed_distance(P) > level`` is False for every row of ``P`` (n, 2) with
+        a margin: each piece is below ``level`` by more than a slack far above round-off.
+
+        A compiled closed-form test (:mod:`.clearkernel`) for planar worlds of built-in
+        shapes; False (no claim) otherwise. The mover's fast path asks it first.
+        """
+        args = self._clear_args
+        if args is None:
+            return False
+        surely_free = kernels("evade.geometry.clearkernel").surely_free
+        slack, kind, room, room_poly, circles, rects, polys, offsets = args
+        return bool(
+            surely_free(P, level, slack, kind, room, room_poly, circles, rects, polys, offsets)
+        )
 
     def _phi1(self, x: float, y: float) -> float:
         """``float(signed_distance([[x, y]])[0])`` at a finite point, bit for bit, on floats.

@@ -6,6 +6,8 @@ import math
 
 import numpy as np
 
+from ..core.compiled import HAVE_NUMBA, kernels
+
 __all__ = ["closest_approach", "closest_approach_batch"]
 
 
@@ -13,8 +15,19 @@ def closest_approach(r0: np.ndarray, r1: np.ndarray, eps: float) -> tuple[float 
     """Capture on the linear relative motion ``r(τ) = r0 + τ (r1 − r0)``, τ ∈ [0, 1].
 
     Returns the first τ with ``min_i |r_i(τ)| ≤ eps`` (None if none) and the smallest
-    ``|r_i(τ)|`` over the step.
+    ``|r_i(τ)|`` over the step. In the plane, with Numba, the sums are compiled
+    (:func:`.stepkernel.closest2`, the same values).
     """
+    if HAVE_NUMBA and r0.ndim == 2 and r0.shape[1] == 2:
+        closest2 = kernels("evade.sim.stepkernel").closest2
+        r0 = np.ascontiguousarray(r0, dtype=float)
+        r1 = np.ascontiguousarray(r1, dtype=float)
+        abc = np.empty((len(r0), 3))
+        closest = np.empty(len(r0))
+        if not closest2(r0, r1, float(eps), abc, closest):
+            return None, float(closest.min())
+        a, b, c = abc[:, 0], abc[:, 1], abc[:, 2]
+        return _first_tau(a, b, c, closest <= eps, eps), float(closest.min())
     D = r1 - r0
     a = np.einsum("ij,ij->i", D, D)
     b = np.einsum("ij,ij->i", r0, D)
@@ -25,6 +38,11 @@ def closest_approach(r0: np.ndarray, r1: np.ndarray, eps: float) -> tuple[float 
     hit = closest <= eps
     if not hit.any():
         return None, float(closest.min())
+    return _first_tau(a, b, c, hit, eps), float(closest.min())
+
+
+def _first_tau(a, b, c, hit, eps: float) -> float:
+    """The first τ at which one of the ``hit`` pursuers is within ``eps``."""
     taus = []
     for i in np.flatnonzero(hit):
         ci = c[i] - eps**2
@@ -33,7 +51,7 @@ def closest_approach(r0: np.ndarray, r1: np.ndarray, eps: float) -> tuple[float 
             continue
         disc = max(b[i] ** 2 - a[i] * ci, 0.0)
         taus.append(float(np.clip((-b[i] - math.sqrt(disc)) / a[i], 0.0, 1.0)))
-    return min(taus), float(closest.min())
+    return min(taus)
 
 
 def closest_approach_batch(

@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..core import validate
+from ..core.compiled import HAVE_NUMBA, kernels
 from ..core.errors import EvadeError
 from ..geometry import World
 from ..policies import PolicyContext, State, make_evader, make_pursuers, policy_info
@@ -399,6 +400,10 @@ def _cap_speed(V: np.ndarray, vmax: np.ndarray) -> np.ndarray:
     ``np.linalg.norm`` computes it along an axis, the scale ``vmax / |v|``). When no row is
     over its cap this is ``V`` itself (``V * 1.0`` has the same values).
     """
+    if HAVE_NUMBA and V.ndim == 2 and V.shape[1] == 2:
+        out = np.empty_like(V)
+        kernels("evade.sim.stepkernel").cap_speed2(np.ascontiguousarray(V, dtype=float), vmax, out)
+        return out
     n = np.sqrt(np.add.reduce(V * V, axis=-1, keepdims=True))
     over = n > vmax
     if not over.any():

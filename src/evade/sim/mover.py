@@ -159,7 +159,10 @@ class Mover:
         else:
             t = np.arange(1, mmax + 1) / mmax
             S = (X[:, None, :] + t[None, :, None] * D[:, None, :]).reshape(-1, 2)
-        hit = self.world._exceeds(np.concatenate((S, X)), -self.margin)
+        allS = np.concatenate((S, X))
+        if self.world.surely_free(allS, -self.margin):
+            return out  # no sample near a wall: every move is X + D, as below
+        hit = self.world._exceeds(allS, -self.margin)
         k = n * mmax
         bad = hit[k:] | (hit[:k] if mmax == 1 else hit[:k].reshape(n, mmax).any(axis=1))
         if bad.any():

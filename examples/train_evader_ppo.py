@@ -1,0 +1,65 @@
+"""A short PPO run on ``evade/Evade-v0`` with Stable-Baselines3 (not run by the tests).
+
+    pip install -e '.[rl]' stable-baselines3
+    python examples/train_evader_ppo.py --steps 50000
+
+A learned evader against two pure-pursuit pursuers in the cluttered room (eight copies of
+the environment in Stable-Baselines3's own vector wrapper; evade's natively batched
+``gymnasium.make_vec(..., vectorization_mode="vector_entry_point")`` serves libraries that
+take Gymnasium vector environments), then the learned policy's capture rate next to a
+standing evader's on the same seeds. The scripted evaders' numbers on the same scene come
+from the tournament: ``evade tournament --scenarios two-in-clutter --evaders poisson,flee
+--pursuers pure-pursuit``.
+"""
+
+from __future__ import annotations
+
+import argparse
+
+import gymnasium as gym
+import numpy as np
+
+import evade  # noqa: F401  (registers evade/Evade-v0)
+
+
+def evaluate(policy, episodes: int, seed: int) -> tuple[float, float]:
+    """Capture rate and mean survival (s) of ``policy(obs) -> action`` on Evade-v0."""
+    env = gym.make("evade/Evade-v0", scenario="two-in-clutter", pursuers="pure-pursuit")
+    caught, alive = 0, []
+    for k in range(episodes):
+        obs, info = env.reset(seed=seed + k)
+        done = False
+        while not done:
+            obs, _, terminated, truncated, info = env.step(policy(obs))
+            done = terminated or truncated
+        caught += int(info["captured"])
+        alive.append(info["t"])
+    return caught / episodes, float(np.mean(alive))
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--steps", type=int, default=50_000, help="training environment steps")
+    ap.add_argument("--envs", type=int, default=8, help="episodes stepped together")
+    ap.add_argument("--seed", type=int, default=0)
+    args = ap.parse_args()
+
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.env_util import make_vec_env
+
+    venv = make_vec_env(
+        "evade/Evade-v0", n_envs=args.envs, seed=args.seed,
+        env_kwargs={"scenario": "two-in-clutter", "pursuers": "pure-pursuit"},
+    )  # fmt: skip
+    model = PPO("MlpPolicy", venv, seed=args.seed, verbose=1)
+    model.learn(total_timesteps=args.steps)
+
+    learned = lambda obs: model.predict(obs, deterministic=True)[0]  # noqa: E731
+    still = lambda obs: np.zeros(2, dtype=np.float32)  # noqa: E731
+    for name, pol in (("learned (PPO)", learned), ("standing still", still)):
+        rate, alive = evaluate(pol, episodes=20, seed=1000)
+        print(f"{name:>16}: caught {rate:.0%}, mean survival {alive:.1f} s")
+
+
+if __name__ == "__main__":
+    main()
