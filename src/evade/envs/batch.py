@@ -32,6 +32,7 @@ class BatchCore:
         n_rays: int | None = None,
         field_features: bool = False,
         rewards=None,
+        threads: int = 1,
     ):
         self.scenario = scenario
         self.dim = scenario.world.dim
@@ -52,7 +53,9 @@ class BatchCore:
         self.obs_size = self.observer.size + (2 * self.dim if self.field_features else 0)
         self.speeds = self.observer.speeds
         self.rewards = Rewards.from_kwargs(rewards)
-        self.engine = BatchEngine(scenario.with_(sim=dict(steps=self.max_steps)), self.size)
+        self.engine = BatchEngine(
+            scenario.with_(sim=dict(steps=self.max_steps)), self.size, threads=threads
+        )
         self._fields = None
         if self.field_features:
             field = PoissonField.from_config(scenario.world, scenario.field)
@@ -127,6 +130,7 @@ class BatchCore:
         """Stop the field batch's threads, if any."""
         if isinstance(self._fields, FieldBatch):
             self._fields.close()
+        self.engine.close()
 
     def info(self) -> dict:
         """Per-episode time, DM, capture and step count, arrays (B,)."""

@@ -10,7 +10,7 @@ Examples
 >>> penv = pursuit_evasion_v0.parallel_env(scenario="open-square", max_cycles=5)
 >>> obs, infos = penv.reset(seed=0)
 >>> penv.agents
-['evader', 'pursuer_0', 'pursuer_1', 'pursuer_2']
+['evader', 'pursuer_0', 'pursuer_1', 'pursuer_2', 'pursuer_3']
 >>> while penv.agents:
 ...     actions = {a: penv.action_space(a).sample() for a in penv.agents}
 ...     obs, rewards, terminations, truncations, infos = penv.step(actions)

@@ -25,7 +25,7 @@ _DOC_KWARGS = """
         section, if any, is drawn anew at every reset from the reset's seed.
     evader, pursuers : str or mapping, optional
         Replace the scenario's evader or pursuer policy: a registered name
-        (``evade list``), or ``{"policy": NAME, **options}``.
+        (``evade.policies.policy_names()``), or ``{"policy": NAME, **options}``.
     max_episode_steps : int, optional
         Truncation after this many steps (default the scenario's ``sim.steps``).
         ``gymnasium.make(..., max_episode_steps=N)`` instead wraps the environment in
@@ -200,8 +200,8 @@ class PursueEnv(_EvadeGym):
     >>> import evade
     >>> env = gym.make("evade/Pursue-v0", scenario="open-square", evader="flee")
     >>> obs, info = env.reset(seed=1)
-    >>> env.action_space.shape  # three pursuers in the plane
-    (6,)
+    >>> env.action_space.shape  # four pursuers in the plane
+    (8,)
     """
     )
 

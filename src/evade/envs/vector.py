@@ -49,6 +49,7 @@ class _EvadeVector(VectorEnv):
         field_cells: int | None = None,
         rewards=None,
         render_width: int = 480,
+        threads: int = 1,
     ):
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise EvadeError(
@@ -63,7 +64,7 @@ class _EvadeVector(VectorEnv):
         self.num_envs = validate.integer(num_envs, "num_envs", minimum=1)
         self.core = BatchCore(
             s, learned, self.num_envs, max_steps=max_episode_steps, n_rays=n_rays,
-            field_features=field_features, rewards=rewards,
+            field_features=field_features, rewards=rewards, threads=threads,
         )  # fmt: skip
         self.scenario = s
         self.render_mode = render_mode
@@ -155,7 +156,9 @@ class _EvadeVector(VectorEnv):
 
 class EvadeVectorEnv(_EvadeVector):
     """``num_envs`` episodes of ``evade/Evade-v0`` stepped together (keyword arguments as
-    :class:`~evade.envs.single.EvadeEnv`'s).
+    :class:`~evade.envs.single.EvadeEnv`'s, and ``threads``, default 1: threads on which the
+    episodes' scripted policies act, e.g. Poisson evaders' solves on several cores; the
+    results do not depend on it).
 
     Examples
     --------

@@ -33,6 +33,10 @@ class BatchEngine:
         policies), of the same world, dimension and team size.
     size : int
         Episodes (≥ 1).
+    threads : int, default 1
+        Threads on which the episodes' scripted policies act (each episode's policies are its
+        own objects; the compiled field kernels release the GIL, so a Poisson evader's solves
+        run on several cores at once). The results do not depend on it.
 
     Examples
     --------
@@ -48,8 +52,10 @@ class BatchEngine:
     ((3, 5, 2), [1, 1, 1])
     """
 
-    def __init__(self, scenario: Scenario, size: int):
+    def __init__(self, scenario: Scenario, size: int, threads: int = 1):
         self.scenario = scenario
+        self.threads = validate.integer(threads, "threads", minimum=1)
+        self._pool = None
         self.world = scenario.world
         self.size = validate.integer(size, "num_envs", minimum=1)
         self.dt = validate.number(scenario.sim.dt, "sim.dt", positive=True)
@@ -73,6 +79,12 @@ class BatchEngine:
         self._speeds = np.array(
             [float(scenario.evader.speed)] + [float(scenario.pursuers.speed)] * L
         ).reshape(-1, 1)
+
+    def close(self) -> None:
+        """Stop the worker threads, if any (a later step starts them again)."""
+        if self._pool is not None:
+            self._pool.shutdown()
+            self._pool = None
 
     def reset(self, index: int, seed: int, scenario: Scenario | None = None) -> None:
         """Start episode ``index`` afresh from ``seed`` (policies built as
@@ -140,7 +152,8 @@ class BatchEngine:
             V[:, 0] = np.asarray(evader_velocities, dtype=float).reshape(B, d)
         if pursuer_velocities is not None:
             V[:, 1:] = np.asarray(pursuer_velocities, dtype=float).reshape(B, L, d)
-        for e in idx:
+
+        def scripted(e: int) -> None:
             need_e = evader_velocities is None
             need_p = pursuer_velocities is None or np.isnan(V[e, 1:]).any()
             if need_e or need_p:
@@ -157,6 +170,19 @@ class BatchEngine:
                     else:
                         rows = np.isnan(V[e, 1:]).any(axis=1)
                         V[e, 1:][rows] = vp[rows]
+
+        if self.threads > 1 and len(idx) > 1 and (
+            evader_velocities is None or pursuer_velocities is None
+            or np.isnan(V[idx, 1:]).any()
+        ):  # fmt: skip
+            if self._pool is None:
+                from concurrent.futures import ThreadPoolExecutor
+
+                self._pool = ThreadPoolExecutor(self.threads, thread_name_prefix="evade-batch")
+            list(self._pool.map(scripted, idx.tolist()))
+        else:
+            for e in idx:
+                scripted(e)
         Va = V[idx]
         if not np.isfinite(Va).all():
             raise EvadeError("actions: a velocity is not finite")
