@@ -53,7 +53,21 @@ def test_loader_matches_map_server_on_every_pixel(name):
     rows, cols = w.grid.shape
     x0, y0 = meta["origin"][:2]
     h = meta["resolution"]
-    assert w.bounds == pytest.approx((x0, y0, x0 + cols * h, y0 + rows * h))
+    assert w.grid.bounds == pytest.approx((x0, y0, x0 + cols * h, y0 + rows * h))
+    # the room: the free cells' rectangle, a pixel wider, inside the map
+    i, j = np.nonzero(w.grid.free)
+    bx0, by0, bx1, by1 = w.bounds
+    assert bx0 == pytest.approx(max(x0, x0 + (j.min() - 1) * h))
+    assert by0 == pytest.approx(max(y0, y0 + (i.min() - 1) * h))
+    assert by1 == pytest.approx(min(y0 + rows * h, y0 + (i.max() + 2) * h))
+    assert x0 - 1e-9 <= bx0 < bx1 <= x0 + cols * h + 1e-9
+    # the same free space as the whole map's rectangle
+    whole = World(boundary=w.grid.rectangle, grid=w.grid)
+    rng = np.random.default_rng(0)
+    P = np.column_stack(
+        [rng.uniform(x0, x0 + cols * h, 4000), rng.uniform(y0, y0 + rows * h, 4000)]
+    )
+    np.testing.assert_array_equal(w.contains(P), whole.contains(P))
     # a free pixel centre is in the free space, an occupied one is not
     i, j = np.nonzero(w.grid.cells == 100)
     centres = np.column_stack([x0 + (j + 0.5) * h, y0 + (i + 0.5) * h])
@@ -188,7 +202,7 @@ def test_map_path_is_relative_to_the_scenario_and_writes_back(tmp_path):
     ("start", "phrase"),
     [
         ("[2.0, 2.0]", "evader.start: (2, 2) is in an occupied cell of world.map"),
-        ("[5.0, 2.0]", "evader.start: (5, 2) is outside the boundary"),
+        ("[5.0, 2.0]", "evader.start: (5, 2) is outside world.map"),
     ],
 )
 def test_start_in_a_blocked_cell(tmp_path, start, phrase):

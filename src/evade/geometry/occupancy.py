@@ -251,6 +251,24 @@ class OccupancyGrid:
         x0, y0, x1, y1 = self.bounds
         return Rectangle((x0, y0), (x1, y1))
 
+    @property
+    def free_rectangle(self) -> Rectangle:
+        """The smallest rectangle of whole pixels around the free cells, one pixel wider on
+        each side (within the map): the room of a map world. Everything outside it is blocked
+        anyway, so the free space is the same as in the whole map's rectangle, but the field's
+        grid covers only the known part (a SLAM map is mostly unknown space round a room)."""
+        f = self.free
+        rows, cols = self.shape
+        r = np.flatnonzero(f.any(axis=1))
+        c = np.flatnonzero(f.any(axis=0))
+        if not len(r):
+            return self.rectangle
+        i0, i1 = max(int(r[0]) - 1, 0), min(int(r[-1]) + 2, rows)
+        j0, j1 = max(int(c[0]) - 1, 0), min(int(c[-1]) + 2, cols)
+        x0, y0 = self.origin
+        h = self.resolution
+        return Rectangle((x0 + j0 * h, y0 + i0 * h), (x0 + j1 * h, y0 + i1 * h))
+
     def cell_of(self, points) -> tuple[np.ndarray, np.ndarray]:
         """(row, col) indices of the cells holding ``points``; -1 for a point off the map."""
         P = as_points(points, 2)

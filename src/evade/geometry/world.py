@@ -41,7 +41,9 @@ class World:
     grid : OccupancyGrid, optional
         An occupancy grid (a ROS map, see :meth:`from_map`): its cells that are not free, and
         everything outside it, are forbidden as well. Without a ``boundary`` the room is the
-        grid's rectangle.
+        rectangle round the grid's free cells, a pixel wider on each side
+        (:attr:`OccupancyGrid.free_rectangle`): the same free space as the whole map, with the
+        field's grid on the known part only.
 
     Examples
     --------
@@ -63,7 +65,7 @@ class World:
         if g is not None and not isinstance(g, OccupancyGrid):
             raise EvadeError(f"world.map: expected an OccupancyGrid, got {g!r}")
         if self.boundary is None:
-            room = g.rectangle if g is not None else Rectangle((0.0, 0.0), (10.0, 10.0))
+            room = g.free_rectangle if g is not None else Rectangle((0.0, 0.0), (10.0, 10.0))
             object.__setattr__(self, "boundary", room)
         b = self.boundary
         if not isinstance(b, Shape):

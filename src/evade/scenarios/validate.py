@@ -52,13 +52,7 @@ def _where_is(world: World, at_point, where: str) -> None:
     """Raise unless ``at_point`` lies strictly inside the free space."""
     P = np.asarray([at_point], dtype=float)
     at = "(" + ", ".join(f"{float(v):g}" for v in at_point) + ")"
-    if world.boundary.signed_distance(P)[0] >= 0.0:
-        raise EvadeError(f"{where}: {at} is outside the boundary (or on the wall)")
-    for k, obstacle in enumerate(world.obstacles):
-        if obstacle.signed_distance(P)[0] <= 0.0:
-            raise EvadeError(
-                f"{where}: {at} is inside world.obstacles[{k}] ({shape_label(obstacle)})"
-            )
+    # a map first: its cell says why a point is not free (the room is only its known part)
     grid = world.grid
     if grid is not None:
         i, j = (int(v[0]) for v in grid.cell_of(P))
@@ -73,6 +67,13 @@ def _where_is(world: World, at_point, where: str) -> None:
             )
         if grid.signed_distance(P)[0] >= 0.0:
             raise EvadeError(f"{where}: {at} is on the edge of a blocked cell of world.map")
+    if world.boundary.signed_distance(P)[0] >= 0.0:
+        raise EvadeError(f"{where}: {at} is outside the boundary (or on the wall)")
+    for k, obstacle in enumerate(world.obstacles):
+        if obstacle.signed_distance(P)[0] <= 0.0:
+            raise EvadeError(
+                f"{where}: {at} is inside world.obstacles[{k}] ({shape_label(obstacle)})"
+            )
 
 
 def validate_scenario(scenario: Scenario) -> Scenario:
