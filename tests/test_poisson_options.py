@@ -102,3 +102,110 @@ def test_lead_never_puts_the_evader_inside_a_disc():
     assert c[0][0] > 3.0 and c[0][1] == 5.0
     assert bool(ev.solution.inside(s.evader)[0])  # the field is solved around the evader
     assert np.linalg.norm(v) > 0.0
+
+
+# --- reach: each pursuer's disc grown into the region it reaches before the evader ---------
+
+
+def test_reach_grows_the_disc_into_the_apollonius_region():
+    ctx = _ctx()  # pursuers at 0.8 of the evader's speed, δ = 0.3, h = 10/64
+    ev = make_evader("poisson", ctx, {"reach": 1.0})
+    x, p = np.array([5.0, 5.0]), np.array([3.0, 5.0])
+    C, R = ev.reach_discs(x, [p, [8.0, 8.0]])
+    k, D, delta = 0.8, 2.0, 0.3
+    rho = k * D / (1 - k * k)
+    # the points the pursuer reaches first: the Apollonius disc |y − p| < k|y − x|, centred
+    # (p − k²x)/(1 − k²), radius kD/(1 − k²); the field's disc is that one grown by δ
+    np.testing.assert_allclose(C[0], (p - k * k * x) / (1 - k * k))
+    np.testing.assert_allclose(R[0], rho + delta)
+    t = np.linspace(0.0, 2 * np.pi, 13)
+    rim = C[0] + rho * np.column_stack([np.cos(t), np.sin(t)])
+    np.testing.assert_allclose(
+        np.linalg.norm(rim - p, axis=1), k * np.linalg.norm(rim - x, axis=1), atol=1e-12
+    )
+    # it holds the pursuer's own disc, and its near side is at the meeting point less δ
+    assert np.linalg.norm(C[0] - p) + delta <= R[0] + 1e-12
+    np.testing.assert_allclose(np.linalg.norm(C[0] - x) - R[0], D / (1 + k) - delta)
+    ev.act(_state(x, [p, [8.0, 8.0]], np.zeros((2, 2))))
+    grp = ev.solution._groups[0]
+    np.testing.assert_allclose(grp.centres, C)
+    np.testing.assert_allclose(grp.radii, R)
+    assert bool(ev.solution.inside(x)[0])
+    assert not bool(ev.solution.inside(x - [D / (1 + k), 0.0])[0])  # the meeting point
+
+
+def test_reach_keeps_the_evader_out_of_the_grown_discs():
+    ctx = _ctx()
+    ev = make_evader("poisson", ctx, {"reach": 1.0})
+    h, delta = ev.field.h, ctx.pursuer_radius
+    x = np.array([5.0, 5.0])
+    for D in [0.31, 0.5, 0.8, 1.0, 3.0]:
+        C, R = ev.reach_discs(x, [[5.0 - D, 5.0]])
+        gap = np.linalg.norm(C[0] - x) - R[0]
+        # never nearer than 2h, nor nearer than the plain disc where that is nearer
+        assert gap >= min(2.0 * h, D - delta) - 1e-12
+        assert R[0] >= delta
+    # a pursuer as fast as the evader: the capped disc, its edge on the bisector less δ
+    fast = make_evader("poisson", _ctx(), {"reach": 1.25})
+    C, R = fast.reach_discs(x, [[3.0, 5.0]])
+    np.testing.assert_allclose(R[0], 2.0 * World().size + delta)
+    np.testing.assert_allclose(np.linalg.norm(C[0] - x) - R[0], 1.0 - delta)
+
+
+def test_reach_with_the_current_speed_grows_only_moving_pursuers():
+    ev = make_evader("poisson", _ctx(), {"reach": 1.0, "reach_speed": "current"})
+    x = [5.0, 5.0]
+    P = [[3.0, 5.0], [8.0, 8.0]]
+    C, R = ev.reach_discs(x, P, [[0.8, 0.0], [0.0, 0.0]])
+    ref, Rref = make_evader("poisson", _ctx(), {"reach": 1.0}).reach_discs(x, P)
+    np.testing.assert_allclose(C[0], ref[0])  # at full speed: as with the speed limit
+    np.testing.assert_allclose(R[0], Rref[0])
+    np.testing.assert_allclose(C[1], P[1])  # at rest: the plain disc
+    np.testing.assert_allclose(R[1], 0.3)
+    C, R = ev.reach_discs(x, P, [[0.4, 0.0], [0.0, 0.0]])  # half speed: k = 0.4
+    np.testing.assert_allclose(R[0], 0.4 * 2.0 / (1 - 0.16) + 0.3)
+
+
+def test_reach_is_checked():
+    with pytest.raises(EvadeError, match="evader.reach"):
+        make_evader("poisson", _ctx(), {"reach": -1.0})
+    with pytest.raises(EvadeError, match="evader.reach_speed"):
+        make_evader("poisson", _ctx(), {"reach": 0.5, "reach_speed": "mean"})
+
+
+def test_reach_is_planar_only():
+    from evade import Box
+
+    world = World(boundary=Box((0.0, 0.0, 0.0), (4.0, 4.0, 4.0)))
+    with pytest.raises(EvadeError, match="evader.reach"):
+        make_evader("poisson", _ctx(world, cells=16), {"reach": 0.5})
+
+
+@pytest.mark.parametrize(
+    "params", [{"reach": 0.0}, {"reach": 0.0, "reach_speed": "current"}, {"reach": 0.5}]
+)
+def test_reach_zero_is_the_default_step_for_step(params):
+    s = load_scenario("round-room").with_(
+        field=dict(cells=64), pursuers=dict(speed=0.8), sim=dict(steps=60)
+    )
+    base = simulate(s)
+    other = simulate(s.with_(evader=dict(params=params)))
+    if params["reach"] == 0.0:
+        np.testing.assert_array_equal(other.evader, base.evader)
+        np.testing.assert_array_equal(other.pursuers, base.pursuers)
+        np.testing.assert_array_equal(other.equilibrium, base.equilibrium)
+    else:
+        assert not np.array_equal(other.evader, base.evader)
+
+
+def test_reach_with_the_closing_speed_counts_only_motion_toward_the_evader():
+    ev = make_evader("poisson", _ctx(), {"reach": 1.0, "reach_speed": "closing"})
+    x, P = [5.0, 5.0], [[3.0, 5.0], [5.0, 8.0]]
+    # the first closes at 0.4 (and moves sideways at 0.4), the second runs along y = 8
+    C, R = ev.reach_discs(x, P, [[0.4, 0.4], [0.8, 0.0]])
+    np.testing.assert_allclose(R[0], 0.4 * 2.0 / (1 - 0.16) + 0.3)
+    np.testing.assert_allclose(C[1], P[1])
+    np.testing.assert_allclose(R[1], 0.3)
+    C, R = ev.reach_discs(x, P, [[-0.8, 0.0], [0.0, 0.0]])  # running away: plain
+    np.testing.assert_allclose(C[0], P[0])
+    np.testing.assert_allclose(R[0], 0.3)

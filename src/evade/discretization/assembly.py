@@ -55,11 +55,25 @@ def check_resolved(radius: float, size: float, cells: int, what: str = "pursuers
 
 
 class Discs:
-    """Moving discs of one boundary kind: centres (k, 2) and a common radius."""
+    """Moving discs of one boundary kind: centres (k, 2) and a radius, common or one per disc.
 
-    def __init__(self, centres, radius: float, name: str):
+    ``radius`` is a number (every disc that size, as before per-disc radii existed) or an
+    array of k radii. :attr:`radius` is then the largest, :attr:`radii` always the k radii
+    and :attr:`uniform` says whether they are one common value.
+    """
+
+    def __init__(self, centres, radius, name: str):
         self.centres = np.asarray(centres, dtype=float).reshape(-1, 2)
-        self.radius = float(radius)
+        r = np.asarray(radius, dtype=float)
+        self.uniform = r.ndim == 0
+        if self.uniform:
+            self.radius = float(r)
+            self.radii = np.full(len(self.centres), self.radius)
+        else:
+            self.radii = r.reshape(-1).copy()
+            if len(self.radii) != len(self.centres):
+                raise EvadeError(f"{name}: {len(self.radii)} radii for {len(self.centres)} discs")
+            self.radius = float(self.radii.max()) if len(self.radii) else 0.0
         self.name = name
 
     def phi(self, P: np.ndarray) -> np.ndarray:
@@ -69,7 +83,18 @@ class Discs:
         d = np.hypot(
             P[:, None, 0] - self.centres[None, :, 0], P[:, None, 1] - self.centres[None, :, 1]
         )
-        return self.radius - d.min(axis=1)
+        if self.uniform:
+            return self.radius - d.min(axis=1)
+        return (self.radii[None, :] - d).max(axis=1)
+
+    def phi_grid(self, X: np.ndarray, Y: np.ndarray) -> np.ndarray:
+        """The same level set on coordinate arrays ``X``, ``Y`` (any shape, the result's)."""
+        if self.uniform:
+            return self.radius - min_distance(X, Y, self.centres)
+        out = np.full(X.shape, -np.inf)
+        for (cx, cy), r in zip(self.centres, self.radii, strict=True):
+            out = np.maximum(out, r - np.hypot(X - cx, Y - cy))
+        return out
 
 
 @dataclass
@@ -161,13 +186,14 @@ class CutCellGrid:
         group_phi = []
         for grp in groups:
             gphi = np.full(phi.shape, -np.inf)
-            for c in grp.centres:
-                sj, si = self._node_box(c, grp.radius)
+            for c, r in zip(grp.centres, grp.radii, strict=True):
+                r = float(r)
+                sj, si = self._node_box(c, r)
                 if sj.start >= sj.stop or si.start >= si.stop:
                     continue
                 sub = self._node_points.reshape(self.ny + 1, self.nx + 1, 2)[sj, si]
                 d = np.hypot(sub[..., 0] - c[0], sub[..., 1] - c[1])
-                gphi[sj, si] = np.maximum(gphi[sj, si], grp.radius - d)
+                gphi[sj, si] = np.maximum(gphi[sj, si], r - d)
                 touched[sj, si] = True
             phi = np.maximum(phi, gphi)
             group_phi.append(gphi)
@@ -199,14 +225,13 @@ class CutCellGrid:
         phi = self.phi_centres.copy()
         C = self._centre_points.reshape(self.ny, self.nx, 2)
         for grp in groups:
-            for c in grp.centres:
-                sj, si = self._node_box(c, grp.radius, margin=2)
+            for c, r in zip(grp.centres, grp.radii, strict=True):
+                sj, si = self._node_box(c, float(r), margin=2)
                 sj = slice(sj.start, sj.stop - 1)  # the cells inside the node box
                 si = slice(si.start, si.stop - 1)
                 sub = C[sj, si]
                 # all of the group's discs, as the incremental update does
-                d = min_distance(sub[..., 0], sub[..., 1], grp.centres)
-                phi[sj, si] = np.maximum(phi[sj, si], grp.radius - d)
+                phi[sj, si] = np.maximum(phi[sj, si], grp.phi_grid(sub[..., 0], sub[..., 1]))
         return phi
 
     def _robin_lengths(self, ell: np.ndarray, q: float, phi_c: np.ndarray) -> np.ndarray:

@@ -1,5 +1,9 @@
 """Compiled update of the system in a box around one pursuer disc.
 
+Discs carry one radius each (``radii``, an array as long as ``centres``; a common radius is
+that value repeated, which gives the same numbers as one scalar: ``max_k(r − d_k)`` equals
+``r − min_k d_k`` exactly, rounding being monotone).
+
 The same computation as ``PoissonField._update_box`` (NumPy, the reference), done cell by cell
 in one Numba kernel so that a control step costs microseconds per disc instead of a few dozen
 NumPy calls. Lengths are ``sqrt(dx² + dy²)`` rather than ``hypot`` (three times cheaper; the
@@ -82,17 +86,18 @@ def _interface(p, h, xs, ys):
 
 
 @_jit
-def _disc_phi(x, y, centres, r):
-    d = np.inf
+def _disc_phi(x, y, centres, radii):
+    """The discs' level set at (x, y): ``max_k (radii[k] − |(x, y) − centres[k]|)``."""
+    f = -np.inf
     for k in range(centres.shape[0]):
         dx, dy = x - centres[k, 0], y - centres[k, 1]
-        d = min(d, math.sqrt(dx * dx + dy * dy))
-    return r - d
+        f = max(f, radii[k] - math.sqrt(dx * dx + dy * dy))
+    return f
 
 
 @_jit
 def update_box(
-    nj0, nj1, ni0, ni1, phi_nodes, phi_centres, static_ell, x0, y0, h, centres, r,
+    nj0, nj1, ni0, ni1, phi_nodes, phi_centres, static_ell, x0, y0, h, centres, radii,
     q, pq, C, g, pg, area, phi_c, wx, wy, active, diag, b,
 ):  # fmt: skip
     ny, nx = area.shape
@@ -102,7 +107,7 @@ def update_box(
     dph = np.empty((mj, mi))
     for a in range(mj):
         for c in range(mi):
-            dph[a, c] = _disc_phi(x0 + (ni0 + c) * h, y0 + (nj0 + a) * h, centres, r)
+            dph[a, c] = _disc_phi(x0 + (ni0 + c) * h, y0 + (nj0 + a) * h, centres, radii)
             phi[a, c] = max(phi_nodes[nj0 + a, ni0 + c], dph[a, c])
     # faces of the box cells
     for a in range(mj - 1):
@@ -132,7 +137,8 @@ def update_box(
             tot = static_ell[j, i] + own_d
             fd = own_d / tot if tot > 0.0 else 0.0
             pc = max(
-                phi_centres[j, i], _disc_phi(x0 + (i + 0.5) * h, y0 + (j + 0.5) * h, centres, r)
+                phi_centres[j, i],
+                _disc_phi(x0 + (i + 0.5) * h, y0 + (j + 0.5) * h, centres, radii),
             )
             dd = -pc
             ell_p = ell * fd / (1.0 + pq * max(dd, -0.5 / pq))
@@ -172,37 +178,41 @@ def restore_boxes(boxes, s_area, s_phi, s_diag, s_b, s_act, s_wx, s_wy, area, ph
 
 @_jit
 def update_boxes(
-    nodes, phi_nodes, phi_centres, static_ell, x0, y0, h, centres, r,
+    nodes, phi_nodes, phi_centres, static_ell, x0, y0, h, centres, radii,
     q, pq, C, g, pg, area, phi_c, wx, wy, active, diag, b,
 ):  # fmt: skip
     """:func:`update_box` for every node box ``(j0, j1, i0, i1)`` of ``nodes``, in order.
 
-    Each box sees only the discs that can be nearest to some point of it (a disc whose
-    nearest point of the box is farther than another disc's farthest is never the nearest),
-    so the distances, and hence the result, are those over all discs.
+    Each box sees only the discs that can be the highest of the level set ``r_c − d_c`` at
+    some point of it (a disc whose highest value over the box, at its nearest point, is
+    below another disc's lowest, at that one's farthest point, is never the highest), so the
+    level set, and hence the result, is that of all discs.
     """
     m = centres.shape[0]
     near = np.empty((m, 2))
+    near_r = np.empty(m)
     for k in range(nodes.shape[0]):
         xa, xb = x0 + nodes[k, 2] * h, x0 + (nodes[k, 3] - 1) * h
         ya, yb = y0 + nodes[k, 0] * h, y0 + (nodes[k, 1] - 1) * h
-        far = np.inf
+        low = np.inf  # min over discs of (farthest distance − radius)
         for c in range(m):
             cx, cy = centres[c, 0], centres[c, 1]
             fx = max(abs(cx - xa), abs(cx - xb))
             fy = max(abs(cy - ya), abs(cy - yb))
-            far = min(far, math.sqrt(fx * fx + fy * fy))
+            low = min(low, math.sqrt(fx * fx + fy * fy) - radii[c])
+        slack = 1e-12 * (abs(low) + h) + 1e-300
         n = 0
         for c in range(m):
             cx, cy = centres[c, 0], centres[c, 1]
             dx = max(xa - cx, 0.0, cx - xb)
             dy = max(ya - cy, 0.0, cy - yb)
-            if math.sqrt(dx * dx + dy * dy) <= far * (1.0 + 1e-12) + 1e-300:
+            if math.sqrt(dx * dx + dy * dy) - radii[c] <= low + slack:
                 near[n, 0] = cx
                 near[n, 1] = cy
+                near_r[n] = radii[c]
                 n += 1
         update_box(
             nodes[k, 0], nodes[k, 1], nodes[k, 2], nodes[k, 3], phi_nodes, phi_centres,
-            static_ell, x0, y0, h, near[:n], r, q, pq, C, g, pg, area, phi_c, wx, wy, active,
-            diag, b,
+            static_ell, x0, y0, h, near[:n], near_r[:n], q, pq, C, g, pg, area, phi_c, wx,
+            wy, active, diag, b,
         )  # fmt: skip

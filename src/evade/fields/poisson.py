@@ -7,12 +7,14 @@ A field object owns the grid and the static geometry (walls and obstacles, set u
 from __future__ import annotations
 
 import copy
+import warnings
+from collections import OrderedDict
 
 import numpy as np
 
 from ..core import validate
 from ..core.errors import EvadeError
-from ..discretization.assembly import Discs, Workspace, min_distance
+from ..discretization.assembly import Discs, Workspace
 from ..discretization.cutcell import corners, edge_fraction, interface_length, polygon_measures
 from ..discretization.stencil import Stencil, stencil_matrix
 from ..geometry import World, as_points
@@ -22,6 +24,11 @@ from .config import Accuracy, FieldConfig
 from .solution import FieldSolution
 
 __all__ = ["PoissonField"]
+
+
+#: how many static set-ups :meth:`PoissonField.shared` keeps
+SHARED_CACHE = 4
+_SHARED: OrderedDict = OrderedDict()
 
 
 class PoissonField(CutCellField):
@@ -102,6 +109,34 @@ class PoissonField(CutCellField):
             pursuer_g=config.pursuer_g,
         )
 
+    @classmethod
+    def shared(cls, world: World, config: FieldConfig) -> PoissonField:
+        """A field of ``world`` and ``config`` whose static set-up (the walls' and obstacles'
+        geometry and system) is computed once per process and shared: a :meth:`replica` of a
+        cached field that never solves itself (the last :data:`SHARED_CACHE` set-ups are
+        kept; in 3-D a fresh field). It solves exactly as a fresh :meth:`from_config` field;
+        the Poisson evader takes its field from here, so that the episodes of a tournament or
+        of a batched RL environment set the walls up once.
+
+        Examples
+        --------
+        >>> from evade import FieldConfig, PoissonField, World
+        >>> a = PoissonField.shared(World(), FieldConfig(cells=32))
+        >>> b = PoissonField.shared(World(), FieldConfig(cells=32))
+        >>> a is b, a.static is b.static
+        (False, True)
+        """
+        if world.dim != 2:  # a 3-D field's replica is a fresh set-up: nothing to share
+            return cls.from_config(world, config)
+        key = (world, config)
+        base = _SHARED.pop(key, None)
+        if base is None:
+            base = cls.from_config(world, config)
+        _SHARED[key] = base  # the most recent last
+        while len(_SHARED) > SHARED_CACHE:
+            _SHARED.pop(next(iter(_SHARED)))
+        return base.replica()
+
     def replica(self) -> PoissonField:
         """A field of the same world, grid and BVP that shares this one's static set-up
         (geometry of walls and obstacles) but solves on its own: its own system, hierarchy
@@ -115,6 +150,23 @@ class PoissonField(CutCellField):
     def changed_boxes(self) -> list[tuple[slice, slice]]:
         """The cell boxes around the discs of the last system update."""
         return self._ws.boxes
+
+    def warm_start(self, prev: FieldSolution, st: Stencil) -> np.ndarray:
+        """The base class's warm start, with 0 in any cell it leaves unknown (NaN).
+
+        Extension in space fills the cells a disc uncovered from known cells a few layers
+        away; a large disc (``reach``'s grown discs) can uncover cells farther from every
+        cell free before, and a NaN start would break the solve. With plain discs no cell
+        is ever left unknown and the start is the base class's, unchanged.
+        """
+        with warnings.catch_warnings():
+            # NumPy's extension warns of a window with no known value (it gives NaN there)
+            warnings.filterwarnings("ignore", "All-NaN slice", RuntimeWarning)
+            x = super().warm_start(prev, st)
+        bad = ~np.isfinite(x)
+        if np.any(bad):
+            x[bad] = 0.0
+        return x
 
     def system(self, pursuers=(), radius: float | None = None):
         """The discrete system ``(A, b)`` for these pursuers: a CSR matrix and a vector.
@@ -174,8 +226,8 @@ class PoissonField(CutCellField):
             ws.boxes = []
             if groups:
                 grp = groups[0]
-                for c in grp.centres:
-                    self._update_box(ws, grp, c)
+                for c, r in zip(grp.centres, grp.radii, strict=True):
+                    self._update_box(ws, grp, c, float(r))
         if self._pending is not None:
             self._pending += old + ws.boxes
         st = Stencil.planar(ws.diag, ws.wx, ws.wy, ws.active)
@@ -198,21 +250,23 @@ class PoissonField(CutCellField):
             return
         grp = groups[0]
         nodes = []
-        for c in grp.centres:
-            nj, ni = self._node_box(c, grp.radius, margin=2)
+        for c, r in zip(grp.centres, grp.radii, strict=True):
+            nj, ni = self._node_box(c, float(r), margin=2)
             if nj.stop - nj.start >= 2 and ni.stop - ni.start >= 2:
                 nodes.append((nj.start, nj.stop, ni.start, ni.stop))
                 ws.boxes.append((slice(nj.start, nj.stop - 1), slice(ni.start, ni.stop - 1)))
         if nodes:
             update_boxes(
                 np.array(nodes), self.phi_nodes, self.phi_centres, self.static.ell,
-                self.origin[0], self.origin[1], self.h, grp.centres, grp.radius, self.q,
+                self.origin[0], self.origin[1], self.h, grp.centres, grp.radii, self.q,
                 self.pursuer_q, self.C, self.g, self.pursuer_g, ws.area, ws.phi_c, ws.wx, ws.wy,
                 ws.active, ws.diag, ws.b,
             )  # fmt: skip
 
-    def _update_box(self, ws, grp: Discs, centre) -> None:
-        nj, ni = self._node_box(centre, grp.radius, margin=2)
+    def _update_box(self, ws, grp: Discs, centre, radius: float) -> None:
+        """The cells in the box round the disc at ``centre`` (of radius ``radius``)
+        recomputed with every disc of ``grp`` counted (NumPy: the reference)."""
+        nj, ni = self._node_box(centre, radius, margin=2)
         cj = slice(nj.start, nj.stop - 1)
         ci = slice(ni.start, ni.stop - 1)
         if cj.start >= cj.stop or ci.start >= ci.stop:
@@ -223,15 +277,15 @@ class PoissonField(CutCellField):
             update_box(
                 nj.start, nj.stop, ni.start, ni.stop, self.phi_nodes, self.phi_centres,
                 self.static.ell, self.origin[0], self.origin[1], self.h, grp.centres,
-                grp.radius, self.q, self.pursuer_q, self.C, self.g, self.pursuer_g,
+                grp.radii, self.q, self.pursuer_q, self.C, self.g, self.pursuer_g,
                 ws.area, ws.phi_c, ws.wx, ws.wy, ws.active, ws.diag, ws.b,
             )  # fmt: skip
             ws.boxes.append((cj, ci))
             return
-        h, r = self.h, grp.radius
+        h = self.h
         # every disc counts inside the box, so overlapping boxes agree
         X, Y = np.meshgrid(self.xn[ni], self.yn[nj])
-        dphi = r - min_distance(X, Y, grp.centres)
+        dphi = grp.phi_grid(X, Y)
         phi = np.maximum(self.phi_nodes[nj, ni], dphi)
         m, n = phi.shape[0] - 1, phi.shape[1] - 1
         jj, ii = np.divmod(np.arange(m * n), n)
@@ -256,7 +310,7 @@ class PoissonField(CutCellField):
         with np.errstate(divide="ignore", invalid="ignore"):
             fd = np.where(tot > 0, own_d / tot, 0.0)
         XC, YC = np.meshgrid(self.xc[ci], self.yc[cj])
-        phi_c = np.maximum(self.phi_centres[cj, ci], r - min_distance(XC, YC, grp.centres))
+        phi_c = np.maximum(self.phi_centres[cj, ci], grp.phi_grid(XC, YC))
         ell_p = self._robin_lengths(ell * fd, self.pursuer_q, phi_c)
         ell_w = self._robin_lengths(ell * (1.0 - fd), self.q, phi_c)
         active = area > 0.0
@@ -274,8 +328,17 @@ class PoissonField(CutCellField):
         P = pursuer_array(pursuers)
         if len(P) == 0:
             return []
-        r = self._check_radius(radius, "pursuers.radius")
-        return [Discs(P, r, "pursuers")]
+        if np.ndim(radius) == 0:
+            r = self._check_radius(radius, "pursuers.radius")
+            return [Discs(P, r, "pursuers")]
+        r = np.asarray(radius, dtype=float)
+        if r.shape != (len(P),):
+            raise EvadeError(
+                f"pursuers.radius: expected a number or {len(P)} radii (one per disc), "
+                f"got shape {r.shape}"
+            )
+        r = [self._check_radius(float(v), f"pursuers.radius[{k}]") for k, v in enumerate(r)]
+        return [Discs(P, np.array(r), "pursuers")]
 
     def solve(
         self,
@@ -289,6 +352,9 @@ class PoissonField(CutCellField):
         points=None,
     ) -> FieldSolution:
         """Solve for pursuers at ``pursuers`` (L, 2), each a disc of radius ``radius`` (δ).
+
+        ``radius`` is one number for every disc, or an array of L radii, one per disc (a
+        common value given either way gives the same system).
 
         ``x0`` (a previous solution or a cell array) is a warm start for iterative methods.
         The multigrid stops at the relative residual ``tol``, or, with ``accuracy`` (an

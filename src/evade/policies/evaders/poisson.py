@@ -137,6 +137,31 @@ class PoissonEvader(PolicyBase):
         The evader's own escape when it is inside a disc (``flee_nearest``) still runs from
         the pursuers' real positions. 0 (the default) is the plain field, step for step the
         same.
+    reach : float, default 0.0
+        (≥ 0; planar worlds.) Grow each pursuer's disc into the region that pursuer reaches
+        before the evader, as if it were ``reach`` times as fast as it is: with
+        :math:`k = \text{reach}\cdot s_i/v_e` (:math:`s_i` the pursuer's speed, see
+        ``reach_speed``) and :math:`D = |x_{p_i} - x|`, the points it reaches first form the
+        Apollonius disc :math:`|y - x_{p_i}| < k\,|y - x|`, of radius
+        :math:`\rho = kD/(1-k^2)`, centred :math:`k\rho` behind the pursuer (on its far side
+        from the evader), whose near edge is the meeting point :math:`kD/(1+k)` from the
+        pursuer. The field is solved with that disc grown by δ (so that it holds the
+        pursuer's own disc): radius :math:`\rho + \delta`, :math:`\rho` capped at twice the
+        room's size (at :math:`k = 1` the region reached first is the half-plane beyond the
+        Voronoi bisector; beyond 1 the capped disc, its edge still at the meeting point,
+        stands in for it). Its near side is kept at least ``2h`` from the evader (or where
+        the plain disc's is, if that is nearer), so the evader is inside a grown disc only
+        where it is inside the plain one. ``reach = 1`` makes the free region about the
+        evader's dominance region less δ (its Voronoi cell at equal speeds); smaller values
+        shrink the discs toward the plain ones. The escape step inside a disc is unchanged.
+        0 (the default) is the plain field, step for step the same. Chosen on held-out
+        scenes (docs/model.md §7): 0.25 is the value that lowered the captures against
+        every team there.
+    reach_speed : {"max", "current", "closing"}, default "max"
+        The speed :math:`s_i` in ``reach``: the pursuers' speed limit (``pursuers.speed``),
+        each pursuer's speed over the last step, or the part of its last velocity toward
+        the evader (0 when it moves away). A pursuer at rest keeps its plain disc with the
+        last two.
 
     Attributes
     ----------
@@ -153,6 +178,7 @@ class PoissonEvader(PolicyBase):
     """
 
     _MODES = ("equilibrium", "gradient")
+    _REACH_SPEEDS = ("max", "current", "closing")
 
     def __init__(
         self,
@@ -167,6 +193,8 @@ class PoissonEvader(PolicyBase):
         angle_tol: float = 0.05,
         equilibrium_tol: float = 0.05,
         lead: float = 0.0,
+        reach: float = 0.0,
+        reach_speed: str = "max",
     ):
         if mode not in self._MODES:
             raise EvadeError(
@@ -190,7 +218,19 @@ class PoissonEvader(PolicyBase):
             equilibrium=validate.number(equilibrium_tol, "evader.equilibrium_tol", positive=True),
         )
         self.lead = validate.number(lead, "evader.lead", nonnegative=True)
-        self.field = PoissonField.from_config(ctx.world, ctx.field)
+        self.reach = validate.number(reach, "evader.reach", nonnegative=True)
+        if reach_speed not in self._REACH_SPEEDS:
+            raise EvadeError(
+                f"evader.reach_speed: unknown value {reach_speed!r} "
+                f"(known: {', '.join(self._REACH_SPEEDS)})"
+            )
+        self.reach_speed = reach_speed
+        if self.reach > 0.0 and ctx.world.dim != 2:
+            raise EvadeError(
+                f"evader.reach: grown discs are planar only, got a {ctx.world.dim}-D world"
+            )
+        # the walls' set-up shared with every other evader of this world and grid
+        self.field = PoissonField.shared(ctx.world, ctx.field)
         self.solution = None
         self.equilibrium = None
         self.target = None
@@ -218,15 +258,16 @@ class PoissonEvader(PolicyBase):
         real = P = np.asarray(state.pursuers, dtype=float).reshape(-1, x.size)
         if self.lead > 0.0 and len(P):
             P = self.led_pursuers(state)
+        radius = ctx.pursuer_radius
+        if self.reach > 0.0 and len(P):
+            P, radius = self.reach_discs(x, P, state.pursuer_velocities)
         if self.tol is None:
             sol = self.field.solve(
-                pursuers=P, radius=ctx.pursuer_radius, x0=self.solution, tol=1e-8,
+                pursuers=P, radius=radius, x0=self.solution, tol=1e-8,
                 accuracy=self.accuracy, points=x[None, :],
             )  # fmt: skip
         else:
-            sol = self.field.solve(
-                pursuers=P, radius=ctx.pursuer_radius, x0=self.solution, tol=self.tol
-            )
+            sol = self.field.solve(pursuers=P, radius=radius, x0=self.solution, tol=self.tol)
         self.solution = sol
         self._P = P
         self.equilibrium = np.asarray(sol.equilibrium(), dtype=float)
@@ -270,6 +311,42 @@ class PoissonEvader(PolicyBase):
             if m > 0:
                 out[i] = pts[m - 1]
         return out
+
+    def reach_discs(self, evader, pursuers, velocities=None) -> tuple[np.ndarray, np.ndarray]:
+        """The discs the field is solved for with ``reach > 0``: centres (L, 2) and radii
+        (L,), each pursuer's disc grown into the region it reaches first (see the class's
+        ``reach`` and ``reach_speed``; ``velocities`` (L, 2), the pursuers' last ones, are
+        used with ``reach_speed="current"``)."""
+        x = np.asarray(evader, dtype=float).reshape(2)
+        P = np.asarray(pursuers, dtype=float).reshape(-1, 2)
+        ctx = self.ctx
+        delta = float(ctx.pursuer_radius)
+        off = P - x
+        D = np.linalg.norm(off, axis=1)
+        moving = D > TINY
+        u = np.zeros_like(P)
+        u[moving] = off[moving] / D[moving, None]  # from the evader through the pursuer
+        if self.reach_speed == "max":
+            speed = np.full(len(P), float(ctx.pursuer_speed))
+        else:
+            V = np.zeros_like(P) if velocities is None else np.asarray(velocities, dtype=float)
+            V = V.reshape(-1, 2)
+            if self.reach_speed == "current":
+                speed = np.linalg.norm(V, axis=1)
+            else:  # the closing speed: the part of its velocity toward the evader
+                speed = np.maximum(-np.sum(V * u, axis=1), 0.0)
+        k = self.reach * speed / float(ctx.speed)
+        cap = 2.0 * ctx.world.size
+        slow = k < 1.0
+        rho = np.full(len(P), cap)
+        rho[slow] = np.minimum(k[slow] * D[slow] / (1.0 - k[slow] ** 2), cap)
+        # how far the disc reaches from the pursuer toward the evader: to the meeting point
+        # (grown by δ), never nearer the evader than 2h, never short of the plain disc
+        near = np.maximum(delta, np.minimum(delta + k * D / (1.0 + k), D - 2.0 * self.field.h))
+        rho = np.where(moving, rho, 0.0)
+        near = np.where(moving, near, delta)
+        R = rho + delta
+        return P + (R - near)[:, None] * u, R
 
     def _ascent(self, sol, x: np.ndarray) -> np.ndarray:
         """The gradient mode's step: up ∇V, secant-shortened at the maximum."""
