@@ -67,3 +67,26 @@ def test_partly_given_pursuer_velocities_and_errors():
     be.captured[1] = True
     with pytest.raises(RuntimeError, match="over"):
         be.step()
+
+
+def test_pure_pursuits_batch_act_is_its_act_to_the_bit():
+    from evade import make_pursuers
+    from evade.policies import State
+    from evade.sim import policy_context
+
+    s = load_scenario("ring-of-eight")
+    rng = np.random.default_rng(3)
+    teams = [
+        make_pursuers("pure-pursuit", policy_context(s, "pursuer", np.random.default_rng(k)))
+        for k in range(4)
+    ]
+    X = rng.uniform(0, 10, (4, 9, 2))
+    X[2, 3] = X[2, 0]  # a pursuer on the evader: a zero direction
+    V = rng.normal(size=(4, 9, 2))
+    W = type(teams[0]).act_batch(teams, X, V)
+    for b, t in enumerate(teams):
+        st = State(t=0.0, step=0, evader=X[b, 0], evader_velocity=V[b, 0],
+                   pursuers=X[b, 1:], pursuer_velocities=V[b, 1:])  # fmt: skip
+        np.testing.assert_array_equal(W[b], t.act(st))
+    geo = make_pursuers("pure-pursuit", policy_context(s, "pursuer", rng), {"metric": "geodesic"})
+    assert type(geo).act_batch([geo], X[:1], V[:1]) is None

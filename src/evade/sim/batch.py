@@ -153,28 +153,48 @@ class BatchEngine:
         if pursuer_velocities is not None:
             V[:, 1:] = np.asarray(pursuer_velocities, dtype=float).reshape(B, L, d)
 
-        def scripted(e: int) -> None:
-            need_e = evader_velocities is None
-            need_p = pursuer_velocities is None or np.isnan(V[e, 1:]).any()
-            if need_e or need_p:
-                st = self.state(e)
-                s = self.scenarios[e]
-                if need_e:
-                    V[e, 0] = _velocities(self.evaders[e].act(st), (d,), "evader", s.evader.policy)
-                if need_p:
-                    vp = _velocities(
-                        self.pursuers[e].act(st), (L, d), "pursuers", s.pursuers.policy
-                    )
-                    if pursuer_velocities is None:
-                        V[e, 1:] = vp
-                    else:
-                        rows = np.isnan(V[e, 1:]).any(axis=1)
-                        V[e, 1:][rows] = vp[rows]
+        need_e = evader_velocities is None
+        if pursuer_velocities is None:
+            need_p = np.ones(B, dtype=bool)
+            holes = None
+        else:
+            holes = np.isnan(V[:, 1:]).any(axis=2)  # (B, L): the team policy moves these
+            need_p = holes.any(axis=1)
+        # one snapshot for every policy of the step: views of it are safe to keep
+        Xs = self.positions.copy() if need_e or need_p.any() else None
+        Vs = self.velocities.copy() if Xs is not None else None
+        t_steps = self.steps * self.dt
 
-        if self.threads > 1 and len(idx) > 1 and (
-            evader_velocities is None or pursuer_velocities is None
-            or np.isnan(V[idx, 1:]).any()
-        ):  # fmt: skip
+        def scripted(e: int) -> None:
+            if not (need_e or need_p[e]):
+                return
+            st = State(
+                t=float(t_steps[e]), step=int(self.steps[e]), evader=Xs[e, 0],
+                evader_velocity=Vs[e, 0], pursuers=Xs[e, 1:], pursuer_velocities=Vs[e, 1:],
+            )  # fmt: skip
+            s = self.scenarios[e]
+            if need_e:
+                V[e, 0] = _velocities(self.evaders[e].act(st), (d,), "evader", s.evader.policy)
+            if need_p[e]:
+                vp = _velocities(self.pursuers[e].act(st), (L, d), "pursuers", s.pursuers.policy)
+                if holes is None:
+                    V[e, 1:] = vp
+                else:
+                    V[e, 1:][holes[e]] = vp[holes[e]]
+
+        # a team class that moves many teams at once (its `act_batch`, the values of `act`)
+        team = idx[need_p[idx]] if holes is None else idx[:0]
+        if len(team) > 1 and not need_e:
+            teams = [self.pursuers[e] for e in team]
+            kind = type(teams[0])
+            batch = getattr(kind, "act_batch", None)
+            if batch is not None and all(type(t) is kind for t in teams):
+                W = batch(teams, Xs[team], Vs[team])
+                if W is not None:
+                    V[team, 1:] = W
+                    need_p[team] = False
+
+        if self.threads > 1 and len(idx) > 1 and (need_e or need_p[idx].any()):
             if self._pool is None:
                 from concurrent.futures import ThreadPoolExecutor
 

@@ -69,6 +69,19 @@ class PurePursuit(PolicyBase):
         r = np.asarray(state.evader, dtype=float) - P
         return self.ctx.speed * _unit(r, _row_norms(r)[:, None])
 
+    @classmethod
+    def act_batch(cls, teams, X: np.ndarray, V: np.ndarray) -> np.ndarray | None:
+        """The velocities of many teams at once, (B, L, d), from every episode's positions
+        and velocities ``X``, ``V`` (B, L + 1, d; the evader in row 0): each row the value
+        :meth:`act` gives, to the bit. None (act one by one) unless every team is Euclidean.
+        """
+        if any(t.metric != "euclidean" for t in teams):
+            return None
+        speed = np.array([t.ctx.speed for t in teams], dtype=float)[:, None, None]
+        R = X[:, :1, :] - X[:, 1:, :]
+        n = np.sqrt(np.add.reduce(R * R, axis=2))[..., None]
+        return speed * np.divide(R, n, out=np.zeros_like(R), where=n > TINY)
+
     def _act_geodesic(self, P: np.ndarray, x: np.ndarray) -> np.ndarray:
         if self._grid is None:
             from ...geometry.geodesic import GeodesicGrid
