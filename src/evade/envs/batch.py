@@ -8,14 +8,13 @@ import numpy as np
 
 from ..core import validate
 from ..fields import Accuracy, FieldBatch, PoissonField
-from ..sim import sample_starts
 from ..sim.batch import BatchEngine
-from .core import AGENT_EVADER, Observer, Rewards, agent_names, field_features
+from .core import Game, field_features
 
 __all__ = ["BatchCore"]
 
 
-class BatchCore:
+class BatchCore(Game):
     """``size`` episodes of :class:`~evade.envs.core.EnvCore`'s game, stepped together.
 
     The same observations, rewards and ends as ``size`` separate :class:`EnvCore` (tested);
@@ -34,25 +33,8 @@ class BatchCore:
         rewards=None,
         threads: int = 1,
     ):
-        self.scenario = scenario
-        self.dim = scenario.world.dim
-        self.team_size = L = int(scenario.pursuers.count)
-        self.agents = agent_names(L)
-        self.learned = [a for a in self.agents if a in set(learned)]
-        self.evader_learned = AGENT_EVADER in self.learned
-        self.learned_rows = np.array(
-            [i for i, a in enumerate(self.agents[1:]) if a in self.learned], dtype=int
-        )
-        self.max_steps = validate.integer(
-            scenario.sim.steps if max_steps is None else max_steps, "max_episode_steps", minimum=1
-        )
+        super().__init__(scenario, learned, max_steps, n_rays, field_features, rewards)
         self.size = validate.integer(size, "num_envs", minimum=1)
-        self.observer = Observer(scenario, n_rays)
-        self.n_rays = self.observer.n_rays
-        self.field_features = bool(field_features)
-        self.obs_size = self.observer.size + (2 * self.dim if self.field_features else 0)
-        self.speeds = self.observer.speeds
-        self.rewards = Rewards.from_kwargs(rewards)
         self.engine = BatchEngine(
             scenario.with_(sim=dict(steps=self.max_steps)), self.size, threads=threads
         )
@@ -69,10 +51,7 @@ class BatchCore:
 
     def reset(self, index: int, seed: int) -> None:
         """Start episode ``index`` from ``seed`` (starts drawn as :class:`EnvCore` draws them)."""
-        s = self.scenario
-        if s.starts is not None:
-            s = sample_starts(s, np.random.default_rng([int(seed), 1]))
-        self.engine.reset(index, int(seed), s)
+        self.engine.reset(index, int(seed), self.episode_scenario(seed))
         self._sols[index] = None
         self._dm[index] = self.engine.dm[index]
 

@@ -29,9 +29,12 @@ from ..sim import Engine, Scenario, sample_starts
 __all__ = [
     "AGENT_EVADER",
     "EnvCore",
+    "Game",
     "Observer",
     "Rewards",
     "agent_names",
+    "check_render_mode",
+    "env_scenario",
     "field_features",
     "resolve_scenario",
 ]
@@ -80,6 +83,23 @@ class Rewards:
         return cls(**{k: validate.number(v, f"rewards.{k}") for k, v in value.items()})
 
 
+def check_render_mode(mode, modes) -> str | None:
+    """``mode`` if it is None or one of ``modes``, else one clear error."""
+    if mode is not None and mode not in modes:
+        raise EvadeError(f"render_mode: unknown mode {mode!r} (known: {', '.join(modes)})")
+    return mode
+
+
+def env_scenario(scenario, evader=None, pursuers=None, field_cells=None) -> Scenario:
+    """:func:`resolve_scenario` (default ``two-in-clutter``) with the field's grid replaced
+    by ``field_cells``, validated again (the discs must be resolved by the new grid)."""
+    s = resolve_scenario("two-in-clutter" if scenario is None else scenario, evader, pursuers)
+    if field_cells is not None:
+        s = s.with_(field=dict(cells=validate.integer(field_cells, "field_cells", minimum=8)))
+        s = load_scenario(s)
+    return s
+
+
 def resolve_scenario(scenario, evader=None, pursuers=None) -> Scenario:
     """The scenario of an environment: a built-in name, a TOML path or a :class:`Scenario`,
     with its evader or pursuer policy replaced when ``evader`` / ``pursuers`` is given (a
@@ -101,7 +121,46 @@ def resolve_scenario(scenario, evader=None, pursuers=None) -> Scenario:
     return load_scenario(s)
 
 
-class EnvCore:
+class Game:
+    """What every environment's core has: the agents (learned or scripted), the step limit,
+    the :class:`Observer` and the :class:`Rewards` of a scenario."""
+
+    def __init__(self, scenario, learned, max_steps, n_rays, field_features, rewards):
+        self.scenario = scenario
+        self.dim = scenario.world.dim
+        self.team_size = int(scenario.pursuers.count)
+        self.agents = agent_names(self.team_size)
+        learned = list(learned)
+        for a in learned:
+            if a not in self.agents:
+                raise EvadeError(
+                    f"agents: unknown agent {a!r} (this scenario has {', '.join(self.agents)})"
+                )
+        self.learned = [a for a in self.agents if a in learned]
+        self.evader_learned = AGENT_EVADER in self.learned
+        self.learned_rows = np.array(
+            [i for i, a in enumerate(self.agents[1:]) if a in self.learned], dtype=int
+        )
+        self.max_steps = validate.integer(
+            scenario.sim.steps if max_steps is None else max_steps, "max_episode_steps", minimum=1
+        )
+        self.observer = Observer(scenario, n_rays)
+        self.n_rays = self.observer.n_rays
+        self.field_features = bool(field_features)
+        self.obs_size = self.observer.size + (2 * self.dim if self.field_features else 0)
+        self.speeds = self.observer.speeds
+        self.rewards = Rewards.from_kwargs(rewards)
+
+    def episode_scenario(self, seed: int) -> Scenario:
+        """The scenario of an episode: its ``[starts]`` drawn from their own stream of the
+        seed (the run itself is seeded with the seed)."""
+        s = self.scenario
+        if s.starts is not None:
+            s = sample_starts(s, np.random.default_rng([int(seed), 1]))
+        return s
+
+
+class EnvCore(Game):
     """One episode at a time of a scenario, stepped with the learned agents' actions.
 
     Parameters
@@ -148,30 +207,7 @@ class EnvCore:
         field_features: bool = False,
         rewards=None,
     ):
-        self.scenario = scenario
-        self.dim = scenario.world.dim
-        self.team_size = int(scenario.pursuers.count)
-        self.agents = agent_names(self.team_size)
-        learned = list(learned)
-        for a in learned:
-            if a not in self.agents:
-                raise EvadeError(
-                    f"agents: unknown agent {a!r} (this scenario has {', '.join(self.agents)})"
-                )
-        self.learned = [a for a in self.agents if a in learned]
-        self.evader_learned = AGENT_EVADER in self.learned
-        self.learned_rows = np.array(
-            [i for i, a in enumerate(self.agents[1:]) if a in self.learned], dtype=int
-        )
-        self.max_steps = validate.integer(
-            scenario.sim.steps if max_steps is None else max_steps, "max_episode_steps", minimum=1
-        )
-        self.observer = Observer(scenario, n_rays)
-        self.n_rays = self.observer.n_rays
-        self.field_features = bool(field_features)
-        self.obs_size = self.observer.size + (2 * self.dim if self.field_features else 0)
-        self.speeds = self.observer.speeds
-        self.rewards = Rewards.from_kwargs(rewards)
+        super().__init__(scenario, learned, max_steps, n_rays, field_features, rewards)
         self._radius = float(scenario.pursuers.radius)
         self._field = None
         if self.field_features:
@@ -193,10 +229,7 @@ class EnvCore:
 
     def reset(self, seed: int) -> np.ndarray:
         """A new episode from ``seed``; returns every agent's observation, (L + 1, n)."""
-        s = self.scenario
-        if s.starts is not None:
-            # the starts from their own stream of the seed, the run from the seed itself
-            s = sample_starts(s, np.random.default_rng([int(seed), 1]))
+        s = self.episode_scenario(seed)
         if self._engine is None or s is not self._episode_scenario:
             self._engine = Engine(s)
             self._episode_scenario = s

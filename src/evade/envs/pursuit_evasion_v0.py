@@ -28,8 +28,7 @@ from pettingzoo.utils.conversions import parallel_to_aec, parallel_to_aec_wrappe
 
 from ..core import validate
 from ..core.errors import EvadeError
-from ..scenarios import load_scenario
-from .core import AGENT_EVADER, EnvCore, agent_names, check_action, resolve_scenario
+from .core import AGENT_EVADER, EnvCore, agent_names, check_action, check_render_mode, env_scenario
 from .render import Renderer
 
 __all__ = ["PursuitEvasionEnv", "env", "parallel_env", "raw_env"]
@@ -87,12 +86,8 @@ class PursuitEvasionEnv(ParallelEnv):
         rewards=None,
         render_width: int = 480,
     ):
-        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise EvadeError(
-                f"render_mode: unknown mode {render_mode!r} "
-                f"(known: {', '.join(self.metadata['render_modes'])})"
-            )
-        s = resolve_scenario("two-in-clutter" if scenario is None else scenario)
+        check_render_mode(render_mode, self.metadata["render_modes"])
+        s = env_scenario(scenario)
         names = agent_names(int(s.pursuers.count))
         scripted = dict(scripted or {})
         for a in scripted:
@@ -107,12 +102,10 @@ class PursuitEvasionEnv(ParallelEnv):
                 "scripted: the scripted pursuers move by one team policy; got "
                 + ", ".join(f"{a}={p!r}" for a, p in team.items())
             )
-        s = resolve_scenario(
-            s, scripted.get(AGENT_EVADER), next(iter(team.values())) if team else None
-        )
-        if field_cells is not None:
-            cells = validate.integer(field_cells, "field_cells", minimum=8)
-            s = load_scenario(s.with_(field=dict(cells=cells)))
+        s = env_scenario(
+            s, scripted.get(AGENT_EVADER), next(iter(team.values())) if team else None,
+            field_cells,
+        )  # fmt: skip
         self.scenario = s
         learned = [a for a in names if a not in scripted]
         if not learned:

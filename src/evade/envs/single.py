@@ -10,9 +10,7 @@ import numpy as np
 from gymnasium import spaces
 
 from ..core import validate
-from ..core.errors import EvadeError
-from ..scenarios import load_scenario
-from .core import AGENT_EVADER, EnvCore, check_action, resolve_scenario
+from .core import AGENT_EVADER, EnvCore, check_action, check_render_mode, env_scenario
 from .render import Renderer
 
 __all__ = ["EvadeEnv", "PursueEnv"]
@@ -51,14 +49,6 @@ _DOC_KWARGS = """
 """
 
 
-def _scenario(scenario, evader, pursuers, field_cells):
-    s = resolve_scenario("two-in-clutter" if scenario is None else scenario, evader, pursuers)
-    if field_cells is not None:
-        s = s.with_(field=dict(cells=validate.integer(field_cells, "field_cells", minimum=8)))
-        s = load_scenario(s)  # validated again: the discs must be resolved by the new grid
-    return s
-
-
 class _EvadeGym(gym.Env):
     """What the two single-agent environments share."""
 
@@ -79,12 +69,8 @@ class _EvadeGym(gym.Env):
         rewards=None,
         render_width: int = 480,
     ):
-        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise EvadeError(
-                f"render_mode: unknown mode {render_mode!r} "
-                f"(known: {', '.join(self.metadata['render_modes'])})"
-            )
-        s = _scenario(scenario, evader, pursuers, field_cells)
+        check_render_mode(render_mode, self.metadata["render_modes"])
+        s = env_scenario(scenario, evader, pursuers, field_cells)
         L = int(s.pursuers.count)
         learned = [AGENT_EVADER] if self._learned == AGENT_EVADER else [
             f"pursuer_{i}" for i in range(L)

@@ -21,8 +21,7 @@ from gymnasium.vector.utils import batch_space
 from ..core import validate
 from ..core.errors import EvadeError
 from .batch import BatchCore
-from .core import AGENT_EVADER, check_action
-from .single import _scenario
+from .core import AGENT_EVADER, check_action, check_render_mode, env_scenario
 
 __all__ = ["EvadeVectorEnv", "PursueVectorEnv"]
 
@@ -51,12 +50,8 @@ class _EvadeVector(VectorEnv):
         render_width: int = 480,
         threads: int = 1,
     ):
-        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise EvadeError(
-                f"render_mode: unknown mode {render_mode!r} "
-                f"(known: {', '.join(self.metadata['render_modes'])})"
-            )
-        s = _scenario(scenario, evader, pursuers, field_cells)
+        check_render_mode(render_mode, self.metadata["render_modes"])
+        s = env_scenario(scenario, evader, pursuers, field_cells)
         L = int(s.pursuers.count)
         learned = [AGENT_EVADER] if self._learned == AGENT_EVADER else [
             f"pursuer_{i}" for i in range(L)

@@ -71,13 +71,5 @@ def closest_approach_batch(
     hit = closest <= eps
     tau = np.full(len(R0), np.nan)
     for e in np.flatnonzero(hit.any(axis=1)):
-        taus = []
-        for i in np.flatnonzero(hit[e]):
-            ci = c[e, i] - eps**2
-            if ci <= 0.0:
-                taus.append(0.0)
-                continue
-            disc = max(b[e, i] ** 2 - a[e, i] * ci, 0.0)
-            taus.append(float(np.clip((-b[e, i] - math.sqrt(disc)) / a[e, i], 0.0, 1.0)))
-        tau[e] = min(taus)
+        tau[e] = _first_tau(a[e], b[e], c[e], hit[e], eps)
     return tau, closest.min(axis=1)
