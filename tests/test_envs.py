@@ -20,10 +20,11 @@ from pettingzoo.test import (  # noqa: E402  (its import warns about old petting
     render_test,
 )
 
-import evade  # noqa: E402  (registers the environments)
+import evade  # noqa: E402, F401  (registers the environments)
 from evade import EvadeError, load_scenario, make_pursuers, simulate  # noqa: E402
 from evade.envs import pursuit_evasion_v0  # noqa: E402
 from evade.envs.core import EnvCore, Observer  # noqa: E402
+from evade.envs.single import EvadeEnv, PursueEnv  # noqa: E402
 from evade.sim import policy_context  # noqa: E402
 
 # PettingZoo suggests names like "player_0"; the issue names the evader "evader"
@@ -105,13 +106,13 @@ def test_actions_outside_the_box_are_clipped_and_bad_ones_named():
 
 def test_bad_keyword_arguments_get_one_clear_error():
     with pytest.raises(EvadeError, match="render_mode: unknown mode 'ansi'"):
-        evade.envs.single.EvadeEnv(render_mode="ansi")
+        EvadeEnv(render_mode="ansi")
     with pytest.raises(EvadeError, match="evader.policy"):
         gym.make("evade/Pursue-v0", evader="no-such-evader")
     with pytest.raises(EvadeError, match="rewards: unknown term 'bonus'"):
         gym.make("evade/Evade-v0", rewards={"bonus": 1.0})
     with pytest.raises(EvadeError, match="max_episode_steps"):
-        evade.envs.single.EvadeEnv(max_episode_steps=0)
+        EvadeEnv(max_episode_steps=0)
 
 
 def test_rewards_terminate_at_capture_and_truncate_at_the_limit():
@@ -129,7 +130,7 @@ def test_rewards_terminate_at_capture_and_truncate_at_the_limit():
     assert r == -7.0 and total == pytest.approx(0.05 * (steps - 1) - 7.0)
     # the environment's own limit, and Gymnasium's TimeLimit that gym.make puts on top
     for short in (
-        evade.envs.single.EvadeEnv("open-square", max_episode_steps=5),
+        EvadeEnv("open-square", max_episode_steps=5),
         gym.make("evade/Evade-v0", scenario="open-square", max_episode_steps=5),
     ):
         short.reset(seed=0)
@@ -283,6 +284,7 @@ def test_pettingzoo_registry_makes_the_environment():
                                 field_cells=64)),
         ("evade/Pursue-v0", dict(scenario="ring-of-eight", field_cells=64)),
         ("evade/Evade-v0", dict(scenario="open-cube-3d", field_features=True, field_cells=32)),
+        ("evade/Pursue-v0", dict(scenario="tb3-arena", evader="flee")),
     ],
 )  # fmt: skip
 def test_the_vector_environment_steps_every_episode_as_the_single_one(env_id, kwargs, strict):
@@ -291,8 +293,7 @@ def test_the_vector_environment_steps_every_episode_as_the_single_one(env_id, kw
                         max_episode_steps=12, **kwargs)  # fmt: skip
     assert envs.metadata["autoreset_mode"] == gym.vector.AutoresetMode.NEXT_STEP
     # the environment's own limit (gym.make would put Gymnasium's TimeLimit on top instead)
-    single = evade.envs.single
-    cls = {"evade/Evade-v0": single.EvadeEnv, "evade/Pursue-v0": single.PursueEnv}
+    cls = {"evade/Evade-v0": EvadeEnv, "evade/Pursue-v0": PursueEnv}
     singles = [cls[env_id](max_episode_steps=12, **kwargs) for _ in range(n)]
     obs, _ = envs.reset(seed=[10, 11, 12])
     for k, e in enumerate(singles):
