@@ -1,4 +1,4 @@
-"""The Poisson evader's ``lead`` option: discs where the pursuers will be, off by default."""
+"""The Poisson evader's options (``lead``, ``reach``, ``race``): off by default, step for step."""
 
 import numpy as np
 import pytest
@@ -209,3 +209,76 @@ def test_reach_with_the_closing_speed_counts_only_motion_toward_the_evader():
     C, R = ev.reach_discs(x, P, [[-0.8, 0.0], [0.0, 0.0]])  # running away: plain
     np.testing.assert_allclose(C[0], P[0])
     np.testing.assert_allclose(R[0], 0.3)
+
+
+# --- race: leave the basin only by a way out the evader gets to before the pursuers -------
+
+
+def test_race_open_compares_the_times_to_each_point():
+    ctx = _ctx()  # evader speed 1, pursuers 0.8, capture radius 0.15
+    ev = make_evader("poisson", ctx, {"race": 1.0})
+    x = np.array([5.0, 5.0])
+    ev.act(_state(x, [[5.0, 2.0], [9.0, 9.0]], np.zeros((2, 2))))
+    # (5, 3.5): 1.5 s for the evader, (1.5 − 0.15)/0.8 ≈ 1.69 s for the pursuer: open
+    # (5, 3): 2 s for the evader, 1.06 s for the pursuer: closed
+    Y = np.array([[5.0, 6.5], [5.0, 3.0]])
+    np.testing.assert_array_equal(ev.race_open(x, Y), [True, False])
+    tp = (np.linalg.norm(Y - [5.0, 2.0], axis=1) - 0.15) / 0.8
+    half = make_evader("poisson", _ctx(), {"race": 0.5})
+    half.act(_state(x, [[5.0, 2.0], [9.0, 9.0]], np.zeros((2, 2))))
+    np.testing.assert_array_equal(half.race_open(x, Y), tp >= 0.5 * np.array([1.5, 2.0]))
+
+
+def _ring(steps):
+    return load_scenario("ring-of-eight").with_(
+        field=dict(cells=64),
+        pursuers=dict(policy="voronoi", speed=0.8, params={}),
+        sim=dict(steps=steps),
+    )
+
+
+def test_race_keeps_a_trapped_evader_at_its_basins_maximum():
+    # inside a ring of eight at 0.8 every gap closes before the evader gets there: with the
+    # race it stays at the ring's centre instead of running for the gap toward N
+    s = _ring(20)
+    plain = simulate(s)
+    raced = simulate(s.with_(evader=dict(params={"race": 1.0})))
+    assert np.linalg.norm(plain.evader[-1] - plain.evader[0]) > 0.5
+    assert np.linalg.norm(raced.evader[-1] - raced.evader[0]) < 0.1
+    assert raced.dm[-1] > plain.dm[-1]
+
+
+def test_race_is_checked():
+    with pytest.raises(EvadeError, match="evader.race"):
+        make_evader("poisson", _ctx(), {"race": -0.5})
+    with pytest.raises(EvadeError, match="evader.race"):
+        make_evader("poisson", _ctx(), {"race": "fast"})
+    from evade import Box
+
+    world = World(boundary=Box((0.0, 0.0, 0.0), (4.0, 4.0, 4.0)))
+    with pytest.raises(EvadeError, match="evader.race"):
+        make_evader("poisson", _ctx(world, cells=16), {"race": 1.0})
+    make_evader("poisson", _ctx(world, cells=16), {"race": 0.0})  # off: any world
+
+
+@pytest.mark.parametrize("params", [{"race": 0.0}, {"race": 0.0, "reach": 0.25}, {"race": 1.0}])
+def test_race_zero_is_the_default_step_for_step(params):
+    s = _ring(40)
+    base = simulate(s if "reach" not in params else s.with_(evader=dict(params={"reach": 0.25})))
+    other = simulate(s.with_(evader=dict(params=params)))
+    if params["race"] == 0.0:
+        np.testing.assert_array_equal(other.evader, base.evader)
+        np.testing.assert_array_equal(other.pursuers, base.pursuers)
+        np.testing.assert_array_equal(other.equilibrium, base.equilibrium)
+    else:
+        assert not np.array_equal(other.evader, base.evader)
+
+
+def test_race_zero_is_the_default_on_an_open_room():
+    s = load_scenario("round-room").with_(
+        field=dict(cells=64), pursuers=dict(speed=0.8), sim=dict(steps=60)
+    )
+    base = simulate(s)
+    other = simulate(s.with_(evader=dict(params={"race": 0.0})))
+    np.testing.assert_array_equal(other.evader, base.evader)
+    np.testing.assert_array_equal(other.pursuers, base.pursuers)

@@ -162,6 +162,26 @@ class PoissonEvader(PolicyBase):
         each pursuer's speed over the last step, or the part of its last velocity toward
         the evader (0 when it moves away). A pursuer at rest keeps its plain disc with the
         last two.
+    race : float, default 0.0
+        (≥ 0; planar worlds, equilibrium mode.) Leave the basin only by a way out the evader
+        wins the race to: a way out (the midpoint :math:`y` of its edge, step 4) is closed
+        when some pursuer could get within the capture radius :math:`r_c` of it before the
+        evader gets there, with the pursuers' time scaled by ``race``,
+
+        .. math:: \min_i\,\frac{|y - x_{p_i}| - r_c}{s_p} \;<\;
+                  \text{race}\cdot\frac{|y - x|}{v_e}
+
+        (:math:`s_p` = ``pursuers.speed``, straight-line distances: the pursuers' real
+        positions, whatever ``lead`` or ``reach`` do to the field's discs). The widest way
+        out is then chosen among the open ones; when every way out is closed the evader is
+        trapped for now and flees the nearest pursuer at full speed (as the ``flee`` evader
+        does), which puts off the capture, instead of running into a gap that closes before
+        it gets there (in a ring of pursuers the dash for a gap is caught sooner than the
+        evader that stays in the middle). Climbing ∇V in its own basin instead is no
+        better: that basin's maximum may lie past a gap. ``race = 1``: the
+        way out must be reached first; smaller values let the evader try gaps it would lose
+        by a little, since the pursuers need not head for the gap. 0 (the default) is the
+        plain rule, step for step the same.
 
     Attributes
     ----------
@@ -195,6 +215,7 @@ class PoissonEvader(PolicyBase):
         lead: float = 0.0,
         reach: float = 0.0,
         reach_speed: str = "max",
+        race: float = 0.0,
     ):
         if mode not in self._MODES:
             raise EvadeError(
@@ -229,6 +250,11 @@ class PoissonEvader(PolicyBase):
             raise EvadeError(
                 f"evader.reach: grown discs are planar only, got a {ctx.world.dim}-D world"
             )
+        self.race = validate.number(race, "evader.race", nonnegative=True)
+        if self.race > 0.0 and ctx.world.dim != 2:
+            raise EvadeError(
+                f"evader.race: the race to a way out is planar only, got a {ctx.world.dim}-D world"
+            )
         # the walls' set-up shared with every other evader of this world and grid
         self.field = PoissonField.shared(ctx.world, ctx.field)
         self.solution = None
@@ -238,6 +264,7 @@ class PoissonEvader(PolicyBase):
         self._pass = None  # the pass the evader is heading for
         self._aim = None  # 3-D: the point of the route headed for
         self._P = None  # the pursuers' positions at this step
+        self._real = None  # their real positions (``race``), whatever the discs are
         self._span = 0.0  # max V − min V over the free cells at this step
         # a pass moves by about a step of the pursuers' per step: look for it that far
         self._keep_radius = max(3.0 * self.field.h, 3.0 * (ctx.speed + ctx.pursuer_speed) * ctx.dt)
@@ -270,6 +297,7 @@ class PoissonEvader(PolicyBase):
             sol = self.field.solve(pursuers=P, radius=radius, x0=self.solution, tol=self.tol)
         self.solution = sol
         self._P = P
+        self._real = real
         self.equilibrium = np.asarray(sol.equilibrium(), dtype=float)
         self.path = None
         if not bool(sol.inside(x)[0]):
@@ -348,6 +376,22 @@ class PoissonEvader(PolicyBase):
         R = rho + delta
         return P + (R - near)[:, None] * u, R
 
+    def race_open(self, evader, points) -> np.ndarray:
+        """Whether the evader wins the race (see the class's ``race``) to each of ``points``
+        (m, 2) against the pursuers' real positions of this step; shape (m,) of bool."""
+        ctx = self.ctx
+        x = np.asarray(evader, dtype=float).reshape(-1)
+        Y = np.asarray(points, dtype=float).reshape(-1, x.size)
+        P = np.asarray(self._real, dtype=float).reshape(-1, x.size)
+        if len(P) == 0:
+            return np.ones(len(Y), dtype=bool)
+        te = np.linalg.norm(Y - x, axis=1) / float(ctx.speed)
+        dp = np.linalg.norm(Y[:, None, :] - P[None, :, :], axis=2)
+        tp = np.maximum(np.min(dp, axis=1) - float(ctx.capture_radius), 0.0) / max(
+            float(ctx.pursuer_speed), TINY
+        )
+        return tp >= self.race * te
+
     def _ascent(self, sol, x: np.ndarray) -> np.ndarray:
         """The gradient mode's step: up ∇V, secant-shortened at the maximum."""
         ctx = self.ctx
@@ -410,6 +454,13 @@ class PoissonEvader(PolicyBase):
         value, inner, outer = G.exits(Vf, roots, own, cur)
         if value.size == 0:
             return None
+        if self.race > 0.0:
+            # the ways out the pursuers get to first are closed; all closed: flee for now
+            mid = 0.5 * (G.centres[inner] + G.centres[outer])
+            value = np.where(self.race_open(x, mid), value, -np.inf)
+            if not np.any(np.isfinite(value)):
+                self._pass = None
+                return flee_nearest(x, self._real, self.ctx.speed)
         widest = float(np.max(value))
         if G.dim == 3:
             v = self._widest_route(sol, x, Vf, e, cur, min(float(Vf[e]), widest))
