@@ -345,6 +345,15 @@ class Observer:
         field features (B, L + 1, 2d) or None."""
         B, n, d = X.shape
         extra = 0 if F is None else F.shape[2]
+        packed = self.rays.packed if self.rays is not None and self.use_numba else None
+        if packed is not None:  # one compiled call: the values, the readings, the clip
+            out = np.empty((B, n, self.size + extra), dtype=np.float32)
+            k = kernels("evade.envs.obskernel")
+            k.observe_full(X, V, self.lo, self.hi, self.speeds, self.diag, self.vmax, *packed,
+                           out)  # fmt: skip
+            if F is not None:
+                out[..., self.size :] = np.clip(F, -1.0, 1.0)
+            return out
         out = np.empty((B, n, self.size + extra))
         c = 2 * d * n
         if self.use_numba:

@@ -6,6 +6,8 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
+from ..geometry.raykernel import cast_all
+
 _jit = nb.njit(cache=True, nogil=True)
 
 
@@ -48,3 +50,29 @@ def observe(X, V, lo, hi, speeds, diag, vmax, out):
                     out[b, i, c + a] = (X[b, j, a] - X[b, i, a]) / diag
                     out[b, i, c + d + a] = (V[b, j, a] - V[b, i, a]) / (2.0 * vmax)
                 c += 2 * d
+
+
+@_jit
+def observe_full(X, V, lo, hi, speeds, diag, vmax, D, code, rlo, rhi, rc, rr, C, R, LO, HI,
+                 A, E, Q, has_grid, free, x0, y0, h, max_range, out):  # fmt: skip
+    """:func:`observe` and the range readings (``raykernel.cast_all`` on every agent along
+    ``D``, over ``diag``), clipped to [-1, 1] into the float32 ``out`` (B, n, m); entries
+    past the readings (the field features) are left alone."""
+    B, n, d = X.shape
+    m0 = 2 * d * n
+    tmp = np.empty((B, n, m0))
+    observe(X, V, lo, hi, speeds, diag, vmax, tmp)
+    O = np.empty((B * n, d))
+    for b in range(B):
+        for i in range(n):
+            for a in range(d):
+                O[b * n + i, a] = X[b, i, a]
+    k = D.shape[0]
+    best = cast_all(O, D, code, rlo, rhi, rc, rr, C, R, LO, HI, A, E, Q, has_grid, free, x0,
+                    y0, h, max_range)  # fmt: skip
+    for b in range(B):
+        for i in range(n):
+            for j in range(m0):
+                out[b, i, j] = min(max(tmp[b, i, j], -1.0), 1.0)
+            for r in range(k):
+                out[b, i, m0 + r] = min(max(best[(b * n + i) * k + r] / diag, -1.0), 1.0)

@@ -178,7 +178,6 @@ class PursuitEvasionEnv(ParallelEnv):
         truncs = dict.fromkeys(self.agents, truncated)
         info = self._core.info()
         infos = {a: dict(info) for a in self.agents}
-        obs = {a: obs[a] for a in self.agents}
         if terminated or truncated:
             self.agents = []
         if self.render_mode == "human":

@@ -128,14 +128,21 @@ class RayCaster:
             self.max_range,
         )  # fmt: skip
 
+    @property
+    def packed(self) -> tuple | None:
+        """The arguments of :func:`.raykernel.cast_all` after the origins, or None where it
+        does not read every piece (shapes of a user's own, a room it has no closed form for)."""
+        fallback = self._other or self._room[0] not in (Rectangle, Box, Circle, Sphere, Polygon)
+        return None if fallback else self._packed
+
     def __call__(self, origins) -> np.ndarray:
         """Readings from each origin (n, d) of the free space along every direction: (n, k)."""
         O = np.asarray(origins, dtype=float).reshape(-1, self.world.dim)
         D = self.directions
         n, k = len(O), len(D)
-        fallback = self._other or self._room[0] not in (Rectangle, Box, Circle, Sphere, Polygon)
-        if self.use_numba and not fallback:
-            best = kernels("evade.geometry.raykernel").cast_all(O, *self._packed)
+        packed = self.packed
+        if self.use_numba and packed is not None:
+            best = kernels("evade.geometry.raykernel").cast_all(O, *packed)
             return best.reshape(n, k)
         P = np.repeat(O, k, axis=0)
         U = np.tile(D, (n, 1))

@@ -10,7 +10,7 @@ eq. 12, docs/model.md §1), looked for also inside each step.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -47,13 +47,20 @@ class StepInfo:
         Whether the run is over (the step limit, or capture with ``stop_on_capture``).
     """
 
-    state: State
     evader_velocity: np.ndarray
     pursuer_velocities: np.ndarray
     dm: float
     closest: float
     captured: bool
     done: bool
+    #: (t, step, x, ẋ, P, Ṗ) after the step, arrays the engine never changes again
+    snapshot: tuple = field(repr=False, compare=False)
+
+    @property
+    def state(self) -> State:
+        """The state after the step (built when asked for: a stepping loop that does not
+        look at it pays nothing)."""
+        return _state(*self.snapshot)
 
 
 class Engine:
@@ -259,7 +266,7 @@ class Engine:
         self._N.append(self._nan)
         self._final_look = None
         return StepInfo(
-            state=self.state,
+            snapshot=(self.t, self._k, self._x, self._xv, self._P, self._Pv),
             evader_velocity=ve,
             pursuer_velocities=vp,
             dm=self.dm,
