@@ -1,0 +1,21 @@
+"""The optional extras stay optional: evade imports and simulates without the RL extra."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+
+def test_evade_imports_and_runs_without_gymnasium_and_pettingzoo():
+    code = (
+        "import sys\n"
+        "sys.modules['gymnasium'] = None\n"  # an import of it now fails, as if not installed
+        "sys.modules['pettingzoo'] = None\n"
+        "import evade\n"
+        "from evade.envs import register_envs\n"
+        "s = evade.load_scenario('open-square').with_(sim=dict(steps=2), field=dict(cells=56))\n"
+        "print(evade.simulate(s).steps, register_envs())\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.split() == ["2", "False"]
