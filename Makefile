@@ -22,13 +22,13 @@ test-all: $(STAMP) lint
 	$(BIN)/python -m pytest -q -m ''
 
 lint: $(STAMP)
-	$(BIN)/ruff check src tests benchmarks
-	$(BIN)/ruff format --check src tests benchmarks
+	$(BIN)/ruff check src tests benchmarks examples
+	$(BIN)/ruff format --check src tests benchmarks examples
 	$(BIN)/lint-imports
 
 format: $(STAMP)
-	$(BIN)/ruff format src tests benchmarks
-	$(BIN)/ruff check --fix src tests benchmarks
+	$(BIN)/ruff format src tests benchmarks examples
+	$(BIN)/ruff check --fix src tests benchmarks examples
 
 clean:
 	rm -rf $(VENV) out build src/*.egg-info
@@ -36,3 +36,4 @@ clean:
 bench: $(STAMP)
 	$(BIN)/python benchmarks/bench_field.py --write docs/performance.md
 	$(BIN)/python benchmarks/bench_field.py --dim 3 --write docs/performance3d.md
+	$(BIN)/python benchmarks/bench_envs.py --write docs/rl_performance.md
