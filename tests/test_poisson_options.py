@@ -1,4 +1,4 @@
-"""The Poisson evader's options (``lead``, ``reach``, ``race``): off by default, step for step."""
+"""The Poisson evader's options (``lead``, ``reach``, ``race``, ``no_return``): off by default."""
 
 import numpy as np
 import pytest
@@ -12,6 +12,7 @@ from evade import (
     World,
     load_scenario,
     make_evader,
+    scenario_from_dict,
     simulate,
 )
 
@@ -280,5 +281,111 @@ def test_race_zero_is_the_default_on_an_open_room():
     )
     base = simulate(s)
     other = simulate(s.with_(evader=dict(params={"race": 0.0})))
+    np.testing.assert_array_equal(other.evader, base.evader)
+    np.testing.assert_array_equal(other.pursuers, base.pursuers)
+
+
+# --- no_return: hysteresis on the basin, no turning back through the pass just crossed ----
+
+
+def _pillars(steps):
+    # the suite's hall of nine pillars, two voronoi pursuers at 0.8, seed 0's starts: the
+    # plain evader flips across the pass between the pillars at (5, 2.5) and (5, 5)
+    pillars = [
+        {"circle": {"center": [2.5 * i, 2.5 * j], "radius": 0.6}}
+        for j in (1, 2, 3)
+        for i in (1, 2, 3)
+    ]
+    return scenario_from_dict(
+        {
+            "name": "pillars",
+            "world": {"boundary": {"rectangle": [[0, 0], [10, 10]]}, "obstacles": pillars},
+            "field": {"cells": 64},
+            "evader": {"policy": "poisson", "start": [4.813824875450826, 3.683425875818699]},
+            "pursuers": {
+                "policy": "voronoi",
+                "speed": 0.8,
+                "starts": [
+                    [9.234359584576664, 7.361495820309939],
+                    [0.7367565860488934, 5.313867578852676],
+                ],
+            },
+            "sim": {"steps": steps, "seed": 9125169517304134399},
+        }
+    )
+
+
+def _flips(E, step=0.05):
+    """Steps at full speed that end where the evader was two steps before (within a fifth)."""
+    d = np.linalg.norm(np.diff(E, axis=0), axis=1)
+    two = np.linalg.norm(E[2:] - E[:-2], axis=1)
+    return int(np.sum((two < 0.2 * step) & (d[1:] > 0.8 * step)))
+
+
+def test_no_return_stops_the_flips_across_a_pass():
+    s = _pillars(80)
+    plain = simulate(s)
+    kept = simulate(s.with_(evader=dict(params={"no_return": 0.3})))
+    assert _flips(plain.evader) > 40  # steps 3-70: back and forth at x ≈ 4.96 ↔ 5.01
+    assert _flips(kept.evader) <= 2
+    assert kept.dm[-1] > plain.dm[-1]
+
+
+def test_no_return_remembers_the_basin_left_and_drops_the_kept_pass():
+    s = _pillars(20)
+    ev = make_evader("poisson", _ctx(s.world), {"no_return": 0.3})
+    st = _state(s.evader.start, s.pursuers.starts, np.zeros((2, 2)))
+    ev.act(st)
+    sol = ev.solution
+    Vf = np.where(sol.free, sol.V, -np.inf).ravel()
+    G = ev._grid
+    _up, roots = G.basins(Vf)
+    own = int(roots[G.cell(np.asarray(s.evader.start))])
+    # a last position in another basin: a crossing, that basin is the one left
+    other = np.flatnonzero(np.isfinite(Vf) & (roots != own))
+    assert other.size
+    ev._prev = G.centres[other[0]].copy()
+    ev._pass = np.array([1.0, 1.0])
+    x = np.asarray(s.evader.start, dtype=float)
+    back = ev._basin_left(x, Vf, roots, own)
+    assert back == int(roots[other[0]])
+    np.testing.assert_allclose(ev._left, G.centres[back])
+    assert ev._pass is None
+    # no crossing since, and still another basin: remembered
+    assert ev._basin_left(x, Vf, roots, own) == back
+    # back across: the basin left is now the first one
+    assert ev._basin_left(x, Vf, roots, back) == own
+    # the basin left is the evader's own (the two merged): forgotten
+    ev._prev = None
+    assert ev._basin_left(x, Vf, roots, own) == -1
+    assert ev._left is None
+
+
+def test_no_return_is_checked():
+    with pytest.raises(EvadeError, match="evader.no_return"):
+        make_evader("poisson", _ctx(), {"no_return": -0.1})
+    with pytest.raises(EvadeError, match="evader.no_return"):
+        make_evader("poisson", _ctx(), {"no_return": "yes"})
+
+
+@pytest.mark.parametrize(
+    "params", [{"no_return": 0.0}, {"no_return": 0.0, "race": 0.5}, {"no_return": 0.3}]
+)
+def test_no_return_zero_is_the_default_step_for_step(params):
+    s = _pillars(80)
+    base = simulate(s if "race" not in params else s.with_(evader=dict(params={"race": 0.5})))
+    other = simulate(s.with_(evader=dict(params=params)))
+    if params["no_return"] == 0.0:
+        np.testing.assert_array_equal(other.evader, base.evader)
+        np.testing.assert_array_equal(other.pursuers, base.pursuers)
+        np.testing.assert_array_equal(other.equilibrium, base.equilibrium)
+    else:
+        assert not np.array_equal(other.evader, base.evader)
+
+
+def test_no_return_zero_is_the_default_on_the_ring():
+    s = _ring(40)
+    base = simulate(s)
+    other = simulate(s.with_(evader=dict(params={"no_return": 0.0})))
     np.testing.assert_array_equal(other.evader, base.evader)
     np.testing.assert_array_equal(other.pursuers, base.pursuers)

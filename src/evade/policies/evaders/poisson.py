@@ -182,6 +182,18 @@ class PoissonEvader(PolicyBase):
         way out must be reached first; smaller values let the evader try gaps it would lose
         by a little, since the pursuers need not head for the gap. 0 (the default) is the
         plain rule, step for step the same.
+    no_return : float, default 0.0
+        (≥ 0; equilibrium mode, the planar ways out of step 4.) Hysteresis on the basin: once
+        the evader has crossed from one basin into another, a way out back into the basin
+        just left counts as narrower by ``no_return·(max V − min V)`` when the ways out are
+        compared (also in the keep rule of step 4), and the pass kept on the way in is
+        dropped at the crossing (seen from the new basin it is the way back). Without it, two
+        near-tie ways out on either side of a pass make the evader flip across that pass at
+        full speed: past it, the pass just crossed is the kept one and, among near ties, the
+        shortest (the evader stands on it), so it goes back, and from there again. The basin
+        left is remembered by its maximum (followed from step to step) until the evader
+        crosses into another basin or that one merges with its own; ways into the target's
+        basin are never penalised. 0 (the default) is the plain rule, step for step the same.
 
     Attributes
     ----------
@@ -216,6 +228,7 @@ class PoissonEvader(PolicyBase):
         reach: float = 0.0,
         reach_speed: str = "max",
         race: float = 0.0,
+        no_return: float = 0.0,
     ):
         if mode not in self._MODES:
             raise EvadeError(
@@ -255,6 +268,7 @@ class PoissonEvader(PolicyBase):
             raise EvadeError(
                 f"evader.race: the race to a way out is planar only, got a {ctx.world.dim}-D world"
             )
+        self.no_return = validate.number(no_return, "evader.no_return", nonnegative=True)
         # the walls' set-up shared with every other evader of this world and grid
         self.field = PoissonField.shared(ctx.world, ctx.field)
         self.solution = None
@@ -266,6 +280,8 @@ class PoissonEvader(PolicyBase):
         self._P = None  # the pursuers' positions at this step
         self._real = None  # their real positions (``race``), whatever the discs are
         self._span = 0.0  # max V − min V over the free cells at this step
+        self._prev = None  # ``no_return``: the evader's position at the last step tracked
+        self._left = None  # ``no_return``: the maximum of the basin just left
         # a pass moves by about a step of the pursuers' per step: look for it that far
         self._keep_radius = max(3.0 * self.field.h, 3.0 * (ctx.speed + ctx.pursuer_speed) * ctx.dt)
         self._grid = None if mode == "gradient" else CellGraph(self.field)
@@ -431,6 +447,7 @@ class PoissonEvader(PolicyBase):
             cur = top
         self.target = self.equilibrium.copy() if cur == top else G.refine_max(Vf, cur)
         own = int(roots[e])
+        back = self._basin_left(x, Vf, roots, own) if self.no_return > 0.0 else -1
         radius = self.lookahead * G.h
         if own == cur:
             # in the target's basin: climb ∇V, unless ∇V still points back over the pass
@@ -454,6 +471,9 @@ class PoissonEvader(PolicyBase):
         value, inner, outer = G.exits(Vf, roots, own, cur)
         if value.size == 0:
             return None
+        if back >= 0 and back != cur:
+            # hysteresis on the basin: the way back into the basin just left is narrower
+            value = value - np.where(roots[outer] == back, self.no_return * span, 0.0)
         if self.race > 0.0:
             # the ways out the pursuers get to first are closed; all closed: flee for now
             mid = 0.5 * (G.centres[inner] + G.centres[outer])
@@ -497,6 +517,28 @@ class PoissonEvader(PolicyBase):
         k = G.farthest_visible(pts, x, Vf >= level)
         aim = pts[k] if k > 0 else lookahead_point(pts, x, radius)
         return self._safe_step(sol, x, unit(aim - x))
+
+    def _basin_left(self, x: np.ndarray, Vf, roots, own: int) -> int:
+        """``no_return``: the root cell of the basin just left, or −1 (see the class's
+        ``no_return``). A crossing is seen when the cell of the evader's last tracked position
+        is in another basin than its cell now; that basin is then remembered by its maximum,
+        followed from step to step, and the pass kept on the way in is dropped."""
+        G = self._grid
+        if self._prev is not None:
+            kp = G.cell(self._prev)
+            if np.isfinite(Vf[kp]) and int(roots[kp]) != own:
+                self._left = G.centres[int(roots[kp])].copy()
+                self._pass = None
+        self._prev = x.copy()
+        if self._left is None:
+            return -1
+        kl = G.cell(self._left)
+        if not np.isfinite(Vf[kl]) or int(roots[kl]) == own:
+            self._left = None
+            return -1
+        back = int(roots[kl])
+        self._left = G.centres[back].copy()
+        return back
 
     def _widest_route(self, sol, x, Vf, e: int, cur: int, width: float) -> np.ndarray | None:
         """3-D: a step along the shortest of the (nearly) widest paths to the target's maximum.
