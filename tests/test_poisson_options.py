@@ -262,17 +262,24 @@ def test_race_is_checked():
     make_evader("poisson", _ctx(world, cells=16), {"race": 0.0})  # off: any world
 
 
-@pytest.mark.parametrize("params", [{"race": 0.0}, {"race": 0.0, "reach": 0.25}, {"race": 1.0}])
-def test_race_zero_is_the_default_step_for_step(params):
-    s = _ring(40)
-    base = simulate(s if "reach" not in params else s.with_(evader=dict(params={"reach": 0.25})))
+def _off_is_the_default(s, params: dict, option: str, other_options: dict) -> None:
+    """``params`` with ``option`` = 0 runs as the default (``other_options`` kept) step for
+    step; with ``option`` > 0 the run differs."""
+    base = simulate(s.with_(evader=dict(params=other_options)) if other_options else s)
     other = simulate(s.with_(evader=dict(params=params)))
-    if params["race"] == 0.0:
+    if params[option] == 0.0:
         np.testing.assert_array_equal(other.evader, base.evader)
         np.testing.assert_array_equal(other.pursuers, base.pursuers)
         np.testing.assert_array_equal(other.equilibrium, base.equilibrium)
     else:
         assert not np.array_equal(other.evader, base.evader)
+
+
+@pytest.mark.parametrize("params", [{"race": 0.0}, {"race": 0.0, "reach": 0.25}, {"race": 1.0}])
+def test_race_zero_is_the_default_step_for_step(params):
+    _off_is_the_default(
+        _ring(40), params, "race", {k: v for k, v in params.items() if k != "race"}
+    )
 
 
 def test_race_zero_is_the_default_on_an_open_room():
@@ -372,15 +379,8 @@ def test_no_return_is_checked():
     "params", [{"no_return": 0.0}, {"no_return": 0.0, "race": 0.5}, {"no_return": 0.3}]
 )
 def test_no_return_zero_is_the_default_step_for_step(params):
-    s = _pillars(80)
-    base = simulate(s if "race" not in params else s.with_(evader=dict(params={"race": 0.5})))
-    other = simulate(s.with_(evader=dict(params=params)))
-    if params["no_return"] == 0.0:
-        np.testing.assert_array_equal(other.evader, base.evader)
-        np.testing.assert_array_equal(other.pursuers, base.pursuers)
-        np.testing.assert_array_equal(other.equilibrium, base.equilibrium)
-    else:
-        assert not np.array_equal(other.evader, base.evader)
+    rest = {k: v for k, v in params.items() if k != "no_return"}
+    _off_is_the_default(_pillars(80), params, "no_return", rest)
 
 
 def test_no_return_zero_is_the_default_on_the_ring():
