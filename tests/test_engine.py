@@ -224,3 +224,22 @@ def test_an_alias_leaves_the_class_its_name():
         assert FleeEvader.name == before == "flee"
     finally:
         unregister("evader", "test-alias-flee")
+
+
+def test_all_nan_rows_of_given_team_velocities_are_the_team_policys():
+    s = load_scenario("ring-of-eight").with_(evader=dict(policy="flee", params={}))
+    ref, eng = Engine(s), Engine(s)
+    ref.reset(seed=3)
+    eng.reset(seed=3)
+    team = ref.step().pursuer_velocities
+    vp = np.full((8, 2), np.nan)
+    vp[2] = [0.0, 0.0]
+    info = eng.step(pursuer_velocities=vp)
+    np.testing.assert_array_equal(info.pursuer_velocities[[0, 1, 3, 4, 5, 6, 7]],
+                                  team[[0, 1, 3, 4, 5, 6, 7]])  # fmt: skip
+    np.testing.assert_array_equal(info.pursuer_velocities[2], [0.0, 0.0])
+    assert np.isnan(vp[0]).all()  # the caller's array is not written
+    half = np.zeros((8, 2))
+    half[1, 0] = np.nan  # a row only partly NaN is a bad velocity, not a request
+    with pytest.raises(EvadeError, match="non-finite"):
+        eng.step(pursuer_velocities=half)

@@ -113,3 +113,35 @@ def test_the_pixel_walk_stops_at_the_first_blocked_pixel(name):
             assert np.all(r >= 0) and g.free[r, c].all()  # free all the way
             r, c = g.cell_of([x + (t + 1e-6) * u])
             assert r[0] < 0 or not g.free[r[0], c[0]]  # and blocked just past it
+
+
+def test_a_shape_of_a_users_own_is_sphere_traced_on_both_paths():
+    from dataclasses import dataclass
+
+    from evade import Shape
+
+    @dataclass(frozen=True)
+    class Blob(Shape):  # a disc only through its signed distance
+        def signed_distance(self, points):
+            P = np.asarray(points, dtype=float).reshape(-1, 2)
+            return np.hypot(P[:, 0] - 7.0, P[:, 1] - 5.0) - 1.0
+
+        @property
+        def bounds(self):
+            return (6.0, 4.0, 8.0, 6.0)
+
+    own = World(obstacles=[Blob(), Rectangle((1, 1), (2, 2))])
+    ref = World(obstacles=[Circle((7.0, 5.0), 1.0), Rectangle((1, 1), (2, 2))])
+    X = np.array([[5.0, 5.0], [4.0, 8.0], [8.5, 2.0]])
+    D = ray_directions(2, 12)
+    want = RayCaster(ref, D)(X)
+    # a ray that nearly grazes the disc converges slowly and may stop short after its step
+    # budget: it is only held to never reading past the wall
+    R = X[:, None, :] - np.array([7.0, 5.0])
+    miss = np.abs(np.abs(R[..., 0] * D[None, :, 1] - R[..., 1] * D[None, :, 0]) - 1.0)
+    clear = miss > 0.05
+    tol = 1e-3 * own.size  # the tracing stops within its tolerance short of the wall
+    for use_numba in (True, False):
+        got = RayCaster(own, D, use_numba=use_numba)(X)
+        assert np.all(got <= want + 1e-9)
+        assert np.all(got[clear] >= want[clear] - tol)

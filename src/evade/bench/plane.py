@@ -154,21 +154,7 @@ def measure(cells: int, repeats: int = 5, scenario=None, peers: bool = True) -> 
 
     rs_ms = solve_ms = math.nan
     if peers:
-        try:
-            import pyamg
-        except ImportError:  # the `bench` extra is not installed
-            pyamg = None
-        if pyamg is not None:
-            Acsr = A.tocsr()
-            x0 = np.nan_to_num(prev.V).ravel()
-
-            def setup_solve():
-                ml = pyamg.ruge_stuben_solver(Acsr)
-                ml.solve(b, tol=TOL, accel="cg")
-
-            rs_ms = _median_ms(setup_solve, sp_reps)
-            ml = pyamg.ruge_stuben_solver(Acsr)
-            solve_ms = _median_ms(lambda: ml.solve(b, x0=x0, tol=TOL, accel="cg"), repeats)
+        rs_ms, solve_ms = pyamg_peer_ms(A, b, np.nan_to_num(prev.V).ravel(), sp_reps, repeats)
 
     gx = fast.gradient([x])[0]
     gr = ref.gradient([x])[0]
@@ -180,6 +166,24 @@ def measure(cells: int, repeats: int = 5, scenario=None, peers: bool = True) -> 
         warm.iterations, _angle(gx, gr), eq, vrel, peak_mb, control_ms, fast.iterations,
         copy_ms(cells),
     )  # fmt: skip
+
+
+def pyamg_peer_ms(A, b, x0, setup_repeats: int, solve_repeats: int) -> tuple[float, float]:
+    """PyAMG's Ruge–Stüben CG on ``A x = b`` to :data:`TOL`: the median ms of set-up + solve
+    (``setup_repeats`` runs; NaN for 0) and of the solve alone from ``x0`` (``solve_repeats``
+    runs, the hierarchy set up once). NaN for both without PyAMG (the ``bench`` extra)."""
+    try:
+        import pyamg
+    except ImportError:
+        return math.nan, math.nan
+    A = A.tocsr()
+
+    def setup_solve():
+        pyamg.ruge_stuben_solver(A).solve(b, tol=TOL, accel="cg")
+
+    rs_ms = _median_ms(setup_solve, setup_repeats) if setup_repeats else math.nan
+    ml = pyamg.ruge_stuben_solver(A)
+    return rs_ms, _median_ms(lambda: ml.solve(b, x0=x0, tol=TOL, accel="cg"), solve_repeats)
 
 
 def simulation_rate(cells: int = 256, steps: int = 100) -> float:
@@ -269,16 +273,8 @@ def step_breakdown(cells: int, steps: int = 100, scenario=None, peers: bool = Tr
     solve = spent["solve"]
     pyamg_ms = math.nan
     if peers and field is not None and getattr(ev, "solution", None) is not None:
-        try:
-            import pyamg
-        except ImportError:  # the `bench` extra is not installed
-            pyamg = None
-        if pyamg is not None:
-            P = eng.state.pursuers
-            A, b = field.system(P, sc.pursuers.radius)
-            ml = pyamg.ruge_stuben_solver(A.tocsr())
-            x0 = np.nan_to_num(ev.solution.V).ravel()
-            pyamg_ms = _median_ms(lambda: ml.solve(b, x0=x0, tol=TOL, accel="cg"), 5)
+        A, b = field.system(eng.state.pursuers, sc.pursuers.radius)
+        _, pyamg_ms = pyamg_peer_ms(A, b, np.nan_to_num(ev.solution.V).ravel(), 0, 5)
     ms = 1e3 / n
     shape = getattr(field, "shape", None)
     grid = "×".join(str(v) for v in reversed(shape)) if shape is not None else ""

@@ -28,9 +28,9 @@ from .plane import (
     TOL,
     StepRow,
     _git_rev,
-    _median_ms,
     field_peak_mb,
     machine,
+    pyamg_peer_ms,
     step_breakdown,
     step_table,
 )  # fmt: skip
@@ -126,21 +126,9 @@ def measure_3d(cells: int, steps: int = 20, peers: bool = True) -> Row3:
     A, b = field.system(P, r)  # the last update's system (the workspace is at these balls)
     rs_ms = so_ms = math.nan
     if peers:
-        try:
-            import pyamg
-        except ImportError:  # the `bench` extra is not installed
-            pyamg = None
-        if pyamg is not None:
-            A = A.tocsr()
-            x0 = np.nan_to_num(prev.V).ravel() if prev is not None else None
-            reps = 3 if cells <= 64 else 1
-
-            def setup_solve():
-                pyamg.ruge_stuben_solver(A).solve(b, tol=TOL, accel="cg")
-
-            rs_ms = _median_ms(setup_solve, reps)
-            ml = pyamg.ruge_stuben_solver(A)
-            so_ms = _median_ms(lambda: ml.solve(b, x0=x0, tol=TOL, accel="cg"), reps)
+        x0 = np.nan_to_num(prev.V).ravel() if prev is not None else None
+        reps = 3 if cells <= 64 else 1
+        rs_ms, so_ms = pyamg_peer_ms(A, b, x0, reps, reps)
     ref = field.solve(P, r, tol=1e-12)
     where = fast.free & ref.free
     angle = _angle(fast.gradient([x])[0], ref.gradient([x])[0]) if where.any() else math.nan

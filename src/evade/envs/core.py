@@ -256,8 +256,8 @@ class EnvCore(Game):
         if len(self.learned_rows):
             if len(self.learned_rows) == self.team_size:
                 vp = A[r:] * self.speeds[1]
-            else:
-                vp = np.asarray(eng.pursuers.act(eng.state), dtype=float).reshape(-1, d).copy()
+            else:  # NaN rows: the engine asks the team policy for the scripted pursuers
+                vp = np.full((self.team_size, d), np.nan)
                 vp[self.learned_rows] = A[r:] * self.speeds[1]
         info = eng.step(evader_velocity=ve, pursuer_velocities=vp)
         newly = info.captured and not self.captured

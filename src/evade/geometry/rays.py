@@ -140,46 +140,22 @@ class RayCaster:
         O = np.asarray(origins, dtype=float).reshape(-1, self.world.dim)
         D = self.directions
         n, k = len(O), len(D)
-        packed = self.packed
-        if self.use_numba and packed is not None:
-            best = kernels("evade.geometry.raykernel").cast_all(O, *packed)
-            return best.reshape(n, k)
+        if self.use_numba:  # every closed-form piece in one compiled call
+            best = kernels("evade.geometry.raykernel").cast_all(O, *self._packed)
+            if self.packed is not None:
+                return best.reshape(n, k)
         P = np.repeat(O, k, axis=0)
         U = np.tile(D, (n, 1))
-        best = np.full(n * k, self.max_range)
         if self.use_numba:
-            self._compiled(P, U, best)
+            kind, b = self._room
+            if kind not in (Rectangle, Box, Circle, Sphere, Polygon):
+                _trace(lambda X: -b.signed_distance(X), P, U, best, _size(b))
         else:
+            best = np.full(n * k, self.max_range)
             self._numpy(P, U, best)
         for shape in self._other:
             _trace(shape.signed_distance, P, U, best, _size(shape))
         return best.reshape(n, k)
-
-    def _compiled(self, P, U, best) -> None:
-        rk = kernels("evade.geometry.raykernel")
-
-        kind, b = self._room
-        d = P.shape[1]
-        if kind in (Rectangle, Box):
-            bb = np.asarray(b.bounds, dtype=float)
-            rk.room_box_exit(P, U, bb[:d], bb[d:], best)
-        elif kind in (Circle, Sphere):
-            rk.room_ball_exit(P, U, np.asarray(b.center, dtype=float), float(b.radius), best)
-        elif kind is not Polygon:
-            _trace(lambda X: -b.signed_distance(X), P, U, best, _size(b))
-        C, R = self._balls
-        if len(R):
-            rk.balls(P, U, C, R, best)
-        LO, HI = self._boxes
-        if len(LO):
-            rk.boxes(P, U, LO, HI, best)
-        A, E = self._edges
-        if len(A):
-            rk.edges(P, U, A, E, best)
-        if len(self._cylinders):
-            rk.cylinders(P, U, self._cylinders, best)
-        if self._grid is not None:
-            rk.grid(P, U, *self._grid, best)
 
     def _numpy(self, P, U, best) -> None:
         _room_exit(self._room[1], P, U, best)
@@ -331,8 +307,9 @@ def _trace(sdf, P, U, best, size: float) -> None:
     """Sphere tracing on ``sdf`` (positive in the way): advance each ray by the distance to
     the nearest wall until it is within a small tolerance of one, or past its best so far.
 
-    Exact for a true distance (an occupancy grid's: the step never crosses a wall); along a
-    wall a ray may stop within ``_TRACE_TOL·size`` short of the wall it grazes.
+    A reading never passes a wall when ``sdf`` is a true distance (or a lower bound on one);
+    it stops within ``_TRACE_TOL·size`` short of the wall it meets, and a ray that nearly
+    grazes a shape can use up its ``_TRACE_STEPS`` steps and read shorter still.
     """
     tol = _TRACE_TOL * max(size, 1e-12)
     t = np.zeros(len(P))

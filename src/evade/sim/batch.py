@@ -16,7 +16,7 @@ from ..core.errors import EvadeError
 from ..policies import State
 from .capture import closest_approach_batch
 from .config import Scenario
-from .engine import _cap_speed, _start, _velocities, build_policies
+from .engine import _cap_speed, _dm, _start, _velocities, build_policies
 from .mover import Mover
 
 __all__ = ["BatchEngine"]
@@ -105,7 +105,7 @@ class BatchEngine:
         self.positions[index, 1:] = P0
         self.velocities[index] = 0.0
         self.steps[index] = 0
-        dm = float(np.sqrt(np.add.reduce((P0 - x0) ** 2, axis=1).min()))
+        dm = _dm(x0, P0)
         self.min_distance[index] = dm
         self.captured[index] = dm <= self.capture_radius
         self.capture_time[index] = 0.0 if self.captured[index] else np.nan
@@ -138,7 +138,8 @@ class BatchEngine:
 
         ``evader_velocities`` (B, d) and ``pursuer_velocities`` (B, L, d) replace the
         policies where given (rows of inactive episodes are ignored); NaN rows of
-        ``pursuer_velocities`` ask the team policy for those pursuers.
+        ``pursuer_velocities`` (all entries NaN) ask the team policy for those pursuers, as
+        :meth:`Engine.step <evade.Engine.step>` does.
         """
         B, L, d = self.size, self.team_size, self.dim
         act = np.ones(B, dtype=bool) if active is None else np.asarray(active, dtype=bool)
@@ -158,7 +159,7 @@ class BatchEngine:
             need_p = np.ones(B, dtype=bool)
             holes = None
         else:
-            holes = np.isnan(V[:, 1:]).any(axis=2)  # (B, L): the team policy moves these
+            holes = np.isnan(V[:, 1:]).all(axis=2)  # (B, L): the team policy moves these
             need_p = holes.any(axis=1)
         # one snapshot for every policy of the step: views of it are safe to keep
         Xs = self.positions.copy() if need_e or need_p.any() else None

@@ -219,26 +219,33 @@ class Engine:
 
         Both policies act on the current state; a velocity given here replaces the policy's
         (an externally controlled agent, e.g. a learner), and that policy is then not asked
-        (it neither acts nor draws from its random stream in this step). Velocities are capped
-        at the agent's speed; moves stop at walls and slide along them.
+        (it neither acts nor draws from its random stream in this step). A row of
+        ``pursuer_velocities`` that is all NaN is left to the team policy (a team partly
+        controlled from outside). Velocities are capped at the agent's speed; moves stop at
+        walls and slide along them.
         """
         self._require_reset("step")
         if self.done:
             raise RuntimeError("Engine.step: the run is over (done); call reset()")
         s = self.scenario
         d, L = self.dim, self.team_size
+        holes = None  # rows of the given team velocities left to the team policy
+        if pursuer_velocities is not None:
+            vp, holes = _given_team(pursuer_velocities, (L, d))
         state = None
-        if evader_velocity is None or pursuer_velocities is None:
+        if evader_velocity is None or holes is None or holes.any():
             state = self.state
         if evader_velocity is None:
             ve = _velocities(self.evader.act(state), (d,), "evader", s.evader.policy)
             self._N[-1] = _equilibrium(self.evader, d, self._nan)
         else:
             ve = _velocities(evader_velocity, (d,), "evader", "the given action")
-        if pursuer_velocities is None:
-            vp = _velocities(self.pursuers.act(state), (L, d), "pursuers", s.pursuers.policy)
-        else:
-            vp = _velocities(pursuer_velocities, (L, d), "pursuers", "the given action")
+        if holes is None or holes.any():
+            team = _velocities(self.pursuers.act(state), (L, d), "pursuers", s.pursuers.policy)
+            if holes is None:
+                vp = team
+            else:
+                vp[holes] = team[holes]
         # every agent's velocity, capped at its speed (the values core.numeric.cap_speed gives)
         V = np.empty((L + 1, d))
         V[0] = ve
@@ -339,6 +346,21 @@ def _velocities(v, shape: tuple[int, ...], who: str, name: str) -> np.ndarray:
     if not np.isfinite(a).all():
         raise EvadeError(f"{who}.policy: {name!r} returned a non-finite velocity")
     return a
+
+
+def _given_team(v, shape: tuple[int, int]) -> tuple[np.ndarray, np.ndarray]:
+    """Given team velocities as an array of ``shape`` and the mask of its all-NaN rows (the
+    team policy's); any other non-finite entry is an error, as for :func:`_velocities`."""
+    try:
+        a = np.array(v, dtype=float).reshape(shape)
+    except (TypeError, ValueError):
+        raise EvadeError(
+            f"pursuers.policy: 'the given action' returned {np.shape(v)}, expected shape {shape}"
+        ) from None
+    holes = np.isnan(a).all(axis=1)
+    if not np.isfinite(a[~holes]).all():
+        raise EvadeError("pursuers.policy: 'the given action' returned a non-finite velocity")
+    return a, holes
 
 
 def policy_context(scenario: Scenario, kind: str, rng, team_size: int | None = None):
