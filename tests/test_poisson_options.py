@@ -230,6 +230,63 @@ def test_race_open_compares_the_times_to_each_point():
     np.testing.assert_array_equal(half.race_open(x, Y), tp >= 0.5 * np.array([1.5, 2.0]))
 
 
+def test_race_speed_current_times_each_pursuer_at_its_own_speed():
+    ctx = _ctx()  # evader speed 1, pursuers' limit 0.8, capture radius 0.15
+    ev = make_evader("poisson", ctx, {"race": 1.0, "race_speed": "current"})
+    x = np.array([5.0, 5.0])
+    P = np.array([[5.0, 2.0], [9.0, 5.0]])
+    # the first pursuer creeps (0.1), the second is at rest
+    ev.act(_state(x, P, [[0.0, 0.1], [0.0, 0.0]]))
+    Y = np.array([[5.0, 3.0], [8.5, 5.0], [5.0, 2.1]])
+    # (5, 3): the creeping pursuer needs (1 − 0.15)/0.1 = 8.5 s against the evader's 2 s:
+    # open; (8.5, 5): the resting one never gets there: open; (5, 2.1): within the capture
+    # radius of the first one already: closed. With the speed limit the first two close
+    # too: 1.06 s against 2 s, 0.44 s against 3.5 s
+    np.testing.assert_array_equal(ev.race_open(x, Y), [True, True, False])
+    limit = make_evader("poisson", _ctx(), {"race": 1.0})
+    limit.act(_state(x, P, [[0.0, 0.1], [0.0, 0.0]]))
+    np.testing.assert_array_equal(limit.race_open(x, Y), [False, False, False])
+    t = (np.linalg.norm(Y - P[0], axis=1) - 0.15) / 0.1
+    te = np.linalg.norm(Y - x, axis=1)
+    for r in (0.1, 0.5, 2.0):
+        fast = make_evader("poisson", _ctx(), {"race": r, "race_speed": "current"})
+        fast.act(_state(x, P, [[0.0, 0.1], [0.0, 0.0]]))
+        np.testing.assert_array_equal(fast.race_open(x, Y), np.maximum(t, 0.0) >= r * te)
+
+
+def test_race_speed_is_checked():
+    with pytest.raises(EvadeError, match="evader.race_speed"):
+        make_evader("poisson", _ctx(), {"race": 0.5, "race_speed": "fastest"})
+
+
+def test_race_speed_current_traps_the_evader_in_a_ring_at_full_speed():
+    # the voronoi ring moves every pursuer at its limit from the second step on, so racing
+    # them at their own speeds closes every gap as the limit does: the evader stays near
+    # the centre (the plain evader runs > 0.5 for a gap, see the next test)
+    s = _ring(20)
+    current = simulate(s.with_(evader=dict(params={"race": 1.0, "race_speed": "current"})))
+    sp = np.linalg.norm(np.diff(current.pursuers, axis=0), axis=2) / s.sim.dt
+    assert np.all(sp[1:] > 0.8 - 1e-9)
+    assert np.max(np.linalg.norm(current.evader[2:] - current.evader[0], axis=1)) < 0.15
+
+
+def test_race_speed_current_lets_the_evader_out_of_a_slow_ring():
+    # the README's ring closes at 0.15 of the evader's speed, but its pursuers may move at
+    # the evader's speed: racing them at that limit closes every gap and keeps the evader
+    # inside; at their own speeds it leaves through a gap, as the plain evader does
+    s = load_scenario("ring-of-eight").with_(field=dict(cells=64), sim=dict(steps=100))
+
+    def left_the_ring(params):
+        r = simulate(s.with_(evader=dict(params={**s.evader.params, **params})))
+        c = r.pursuers.mean(axis=1)
+        inner = np.linalg.norm(r.pursuers - c[:, None, :], axis=2).min(axis=1)
+        return bool(np.any(np.linalg.norm(r.evader - c, axis=1) > inner))
+
+    assert left_the_ring({})
+    assert not left_the_ring({"race": 0.5})
+    assert left_the_ring({"race": 0.5, "race_speed": "current"})
+
+
 def _ring(steps):
     return load_scenario("ring-of-eight").with_(
         field=dict(cells=64),

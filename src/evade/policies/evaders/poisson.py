@@ -182,6 +182,13 @@ class PoissonEvader(PolicyBase):
         way out must be reached first; smaller values let the evader try gaps it would lose
         by a little, since the pursuers need not head for the gap. 0 (the default) is the
         plain rule, step for step the same.
+    race_speed : {"max", "current"}, default "max"
+        The pursuers' speed :math:`s_p` in ``race``: the speed limit (``pursuers.speed``),
+        the pessimistic bound, or each pursuer's own speed over the last step
+        (``state.pursuer_velocities``; a pursuer at rest closes no way out). The limit
+        closes every gap a team *could* reach first, even one whose pursuers move slowly
+        (the ring of the README's demo closes at 0.15 of the evader's speed, so ``"max"``
+        keeps the evader inside it); ``"current"`` races the pursuers as they move.
     no_return : float, default 0.0
         (≥ 0; equilibrium mode, the planar ways out of step 4.) Hysteresis on the basin: once
         the evader has crossed from one basin into another, a way out back into the basin
@@ -211,6 +218,7 @@ class PoissonEvader(PolicyBase):
 
     _MODES = ("equilibrium", "gradient")
     _REACH_SPEEDS = ("max", "current", "closing")
+    _RACE_SPEEDS = ("max", "current")
 
     def __init__(
         self,
@@ -228,6 +236,7 @@ class PoissonEvader(PolicyBase):
         reach: float = 0.0,
         reach_speed: str = "max",
         race: float = 0.0,
+        race_speed: str = "max",
         no_return: float = 0.0,
     ):
         if mode not in self._MODES:
@@ -268,6 +277,12 @@ class PoissonEvader(PolicyBase):
             raise EvadeError(
                 f"evader.race: the race to a way out is planar only, got a {ctx.world.dim}-D world"
             )
+        if race_speed not in self._RACE_SPEEDS:
+            raise EvadeError(
+                f"evader.race_speed: unknown value {race_speed!r} "
+                f"(known: {', '.join(self._RACE_SPEEDS)})"
+            )
+        self.race_speed = race_speed
         self.no_return = validate.number(no_return, "evader.no_return", nonnegative=True)
         # the walls' set-up shared with every other evader of this world and grid
         self.field = PoissonField.shared(ctx.world, ctx.field)
@@ -279,6 +294,7 @@ class PoissonEvader(PolicyBase):
         self._aim = None  # 3-D: the point of the route headed for
         self._P = None  # the pursuers' positions at this step
         self._real = None  # their real positions (``race``), whatever the discs are
+        self._real_v = None  # and their last velocities (``race_speed="current"``)
         self._span = 0.0  # max V − min V over the free cells at this step
         self._prev = None  # ``no_return``: the evader's position at the last step tracked
         self._left = None  # ``no_return``: the maximum of the basin just left
@@ -314,6 +330,7 @@ class PoissonEvader(PolicyBase):
         self.solution = sol
         self._P = P
         self._real = real
+        self._real_v = state.pursuer_velocities
         self.equilibrium = np.asarray(sol.equilibrium(), dtype=float)
         self.path = None
         if not bool(sol.inside(x)[0]):
@@ -403,9 +420,19 @@ class PoissonEvader(PolicyBase):
             return np.ones(len(Y), dtype=bool)
         te = np.linalg.norm(Y - x, axis=1) / float(ctx.speed)
         dp = np.linalg.norm(Y[:, None, :] - P[None, :, :], axis=2)
-        tp = np.maximum(np.min(dp, axis=1) - float(ctx.capture_radius), 0.0) / max(
-            float(ctx.pursuer_speed), TINY
-        )
+        gap = np.maximum(dp - float(ctx.capture_radius), 0.0)
+        if self.race_speed == "max":
+            tp = np.min(gap, axis=1) / max(float(ctx.pursuer_speed), TINY)
+        else:  # each pursuer at its own speed of the last step; one at rest never arrives
+            V = self._real_v
+            sp = (
+                np.zeros(len(P)) if V is None
+                else np.linalg.norm(np.asarray(V, dtype=float).reshape(-1, x.size), axis=1)
+            )  # fmt: skip
+            with np.errstate(divide="ignore", invalid="ignore"):
+                t = np.where(sp[None, :] > TINY, gap / np.maximum(sp[None, :], TINY), np.inf)
+            t = np.where(gap <= 0.0, 0.0, t)
+            tp = np.min(t, axis=1)
         return tp >= self.race * te
 
     def _ascent(self, sol, x: np.ndarray) -> np.ndarray:
