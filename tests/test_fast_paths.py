@@ -165,15 +165,15 @@ def _engine(cells, params=None, steps=120):
 def test_the_accuracy_rule_is_within_the_bounds_against_the_direct_solve():
     # every step of a run: the evader's solve (accuracy rule, warm-started and extrapolated)
     # against a direct solve of the same system
-    sc, eng = _engine(64)
+    _, eng = _engine(64)
     worst_angle = worst_n = 0.0
     iterations = []
     for _ in range(120):
-        x, P = eng.state.evader.copy(), eng.state.pursuers.copy()  # what the evader sees
+        x = eng.state.evader.copy()  # where the evader is when it solves
         eng.step()
         sol = eng.evader.solution
         iterations.append(sol.iterations)
-        ref = eng.evader.field.solve(P, sc.pursuers.radius, method="direct")
+        ref = eng.evader.field.solve(*eng.evader.discs, method="direct")
         if bool(sol.inside(x)[0]):
             worst_angle = max(worst_angle, _angle(sol.gradient(x)[0], ref.gradient(x)[0]))
         worst_n = max(worst_n, float(np.linalg.norm(sol.equilibrium() - ref.equilibrium())))

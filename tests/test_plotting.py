@@ -126,6 +126,22 @@ def test_plot_field_from_result(poisson_result, tmp_path):
     assert w > 400 and h > 200
 
 
+def test_plot_field_draws_the_field_the_evader_solved():
+    # with reach (the planar default) the panels solve for the grown discs the evader saw:
+    # more masked cells than the plain field's, the same for reach = 0
+    from evade import load_scenario
+
+    s = load_scenario("ring-of-eight").with_(field=dict(cells=64), sim=dict(steps=40))
+    masked = {}
+    for reach in (0.25, 0.0):
+        r = simulate(s.with_(evader=dict(params={**s.evader.params, "reach": reach})))
+        fig = plotting.plot_field(r, steps=[40])
+        V = next(ax for ax in fig.axes if ax.images).images[0].get_array()
+        masked[reach] = int(V.mask.sum())
+        assert ("dashed" in fig.get_suptitle()) == (reach > 0)
+    assert masked[0.25] > masked[0.0]
+
+
 def test_plot_field_from_states():
     s = scenario()
     states = [((5.0, 5.0), [(1.0, 8.0), (8.0, 1.0)]), ((6.0, 5.0), [(2.0, 7.0), (7.0, 2.0)])]

@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from evade import (
+    Engine,
     EvadeError,
     FieldConfig,
     PolicyContext,
@@ -46,7 +47,7 @@ def _state(evader, pursuers, velocities):
 
 def test_lead_solves_for_the_extrapolated_pursuers_inside_the_free_space():
     world = World(obstacles=[Rectangle((6.0, 0.0), (7.0, 10.0))])
-    ev = make_evader("poisson", _ctx(world), {"lead": 1.0})
+    ev = make_evader("poisson", _ctx(world), {"lead": 1.0, "reach": 0.0})
     # one pursuer in the open, one running at the obstacle's face (x = 6) from x = 5.4
     s = _state([2.0, 8.0], [[2.0, 2.0], [5.4, 5.0]], [[0.5, 0.3], [0.8, 0.0]])
     ev.act(s)
@@ -93,7 +94,7 @@ def test_lead_zero_is_the_default_step_for_step(lead):
 
 def test_lead_never_puts_the_evader_inside_a_disc():
     ctx = _ctx()
-    ev = make_evader("poisson", ctx, {"lead": 3.0})
+    ev = make_evader("poisson", ctx, {"lead": 3.0, "reach": 0.0})
     # a pursuer running straight at the evader, 2 away, would pass through it in 3 s
     s = _state([5.0, 5.0], [[3.0, 5.0], [8.0, 8.0]], [[0.8, 0.0], [0.0, 0.0]])
     v = ev.act(s)
@@ -110,7 +111,7 @@ def test_lead_never_puts_the_evader_inside_a_disc():
 
 def test_reach_grows_the_disc_into_the_apollonius_region():
     ctx = _ctx()  # pursuers at 0.8 of the evader's speed, δ = 0.3, h = 10/64
-    ev = make_evader("poisson", ctx, {"reach": 1.0})
+    ev = make_evader("poisson", ctx, {"reach": 1.0, "reach_speed": "max"})
     x, p = np.array([5.0, 5.0]), np.array([3.0, 5.0])
     C, R = ev.reach_discs(x, [p, [8.0, 8.0]])
     k, D, delta = 0.8, 2.0, 0.3
@@ -137,7 +138,7 @@ def test_reach_grows_the_disc_into_the_apollonius_region():
 
 def test_reach_keeps_the_evader_out_of_the_grown_discs():
     ctx = _ctx()
-    ev = make_evader("poisson", ctx, {"reach": 1.0})
+    ev = make_evader("poisson", ctx, {"reach": 1.0, "reach_speed": "max"})
     h, delta = ev.field.h, ctx.pursuer_radius
     x = np.array([5.0, 5.0])
     for D in [0.31, 0.5, 0.8, 1.0, 3.0]:
@@ -147,7 +148,7 @@ def test_reach_keeps_the_evader_out_of_the_grown_discs():
         assert gap >= min(2.0 * h, D - delta) - 1e-12
         assert R[0] >= delta
     # a pursuer as fast as the evader: the capped disc, its edge on the bisector less δ
-    fast = make_evader("poisson", _ctx(), {"reach": 1.25})
+    fast = make_evader("poisson", _ctx(), {"reach": 1.25, "reach_speed": "max"})
     C, R = fast.reach_discs(x, [[3.0, 5.0]])
     np.testing.assert_allclose(R[0], 2.0 * World().size + delta)
     np.testing.assert_allclose(np.linalg.norm(C[0] - x) - R[0], 1.0 - delta)
@@ -158,7 +159,8 @@ def test_reach_with_the_current_speed_grows_only_moving_pursuers():
     x = [5.0, 5.0]
     P = [[3.0, 5.0], [8.0, 8.0]]
     C, R = ev.reach_discs(x, P, [[0.8, 0.0], [0.0, 0.0]])
-    ref, Rref = make_evader("poisson", _ctx(), {"reach": 1.0}).reach_discs(x, P)
+    limit = {"reach": 1.0, "reach_speed": "max"}
+    ref, Rref = make_evader("poisson", _ctx(), limit).reach_discs(x, P)
     np.testing.assert_allclose(C[0], ref[0])  # at full speed: as with the speed limit
     np.testing.assert_allclose(R[0], Rref[0])
     np.testing.assert_allclose(C[1], P[1])  # at rest: the plain disc
@@ -182,21 +184,39 @@ def test_reach_is_planar_only():
         make_evader("poisson", _ctx(world, cells=16), {"reach": 0.5})
 
 
-@pytest.mark.parametrize(
-    "params", [{"reach": 0.0}, {"reach": 0.0, "reach_speed": "current"}, {"reach": 0.5}]
-)
-def test_reach_zero_is_the_default_step_for_step(params):
+def test_the_default_reach_is_a_quarter_at_the_current_speed_in_the_plane():
+    from evade import Box
+    from evade.policies.evaders.poisson import DEFAULT_REACH
+
+    ev = make_evader("poisson", _ctx())
+    assert (ev.reach, ev.reach_speed) == (DEFAULT_REACH, "current") == (0.25, "current")
+    space = make_evader("poisson", _ctx(World(boundary=Box((0, 0, 0), (4, 4, 4))), cells=16))
+    assert space.reach == 0.0  # grown discs are planar: the plain balls in space
     s = load_scenario("round-room").with_(
         field=dict(cells=64), pursuers=dict(speed=0.8), sim=dict(steps=60)
     )
     base = simulate(s)
-    other = simulate(s.with_(evader=dict(params=params)))
-    if params["reach"] == 0.0:
-        np.testing.assert_array_equal(other.evader, base.evader)
-        np.testing.assert_array_equal(other.pursuers, base.pursuers)
-        np.testing.assert_array_equal(other.equilibrium, base.equilibrium)
-    else:
-        assert not np.array_equal(other.evader, base.evader)
+    same = simulate(s.with_(evader=dict(params={"reach": 0.25, "reach_speed": "current"})))
+    np.testing.assert_array_equal(same.evader, base.evader)
+    np.testing.assert_array_equal(same.equilibrium, base.equilibrium)
+
+
+@pytest.mark.parametrize("params", [{"reach": 0.0}, {"reach": 0.0, "reach_speed": "max"}])
+def test_reach_zero_is_the_plain_field(params):
+    # reach = 0 solves for the pursuers' own discs: the field of the plain radius δ
+    s = load_scenario("round-room").with_(
+        field=dict(cells=64), pursuers=dict(speed=0.8), sim=dict(steps=40)
+    )
+    plain = simulate(s.with_(evader=dict(params=params)))
+    assert not np.array_equal(plain.evader, simulate(s).evader)
+    eng = Engine(s.with_(evader=dict(params=params)))
+    eng.reset()
+    for _ in range(5):
+        seen = eng.state.pursuers.copy()
+        eng.step()
+        P, radius = eng.evader.discs
+        np.testing.assert_array_equal(P, seen)
+        assert radius == s.pursuers.radius
 
 
 def test_reach_with_the_closing_speed_counts_only_motion_toward_the_evader():

@@ -311,13 +311,13 @@ def accuracy_along_run(cells: int, steps: int = 300, every: int = 5, scenario=No
     checked = 0
     its = []
     while not eng.done:
-        x, P = eng.state.evader.copy(), eng.state.pursuers.copy()
+        x = eng.state.evader.copy()
         eng.step()
         sol = eng.evader.solution
         its.append(sol.iterations)
         if eng.step_count % every or not bool(sol.inside(x)[0]):
             continue
-        ref = eng.evader.field.solve(P, sc.pursuers.radius, method="direct")
+        ref = eng.evader.field.solve(*eng.evader.discs, method="direct")
         angle = max(angle, _angle(sol.gradient(x)[0], ref.gradient(x)[0]))
         eq = max(eq, float(np.linalg.norm(sol.equilibrium() - ref.equilibrium())) / sol.field.h)
         checked += 1

@@ -287,6 +287,27 @@ def _stream_grid(sol, world, n: int = 100):
     return sx, sy, G[:, 0].reshape(XX.shape), G[:, 1].reshape(XX.shape)
 
 
+def _evader_discs(scenario, states, velocities):
+    """The discs the scenario's Poisson evader solves for in each state, or None where they
+    are the pursuers' own (another evader, or no option that moves or grows them)."""
+    if scenario.evader.policy != "poisson":
+        return None
+    from ..policies import State, make_evader
+    from ..sim.engine import policy_context
+
+    ctx = policy_context(scenario, "evader", np.random.default_rng(0))
+    evader = make_evader("poisson", ctx, scenario.evader.params)
+    if evader.reach == 0.0 and evader.lead == 0.0:
+        return None
+    out = []
+    for (e, P), V in zip(states, velocities, strict=True):
+        st = State(
+            t=0.0, step=0, evader=e, evader_velocity=np.zeros(2), pursuers=P, pursuer_velocities=V
+        )
+        out.append(evader.discs_for(st))
+    return out
+
+
 def plot_field(source, snapshots: int = 4, path=None, *, steps: Sequence[int] | None = None):
     """The paper's Fig. 10: the evasion field at a few moments of a run.
 
@@ -295,6 +316,12 @@ def plot_field(source, snapshots: int = 4, path=None, *, steps: Sequence[int] | 
     Each panel re-solves the Poisson field for the pursuers of that moment and shows V
     (colour, NaN masked), streamlines of ∇V, the obstacles, the pursuers as discs of radius δ,
     the evader as + with its path so far, and the field's equilibrium as a star.
+
+    The field is the one the scenario's evader acts on: for the ``poisson`` evader with
+    ``reach`` (the planar default) or ``lead``, the discs its options make of the pursuers
+    (:meth:`~evade.policies.evaders.poisson.PoissonEvader.discs_for`; their outlines dashed),
+    with the pursuers' velocities of that moment from the Result's positions (zero for the
+    ``(scenario, states)`` form); for any other evader the plain discs of radius δ.
     """
     from ..core.errors import EvadeError, SolverError
     from ..fields import PoissonField
@@ -307,6 +334,7 @@ def plot_field(source, snapshots: int = 4, path=None, *, steps: Sequence[int] | 
         ]
         labels = [f"state {k}" for k in range(len(states))]
         trails = [None] * len(states)
+        velocities = [np.zeros_like(p) for _, p in states]
     else:
         scenario = source.scenario
         times, E, P = _arrays(source)
@@ -314,15 +342,20 @@ def plot_field(source, snapshots: int = 4, path=None, *, steps: Sequence[int] | 
         states = [(E[k], P[k]) for k in idx]
         labels = [f"t = {times[k]:.2f}  (step {k})" for k in idx]
         trails = [E[: k + 1] for k in idx]
+        dt = float(scenario.sim.dt)
+        # the state's velocities are the last step's displacements over dt, as the engine's
+        velocities = [(P[k] - P[k - 1]) / dt if k > 0 else np.zeros_like(P[k]) for k in idx]
     if not states:
         raise ValueError("plot_field: no states to plot")
 
     radius = scenario.pursuers.radius
     field = PoissonField.from_config(scenario.world, scenario.field)
+    discs = _evader_discs(scenario, states, velocities)
     sols = []
-    for _, pursuers in states:
+    for k, (_, pursuers) in enumerate(states):
+        centres, radii = (pursuers, radius) if discs is None else discs[k]
         try:
-            sols.append(field.solve(pursuers=pursuers, radius=radius))
+            sols.append(field.solve(pursuers=centres, radius=radii))
         except (EvadeError, SolverError) as exc:
             sols.append(exc)
     finite = [s.grid.V[np.isfinite(s.grid.V)] for s in sols if not isinstance(s, Exception)]
@@ -391,6 +424,14 @@ def plot_field(source, snapshots: int = 4, path=None, *, steps: Sequence[int] | 
                 label="equilibrium",
             )
         _draw_world(ax, scenario.world)
+        if discs is not None:
+            from matplotlib.patches import Circle as MplCircle
+
+            centres, radii = discs[k]
+            for c, r in zip(centres, np.broadcast_to(radii, len(centres)), strict=True):
+                ax.add_patch(
+                    MplCircle(c, float(r), fill=False, ls="--", lw=0.9, ec=PURSUER_COLOR, zorder=4)
+                )
         _pursuer_discs(
             ax,
             pursuers,
@@ -407,8 +448,9 @@ def plot_field(source, snapshots: int = 4, path=None, *, steps: Sequence[int] | 
         ax.set_title(labels[k], fontsize=8)
     if image is not None:
         fig.colorbar(image, ax=axes.ravel().tolist(), shrink=0.7, label="V")
+    grown = "" if discs is None else ", dashed: the discs the evader solves for"
     fig.suptitle(
-        f"{scenario.name}: Poisson evasion field (+ evader, ○ pursuers δ = {radius:g}, "
+        f"{scenario.name}: Poisson evasion field (+ evader, ○ pursuers δ = {radius:g}{grown}, "
         "★ equilibrium)",
         fontsize=9,
     )

@@ -14,7 +14,10 @@ from ..base import PolicyBase, PolicyContext, State
 from ..common import flee_nearest, line_search_step
 from .cellgraph import CellGraph, lookahead_point
 
-__all__ = ["PoissonEvader"]
+__all__ = ["DEFAULT_REACH", "PoissonEvader"]
+
+#: ``reach`` of the Poisson evader in a planar world when none is given (docs/model.md §7)
+DEFAULT_REACH = 0.25
 
 
 class PoissonEvader(PolicyBase):
@@ -137,31 +140,37 @@ class PoissonEvader(PolicyBase):
         The evader's own escape when it is inside a disc (``flee_nearest``) still runs from
         the pursuers' real positions. 0 (the default) is the plain field, step for step the
         same.
-    reach : float, default 0.0
-        (≥ 0; planar worlds.) Grow each pursuer's disc into the region that pursuer reaches
-        before the evader, as if it were ``reach`` times as fast as it is: with
-        :math:`k = \text{reach}\cdot s_i/v_e` (:math:`s_i` the pursuer's speed, see
-        ``reach_speed``) and :math:`D = |x_{p_i} - x|`, the points it reaches first form the
-        Apollonius disc :math:`|y - x_{p_i}| < k\,|y - x|`, of radius
-        :math:`\rho = kD/(1-k^2)`, centred :math:`k\rho` behind the pursuer (on its far side
-        from the evader), whose near edge is the meeting point :math:`kD/(1+k)` from the
-        pursuer. The field is solved with that disc grown by δ (so that it holds the
-        pursuer's own disc): radius :math:`\rho + \delta`, :math:`\rho` capped at twice the
-        room's size (at :math:`k = 1` the region reached first is the half-plane beyond the
-        Voronoi bisector; beyond 1 the capped disc, its edge still at the meeting point,
-        stands in for it). Its near side is kept at least ``2h`` from the evader (or where
-        the plain disc's is, if that is nearer), so the evader is inside a grown disc only
-        where it is inside the plain one. ``reach = 1`` makes the free region about the
-        evader's dominance region less δ (its Voronoi cell at equal speeds); smaller values
-        shrink the discs toward the plain ones. The escape step inside a disc is unchanged.
-        0 (the default) is the plain field, step for step the same. Chosen on held-out
-        scenes (docs/model.md §7): 0.25 is the value that lowered the captures against
-        every team there.
-    reach_speed : {"max", "current", "closing"}, default "max"
-        The speed :math:`s_i` in ``reach``: the pursuers' speed limit (``pursuers.speed``),
-        each pursuer's speed over the last step, or the part of its last velocity toward
-        the evader (0 when it moves away). A pursuer at rest keeps its plain disc with the
-        last two.
+    reach : float or None, default None
+        (≥ 0; planar worlds.) None: 0.25 in a planar world, 0 in a 3-D one (the default,
+        chosen on held-out scenes, docs/model.md §7). Grow each pursuer's disc into the
+        region that pursuer reaches before the evader, as if it were ``reach`` times as
+        fast as it is: with :math:`k = \text{reach}\cdot s_i/v_e` (:math:`s_i` the
+        pursuer's speed, see ``reach_speed``) and :math:`D = |x_{p_i} - x|`, the points it
+        reaches first form the Apollonius disc :math:`|y - x_{p_i}| < k\,|y - x|`, of
+        radius :math:`\rho = kD/(1-k^2)`, centred :math:`k\rho` behind the pursuer (on its
+        far side from the evader), whose near edge is the meeting point :math:`kD/(1+k)`
+        from the pursuer. The field is solved with that disc grown by δ (so that it holds
+        the pursuer's own disc): radius :math:`\rho + \delta`, :math:`\rho` capped at twice
+        the room's size (at :math:`k = 1` the region reached first is the half-plane beyond
+        the Voronoi bisector; beyond 1 the capped disc, its edge still at the meeting
+        point, stands in for it). Its near side is kept at least ``2h`` from the evader (or
+        where the plain disc's is, if that is nearer), so the evader is inside a grown disc
+        only where it is inside the plain one. ``reach = 1`` makes the free region about
+        the evader's dominance region less δ (its Voronoi cell at equal speeds); smaller
+        values shrink the discs toward the plain ones. The escape step inside a disc is
+        unchanged. 0 is the paper's plain field (the default before this choice), step for
+        step. The default 0.25 with ``reach_speed = "current"`` was chosen on eleven
+        held-out scenes (docs/model.md §7): against the plain field it lowered the captures
+        there from 150 to 113 of 440 and the cells where the evader did worse than ``flee``
+        from 10 to 6.
+    reach_speed : {"current", "max", "closing"}, default "current"
+        The speed :math:`s_i` in ``reach``: each pursuer's speed over the last step
+        (``state.pursuer_velocities``), the pursuers' speed limit (``pursuers.speed``), or
+        the part of its last velocity toward the evader (0 when it moves away). A pursuer
+        at rest keeps its plain disc with ``"current"`` and ``"closing"``. ``"max"`` is the
+        pessimistic bound: with it a ring that closes slowly (the README's, at 0.15 of the
+        evader's speed, with a limit equal to the evader's) grows discs that shut every
+        gap, and the evader is caught in it.
     race : float, default 0.0
         (≥ 0; planar worlds, equilibrium mode.) Leave the basin only by a way out the evader
         wins the race to: a way out (the midpoint :math:`y` of its edge, step 4) is closed
@@ -206,6 +215,10 @@ class PoissonEvader(PolicyBase):
     ----------
     solution : FieldSolution or None
         The last field solved.
+    discs : tuple or None
+        ``(centres, radius)`` the last field was solved for: the pursuers' discs as the
+        options made them (``lead`` moves the centres, ``reach`` grows them: then ``radius``
+        holds one radius per disc), so that ``field.solve(*discs)`` solves the same system.
     equilibrium : ndarray (2,) or (3,), or None
         Its global maximum, the paper's emergent equilibrium N(t).
     target : ndarray (2,) or (3,), or None
@@ -217,7 +230,7 @@ class PoissonEvader(PolicyBase):
     """
 
     _MODES = ("equilibrium", "gradient")
-    _REACH_SPEEDS = ("max", "current", "closing")
+    _REACH_SPEEDS = ("current", "max", "closing")
     _RACE_SPEEDS = ("max", "current")
 
     def __init__(
@@ -233,8 +246,8 @@ class PoissonEvader(PolicyBase):
         angle_tol: float = 0.05,
         equilibrium_tol: float = 0.05,
         lead: float = 0.0,
-        reach: float = 0.0,
-        reach_speed: str = "max",
+        reach: float | None = None,
+        reach_speed: str = "current",
         race: float = 0.0,
         race_speed: str = "max",
         no_return: float = 0.0,
@@ -261,6 +274,8 @@ class PoissonEvader(PolicyBase):
             equilibrium=validate.number(equilibrium_tol, "evader.equilibrium_tol", positive=True),
         )
         self.lead = validate.number(lead, "evader.lead", nonnegative=True)
+        if reach is None:  # the default: grown discs in the plane, the plain balls in space
+            reach = DEFAULT_REACH if ctx.world.dim == 2 else 0.0
         self.reach = validate.number(reach, "evader.reach", nonnegative=True)
         if reach_speed not in self._REACH_SPEEDS:
             raise EvadeError(
@@ -287,6 +302,7 @@ class PoissonEvader(PolicyBase):
         # the walls' set-up shared with every other evader of this world and grid
         self.field = PoissonField.shared(ctx.world, ctx.field)
         self.solution = None
+        self.discs = None
         self.equilibrium = None
         self.target = None
         self.path = None
@@ -311,15 +327,25 @@ class PoissonEvader(PolicyBase):
             "solution": self.solution,
         }
 
+    def discs_for(self, state: State) -> tuple[np.ndarray, float | np.ndarray]:
+        """The pursuers' discs the field is solved for in ``state``: ``(centres, radius)``,
+        moved by ``lead`` and grown by ``reach`` (then one radius per disc); the pursuers'
+        own discs when both are off. ``field.solve(*discs_for(state))`` is the field this
+        evader acts on (the plots draw it)."""
+        x = np.asarray(state.evader, dtype=float)
+        P = np.asarray(state.pursuers, dtype=float).reshape(-1, x.size)
+        if self.lead > 0.0 and len(P):
+            P = self.led_pursuers(state)
+        radius = self.ctx.pursuer_radius
+        if self.reach > 0.0 and len(P):
+            P, radius = self.reach_discs(x, P, state.pursuer_velocities)
+        return P, radius
+
     def act(self, state: State) -> np.ndarray:
         ctx = self.ctx
         x = np.asarray(state.evader, dtype=float)
-        real = P = np.asarray(state.pursuers, dtype=float).reshape(-1, x.size)
-        if self.lead > 0.0 and len(P):
-            P = self.led_pursuers(state)
-        radius = ctx.pursuer_radius
-        if self.reach > 0.0 and len(P):
-            P, radius = self.reach_discs(x, P, state.pursuer_velocities)
+        real = np.asarray(state.pursuers, dtype=float).reshape(-1, x.size)
+        P, radius = self.discs_for(state)
         if self.tol is None:
             sol = self.field.solve(
                 pursuers=P, radius=radius, x0=self.solution, tol=1e-8,
@@ -328,6 +354,7 @@ class PoissonEvader(PolicyBase):
         else:
             sol = self.field.solve(pursuers=P, radius=radius, x0=self.solution, tol=self.tol)
         self.solution = sol
+        self.discs = (P, radius)
         self._P = P
         self._real = real
         self._real_v = state.pursuer_velocities
