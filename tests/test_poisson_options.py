@@ -169,6 +169,24 @@ def test_reach_with_the_current_speed_grows_only_moving_pursuers():
     np.testing.assert_allclose(R[0], 0.4 * 2.0 / (1 - 0.16) + 0.3)
 
 
+@pytest.mark.parametrize("speed", ["current", "max", "closing"])
+def test_reach_discs_compiled_and_numpy_give_the_same_numbers(speed):
+    pytest.importorskip("numba")
+    rng = np.random.default_rng(11)
+    for reach in (0.25, 1.0, 1.6):
+        ev = make_evader("poisson", _ctx(), {"reach": reach, "reach_speed": speed})
+        for _ in range(300):
+            x = rng.uniform(0.0, 10.0, 2)
+            P = rng.uniform(0.0, 10.0, (int(rng.integers(1, 9)), 2))
+            if rng.random() < 0.1:
+                P[0] = x  # a pursuer on the evader: its plain disc
+            V = rng.normal(0.0, 0.6, P.shape)
+            a = ev.reach_discs(x, P, V, compiled=True)
+            b = ev.reach_discs(x, P, V, compiled=False)
+            np.testing.assert_array_equal(a[0], b[0])
+            np.testing.assert_array_equal(a[1], b[1])
+
+
 def test_reach_is_checked():
     with pytest.raises(EvadeError, match="evader.reach"):
         make_evader("poisson", _ctx(), {"reach": -1.0})

@@ -7,6 +7,7 @@ import math
 import numpy as np
 
 from ...core import validate
+from ...core.compiled import HAVE_NUMBA, kernels
 from ...core.errors import EvadeError
 from ...core.numeric import TINY, unit
 from ...fields import Accuracy, PoissonField
@@ -18,6 +19,9 @@ __all__ = ["DEFAULT_REACH", "PoissonEvader"]
 
 #: ``reach`` of the Poisson evader in a planar world when none is given (docs/model.md §7)
 DEFAULT_REACH = 0.25
+
+# the compiled kernel's mode for each ``reach_speed`` (in ``_REACH_SPEEDS`` order)
+_REACH_MODE = {0: 1, 1: 0, 2: 2}  # current, max, closing
 
 
 class PoissonEvader(PolicyBase):
@@ -400,15 +404,26 @@ class PoissonEvader(PolicyBase):
                 out[i] = pts[m - 1]
         return out
 
-    def reach_discs(self, evader, pursuers, velocities=None) -> tuple[np.ndarray, np.ndarray]:
+    def reach_discs(
+        self, evader, pursuers, velocities=None, *, compiled: bool | None = None
+    ) -> tuple[np.ndarray, np.ndarray]:
         """The discs the field is solved for with ``reach > 0``: centres (L, 2) and radii
         (L,), each pursuer's disc grown into the region it reaches first (see the class's
         ``reach`` and ``reach_speed``; ``velocities`` (L, 2), the pursuers' last ones, are
-        used with ``reach_speed="current"``)."""
+        used with ``reach_speed="current"`` and ``"closing"``). ``compiled``: the Numba
+        kernel (None: when Numba is installed) or the NumPy code; the same numbers."""
         x = np.asarray(evader, dtype=float).reshape(2)
         P = np.asarray(pursuers, dtype=float).reshape(-1, 2)
         ctx = self.ctx
         delta = float(ctx.pursuer_radius)
+        if HAVE_NUMBA if compiled is None else compiled:
+            V = np.zeros_like(P) if velocities is None else np.asarray(velocities, dtype=float)
+            mode = self._REACH_SPEEDS.index(self.reach_speed)
+            return kernels("evade.policies.evaders.graphkernels").nb_reach_discs(
+                x, P, np.ascontiguousarray(V.reshape(-1, 2)), _REACH_MODE[mode],
+                float(ctx.pursuer_speed), self.reach, float(ctx.speed),
+                2.0 * ctx.world.size, delta, 2.0 * self.field.h,
+            )  # fmt: skip
         off = P - x
         D = np.linalg.norm(off, axis=1)
         moving = D > TINY
