@@ -1,4 +1,4 @@
-"""Choose the Poisson evader's option defaults on scenes the strength study does not report.
+"""Choose the Poisson evader's options on scenes the strength study does not report.
 
     python benchmarks/select_options.py --out DIR                    # the variants below
     python benchmarks/select_options.py --out DIR --variant plain='reach = 0' \\
@@ -28,13 +28,14 @@ from evade import load_suite, tournament
 HERE = Path(__file__).resolve().parent
 SUITE = HERE / "heldout.toml"
 
-# the reference (the plain field of the paper) first; the default chosen on this suite second
+# the reference (the plain field of the paper, the default) first; the strongest setting
+# on this suite second
 VARIANTS = {
     "plain": "reach = 0",
-    "default": "",
+    "strong": 'reach = 0.25, reach_speed = "current"',
     "reach-limit": 'reach = 0.25, reach_speed = "max"',
     "race": 'reach = 0, race = 0.5, race_speed = "current"',
-    "default+race": 'race = 0.5, race_speed = "current"',
+    "strong+race": 'reach = 0.25, reach_speed = "current", race = 0.5, race_speed = "current"',
 }
 
 

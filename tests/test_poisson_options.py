@@ -202,21 +202,18 @@ def test_reach_is_planar_only():
         make_evader("poisson", _ctx(world, cells=16), {"reach": 0.5})
 
 
-def test_the_default_reach_is_a_quarter_at_the_current_speed_in_the_plane():
-    from evade import Box
-    from evade.policies.evaders.poisson import DEFAULT_REACH
+def test_the_default_is_the_plain_field_and_reach_speed_current():
+    from evade.policies.evaders.poisson import STRONG_REACH
 
     ev = make_evader("poisson", _ctx())
-    assert (ev.reach, ev.reach_speed) == (DEFAULT_REACH, "current") == (0.25, "current")
-    space = make_evader("poisson", _ctx(World(boundary=Box((0, 0, 0), (4, 4, 4))), cells=16))
-    assert space.reach == 0.0  # grown discs are planar: the plain balls in space
+    assert (ev.reach, ev.reach_speed) == (0.0, "current")
+    assert STRONG_REACH == 0.25
     s = load_scenario("round-room").with_(
         field=dict(cells=64), pursuers=dict(speed=0.8), sim=dict(steps=60)
     )
     base = simulate(s)
-    same = simulate(s.with_(evader=dict(params={"reach": 0.25, "reach_speed": "current"})))
-    np.testing.assert_array_equal(same.evader, base.evader)
-    np.testing.assert_array_equal(same.equilibrium, base.equilibrium)
+    strong = simulate(s.with_(evader=dict(params={"reach": STRONG_REACH})))
+    assert not np.array_equal(strong.evader, base.evader)
 
 
 @pytest.mark.parametrize("params", [{"reach": 0.0}, {"reach": 0.0, "reach_speed": "max"}])
@@ -226,7 +223,7 @@ def test_reach_zero_is_the_plain_field(params):
         field=dict(cells=64), pursuers=dict(speed=0.8), sim=dict(steps=40)
     )
     plain = simulate(s.with_(evader=dict(params=params)))
-    assert not np.array_equal(plain.evader, simulate(s).evader)
+    np.testing.assert_array_equal(plain.evader, simulate(s).evader)  # the default
     eng = Engine(s.with_(evader=dict(params=params)))
     eng.reset()
     for _ in range(5):

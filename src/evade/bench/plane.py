@@ -89,10 +89,12 @@ def workload(scenario=None):
     return sc, res.pursuers[0], res.pursuers[1], res.evader[1]
 
 
-def control_workload(cells: int, scenario=None, steps: int = WARM_STEPS):
+def control_workload(cells: int, scenario=None, steps: int = WARM_STEPS, *, discs: bool = False):
     """The default simulation at ``cells`` after ``steps`` steps: ``(scenario, evader policy,
     its last solution, the pursuers and the evader now)``; the next control update solves
-    for these pursuers from that solution."""
+    for these pursuers from that solution. With ``discs=True`` a sixth item, ``(centres,
+    radius)``: the discs the evader's next solve is for (its ``reach`` grows them,
+    :meth:`~evade.policies.evaders.poisson.PoissonEvader.discs_for`)."""
     from ..scenarios import load_scenario
     from ..sim import Engine
 
@@ -103,7 +105,11 @@ def control_workload(cells: int, scenario=None, steps: int = WARM_STEPS):
     for _ in range(steps):
         eng.step()
     ev = eng.evader
-    return sc, ev, ev.solution, eng.state.pursuers.copy(), eng.state.evader.copy()
+    out = (sc, ev, ev.solution, eng.state.pursuers.copy(), eng.state.evader.copy())
+    if discs:
+        found = ev.discs_for(eng.state) if hasattr(ev, "discs_for") else None
+        out += (found if found is not None else (out[3], sc.pursuers.radius),)
+    return out
 
 
 def _angle(a: np.ndarray, b: np.ndarray) -> float:
@@ -131,8 +137,10 @@ def measure(cells: int, repeats: int = 5, scenario=None, peers: bool = True) -> 
     """One row of the table for a grid of ``cells`` along the longer side."""
     import scipy.sparse.linalg as spla
 
-    sc, ev, prev, P, x = control_workload(cells, scenario)
-    field, delta = ev.field, sc.pursuers.radius
+    # the evader's next solve: for the discs it solves for (grown by ``reach``), from its
+    # last solution (for the discs of the step before)
+    sc, ev, prev, _, x, (P, delta) = control_workload(cells, scenario, discs=True)
+    field = ev.field
     accuracy = ev.accuracy
 
     def control():

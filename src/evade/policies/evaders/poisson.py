@@ -15,10 +15,11 @@ from ..base import PolicyBase, PolicyContext, State
 from ..common import flee_nearest, line_search_step
 from .cellgraph import CellGraph, lookahead_point
 
-__all__ = ["DEFAULT_REACH", "PoissonEvader"]
+__all__ = ["STRONG_REACH", "PoissonEvader"]
 
-#: ``reach`` of the Poisson evader in a planar world when none is given (docs/model.md §7)
-DEFAULT_REACH = 0.25
+#: the ``reach`` chosen on the held-out scenes (docs/model.md §7): the strongest setting
+#: there; not the default, which keeps the control loop's speed (the paper's plain field)
+STRONG_REACH = 0.25
 
 # the compiled kernel's mode for each ``reach_speed`` (in ``_REACH_SPEEDS`` order)
 _REACH_MODE = {0: 1, 1: 0, 2: 2}  # current, max, closing
@@ -144,29 +145,31 @@ class PoissonEvader(PolicyBase):
         The evader's own escape when it is inside a disc (``flee_nearest``) still runs from
         the pursuers' real positions. 0 (the default) is the plain field, step for step the
         same.
-    reach : float or None, default None
-        (≥ 0; planar worlds.) None: 0.25 in a planar world, 0 in a 3-D one (the default,
-        chosen on held-out scenes, docs/model.md §7). Grow each pursuer's disc into the
-        region that pursuer reaches before the evader, as if it were ``reach`` times as
-        fast as it is: with :math:`k = \text{reach}\cdot s_i/v_e` (:math:`s_i` the
-        pursuer's speed, see ``reach_speed``) and :math:`D = |x_{p_i} - x|`, the points it
-        reaches first form the Apollonius disc :math:`|y - x_{p_i}| < k\,|y - x|`, of
-        radius :math:`\rho = kD/(1-k^2)`, centred :math:`k\rho` behind the pursuer (on its
-        far side from the evader), whose near edge is the meeting point :math:`kD/(1+k)`
-        from the pursuer. The field is solved with that disc grown by δ (so that it holds
-        the pursuer's own disc): radius :math:`\rho + \delta`, :math:`\rho` capped at twice
-        the room's size (at :math:`k = 1` the region reached first is the half-plane beyond
-        the Voronoi bisector; beyond 1 the capped disc, its edge still at the meeting
-        point, stands in for it). Its near side is kept at least ``2h`` from the evader (or
-        where the plain disc's is, if that is nearer), so the evader is inside a grown disc
-        only where it is inside the plain one. ``reach = 1`` makes the free region about
-        the evader's dominance region less δ (its Voronoi cell at equal speeds); smaller
-        values shrink the discs toward the plain ones. The escape step inside a disc is
-        unchanged. 0 is the paper's plain field (the default before this choice), step for
-        step. The default 0.25 with ``reach_speed = "current"`` was chosen on eleven
-        held-out scenes (docs/model.md §7): against the plain field it lowered the captures
-        there from 150 to 113 of 440 and the cells where the evader did worse than ``flee``
-        from 10 to 6.
+    reach : float, default 0.0
+        (≥ 0; planar worlds.) Grow each pursuer's disc into the region that pursuer reaches
+        before the evader, as if it were ``reach`` times as fast as it is: with :math:`k =
+        \text{reach}\cdot s_i/v_e` (:math:`s_i` the pursuer's speed, see ``reach_speed``)
+        and :math:`D = |x_{p_i} - x|`, the points it reaches first form the Apollonius disc
+        :math:`|y - x_{p_i}| < k\,|y - x|`, of radius :math:`\rho = kD/(1-k^2)`, centred
+        :math:`k\rho` behind the pursuer (on its far side from the evader), whose near edge
+        is the meeting point :math:`kD/(1+k)` from the pursuer. The field is solved with
+        that disc grown by δ (so that it holds the pursuer's own disc): radius :math:`\rho
+        + \delta`, :math:`\rho` capped at twice the room's size (at :math:`k = 1` the
+        region reached first is the half-plane beyond the Voronoi bisector; beyond 1 the
+        capped disc, its edge still at the meeting point, stands in for it). Its near side
+        is kept at least ``2h`` from the evader (or where the plain disc's is, if that is
+        nearer), so the evader is inside a grown disc only where it is inside the plain
+        one. ``reach = 1`` makes the free region about the evader's dominance region less δ
+        (its Voronoi cell at equal speeds); smaller values shrink the discs toward the
+        plain ones. The escape step inside a disc is unchanged. 0 (the default) is the
+        paper's plain field, step for step. The strongest setting on eleven held-out scenes
+        (docs/model.md §7) is ``reach = 0.25`` with ``reach_speed = "current"``
+        (:data:`STRONG_REACH`): there it lowered the captures from 150 to 113 of 440 and
+        the cells where the evader did worse than ``flee`` from 10 to 6. It is not the
+        default because it costs the control loop: the grown discs change with the
+        pursuers' speeds, so a step's field moves more and its warm start is worse (two
+        multigrid iterations instead of one at 1024², and about 9 % slower environment
+        steps against pursuers that change speed every step).
     reach_speed : {"current", "max", "closing"}, default "current"
         The speed :math:`s_i` in ``reach``: each pursuer's speed over the last step
         (``state.pursuer_velocities``), the pursuers' speed limit (``pursuers.speed``), or
@@ -250,7 +253,7 @@ class PoissonEvader(PolicyBase):
         angle_tol: float = 0.05,
         equilibrium_tol: float = 0.05,
         lead: float = 0.0,
-        reach: float | None = None,
+        reach: float = 0.0,
         reach_speed: str = "current",
         race: float = 0.0,
         race_speed: str = "max",
@@ -278,8 +281,6 @@ class PoissonEvader(PolicyBase):
             equilibrium=validate.number(equilibrium_tol, "evader.equilibrium_tol", positive=True),
         )
         self.lead = validate.number(lead, "evader.lead", nonnegative=True)
-        if reach is None:  # the default: grown discs in the plane, the plain balls in space
-            reach = DEFAULT_REACH if ctx.world.dim == 2 else 0.0
         self.reach = validate.number(reach, "evader.reach", nonnegative=True)
         if reach_speed not in self._REACH_SPEEDS:
             raise EvadeError(
