@@ -164,40 +164,7 @@ def nb_direction(p, z, beta):
 @_jit
 def nb_extend(V, layers):
     """Fill NaN cells next to known ones, layer by layer (as :func:`.fields.solution.extend`)."""
-    E = V.copy()
-    ny, nx = E.shape
-    known = np.empty((ny, nx), dtype=np.bool_)
-    dj = (0, 0, 1, -1)
-    di = (1, -1, 0, 0)
-    for _ in range(layers):
-        missing = 0
-        for j in range(ny):
-            for i in range(nx):
-                known[j, i] = not np.isnan(E[j, i])
-                if not known[j, i]:
-                    missing += 1
-        if missing == 0:
-            break
-        for j in range(ny):
-            for i in range(nx):
-                if known[j, i]:
-                    continue
-                acc = 0.0
-                cnt = 0
-                for d in range(4):
-                    j1, i1 = j + dj[d], i + di[d]
-                    if j1 < 0 or j1 >= ny or i1 < 0 or i1 >= nx or not known[j1, i1]:
-                        continue
-                    v1 = E[j1, i1]
-                    j2, i2 = j1 + dj[d], i1 + di[d]
-                    if 0 <= j2 < ny and 0 <= i2 < nx and known[j2, i2]:
-                        acc += 2.0 * v1 - E[j2, i2]
-                    else:
-                        acc += v1
-                    cnt += 1
-                if cnt > 0:
-                    E[j, i] = acc / cnt
-    return E
+    return _extend_until(V, layers, np.ones(V.shape, dtype=np.bool_))
 
 
 # ---------------------------------------------------------------------------------------
@@ -514,9 +481,11 @@ def nb_coarsen_box(diag, wx, wy, active, dc, wxc, wyc, ac, J0, J1, I0, I1):
 
 @_jit
 def _extend_until(V, layers, need):
-    """:func:`nb_extend`, stopped after the layer that makes every ``need`` cell known: a
-    cell's value is set once, at the first layer that reaches it, so the cells asked for
-    have the values the full ``layers`` would give them (other cells may stay NaN)."""
+    """Fill NaN cells next to known ones, layer by layer (``layers`` at most, as
+    :func:`.fields.solution.extend`), stopping after the layer that makes every ``need``
+    cell known: a cell's value is set once, at the first layer that reaches it, so the cells
+    asked for have the values the full ``layers`` would give them (others may stay NaN).
+    :func:`nb_extend` asks for every cell."""
     E = V.copy()
     ny, nx = E.shape
     known = np.empty((ny, nx), dtype=np.bool_)
