@@ -24,6 +24,7 @@ __all__ = [
     "CutCellGrid",
     "Discs",
     "Workspace",
+    "check_radii",
     "check_resolved",
     "min_distance",
 ]
@@ -52,6 +53,21 @@ def check_resolved(radius: float, size: float, cells: int, what: str = "pursuers
             f"{MIN_RADIUS_CELLS * h:.3g}); use field.cells >= {need} or a larger radius"
         )
     return radius
+
+
+def check_radii(radii, size: float, cells: int, what: str = "pursuers.radius") -> np.ndarray:
+    """:func:`check_resolved` for an array of radii, one disc each: a copy of ``radii`` if
+    every one is finite and resolved, else the :class:`~evade.EvadeError` of the first
+    bad one, named ``what[k]``. One array test per call (the solver's hot path); the
+    per-radius checks run only to name a bad one.
+    """
+    r = np.array(radii, dtype=float)
+    if np.all(np.isfinite(r)) and np.all(r >= MIN_RADIUS_CELLS * (size / cells) * (1 - 1e-12)):
+        return r
+    for k, v in enumerate(r):
+        name = f"{what}[{k}]"
+        check_resolved(validate.number(float(v), name, positive=True), size, cells, name)
+    return r
 
 
 class Discs:

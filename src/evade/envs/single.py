@@ -10,7 +10,14 @@ import numpy as np
 from gymnasium import spaces
 
 from ..core import validate
-from .core import AGENT_EVADER, EnvCore, check_action, check_render_mode, env_scenario
+from .core import (
+    AGENT_EVADER,
+    EnvCore,
+    agent_names,
+    check_action,
+    check_render_mode,
+    env_scenario,
+)
 from .render import Renderer
 
 __all__ = ["EvadeEnv", "PursueEnv"]
@@ -72,9 +79,7 @@ class _EvadeGym(gym.Env):
         check_render_mode(render_mode, self.metadata["render_modes"])
         s = env_scenario(scenario, evader, pursuers, field_cells)
         L = int(s.pursuers.count)
-        learned = [AGENT_EVADER] if self._learned == AGENT_EVADER else [
-            f"pursuer_{i}" for i in range(L)
-        ]  # fmt: skip
+        learned = [AGENT_EVADER] if self._learned == AGENT_EVADER else agent_names(L)[1:]
         self.core = EnvCore(
             s, learned, max_steps=max_episode_steps, n_rays=n_rays,
             field_features=field_features, rewards=rewards,

@@ -21,7 +21,7 @@ from gymnasium.vector.utils import batch_space
 from ..core import validate
 from ..core.errors import EvadeError
 from .batch import BatchCore
-from .core import AGENT_EVADER, check_action, check_render_mode, env_scenario
+from .core import AGENT_EVADER, agent_names, check_action, check_render_mode, env_scenario
 
 __all__ = ["EvadeVectorEnv", "PursueVectorEnv"]
 
@@ -53,9 +53,7 @@ class _EvadeVector(VectorEnv):
         check_render_mode(render_mode, self.metadata["render_modes"])
         s = env_scenario(scenario, evader, pursuers, field_cells)
         L = int(s.pursuers.count)
-        learned = [AGENT_EVADER] if self._learned == AGENT_EVADER else [
-            f"pursuer_{i}" for i in range(L)
-        ]  # fmt: skip
+        learned = [AGENT_EVADER] if self._learned == AGENT_EVADER else agent_names(L)[1:]
         self.num_envs = validate.integer(num_envs, "num_envs", minimum=1)
         self.core = BatchCore(
             s, learned, self.num_envs, max_steps=max_episode_steps, n_rays=n_rays,

@@ -14,7 +14,7 @@ import numpy as np
 
 from ..core import validate
 from ..core.errors import EvadeError
-from ..discretization.assembly import MIN_RADIUS_CELLS, Discs, Workspace
+from ..discretization.assembly import Discs, Workspace, check_radii
 from ..discretization.cutcell import corners, edge_fraction, interface_length, polygon_measures
 from ..discretization.stencil import Stencil, stencil_matrix
 from ..geometry import World, as_points
@@ -337,12 +337,7 @@ class PoissonField(CutCellField):
                 f"pursuers.radius: expected a number or {len(P)} radii (one per disc), "
                 f"got shape {r.shape}"
             )
-        h = self.world.size / self.cells
-        if not (np.all(np.isfinite(r)) and np.all(r >= MIN_RADIUS_CELLS * h * (1 - 1e-12))):
-            # one check of the whole array every step; the first bad radius is named
-            for k, v in enumerate(r):
-                self._check_radius(float(v), f"pursuers.radius[{k}]")
-        return [Discs(P, r.copy(), "pursuers")]
+        return [Discs(P, check_radii(r, self.world.size, self.cells), "pursuers")]
 
     def solve(
         self,

@@ -21,8 +21,8 @@ __all__ = ["STRONG_REACH", "PoissonEvader"]
 #: there; not the default, which keeps the control loop's speed (the paper's plain field)
 STRONG_REACH = 0.25
 
-# the compiled kernel's mode for each ``reach_speed`` (in ``_REACH_SPEEDS`` order)
-_REACH_MODE = {0: 1, 1: 0, 2: 2}  # current, max, closing
+# the compiled kernel's mode for each ``reach_speed`` (graphkernels.nb_reach_discs)
+_REACH_MODE = {"max": 0, "current": 1, "closing": 2}
 
 
 class PoissonEvader(PolicyBase):
@@ -419,9 +419,8 @@ class PoissonEvader(PolicyBase):
         delta = float(ctx.pursuer_radius)
         if HAVE_NUMBA if compiled is None else compiled:
             V = np.zeros_like(P) if velocities is None else np.asarray(velocities, dtype=float)
-            mode = self._REACH_SPEEDS.index(self.reach_speed)
             return kernels("evade.policies.evaders.graphkernels").nb_reach_discs(
-                x, P, np.ascontiguousarray(V.reshape(-1, 2)), _REACH_MODE[mode],
+                x, P, np.ascontiguousarray(V.reshape(-1, 2)), _REACH_MODE[self.reach_speed],
                 float(ctx.pursuer_speed), self.reach, float(ctx.speed),
                 2.0 * ctx.world.size, delta, 2.0 * self.field.h,
             )  # fmt: skip
