@@ -142,6 +142,33 @@ def test_plot_field_draws_the_field_the_evader_solved():
     assert masked[0.25] > masked[0.0]
 
 
+def test_plot_field_with_seen_speeds_draws_the_discs_of_the_run():
+    # reach_speed = "seen" sizes a disc by its pursuer's fastest speed so far: the panel for
+    # step k solves for the discs the evader itself solves for at that step, not for the
+    # pursuers' speeds of that step alone (the README's ring slows down as it closes)
+    from evade import Engine, PoissonField, load_scenario
+
+    s = load_scenario("ring-of-eight").with_(field=dict(cells=64), sim=dict(steps=40))
+    s = s.with_(evader=dict(params={**s.evader.params, "reach": 1.0, "reach_speed": "seen"}))
+    eng = Engine(s, stop_on_capture=False)
+    eng.reset()
+    for _ in range(30):
+        eng.step()
+    st = eng.state
+    field = PoissonField.from_config(s.world, s.field)
+
+    def masked(discs):
+        return int(np.count_nonzero(~np.isfinite(field.solve(*discs).grid.V)))
+
+    now = eng.evader.reach_discs(
+        st.evader, st.pursuers, speeds=np.linalg.norm(st.pursuer_velocities, axis=1)
+    )
+    assert masked(eng.evader.discs_for(st)) > masked(now) + 20
+    fig = plotting.plot_field(simulate(s), steps=[30])
+    V = next(ax for ax in fig.axes if ax.images).images[0].get_array()
+    assert int(V.mask.sum()) == masked(eng.evader.discs_for(st))
+
+
 def test_plot_field_from_states():
     s = scenario()
     states = [((5.0, 5.0), [(1.0, 8.0), (8.0, 1.0)]), ((6.0, 5.0), [(2.0, 7.0), (7.0, 2.0)])]

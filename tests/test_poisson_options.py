@@ -1,4 +1,5 @@
-"""The Poisson evader's options (``lead``, ``reach``, ``race``, ``no_return``): off by default."""
+"""The Poisson evader's options (``lead``, ``reach``, ``race``, ``trapped``, ``no_return``): off by
+default."""
 
 import numpy as np
 import pytest
@@ -169,7 +170,7 @@ def test_reach_with_the_current_speed_grows_only_moving_pursuers():
     np.testing.assert_allclose(R[0], 0.4 * 2.0 / (1 - 0.16) + 0.3)
 
 
-@pytest.mark.parametrize("speed", ["current", "max", "closing"])
+@pytest.mark.parametrize("speed", ["current", "max", "closing", "seen"])
 def test_reach_discs_compiled_and_numpy_give_the_same_numbers(speed):
     pytest.importorskip("numba")
     rng = np.random.default_rng(11)
@@ -185,6 +186,32 @@ def test_reach_discs_compiled_and_numpy_give_the_same_numbers(speed):
             b = ev.reach_discs(x, P, V, compiled=False)
             np.testing.assert_array_equal(a[0], b[0])
             np.testing.assert_array_equal(a[1], b[1])
+
+
+def test_reach_speed_seen_keeps_the_fastest_speed_of_each_pursuer():
+    # a pursuer that ran at 0.8 and then stopped (waiting at a doorway, say) keeps the disc of
+    # its 0.8; "current" shrinks it back to the plain disc as soon as it stops
+    seen = make_evader("poisson", _ctx(), {"reach": 1.0, "reach_speed": "seen"})
+    current = make_evader("poisson", _ctx(), {"reach": 1.0, "reach_speed": "current"})
+    x = [5.0, 5.0]
+    P = [[3.0, 5.0], [8.0, 8.0]]
+    for V in ([[0.8, 0.0], [0.0, 0.1]], [[0.0, 0.0], [0.0, 0.3]], [[0.0, 0.2], [0.0, 0.0]]):
+        s = _state(x, P, V)
+        seen.act(s)
+        current.act(s)
+    np.testing.assert_allclose(seen.fastest_seen(_state(x, P, np.zeros((2, 2)))), [0.8, 0.3])
+    C, R = seen.discs
+    ref, Rref = current.reach_discs(x, P, [[0.8, 0.0], [0.0, 0.3]])  # the fastest speeds
+    np.testing.assert_allclose(C, ref)
+    np.testing.assert_allclose(R, Rref)
+    assert current.discs[1][0] < R[0]  # "current" took the last step's 0.2
+    # the speeds as given, or the norms of the velocities when none are given
+    np.testing.assert_allclose(seen.reach_discs(x, P, speeds=[0.8, 0.3])[1], Rref)
+    np.testing.assert_allclose(seen.reach_discs(x, P, [[0.0, 0.8], [0.3, 0.0]])[1], Rref)
+    # a new evader has seen nothing: the state's own speeds
+    fresh = make_evader("poisson", _ctx(), {"reach": 1.0, "reach_speed": "seen"})
+    np.testing.assert_allclose(fresh.fastest_seen(_state(x, P, [[0.0, 0.4], [0.0, 0.0]])),
+                               [0.4, 0.0])  # fmt: skip
 
 
 def test_reach_is_checked():
@@ -289,9 +316,28 @@ def test_race_speed_current_times_each_pursuer_at_its_own_speed():
         np.testing.assert_array_equal(fast.race_open(x, Y), np.maximum(t, 0.0) >= r * te)
 
 
+def test_race_speed_seen_times_a_waiting_pursuer_at_its_fastest_speed():
+    # a pursuer that came at 0.8 and now waits at rest still closes the way out near it;
+    # with "current" a pursuer at rest closes nothing
+    x = np.array([5.0, 5.0])
+    P = np.array([[5.0, 2.0], [9.0, 9.0]])
+    Y = np.array([[5.0, 3.0]])  # 2 s for the evader, (1 − 0.15)/0.8 ≈ 1.06 s for the pursuer
+    opened = {}
+    for speed in ("seen", "current"):
+        ev = make_evader("poisson", _ctx(), {"race": 1.0, "race_speed": speed})
+        ev.act(_state(x, P, [[0.0, 0.8], [0.0, 0.0]]))
+        ev.act(_state(x, P, np.zeros((2, 2))))
+        opened[speed] = bool(ev.race_open(x, Y)[0])
+    assert opened == {"seen": False, "current": True}
+
+
 def test_race_speed_is_checked():
     with pytest.raises(EvadeError, match="evader.race_speed"):
         make_evader("poisson", _ctx(), {"race": 0.5, "race_speed": "fastest"})
+    with pytest.raises(EvadeError, match="evader.reach_speed"):
+        make_evader("poisson", _ctx(), {"reach": 0.5, "reach_speed": "fastest"})
+    with pytest.raises(EvadeError, match="evader.trapped"):
+        make_evader("poisson", _ctx(), {"race": 0.5, "trapped": "hide"})
 
 
 def test_race_speed_current_traps_the_evader_in_a_ring_at_full_speed():
@@ -339,6 +385,27 @@ def test_race_keeps_a_trapped_evader_at_its_basins_maximum():
     assert np.linalg.norm(plain.evader[-1] - plain.evader[0]) > 0.5
     assert np.linalg.norm(raced.evader[-1] - raced.evader[0]) < 0.1
     assert raced.dm[-1] > plain.dm[-1]
+
+
+def test_trapped_flee_takes_the_flee_evaders_heading_when_every_way_out_is_closed():
+    # inside the ring of eight at 0.8 every gap closes before the evader gets there (about
+    # 0.8 s for the pursuers against 1.9 s): trapped, it moves as the flee evader would in
+    # its state (walls and every pursuer), or straight away from the nearest pursuer
+    from evade.policies.common import flee_nearest
+    from evade.policies.evaders.basic import FleeEvader
+
+    a = np.arange(8) * np.pi / 4
+    ring = np.column_stack([5.0 + 2.0 * np.cos(a), 5.0 + 2.0 * np.sin(a)])
+    s = _ring(5).with_(evader=dict(start=[5.3, 4.8]), pursuers=dict(ring=None, starts=ring))
+    steps = {}
+    for trapped in ("flee", "nearest"):
+        eng = Engine(s.with_(evader=dict(params={"race": 1.0, "trapped": trapped})))
+        state = eng.reset()
+        steps[trapped] = eng.evader.act(state)
+    flee = FleeEvader(eng.evader.ctx).act(state)
+    np.testing.assert_allclose(steps["flee"], flee)
+    np.testing.assert_allclose(steps["nearest"], flee_nearest(state.evader, state.pursuers, 1.0))
+    assert np.linalg.norm(steps["flee"] - steps["nearest"]) > 0.1
 
 
 def test_race_is_checked():

@@ -287,9 +287,10 @@ def _stream_grid(sol, world, n: int = 100):
     return sx, sy, G[:, 0].reshape(XX.shape), G[:, 1].reshape(XX.shape)
 
 
-def _evader_discs(scenario, states, velocities):
+def _evader_discs(scenario, states, velocities, seen=None):
     """The discs the scenario's Poisson evader solves for in each state, or None where they
-    are the pursuers' own (another evader, or no option that moves or grows them)."""
+    are the pursuers' own (another evader, or no option that moves or grows them). ``seen``:
+    per state, each pursuer's fastest speed up to it (``reach_speed="seen"``), or None."""
     if scenario.evader.policy != "poisson":
         return None
     from ..policies import State, make_evader
@@ -300,11 +301,11 @@ def _evader_discs(scenario, states, velocities):
     if evader.reach == 0.0 and evader.lead == 0.0:
         return None
     out = []
-    for (e, P), V in zip(states, velocities, strict=True):
+    for k, ((e, P), V) in enumerate(zip(states, velocities, strict=True)):
         st = State(
             t=0.0, step=0, evader=e, evader_velocity=np.zeros(2), pursuers=P, pursuer_velocities=V
         )
-        out.append(evader.discs_for(st))
+        out.append(evader.discs_for(st, seen=None if seen is None else seen[k]))
     return out
 
 
@@ -335,6 +336,7 @@ def plot_field(source, snapshots: int = 4, path=None, *, steps: Sequence[int] | 
         labels = [f"state {k}" for k in range(len(states))]
         trails = [None] * len(states)
         velocities = [np.zeros_like(p) for _, p in states]
+        seen = None
     else:
         scenario = source.scenario
         times, E, P = _arrays(source)
@@ -345,12 +347,19 @@ def plot_field(source, snapshots: int = 4, path=None, *, steps: Sequence[int] | 
         dt = float(scenario.sim.dt)
         # the state's velocities are the last step's displacements over dt, as the engine's
         velocities = [(P[k] - P[k - 1]) / dt if k > 0 else np.zeros_like(P[k]) for k in idx]
+        # and each pursuer's fastest speed up to the state ("seen" speeds)
+        fastest = np.zeros(P.shape[:2])
+        if len(P) > 1:
+            fastest[1:] = np.maximum.accumulate(
+                np.linalg.norm(np.diff(P, axis=0), axis=2) / dt, axis=0
+            )
+        seen = [fastest[k] for k in idx]
     if not states:
         raise ValueError("plot_field: no states to plot")
 
     radius = scenario.pursuers.radius
     field = PoissonField.from_config(scenario.world, scenario.field)
-    discs = _evader_discs(scenario, states, velocities)
+    discs = _evader_discs(scenario, states, velocities, seen)
     sols = []
     for k, (_, pursuers) in enumerate(states):
         centres, radii = (pursuers, radius) if discs is None else discs[k]

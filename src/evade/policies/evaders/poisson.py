@@ -13,6 +13,7 @@ from ...core.numeric import TINY, unit
 from ...fields import Accuracy, PoissonField
 from ..base import PolicyBase, PolicyContext, State
 from ..common import flee_nearest, line_search_step
+from .basic import FleeEvader
 from .cellgraph import CellGraph, lookahead_point
 
 __all__ = ["STRONG_REACH", "PoissonEvader"]
@@ -22,7 +23,7 @@ __all__ = ["STRONG_REACH", "PoissonEvader"]
 STRONG_REACH = 0.25
 
 # the compiled kernel's mode for each ``reach_speed`` (graphkernels.nb_reach_discs)
-_REACH_MODE = {"max": 0, "current": 1, "closing": 2}
+_REACH_MODE = {"max": 0, "current": 1, "closing": 2, "seen": 1}  # "seen": speeds as |V|
 
 
 class PoissonEvader(PolicyBase):
@@ -170,14 +171,17 @@ class PoissonEvader(PolicyBase):
         pursuers' speeds, so a step's field moves more and its warm start is worse (two
         multigrid iterations instead of one at 1024², and about 9 % slower environment
         steps against pursuers that change speed every step).
-    reach_speed : {"current", "max", "closing"}, default "current"
+    reach_speed : {"current", "max", "closing", "seen"}, default "current"
         The speed :math:`s_i` in ``reach``: each pursuer's speed over the last step
-        (``state.pursuer_velocities``), the pursuers' speed limit (``pursuers.speed``), or
-        the part of its last velocity toward the evader (0 when it moves away). A pursuer
-        at rest keeps its plain disc with ``"current"`` and ``"closing"``. ``"max"`` is the
-        pessimistic bound: with it a ring that closes slowly (the README's, at 0.15 of the
-        evader's speed, with a limit equal to the evader's) grows discs that shut every
-        gap, and the evader is caught in it.
+        (``state.pursuer_velocities``), the pursuers' speed limit (``pursuers.speed``), the
+        part of its last velocity toward the evader (0 when it moves away), or the fastest
+        it has been seen to move so far this episode (:meth:`fastest_seen`). A pursuer at
+        rest keeps its plain disc with ``"current"`` and ``"closing"``; with ``"seen"`` one
+        that came at full speed and now waits (at a doorway, say) keeps the disc of its
+        full speed, while a team that has only ever moved slowly keeps small discs.
+        ``"max"`` is the pessimistic bound: with it a ring that closes slowly (the
+        README's, at 0.15 of the evader's speed, with a limit equal to the evader's) grows
+        discs that shut every gap, and the evader is caught in it.
     race : float, default 0.0
         (≥ 0; planar worlds, equilibrium mode.) Leave the basin only by a way out the evader
         wins the race to: a way out (the midpoint :math:`y` of its edge, step 4) is closed
@@ -198,13 +202,22 @@ class PoissonEvader(PolicyBase):
         way out must be reached first; smaller values let the evader try gaps it would lose
         by a little, since the pursuers need not head for the gap. 0 (the default) is the
         plain rule, step for step the same.
-    race_speed : {"max", "current"}, default "max"
+    race_speed : {"max", "current", "seen"}, default "max"
         The pursuers' speed :math:`s_p` in ``race``: the speed limit (``pursuers.speed``),
-        the pessimistic bound, or each pursuer's own speed over the last step
-        (``state.pursuer_velocities``; a pursuer at rest closes no way out). The limit
+        the pessimistic bound, each pursuer's own speed over the last step
+        (``state.pursuer_velocities``; a pursuer at rest closes no way out), or the fastest
+        each has been seen to move so far (:meth:`fastest_seen`; one waiting at rest after
+        running still closes the ways out near it). The limit
         closes every gap a team *could* reach first, even one whose pursuers move slowly
         (the ring of the README's demo closes at 0.15 of the evader's speed, so ``"max"``
         keeps the evader inside it); ``"current"`` races the pursuers as they move.
+    trapped : {"nearest", "flee"}, default "nearest"
+        What the evader does when ``race`` closes every way out of its basin: flee straight
+        away from the nearest pursuer at full speed, or take the heading of the ``flee``
+        evader (:class:`~evade.policies.evaders.basic.FleeEvader` with its defaults: away
+        from every pursuer, weighted by the inverse square of the distance, and from the
+        walls), which in a closing ring keeps it near the middle, where the capture comes
+        last.
     no_return : float, default 0.0
         (≥ 0; equilibrium mode, the planar ways out of step 4.) Hysteresis on the basin: once
         the evader has crossed from one basin into another, a way out back into the basin
@@ -237,8 +250,9 @@ class PoissonEvader(PolicyBase):
     """
 
     _MODES = ("equilibrium", "gradient")
-    _REACH_SPEEDS = ("current", "max", "closing")
-    _RACE_SPEEDS = ("max", "current")
+    _REACH_SPEEDS = ("current", "max", "closing", "seen")
+    _RACE_SPEEDS = ("max", "current", "seen")
+    _TRAPPED = ("nearest", "flee")
 
     def __init__(
         self,
@@ -258,6 +272,7 @@ class PoissonEvader(PolicyBase):
         race: float = 0.0,
         race_speed: str = "max",
         no_return: float = 0.0,
+        trapped: str = "nearest",
     ):
         if mode not in self._MODES:
             raise EvadeError(
@@ -304,6 +319,15 @@ class PoissonEvader(PolicyBase):
             )
         self.race_speed = race_speed
         self.no_return = validate.number(no_return, "evader.no_return", nonnegative=True)
+        if trapped not in self._TRAPPED:
+            raise EvadeError(
+                f"evader.trapped: unknown value {trapped!r} (known: {', '.join(self._TRAPPED)})"
+            )
+        self.trapped = trapped
+        # ``trapped="flee"``: the flee evader's heading, with its defaults
+        self._flee = FleeEvader(ctx) if trapped == "flee" else None
+        self._state = None  # the state of this step (the trapped step's flee heading)
+        self._seen = None  # each pursuer's fastest speed so far ("seen" speeds)
         # the walls' set-up shared with every other evader of this world and grid
         self.field = PoissonField.shared(ctx.world, ctx.field)
         self.solution = None
@@ -332,25 +356,42 @@ class PoissonEvader(PolicyBase):
             "solution": self.solution,
         }
 
-    def discs_for(self, state: State) -> tuple[np.ndarray, float | np.ndarray]:
+    def discs_for(self, state: State, *, seen=None) -> tuple[np.ndarray, float | np.ndarray]:
         """The pursuers' discs the field is solved for in ``state``: ``(centres, radius)``,
         moved by ``lead`` and grown by ``reach`` (then one radius per disc); the pursuers'
         own discs when both are off. ``field.solve(*discs_for(state))`` is the field this
-        evader acts on (the plots draw it)."""
+        evader acts on (the plots draw it). ``seen`` (L,): the pursuers' fastest speeds so
+        far, for ``reach_speed="seen"``; None: :meth:`fastest_seen` of ``state``."""
         x = np.asarray(state.evader, dtype=float)
         P = np.asarray(state.pursuers, dtype=float).reshape(-1, x.size)
         if self.lead > 0.0 and len(P):
             P = self.led_pursuers(state)
         radius = self.ctx.pursuer_radius
         if self.reach > 0.0 and len(P):
-            P, radius = self.reach_discs(x, P, state.pursuer_velocities)
+            if self.reach_speed == "seen" and seen is None:
+                seen = self.fastest_seen(state)
+            P, radius = self.reach_discs(x, P, state.pursuer_velocities, speeds=seen)
         return P, radius
+
+    def fastest_seen(self, state: State) -> np.ndarray:
+        """Each pursuer's fastest speed seen so far this episode, this state's included: the
+        largest norm of its velocity over the states :meth:`act` was given and ``state``
+        (``state.pursuer_velocities``); shape (L,). The ``"seen"`` speed of ``reach_speed``
+        and ``race_speed``."""
+        d = np.asarray(state.evader, dtype=float).size
+        V = np.asarray(state.pursuer_velocities, dtype=float).reshape(-1, d)
+        now = np.linalg.norm(V, axis=1)
+        if self._seen is not None and self._seen.shape == now.shape:
+            now = np.maximum(self._seen, now)
+        return now
 
     def act(self, state: State) -> np.ndarray:
         ctx = self.ctx
         x = np.asarray(state.evader, dtype=float)
         real = np.asarray(state.pursuers, dtype=float).reshape(-1, x.size)
-        P, radius = self.discs_for(state)
+        if self.reach_speed == "seen" or self.race_speed == "seen":
+            self._seen = self.fastest_seen(state)
+        P, radius = self.discs_for(state, seen=self._seen)
         if self.tol is None:
             sol = self.field.solve(
                 pursuers=P, radius=radius, x0=self.solution, tol=1e-8,
@@ -363,6 +404,7 @@ class PoissonEvader(PolicyBase):
         self._P = P
         self._real = real
         self._real_v = state.pursuer_velocities
+        self._state = state
         self.equilibrium = np.asarray(sol.equilibrium(), dtype=float)
         self.path = None
         if not bool(sol.inside(x)[0]):
@@ -406,17 +448,25 @@ class PoissonEvader(PolicyBase):
         return out
 
     def reach_discs(
-        self, evader, pursuers, velocities=None, *, compiled: bool | None = None
+        self, evader, pursuers, velocities=None, *, speeds=None, compiled: bool | None = None
     ) -> tuple[np.ndarray, np.ndarray]:
         """The discs the field is solved for with ``reach > 0``: centres (L, 2) and radii
         (L,), each pursuer's disc grown into the region it reaches first (see the class's
         ``reach`` and ``reach_speed``; ``velocities`` (L, 2), the pursuers' last ones, are
-        used with ``reach_speed="current"`` and ``"closing"``). ``compiled``: the Numba
-        kernel (None: when Numba is installed) or the NumPy code; the same numbers."""
+        used with ``reach_speed="current"`` and ``"closing"``, ``speeds`` (L,), their fastest
+        so far, with ``"seen"``: None takes the norms of ``velocities``). ``compiled``: the
+        Numba kernel (None: when Numba is installed) or the NumPy code; the same numbers."""
         x = np.asarray(evader, dtype=float).reshape(2)
         P = np.asarray(pursuers, dtype=float).reshape(-1, 2)
         ctx = self.ctx
         delta = float(ctx.pursuer_radius)
+        if self.reach_speed == "seen":
+            if speeds is None:
+                V = np.zeros_like(P) if velocities is None else np.asarray(velocities, float)
+                speeds = np.linalg.norm(V.reshape(-1, 2), axis=1)
+            # the speeds as velocities along x: "current" then takes their norms
+            velocities = np.column_stack([np.asarray(speeds, dtype=float).reshape(-1),
+                                          np.zeros(len(P))])  # fmt: skip
         if HAVE_NUMBA if compiled is None else compiled:
             V = np.zeros_like(P) if velocities is None else np.asarray(velocities, dtype=float)
             return kernels("evade.policies.evaders.graphkernels").nb_reach_discs(
@@ -434,7 +484,7 @@ class PoissonEvader(PolicyBase):
         else:
             V = np.zeros_like(P) if velocities is None else np.asarray(velocities, dtype=float)
             V = V.reshape(-1, 2)
-            if self.reach_speed == "current":
+            if self.reach_speed in ("current", "seen"):
                 speed = np.linalg.norm(V, axis=1)
             else:  # the closing speed: the part of its velocity toward the evader
                 speed = np.maximum(-np.sum(V * u, axis=1), 0.0)
@@ -465,12 +515,15 @@ class PoissonEvader(PolicyBase):
         gap = np.maximum(dp - float(ctx.capture_radius), 0.0)
         if self.race_speed == "max":
             tp = np.min(gap, axis=1) / max(float(ctx.pursuer_speed), TINY)
-        else:  # each pursuer at its own speed of the last step; one at rest never arrives
+        else:  # each pursuer at its own speed (last step's, or fastest so far); at rest: never
             V = self._real_v
-            sp = (
-                np.zeros(len(P)) if V is None
-                else np.linalg.norm(np.asarray(V, dtype=float).reshape(-1, x.size), axis=1)
-            )  # fmt: skip
+            if self.race_speed == "seen" and self._seen is not None:
+                sp = self._seen
+            else:
+                sp = (
+                    np.zeros(len(P)) if V is None
+                    else np.linalg.norm(np.asarray(V, dtype=float).reshape(-1, x.size), axis=1)
+                )  # fmt: skip
             with np.errstate(divide="ignore", invalid="ignore"):
                 t = np.where(sp[None, :] > TINY, gap / np.maximum(sp[None, :], TINY), np.inf)
             t = np.where(gap <= 0.0, 0.0, t)
@@ -549,6 +602,8 @@ class PoissonEvader(PolicyBase):
             value = np.where(self.race_open(x, mid), value, -np.inf)
             if not np.any(np.isfinite(value)):
                 self._pass = None
+                if self._flee is not None:
+                    return self._flee.act(self._state)
                 return flee_nearest(x, self._real, self.ctx.speed)
         widest = float(np.max(value))
         if G.dim == 3:
