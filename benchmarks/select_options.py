@@ -6,13 +6,15 @@
 
 Runs ``flee`` once and the Poisson evader once per variant on the held-out suite
 (``benchmarks/heldout.toml``: eleven planar scenes, four teams, pursuers at 0.8 of the
-evader's speed, 10 seeds), each variant's options written into every scenario's evader
-table; each run is an ``evade tournament`` folder ``DIR/NAME`` (re-running resumes). Prints a
-table and writes it to ``DIR/selection.md``: per (scene, team) the captures and the
-Kaplan–Meier median survival, ✗ where the variant is caught more often or sooner than
-``flee`` (issue 10's test), ↓ where it does worse than the first variant; then per variant
-the number of ✗ and ↓ cells and the pooled captures. The first variant is the reference.
-``--tiny`` runs two scenes, one team, two seeds and 40 steps (a smoke test).
+evader's speed, 10 seeds unless ``--seeds``), each variant's options written into every
+scenario's evader table; each run is an ``evade tournament`` folder ``DIR/NAME``
+(re-running resumes). Prints a table and writes it to ``DIR/selection.md``: per (scene,
+team) the captures and the Kaplan–Meier median survival, ✗ where the variant is caught more
+often or sooner than ``flee`` (issue 10's test), ↓ where it does worse than the first
+variant; then per variant the number of ✗ and ↓ cells and the pooled captures. The first
+variant is the reference. ``--seeds N`` runs seeds 0..N-1 instead of the suite's 10 (seeds
+0..9 are the same episodes in either run). ``--tiny`` runs two scenes, one team, two seeds
+and 40 steps (a smoke test).
 """
 
 from __future__ import annotations
@@ -36,6 +38,9 @@ VARIANTS = {
     "reach-limit": 'reach = 0.25, reach_speed = "max"',
     "race": 'reach = 0, race = 0.5, race_speed = "current"',
     "strong+race": 'reach = 0.25, reach_speed = "current", race = 0.5, race_speed = "current"',
+    "seen": 'reach = 0.25, reach_speed = "seen"',
+    "seen+race": 'reach = 0.25, reach_speed = "seen", race = 1.0, race_speed = "seen", '
+    'trapped = "flee"',
 }
 
 
@@ -70,6 +75,7 @@ def main(argv=None) -> int:
     ap.add_argument("--out", required=True, type=Path, help="folder of the runs")
     ap.add_argument("--variant", action="append", default=[], metavar="NAME=OPTIONS")
     ap.add_argument("--workers", type=int, default=1)
+    ap.add_argument("--seeds", type=int, default=None, help="seeds 0..N-1 (the suite's 10)")
     ap.add_argument("--tiny", action="store_true")
     args = ap.parse_args(argv)
     variants = dict(VARIANTS)
@@ -85,6 +91,10 @@ def main(argv=None) -> int:
     scenarios, teams, seeds, steps = list(suite.scenarios), list(suite.pursuers), suite.seeds, None
     if args.tiny:
         scenarios, teams, seeds, steps = scenarios[:2], teams[:1], 2, 40
+    if args.seeds is not None:
+        if args.seeds < 1:
+            raise SystemExit(f"--seeds: expected at least 1, got {args.seeds}")
+        seeds = args.seeds
     # an episode's length in seconds: a median survival beyond it is "> length"
     length = {s.name: (steps or s.sim.steps) * s.sim.dt for s in scenarios}
     common = dict(pursuers=teams, seeds=seeds, steps=steps, workers=args.workers, plots=False)

@@ -32,6 +32,7 @@ def test_a_tiny_selection_writes_its_table(tmp_path, capsys):
     rows = [r for r in text.splitlines() if r.startswith("| ")]
     # two scenes × one team, then the header and one row per variant and flee
     assert sum(r.split(" | ")[1] == "voronoi" for r in rows) == 2
+    assert " 0/2 (" in text or " 1/2 (" in text or " 2/2 (" in text  # two seeds a cell
     plain = next(r for r in rows if r.startswith("| plain | `reach = 0`"))
     assert plain.split(" | ")[3] == "0"  # the reference is never worse than itself
     for name in ("flee", "plain", "grown"):
@@ -43,3 +44,6 @@ def test_a_bad_variant_is_refused(tmp_path):
         select_options.main(["--out", str(tmp_path), "--tiny", "--variant", "nameless"])
     with pytest.raises(SystemExit, match="--variant x"):
         select_options.main(["--out", str(tmp_path), "--tiny", "--variant", "x=reach 0.5"])
+    with pytest.raises(SystemExit, match="--seeds"):
+        select_options.main(["--out", str(tmp_path), "--tiny", "--seeds", "0"])
+    assert not any(tmp_path.iterdir())  # nothing written
