@@ -366,6 +366,10 @@ def test_race_speed_current_lets_the_evader_out_of_a_slow_ring():
     assert left_the_ring({})
     assert not left_the_ring({"race": 0.5})
     assert left_the_ring({"race": 0.5, "race_speed": "current"})
+    # the fastest speeds seen so far are this ring's slow ones too: out, as with "current"
+    seen = {"reach": 0.25, "reach_speed": "seen", "race": 1.0, "race_speed": "seen"}
+    assert left_the_ring({**seen, "trapped": "flee"})
+    assert not left_the_ring({**seen, "race_speed": "max", "trapped": "flee"})
 
 
 def _ring(steps):
