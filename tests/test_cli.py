@@ -83,6 +83,7 @@ def check_run_folder(folder: Path, steps: int, n_pursuers: int, frames: int):
     with Image.open(folder / "animation.gif") as im:
         assert im.format == "GIF"
         assert im.n_frames == min(frames, metrics["steps"] + 1)
+        assert im.size == (540, 570)  # the planar animation at 100 dpi
     return metrics, rows
 
 

@@ -186,7 +186,11 @@ def test_animate(result, tmp_path):
         assert im.n_frames == 10
         assert im.size[0] > 200 and im.size[1] > 200
         assert im.info.get("loop") == 0
+        assert im.size == (int(5.4 * 72), int(5.7 * 72))  # the default dpi, 72
     assert not list(tmp_path.glob(".*"))
+    plotting.animate(result, tmp_path / "small.gif", frames=2, dpi=40)
+    with Image.open(tmp_path / "small.gif") as im:
+        assert im.size == (216, 228) and im.n_frames == 2
 
 
 def test_animate_short_run_uses_every_step(poisson_result, tmp_path):

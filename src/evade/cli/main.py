@@ -257,8 +257,12 @@ def _write_run(folder: Path, result, frames: int) -> list[str]:
         pictures.append(("field.png", lambda p: plotting.plot_field_slices(result, path=p)))
     else:
         pictures.append(("field.png", lambda p: plotting.plot_field(result, path=p)))
-    # animate picks the 3-D animation (a turning view of the room) for a 3-D world
-    pictures.append(("animation.gif", lambda p: plotting.animate(result, p, frames=frames)))
+    # animate picks the 3-D animation (a turning view of the room) for a 3-D world; the planar
+    # one at 100 dpi (540 × 570 pixels), the 3-D one at its default 72 (432 × 432)
+    dpi = 72 if result.scenario.world.dim == 3 else 100
+    pictures.append(
+        ("animation.gif", lambda p: plotting.animate(result, p, frames=frames, dpi=dpi))
+    )
     for name, draw in pictures:
         fig = draw(folder / name)
         _close(fig)

@@ -475,8 +475,9 @@ def animate(result, path, frames: int = 120, *, fps: float = 15.0, dpi: int = 72
     """Write an animated GIF of the run to ``path`` (Pillow) and return the figure.
 
     At most ``frames`` frames, evenly spaced over the recorded steps (the last one is held
-    for a second). The artists are created once and updated per frame. A 3-D run (world
-    ``dim == 3``) goes to :func:`evade.viz.plots3d.animate_3d`, with the same arguments.
+    for a second), 5.4 × 5.7 inches at ``dpi`` dots per inch. The artists are created once
+    and updated per frame. A 3-D run (world ``dim == 3``) goes to
+    :func:`evade.viz.plots3d.animate_3d`, with the same arguments.
     """
     if result.scenario.world.dim == 3:
         from .plots3d import animate_3d
@@ -491,6 +492,7 @@ def animate(result, path, frames: int = 120, *, fps: float = 15.0, dpi: int = 72
     idx = _snapshot_indices(len(times), n_frames)
 
     fig = new_figure((5.4, 5.7), agg=True)
+    fig.set_dpi(dpi)
     ax = fig.add_subplot()
     _draw_world(ax, s.world)
     p_lines = [
