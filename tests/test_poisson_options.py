@@ -412,6 +412,24 @@ def test_trapped_flee_takes_the_flee_evaders_heading_when_every_way_out_is_close
     assert np.linalg.norm(steps["flee"] - steps["nearest"]) > 0.1
 
 
+def test_trapped_flee_also_takes_the_flee_heading_inside_a_disc():
+    # inside a pursuer's disc the field says nothing: the evader steps straight away from the
+    # nearest pursuer, or with trapped = "flee" takes the flee evader's heading (walls and
+    # every pursuer), with or without the race
+    from evade.policies.common import flee_nearest
+    from evade.policies.evaders.basic import FleeEvader
+
+    x = np.array([0.4, 1.2])  # 0.25 from the first pursuer, 0.4 from the wall x = 0
+    P = np.array([[0.6, 1.05], [3.0, 3.5]])
+    s = _state(x, P, np.zeros((2, 2)))
+    flee = FleeEvader(_ctx()).act(s)
+    for params in ({"trapped": "flee"}, {"trapped": "flee", "race": 1.0, "reach": 0.25}):
+        np.testing.assert_allclose(make_evader("poisson", _ctx(), params).act(s), flee)
+    nearest = make_evader("poisson", _ctx(), {}).act(s)
+    np.testing.assert_allclose(nearest, flee_nearest(x, P, 1.0))
+    assert np.linalg.norm(nearest - flee) > 0.1
+
+
 def test_race_is_checked():
     with pytest.raises(EvadeError, match="evader.race"):
         make_evader("poisson", _ctx(), {"race": -0.5})

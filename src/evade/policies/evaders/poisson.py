@@ -102,7 +102,7 @@ class PoissonEvader(PolicyBase):
     A path step that would end inside a pursuer's disc is halved (up to six times, then
     replaced by the gradient step). When the evader is not in the free region of the solve
     (inside a pursuer's disc) the field says nothing useful there, and it flees straight
-    away from the nearest pursuer at full speed.
+    away from the nearest pursuer at full speed (or as ``trapped`` says).
 
     Parameters
     ----------
@@ -212,12 +212,14 @@ class PoissonEvader(PolicyBase):
         (the ring of the README's demo closes at 0.15 of the evader's speed, so ``"max"``
         keeps the evader inside it); ``"current"`` races the pursuers as they move.
     trapped : {"nearest", "flee"}, default "nearest"
-        What the evader does when ``race`` closes every way out of its basin: flee straight
-        away from the nearest pursuer at full speed, or take the heading of the ``flee``
-        evader (:class:`~evade.policies.evaders.basic.FleeEvader` with its defaults: away
-        from every pursuer, weighted by the inverse square of the distance, and from the
-        walls), which in a closing ring keeps it near the middle, where the capture comes
-        last.
+        What the evader does where the field shows no way out: inside a pursuer's disc
+        (grown discs by ``reach`` included), and when ``race`` closes every way out of its
+        basin. ``"nearest"``: straight away from the nearest pursuer at full speed.
+        ``"flee"``: the heading of the ``flee`` evader
+        (:class:`~evade.policies.evaders.basic.FleeEvader` with its defaults: away from
+        every pursuer, weighted by the inverse square of the distance, and from the walls),
+        which in a closing ring keeps it near the middle, where the capture comes last (the
+        nearest-pursuer step runs it from one pursuer toward the others).
     no_return : float, default 0.0
         (≥ 0; equilibrium mode, the planar ways out of step 4.) Hysteresis on the basin: once
         the evader has crossed from one basin into another, a way out back into the basin
@@ -386,7 +388,6 @@ class PoissonEvader(PolicyBase):
         return now
 
     def act(self, state: State) -> np.ndarray:
-        ctx = self.ctx
         x = np.asarray(state.evader, dtype=float)
         real = np.asarray(state.pursuers, dtype=float).reshape(-1, x.size)
         if self.reach_speed == "seen" or self.race_speed == "seen":
@@ -408,7 +409,7 @@ class PoissonEvader(PolicyBase):
         self.equilibrium = np.asarray(sol.equilibrium(), dtype=float)
         self.path = None
         if not bool(sol.inside(x)[0]):
-            return flee_nearest(x, real, ctx.speed)
+            return self._trapped_step(state)
         if self.mode == "equilibrium":
             v = self._track(sol, x)
             if v is not None:
@@ -530,6 +531,16 @@ class PoissonEvader(PolicyBase):
             tp = np.min(t, axis=1)
         return tp >= self.race * te
 
+    def _trapped_step(self, state: State) -> np.ndarray:
+        """The step with no way out (inside a disc, or every way closed by ``race``): straight
+        away from the nearest pursuer, or the flee evader's heading (``trapped="flee"``)."""
+        if self._flee is not None:
+            return self._flee.act(state)
+        x = np.asarray(state.evader, dtype=float)
+        return flee_nearest(
+            x, np.asarray(state.pursuers, float).reshape(-1, x.size), self.ctx.speed
+        )
+
     def _ascent(self, sol, x: np.ndarray) -> np.ndarray:
         """The gradient mode's step: up ∇V, secant-shortened at the maximum."""
         ctx = self.ctx
@@ -602,9 +613,7 @@ class PoissonEvader(PolicyBase):
             value = np.where(self.race_open(x, mid), value, -np.inf)
             if not np.any(np.isfinite(value)):
                 self._pass = None
-                if self._flee is not None:
-                    return self._flee.act(self._state)
-                return flee_nearest(x, self._real, self.ctx.speed)
+                return self._trapped_step(self._state)
         widest = float(np.max(value))
         if G.dim == 3:
             v = self._widest_route(sol, x, Vf, e, cur, min(float(Vf[e]), widest))
