@@ -31,16 +31,16 @@ HERE = Path(__file__).resolve().parent
 SUITE = HERE / "heldout.toml"
 
 # the reference (the plain field of the paper, the default) first; the strongest setting
-# on this suite second
+# on this suite (STRONG_OPTIONS, docs/model.md §7) second
 VARIANTS = {
     "plain": "reach = 0",
+    "strongest": 'reach = 0.25, reach_speed = "current", trapped = "flee"',
     "strong": 'reach = 0.25, reach_speed = "current"',
     "reach-limit": 'reach = 0.25, reach_speed = "max"',
+    "seen": 'reach = 0.25, reach_speed = "seen"',
+    "seen+flee": 'reach = 0.25, reach_speed = "seen", trapped = "flee"',
     "race": 'reach = 0, race = 0.5, race_speed = "current"',
     "strong+race": 'reach = 0.25, reach_speed = "current", race = 0.5, race_speed = "current"',
-    "seen": 'reach = 0.25, reach_speed = "seen"',
-    "seen+race": 'reach = 0.25, reach_speed = "seen", race = 1.0, race_speed = "seen", '
-    'trapped = "flee"',
 }
 
 

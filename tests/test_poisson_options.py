@@ -230,11 +230,19 @@ def test_reach_is_planar_only():
 
 
 def test_the_default_is_the_plain_field_and_reach_speed_current():
-    from evade.policies.evaders.poisson import STRONG_REACH
+    from evade.policies.evaders.poisson import STRONG_OPTIONS, STRONG_REACH
 
     ev = make_evader("poisson", _ctx())
-    assert (ev.reach, ev.reach_speed) == (0.0, "current")
+    assert (ev.reach, ev.reach_speed, ev.trapped) == (0.0, "current", "nearest")
     assert STRONG_REACH == 0.25
+    strongest = make_evader("poisson", _ctx(), dict(STRONG_OPTIONS))
+    assert (strongest.reach, strongest.reach_speed, strongest.trapped) == (
+        STRONG_REACH,
+        "current",
+        "flee",
+    )
+    with pytest.raises(TypeError):
+        STRONG_OPTIONS["reach"] = 1.0  # read-only
     s = load_scenario("round-room").with_(
         field=dict(cells=64), pursuers=dict(speed=0.8), sim=dict(steps=60)
     )

@@ -47,3 +47,11 @@ def test_a_bad_variant_is_refused(tmp_path):
     with pytest.raises(SystemExit, match="--seeds"):
         select_options.main(["--out", str(tmp_path), "--tiny", "--seeds", "0"])
     assert not any(tmp_path.iterdir())  # nothing written
+
+
+def test_the_strongest_variant_is_the_strongest_setting():
+    from evade.policies.evaders.poisson import STRONG_OPTIONS
+
+    text = select_options.VARIANTS["strongest"]
+    assert select_options._options(text, "strongest") == dict(STRONG_OPTIONS)
+    assert list(select_options.VARIANTS)[:2] == ["plain", "strongest"]

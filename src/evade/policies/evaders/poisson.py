@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from types import MappingProxyType
 
 import numpy as np
 
@@ -16,11 +17,18 @@ from ..common import flee_nearest, line_search_step
 from .basic import FleeEvader
 from .cellgraph import CellGraph, lookahead_point
 
-__all__ = ["STRONG_REACH", "PoissonEvader"]
+__all__ = ["STRONG_OPTIONS", "STRONG_REACH", "PoissonEvader"]
 
 #: the ``reach`` chosen on the held-out scenes (docs/model.md §7): the strongest setting
 #: there; not the default, which keeps the control loop's speed (the paper's plain field)
 STRONG_REACH = 0.25
+
+#: the strongest setting on the held-out scenes (docs/model.md §7), as evader options:
+#: discs grown by :data:`STRONG_REACH` at the pursuers' current speeds, and the flee
+#: evader's heading where the field shows no way out (``[evader]`` keys of a scenario)
+STRONG_OPTIONS = MappingProxyType(
+    {"reach": STRONG_REACH, "reach_speed": "current", "trapped": "flee"}
+)
 
 # the compiled kernel's mode for each ``reach_speed`` (graphkernels.nb_reach_discs)
 _REACH_MODE = {"max": 0, "current": 1, "closing": 2, "seen": 1}  # "seen": speeds as |V|
