@@ -438,6 +438,23 @@ def test_trapped_flee_also_takes_the_flee_heading_inside_a_disc():
     assert np.linalg.norm(nearest - flee) > 0.1
 
 
+def test_the_flee_step_holds_out_longer_in_a_closing_ring():
+    # the ring of eight closing at 0.8 (Voronoi) catches every evader; within δ of the ring
+    # the nearest-pursuer step runs the evader toward the others, the flee heading keeps it
+    # between them: it is caught later, about as late as the flee evader itself
+    from evade.policies.evaders.poisson import STRONG_OPTIONS
+
+    s = _ring(80)
+    times = {}
+    for name, params in (("grown", {"reach": 0.25}), ("strongest", dict(STRONG_OPTIONS))):
+        r = simulate(s.with_(evader=dict(params={**s.evader.params, **params})))
+        assert r.captured
+        times[name] = r.capture_time
+    flee = simulate(s.with_(evader=dict(policy="flee", params={})))
+    assert times["strongest"] > times["grown"] + 0.5
+    assert times["strongest"] >= flee.capture_time - 0.1
+
+
 def test_race_is_checked():
     with pytest.raises(EvadeError, match="evader.race"):
         make_evader("poisson", _ctx(), {"race": -0.5})

@@ -172,10 +172,11 @@ class PoissonEvader(PolicyBase):
         (its Voronoi cell at equal speeds); smaller values shrink the discs toward the
         plain ones. The escape step inside a disc is unchanged. 0 (the default) is the
         paper's plain field, step for step. The strongest setting on eleven held-out scenes
-        (docs/model.md §7) is ``reach = 0.25`` with ``reach_speed = "current"``
-        (:data:`STRONG_REACH`): there it lowered the captures from 150 to 113 of 440 and
-        the cells where the evader did worse than ``flee`` from 10 to 6. It is not the
-        default because it costs the control loop: the grown discs change with the
+        (docs/model.md §7, :data:`STRONG_OPTIONS`) is ``reach = 0.25`` with ``reach_speed =
+        "current"`` (:data:`STRONG_REACH`) and ``trapped = "flee"``: there, with 20 seeds,
+        it lowered the captures from 304 to 184 of 880 and the cells where the evader did
+        worse than ``flee`` from 8 to 0 of 44 (the grown discs alone: 221 and 5). It is
+        not the default because it costs the control loop: the grown discs change with the
         pursuers' speeds, so a step's field moves more and its warm start is worse (two
         multigrid iterations instead of one at 1024², and about 9 % slower environment
         steps against pursuers that change speed every step).
