@@ -455,6 +455,25 @@ def test_the_flee_step_holds_out_longer_in_a_closing_ring():
     assert times["strongest"] >= flee.capture_time - 0.1
 
 
+def test_poisson_strong_is_poisson_with_the_strongest_options():
+    from evade.policies.evaders.poisson import STRONG_OPTIONS
+
+    s = _ring(30)
+    strong = simulate(s.with_(evader=dict(policy="poisson-strong")))
+    same = simulate(s.with_(evader=dict(params={**s.evader.params, **STRONG_OPTIONS})))
+    np.testing.assert_array_equal(strong.evader, same.evader)
+    # any option may still be given (here the plain field back)
+    plain = simulate(s.with_(evader=dict(policy="poisson-strong", params={"reach": 0.0})))
+    ref = simulate(s.with_(evader=dict(params={**s.evader.params, "trapped": "flee"})))
+    np.testing.assert_array_equal(plain.evader, ref.evader)
+    # in a 3-D world, where discs are not grown, it keeps the flee step only
+    from evade import Box
+
+    world = World(boundary=Box((0.0, 0.0, 0.0), (4.0, 4.0, 4.0)))
+    ev = make_evader("poisson-strong", _ctx(world, cells=16))
+    assert (ev.reach, ev.trapped) == (0.0, "flee")
+
+
 def test_race_is_checked():
     with pytest.raises(EvadeError, match="evader.race"):
         make_evader("poisson", _ctx(), {"race": -0.5})

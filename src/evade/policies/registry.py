@@ -48,6 +48,8 @@ __all__ = [
 #: name → ``"module:Class"`` entry point or the class itself (once loaded or registered).
 EVADERS: dict[str, str | type] = {
     "poisson": "evade.policies.evaders.poisson:PoissonEvader",
+    # the same with the strongest setting's options by default (STRONG_OPTIONS)
+    "poisson-strong": "evade.policies.evaders.poisson:StrongPoissonEvader",
     "harmonic": "evade.policies.evaders.harmonic:HarmonicEvader",
     "modified-hpf": "evade.policies.evaders.modified_hpf:ModifiedHPFEvader",
     "random-walk": "evade.policies.evaders.basic:RandomWalkEvader",

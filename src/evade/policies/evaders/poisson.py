@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import inspect
 import math
 from types import MappingProxyType
 
@@ -17,7 +18,7 @@ from ..common import flee_nearest, line_search_step
 from .basic import FleeEvader
 from .cellgraph import CellGraph, lookahead_point
 
-__all__ = ["STRONG_OPTIONS", "STRONG_REACH", "PoissonEvader"]
+__all__ = ["STRONG_OPTIONS", "STRONG_REACH", "PoissonEvader", "StrongPoissonEvader"]
 
 #: the ``reach`` chosen on the held-out scenes (docs/model.md §7): the strongest setting
 #: there; not the default, which keeps the control loop's speed (the paper's plain field)
@@ -742,3 +743,33 @@ class PoissonEvader(PolicyBase):
 def _length(pts: np.ndarray) -> float:
     """The length of the polyline ``pts``."""
     return float(np.sum(np.linalg.norm(np.diff(pts, axis=0), axis=1)))
+
+
+class StrongPoissonEvader(PoissonEvader):
+    """``poisson`` with the strongest setting's options by default (:data:`STRONG_OPTIONS`,
+    docs/model.md §7): the registry's ``poisson-strong`` (options as
+    :class:`PoissonEvader`'s, any of them may be given). In a 3-D world, where grown discs
+    are not built, its ``reach`` defaults to 0 (the flee step stays).
+
+    Examples
+    --------
+    >>> from evade.policies.evaders.poisson import STRONG_OPTIONS, StrongPoissonEvader
+    >>> sorted(STRONG_OPTIONS.items())
+    [('reach', 0.25), ('reach_speed', 'current'), ('trapped', 'flee')]
+    """
+
+    def __init__(self, ctx: PolicyContext, **options):
+        strong = dict(STRONG_OPTIONS)
+        if ctx.world.dim != 2:
+            strong["reach"] = 0.0
+        super().__init__(ctx, **{**strong, **options})
+
+
+# its options are PoissonEvader's, with the strongest setting's defaults (for the registry's
+# option checks and the scenario files' keys)
+StrongPoissonEvader.__init__.__signature__ = inspect.signature(PoissonEvader.__init__).replace(
+    parameters=[
+        p.replace(default=STRONG_OPTIONS[p.name]) if p.name in STRONG_OPTIONS else p
+        for p in inspect.signature(PoissonEvader.__init__).parameters.values()
+    ]
+)
