@@ -338,7 +338,8 @@ class PoissonEvader(PolicyBase):
         self.trapped = trapped
         # ``trapped="flee"``: the flee evader's heading, with its defaults
         self._flee = FleeEvader(ctx) if trapped == "flee" else None
-        self._state = None  # the state of this step (the trapped step's flee heading)
+        self._state = None  # the state of this step: the pursuers' real positions and
+        # velocities (``race``, the trapped step), whatever the discs are
         self._seen = None  # each pursuer's fastest speed so far ("seen" speeds)
         # the walls' set-up shared with every other evader of this world and grid
         self.field = PoissonField.shared(ctx.world, ctx.field)
@@ -350,8 +351,6 @@ class PoissonEvader(PolicyBase):
         self._pass = None  # the pass the evader is heading for
         self._aim = None  # 3-D: the point of the route headed for
         self._P = None  # the pursuers' positions at this step
-        self._real = None  # their real positions (``race``), whatever the discs are
-        self._real_v = None  # and their last velocities (``race_speed="current"``)
         self._span = 0.0  # max V − min V over the free cells at this step
         self._prev = None  # ``no_return``: the evader's position at the last step tracked
         self._left = None  # ``no_return``: the maximum of the basin just left
@@ -399,7 +398,6 @@ class PoissonEvader(PolicyBase):
 
     def act(self, state: State) -> np.ndarray:
         x = np.asarray(state.evader, dtype=float)
-        real = np.asarray(state.pursuers, dtype=float).reshape(-1, x.size)
         if self.reach_speed == "seen" or self.race_speed == "seen":
             self._seen = self.fastest_seen(state)
         P, radius = self.discs_for(state, seen=self._seen)
@@ -413,8 +411,6 @@ class PoissonEvader(PolicyBase):
         self.solution = sol
         self.discs = (P, radius)
         self._P = P
-        self._real = real
-        self._real_v = state.pursuer_velocities
         self._state = state
         self.equilibrium = np.asarray(sol.equilibrium(), dtype=float)
         self.path = None
@@ -518,7 +514,7 @@ class PoissonEvader(PolicyBase):
         ctx = self.ctx
         x = np.asarray(evader, dtype=float).reshape(-1)
         Y = np.asarray(points, dtype=float).reshape(-1, x.size)
-        P = np.asarray(self._real, dtype=float).reshape(-1, x.size)
+        P = np.asarray(self._state.pursuers, dtype=float).reshape(-1, x.size)
         if len(P) == 0:
             return np.ones(len(Y), dtype=bool)
         te = np.linalg.norm(Y - x, axis=1) / float(ctx.speed)
@@ -527,14 +523,11 @@ class PoissonEvader(PolicyBase):
         if self.race_speed == "max":
             tp = np.min(gap, axis=1) / max(float(ctx.pursuer_speed), TINY)
         else:  # each pursuer at its own speed (last step's, or fastest so far); at rest: never
-            V = self._real_v
-            if self.race_speed == "seen" and self._seen is not None:
+            if self.race_speed == "seen":
                 sp = self._seen
             else:
-                sp = (
-                    np.zeros(len(P)) if V is None
-                    else np.linalg.norm(np.asarray(V, dtype=float).reshape(-1, x.size), axis=1)
-                )  # fmt: skip
+                V = np.asarray(self._state.pursuer_velocities, dtype=float)
+                sp = np.linalg.norm(V.reshape(-1, x.size), axis=1)
             with np.errstate(divide="ignore", invalid="ignore"):
                 t = np.where(sp[None, :] > TINY, gap / np.maximum(sp[None, :], TINY), np.inf)
             t = np.where(gap <= 0.0, 0.0, t)
