@@ -1,25 +1,53 @@
 # The two commands that do everything on a fresh machine: `make demo` and `make test`.
+#
+# Installs take their versions from the committed lock file (requirements/lock.txt): a fresh
+# machine gets the versions CI passed with. `make lock` regenerates it deliberately;
+# `make test-latest` installs the newest versions pyproject.toml allows, in a venv of its own,
+# and runs the suite, which is how the next breakage upstream is found on purpose.
 PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
+LOCK := requirements/lock.txt
+EXTRAS := dev,fast,bench,dask,rl
+LATEST := .venv-latest
+# The suite runs on every core (pytest-xdist); the Numba kernels are compiled once, before the
+# workers start, into a cache directory they all read (tests/conftest.py).
+JOBS ?= auto
+export NUMBA_CACHE_DIR ?= $(CURDIR)/$(VENV)/numba-cache
+PYTEST_ARGS ?= -n $(JOBS) --durations=25
 
-.PHONY: demo test test-all lint format bench clean
+.PHONY: demo test test-all test-latest lint format bench fuzz lock clean
 
-$(STAMP): pyproject.toml
+$(STAMP): pyproject.toml $(LOCK)
 	$(PYTHON) -m venv $(VENV)
-	$(BIN)/pip install --quiet --upgrade pip
-	$(BIN)/pip install --quiet -e '.[dev,fast,bench,dask,rl]'
+	$(BIN)/pip install --quiet --constraint $(LOCK) -e '.[$(EXTRAS)]'
 	touch $(STAMP)
 
 demo: $(STAMP)
 	$(BIN)/evade compare --evaders poisson,random-walk --out out/demo --force
 
 test: $(STAMP) lint
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q $(PYTEST_ARGS)
 
 test-all: $(STAMP) lint
-	$(BIN)/python -m pytest -q -m ''
+	$(BIN)/python -m pytest -q $(PYTEST_ARGS) -m ''
+
+# Many more random bad inputs than the suite tries (tests/test_fuzz.py, FUZZ_EXAMPLES each).
+fuzz: $(STAMP)
+	FUZZ_EXAMPLES=$${FUZZ_EXAMPLES:-2000} $(BIN)/python -m pytest -q -n $(JOBS) tests/test_fuzz.py
+
+test-latest:
+	$(PYTHON) -m venv $(LATEST)
+	$(LATEST)/bin/pip install --quiet --upgrade --upgrade-strategy eager -e '.[$(EXTRAS)]'
+	$(LATEST)/bin/pip freeze --exclude-editable > $(LATEST)/versions.txt
+	NUMBA_CACHE_DIR=$(CURDIR)/$(LATEST)/numba-cache $(LATEST)/bin/python -m pytest -q $(PYTEST_ARGS)
+
+# Resolve every dependency of every extra to exact versions, for every platform and Python
+# that pyproject.toml allows (uv's universal resolution), from the ranges in pyproject.toml.
+lock: $(STAMP)
+	$(BIN)/uv pip compile pyproject.toml --all-extras --universal --python-version 3.11 \
+		--no-header --quiet -o $(LOCK)
 
 lint: $(STAMP)
 	$(BIN)/ruff check src tests benchmarks examples
@@ -31,7 +59,7 @@ format: $(STAMP)
 	$(BIN)/ruff check --fix src tests benchmarks examples
 
 clean:
-	rm -rf $(VENV) out build src/*.egg-info
+	rm -rf $(VENV) $(LATEST) out build src/*.egg-info
 
 bench: $(STAMP)
 	$(BIN)/python benchmarks/bench_field.py --write docs/performance.md

@@ -1,4 +1,4 @@
-"""Throughput of evade's RL environments against PettingZoo MPE2's ``simple_tag_v3`` (issue 11).
+"""Throughput of evade's RL environments against PettingZoo MPE2's ``simple_tag_v4``.
 
     python benchmarks/bench_envs.py                      # the table, writes nothing
     python benchmarks/bench_envs.py --write docs/rl_performance.md
@@ -7,7 +7,8 @@
 Every configuration is measured in the same run, in interleaved rounds (the best round of
 each is kept), on one core (thread counts pinned before NumPy is imported):
 
-- MPE2 ``simple_tag_v3``, parallel API, continuous actions, one good agent against 3
+- MPE2 ``simple_tag_v4`` (the version locked in ``requirements/lock.txt``; the table names
+  it), parallel API, continuous actions, one good agent against 3
   adversaries and 2 obstacles, and against 8 adversaries and 5 obstacles; fixed actions
   (every agent 0.5 on each of its action entries), as the issue measured it, and a row with
   the same pre-drawn random actions evade gets.
@@ -34,10 +35,22 @@ for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA
 import numpy as np  # noqa: E402
 
 
-def _mpe(adversaries: int, obstacles: int, steps: int, fixed: bool) -> float:
-    from mpe2 import simple_tag_v3
+#: the MPE2 environment measured (``simple_tag_v3`` until MPE2 1.2 renamed it)
+MPE2_ENV = "simple_tag_v4"
 
-    env = simple_tag_v3.parallel_env(
+
+def mpe2_version() -> str:
+    """The installed MPE2's version, for the table."""
+    from importlib.metadata import version
+
+    return version("mpe2")
+
+
+def _mpe(adversaries: int, obstacles: int, steps: int, fixed: bool) -> float:
+    import importlib
+
+    tag = importlib.import_module(f"mpe2.{MPE2_ENV}")
+    env = tag.parallel_env(
         num_good=1, num_adversaries=adversaries, num_obstacles=obstacles,
         max_cycles=10**9, continuous_actions=True,
     )  # fmt: skip
@@ -143,10 +156,10 @@ def measure(steps: int, rounds: int, num_envs: int) -> list[tuple[str, str, floa
     single_kw = {"scenario": small, "pursuers": "pure-pursuit"}
     pursue_kw = {"scenario": large, "evader": "poisson", "field_cells": 64}
     jobs = {
-        ("3 pursuers, 2 obstacles", "MPE2 simple_tag_v3, fixed actions"): lambda: _mpe(
+        ("3 pursuers, 2 obstacles", f"MPE2 {MPE2_ENV}, fixed actions"): lambda: _mpe(
             3, 2, steps, True
         ),
-        ("3 pursuers, 2 obstacles", "MPE2 simple_tag_v3, random actions"): lambda: _mpe(
+        ("3 pursuers, 2 obstacles", f"MPE2 {MPE2_ENV}, random actions"): lambda: _mpe(
             3, 2, steps, False
         ),
         ("3 pursuers, 2 obstacles", "evade ParallelEnv, all learned"): lambda: _evade_parallel(
@@ -155,7 +168,7 @@ def measure(steps: int, rounds: int, num_envs: int) -> list[tuple[str, str, floa
         ("3 pursuers, 2 obstacles", "evade ParallelEnv, all learned, fixed actions"): (
             lambda: _evade_parallel(small, steps, fixed=True)
         ),
-        ("8 pursuers, 5 obstacles", "MPE2 simple_tag_v3, fixed actions"): lambda: _mpe(
+        ("8 pursuers, 5 obstacles", f"MPE2 {MPE2_ENV}, fixed actions"): lambda: _mpe(
             8, 5, steps, True
         ),
         ("8 pursuers, 5 obstacles", "evade ParallelEnv, all learned"): lambda: _evade_parallel(
@@ -193,6 +206,8 @@ def table(rows) -> str:
     for g, _c, v in rows:
         first.setdefault(g, v)
     out = [
+        f"Peer: MPE2 {mpe2_version()} (`mpe2.{MPE2_ENV}`), measured in the same run.",
+        "",
         "| group | configuration | steps/s | ratio |",
         "|---|---|---|---|",
     ]
@@ -220,7 +235,7 @@ def main(argv=None) -> int:
         import platform
 
         head = (
-            "# RL environment throughput (issue 11)\n\n"
+            "# RL environment throughput\n\n"
             "`python benchmarks/bench_envs.py --write docs/rl_performance.md` "
             f"({args.steps} steps a measurement, best of {args.rounds} interleaved rounds, one "
             f"core, {platform.processor() or platform.machine()}). Timings on this machine move "
