@@ -1,16 +1,15 @@
 """The Poisson evader's options (``lead``, ``reach``, ``race``, ``trapped``, ``no_return``): off by
 default."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 
 from evade import (
     Engine,
     EvadeError,
-    FieldConfig,
-    PolicyContext,
     Rectangle,
-    State,
     World,
     load_scenario,
     make_evader,
@@ -19,38 +18,22 @@ from evade import (
 )
 
 
-def _ctx(world=None, cells=64):
-    return PolicyContext(
-        world=world if world is not None else World(),
-        speed=1.0,
-        dt=0.05,
-        rng=np.random.default_rng(0),
-        field=FieldConfig(cells=cells),
-        pursuer_radius=0.3,
-        capture_radius=0.15,
-        evader_speed=1.0,
-        pursuer_speed=0.8,
-        team_size=2,
-    )
+@pytest.fixture(scope="module")
+def ctx_for(make_ctx):
+    """This file's contexts: two pursuers (δ = 0.3, capture radius 0.15) at 0.8 of the
+    evader's speed 1."""
+
+    def ctx_for(world=None, cells=64):
+        return make_ctx(world, cells=cells, pursuer_speed=0.8, team_size=2)
+
+    return ctx_for
 
 
-def _state(evader, pursuers, velocities):
-    P = np.asarray(pursuers, dtype=float)
-    return State(
-        t=0.0,
-        step=1,
-        evader=np.asarray(evader, dtype=float),
-        evader_velocity=np.zeros(2),
-        pursuers=P,
-        pursuer_velocities=np.asarray(velocities, dtype=float).reshape(P.shape),
-    )
-
-
-def test_lead_solves_for_the_extrapolated_pursuers_inside_the_free_space():
+def test_lead_solves_for_the_extrapolated_pursuers_inside_the_free_space(ctx_for, make_state):
     world = World(obstacles=[Rectangle((6.0, 0.0), (7.0, 10.0))])
-    ev = make_evader("poisson", _ctx(world), {"lead": 1.0, "reach": 0.0})
+    ev = make_evader("poisson", ctx_for(world), {"lead": 1.0, "reach": 0.0})
     # one pursuer in the open, one running at the obstacle's face (x = 6) from x = 5.4
-    s = _state([2.0, 8.0], [[2.0, 2.0], [5.4, 5.0]], [[0.5, 0.3], [0.8, 0.0]])
+    s = make_state([2.0, 8.0], [[2.0, 2.0], [5.4, 5.0]], [[0.5, 0.3], [0.8, 0.0]])
     ev.act(s)
     centres = ev.solution._groups[0].centres
     np.testing.assert_allclose(centres[0], [2.5, 2.3])  # x_p + lead·v, far from walls
@@ -62,10 +45,10 @@ def test_lead_solves_for_the_extrapolated_pursuers_inside_the_free_space():
     np.testing.assert_allclose(s.pursuers, [[2.0, 2.0], [5.4, 5.0]])
 
 
-def test_lead_keeps_a_pursuer_at_a_wall_from_going_deeper_into_it():
-    ev = make_evader("poisson", _ctx(), {"lead": 2.0})
+def test_lead_keeps_a_pursuer_at_a_wall_from_going_deeper_into_it(ctx_for, make_state):
+    ev = make_evader("poisson", ctx_for(), {"lead": 2.0})
     # on the room's wall y = 0 already (signed distance 0), moving along it and into it
-    s = _state([5.0, 6.0], [[3.0, 0.1], [7.0, 4.0]], [[0.4, -0.4], [0.0, 0.0]])
+    s = make_state([5.0, 6.0], [[3.0, 0.1], [7.0, 4.0]], [[0.4, -0.4], [0.0, 0.0]])
     c = ev.led_pursuers(s)
     phi = World().signed_distance(c)
     assert phi[0] <= 0.0
@@ -73,9 +56,9 @@ def test_lead_keeps_a_pursuer_at_a_wall_from_going_deeper_into_it():
     np.testing.assert_allclose(c[1], [7.0, 4.0])  # a pursuer at rest stays
 
 
-def test_lead_is_checked():
+def test_lead_is_checked(ctx_for):
     with pytest.raises(EvadeError, match="evader.lead"):
-        make_evader("poisson", _ctx(), {"lead": -0.5})
+        make_evader("poisson", ctx_for(), {"lead": -0.5})
 
 
 @pytest.mark.parametrize("lead", [0.0, 0.5])
@@ -84,20 +67,90 @@ def test_lead_zero_is_the_default_step_for_step(lead):
         field=dict(cells=64), pursuers=dict(speed=0.8), sim=dict(steps=60)
     )
     base = simulate(s)
-    other = simulate(s.with_(evader=dict(params={"lead": lead})))
+    led = s.with_(evader=dict(params={"lead": lead}))
+    other = simulate(led)
     if lead == 0.0:
         np.testing.assert_array_equal(other.evader, base.evader)
         np.testing.assert_array_equal(other.pursuers, base.pursuers)
-    else:
-        # the option does something: the evader's path differs once the pursuers move
-        assert not np.array_equal(other.evader, base.evader)
+        return
+    # what lead does: it answers the pursuers where they will be. Each step of the run is,
+    # to the bit, the plain evader's step (one fresh evader fed the run's states in turn)
+    # for the pursuers moved on along their velocities: lead·v ahead where that stays in
+    # the free space, and somewhere on that segment, never inside a wall, where it does not
+    eng = Engine(led)
+    eng.reset()
+    seen = []
+    act = eng.evader.act
+
+    def recording(state):
+        v = act(state)
+        seen.append((state, v, eng.evader.led_pursuers(state)))
+        return v
+
+    eng.evader.act = recording
+    while not eng.done:
+        eng.step()
+    np.testing.assert_array_equal(eng.result().evader, other.evader)  # the run simulated
+    plain = Engine(s)
+    plain.reset()
+    h = plain.evader.field.h
+    ahead = checked = 0
+    for state, v, C in seen:
+        P, V = state.pursuers, state.pursuer_velocities
+        F = P + lead * V
+        clear = [
+            bool(np.all(s.world.signed_distance(np.linspace(p, f, 20)) < -h))
+            and np.linalg.norm(f - state.evader) > s.pursuers.radius + 3 * h
+            for p, f in zip(P, F, strict=True)
+        ]
+        np.testing.assert_array_equal(C[clear], F[clear])
+        checked += sum(clear)
+        # on the segment from the pursuer toward F, in the free space
+        t = np.einsum("ij,ij->i", C - P, F - P) / np.maximum(
+            np.einsum("ij,ij->i", F - P, F - P), 1e-300
+        )
+        np.testing.assert_allclose(C, P + t[:, None] * (F - P), atol=1e-12)
+        assert np.all((t >= 0.0) & (t <= 1.0 + 1e-12))
+        assert np.all(s.world.signed_distance(C) <= 1e-12)
+        ahead += int(np.sum(t * np.linalg.norm(V, axis=1) > 0.0))
+        moved = dataclasses.replace(state, pursuers=C)
+        np.testing.assert_array_equal(plain.evader.act(moved), v)
+    # most discs were led (two pursuers, moving from step 1 on), most of them the full lead·v
+    assert ahead > 1.5 * len(seen) and checked > 1.5 * len(seen)
+    assert not np.array_equal(other.evader, base.evader)
 
 
-def test_lead_never_puts_the_evader_inside_a_disc():
-    ctx = _ctx()
+@pytest.mark.parametrize(
+    ("pursuer", "velocity"),
+    [((3.0, 5.0), (0.0, 0.8)), ((3.0, 5.0), (0.0, -0.8)), ((5.0, 3.0), (0.8, 0.0))],
+)
+def test_lead_turns_the_step_away_from_where_a_crossing_pursuer_goes(
+    ctx_for, make_state, pursuer, velocity
+):
+    # a pursuer 2 from the evader crossing its line of sight: the plain step runs from where
+    # it is, the led one from where it will be, so the step turns against the pursuer's
+    # velocity, more for a longer lead, and the field's maximum moves that way too
+    s = make_state([5.0, 5.0], [pursuer], [velocity])
+    V = np.asarray(velocity)
+    steps, tops = {}, {}
+    for lead in (0.0, 0.5, 1.0):
+        ev = make_evader("poisson", ctx_for(), {"lead": lead})
+        steps[lead] = ev.act(s)
+        tops[lead] = ev.equilibrium
+        np.testing.assert_allclose(np.linalg.norm(steps[lead]), 1.0)  # at full speed
+    turn = {lead: float((steps[lead] - steps[0.0]) @ V) for lead in (0.5, 1.0)}
+    assert turn[1.0] < turn[0.5] < -0.05
+    assert (tops[1.0] - tops[0.0]) @ V < (tops[0.5] - tops[0.0]) @ V < 0.0
+    # and it still runs away from the pursuer
+    away = (np.asarray([5.0, 5.0]) - pursuer) / 2.0
+    assert steps[0.5] @ away > 0.9
+
+
+def test_lead_never_puts_the_evader_inside_a_disc(ctx_for, make_state):
+    ctx = ctx_for()
     ev = make_evader("poisson", ctx, {"lead": 3.0, "reach": 0.0})
     # a pursuer running straight at the evader, 2 away, would pass through it in 3 s
-    s = _state([5.0, 5.0], [[3.0, 5.0], [8.0, 8.0]], [[0.8, 0.0], [0.0, 0.0]])
+    s = make_state([5.0, 5.0], [[3.0, 5.0], [8.0, 8.0]], [[0.8, 0.0], [0.0, 0.0]])
     v = ev.act(s)
     c = ev.solution._groups[0].centres
     gap = ctx.pursuer_radius + 2.0 * ev.field.h
@@ -110,8 +163,8 @@ def test_lead_never_puts_the_evader_inside_a_disc():
 # --- reach: each pursuer's disc grown into the region it reaches before the evader ---------
 
 
-def test_reach_grows_the_disc_into_the_apollonius_region():
-    ctx = _ctx()  # pursuers at 0.8 of the evader's speed, δ = 0.3, h = 10/64
+def test_reach_grows_the_disc_into_the_apollonius_region(ctx_for, make_state):
+    ctx = ctx_for()  # pursuers at 0.8 of the evader's speed, δ = 0.3, h = 10/64
     ev = make_evader("poisson", ctx, {"reach": 1.0, "reach_speed": "max"})
     x, p = np.array([5.0, 5.0]), np.array([3.0, 5.0])
     C, R = ev.reach_discs(x, [p, [8.0, 8.0]])
@@ -129,7 +182,7 @@ def test_reach_grows_the_disc_into_the_apollonius_region():
     # it holds the pursuer's own disc, and its near side is at the meeting point less δ
     assert np.linalg.norm(C[0] - p) + delta <= R[0] + 1e-12
     np.testing.assert_allclose(np.linalg.norm(C[0] - x) - R[0], D / (1 + k) - delta)
-    ev.act(_state(x, [p, [8.0, 8.0]], np.zeros((2, 2))))
+    ev.act(make_state(x, [p, [8.0, 8.0]], np.zeros((2, 2))))
     grp = ev.solution._groups[0]
     np.testing.assert_allclose(grp.centres, C)
     np.testing.assert_allclose(grp.radii, R)
@@ -137,8 +190,8 @@ def test_reach_grows_the_disc_into_the_apollonius_region():
     assert not bool(ev.solution.inside(x - [D / (1 + k), 0.0])[0])  # the meeting point
 
 
-def test_reach_keeps_the_evader_out_of_the_grown_discs():
-    ctx = _ctx()
+def test_reach_keeps_the_evader_out_of_the_grown_discs(ctx_for):
+    ctx = ctx_for()
     ev = make_evader("poisson", ctx, {"reach": 1.0, "reach_speed": "max"})
     h, delta = ev.field.h, ctx.pursuer_radius
     x = np.array([5.0, 5.0])
@@ -149,19 +202,19 @@ def test_reach_keeps_the_evader_out_of_the_grown_discs():
         assert gap >= min(2.0 * h, D - delta) - 1e-12
         assert R[0] >= delta
     # a pursuer as fast as the evader: the capped disc, its edge on the bisector less δ
-    fast = make_evader("poisson", _ctx(), {"reach": 1.25, "reach_speed": "max"})
+    fast = make_evader("poisson", ctx_for(), {"reach": 1.25, "reach_speed": "max"})
     C, R = fast.reach_discs(x, [[3.0, 5.0]])
     np.testing.assert_allclose(R[0], 2.0 * World().size + delta)
     np.testing.assert_allclose(np.linalg.norm(C[0] - x) - R[0], 1.0 - delta)
 
 
-def test_reach_with_the_current_speed_grows_only_moving_pursuers():
-    ev = make_evader("poisson", _ctx(), {"reach": 1.0, "reach_speed": "current"})
+def test_reach_with_the_current_speed_grows_only_moving_pursuers(ctx_for):
+    ev = make_evader("poisson", ctx_for(), {"reach": 1.0, "reach_speed": "current"})
     x = [5.0, 5.0]
     P = [[3.0, 5.0], [8.0, 8.0]]
     C, R = ev.reach_discs(x, P, [[0.8, 0.0], [0.0, 0.0]])
     limit = {"reach": 1.0, "reach_speed": "max"}
-    ref, Rref = make_evader("poisson", _ctx(), limit).reach_discs(x, P)
+    ref, Rref = make_evader("poisson", ctx_for(), limit).reach_discs(x, P)
     np.testing.assert_allclose(C[0], ref[0])  # at full speed: as with the speed limit
     np.testing.assert_allclose(R[0], Rref[0])
     np.testing.assert_allclose(C[1], P[1])  # at rest: the plain disc
@@ -171,11 +224,11 @@ def test_reach_with_the_current_speed_grows_only_moving_pursuers():
 
 
 @pytest.mark.parametrize("speed", ["current", "max", "closing", "seen"])
-def test_reach_discs_compiled_and_numpy_give_the_same_numbers(speed):
+def test_reach_discs_compiled_and_numpy_give_the_same_numbers(speed, ctx_for):
     pytest.importorskip("numba")
     rng = np.random.default_rng(11)
     for reach in (0.25, 1.0, 1.6):
-        ev = make_evader("poisson", _ctx(), {"reach": reach, "reach_speed": speed})
+        ev = make_evader("poisson", ctx_for(), {"reach": reach, "reach_speed": speed})
         for _ in range(300):
             x = rng.uniform(0.0, 10.0, 2)
             P = rng.uniform(0.0, 10.0, (int(rng.integers(1, 9)), 2))
@@ -188,18 +241,18 @@ def test_reach_discs_compiled_and_numpy_give_the_same_numbers(speed):
             np.testing.assert_array_equal(a[1], b[1])
 
 
-def test_reach_speed_seen_keeps_the_fastest_speed_of_each_pursuer():
+def test_reach_speed_seen_keeps_the_fastest_speed_of_each_pursuer(ctx_for, make_state):
     # a pursuer that ran at 0.8 and then stopped (waiting at a doorway, say) keeps the disc of
     # its 0.8; "current" shrinks it back to the plain disc as soon as it stops
-    seen = make_evader("poisson", _ctx(), {"reach": 1.0, "reach_speed": "seen"})
-    current = make_evader("poisson", _ctx(), {"reach": 1.0, "reach_speed": "current"})
+    seen = make_evader("poisson", ctx_for(), {"reach": 1.0, "reach_speed": "seen"})
+    current = make_evader("poisson", ctx_for(), {"reach": 1.0, "reach_speed": "current"})
     x = [5.0, 5.0]
     P = [[3.0, 5.0], [8.0, 8.0]]
     for V in ([[0.8, 0.0], [0.0, 0.1]], [[0.0, 0.0], [0.0, 0.3]], [[0.0, 0.2], [0.0, 0.0]]):
-        s = _state(x, P, V)
+        s = make_state(x, P, V)
         seen.act(s)
         current.act(s)
-    np.testing.assert_allclose(seen.fastest_seen(_state(x, P, np.zeros((2, 2)))), [0.8, 0.3])
+    np.testing.assert_allclose(seen.fastest_seen(make_state(x, P, np.zeros((2, 2)))), [0.8, 0.3])
     C, R = seen.discs
     ref, Rref = current.reach_discs(x, P, [[0.8, 0.0], [0.0, 0.3]])  # the fastest speeds
     np.testing.assert_allclose(C, ref)
@@ -209,33 +262,33 @@ def test_reach_speed_seen_keeps_the_fastest_speed_of_each_pursuer():
     np.testing.assert_allclose(seen.reach_discs(x, P, speeds=[0.8, 0.3])[1], Rref)
     np.testing.assert_allclose(seen.reach_discs(x, P, [[0.0, 0.8], [0.3, 0.0]])[1], Rref)
     # a new evader has seen nothing: the state's own speeds
-    fresh = make_evader("poisson", _ctx(), {"reach": 1.0, "reach_speed": "seen"})
-    np.testing.assert_allclose(fresh.fastest_seen(_state(x, P, [[0.0, 0.4], [0.0, 0.0]])),
+    fresh = make_evader("poisson", ctx_for(), {"reach": 1.0, "reach_speed": "seen"})
+    np.testing.assert_allclose(fresh.fastest_seen(make_state(x, P, [[0.0, 0.4], [0.0, 0.0]])),
                                [0.4, 0.0])  # fmt: skip
 
 
-def test_reach_is_checked():
+def test_reach_is_checked(ctx_for):
     with pytest.raises(EvadeError, match="evader.reach"):
-        make_evader("poisson", _ctx(), {"reach": -1.0})
+        make_evader("poisson", ctx_for(), {"reach": -1.0})
     with pytest.raises(EvadeError, match="evader.reach_speed"):
-        make_evader("poisson", _ctx(), {"reach": 0.5, "reach_speed": "mean"})
+        make_evader("poisson", ctx_for(), {"reach": 0.5, "reach_speed": "mean"})
 
 
-def test_reach_is_planar_only():
+def test_reach_is_planar_only(ctx_for):
     from evade import Box
 
     world = World(boundary=Box((0.0, 0.0, 0.0), (4.0, 4.0, 4.0)))
     with pytest.raises(EvadeError, match="evader.reach"):
-        make_evader("poisson", _ctx(world, cells=16), {"reach": 0.5})
+        make_evader("poisson", ctx_for(world, cells=16), {"reach": 0.5})
 
 
-def test_the_default_is_the_plain_field_and_reach_speed_current():
+def test_the_default_is_the_plain_field_and_reach_speed_current(ctx_for):
     from evade.policies.evaders.poisson import STRONG_OPTIONS, STRONG_REACH
 
-    ev = make_evader("poisson", _ctx())
+    ev = make_evader("poisson", ctx_for())
     assert (ev.reach, ev.reach_speed, ev.trapped) == (0.0, "current", "nearest")
     assert STRONG_REACH == 0.25
-    strongest = make_evader("poisson", _ctx(), dict(STRONG_OPTIONS))
+    strongest = make_evader("poisson", ctx_for(), dict(STRONG_OPTIONS))
     assert (strongest.reach, strongest.reach_speed, strongest.trapped) == (
         STRONG_REACH,
         "current",
@@ -269,8 +322,8 @@ def test_reach_zero_is_the_plain_field(params):
         assert radius == s.pursuers.radius
 
 
-def test_reach_with_the_closing_speed_counts_only_motion_toward_the_evader():
-    ev = make_evader("poisson", _ctx(), {"reach": 1.0, "reach_speed": "closing"})
+def test_reach_with_the_closing_speed_counts_only_motion_toward_the_evader(ctx_for):
+    ev = make_evader("poisson", ctx_for(), {"reach": 1.0, "reach_speed": "closing"})
     x, P = [5.0, 5.0], [[3.0, 5.0], [5.0, 8.0]]
     # the first closes at 0.4 (and moves sideways at 0.4), the second runs along y = 8
     C, R = ev.reach_discs(x, P, [[0.4, 0.4], [0.8, 0.0]])
@@ -285,46 +338,104 @@ def test_reach_with_the_closing_speed_counts_only_motion_toward_the_evader():
 # --- race: leave the basin only by a way out the evader gets to before the pursuers -------
 
 
-def test_race_open_compares_the_times_to_each_point():
-    ctx = _ctx()  # evader speed 1, pursuers 0.8, capture radius 0.15
+def _race_by_brute_force(x, Y, P, speeds, race, *, v_e=1.0, r_c=0.15, n=120):
+    """Whether the evader wins the race to each point y of ``Y``, found by brute force, not
+    by the time formula: it runs straight there (``T = |y − x|/v_e``); pursuer i can be
+    anywhere within ``race·s_i·T`` of where it is by then, that disc sampled on a polar
+    grid (``n`` rings, ``4n`` rays); the race is lost when a sample lies within ``r_c`` of y.
+    Returns the verdicts and whether each is sure: a loss always is (the sample is
+    reachable), a win when the samples miss by more than their spacing."""
+    rays = np.linspace(0.0, 2.0 * np.pi, 4 * n, endpoint=False)
+    disc = np.linspace(0.0, 1.0, n)[:, None, None] * np.stack([np.cos(rays), np.sin(rays)], -1)
+    wins, sure = [], []
+    for y in np.asarray(Y, dtype=float):
+        T = np.linalg.norm(y - x) / v_e
+        least, err = np.inf, 0.0
+        for p, s in zip(np.asarray(P, dtype=float), speeds, strict=True):
+            R = race * s * T
+            least = min(least, float(np.linalg.norm(p + R * disc - y, axis=-1).min()))
+            err = max(err, R * (1.0 / (n - 1) + np.pi / (4 * n)))
+        wins.append(bool(least >= r_c))
+        sure.append(bool(least < r_c or least - err > r_c + 1e-9))
+    return np.array(wins), np.array(sure)
+
+
+def test_race_open_compares_the_times_to_each_point(ctx_for, make_state):
+    ctx = ctx_for()  # evader speed 1, pursuers 0.8, capture radius 0.15
     ev = make_evader("poisson", ctx, {"race": 1.0})
     x = np.array([5.0, 5.0])
-    ev.act(_state(x, [[5.0, 2.0], [9.0, 9.0]], np.zeros((2, 2))))
-    # (5, 3.5): 1.5 s for the evader, (1.5 − 0.15)/0.8 ≈ 1.69 s for the pursuer: open
-    # (5, 3): 2 s for the evader, 1.06 s for the pursuer: closed
+    P = np.array([[5.0, 2.0], [9.0, 9.0]])
+    ev.act(make_state(x, P, np.zeros((2, 2))))
+    # (5, 6.5): 1.5 s for the evader, (4.5 − 0.15)/0.8 ≈ 5.4 s for the pursuer: open
+    # (5, 3): 2 s for the evader, (1 − 0.15)/0.8 ≈ 1.06 s for the pursuer: closed
     Y = np.array([[5.0, 6.5], [5.0, 3.0]])
     np.testing.assert_array_equal(ev.race_open(x, Y), [True, False])
-    tp = (np.linalg.norm(Y - [5.0, 2.0], axis=1) - 0.15) / 0.8
-    half = make_evader("poisson", _ctx(), {"race": 0.5})
-    half.act(_state(x, [[5.0, 2.0], [9.0, 9.0]], np.zeros((2, 2))))
-    np.testing.assert_array_equal(half.race_open(x, Y), tp >= 0.5 * np.array([1.5, 2.0]))
+    # at half the pursuers' speed (race = 0.5) the pursuer gets within 1 − 0.8 = 0.2 of
+    # (5, 3) while the evader runs its 2: the evader wins both
+    half = make_evader("poisson", ctx_for(), {"race": 0.5})
+    half.act(make_state(x, P, np.zeros((2, 2))))
+    for r, ev_r in ((1.0, ev), (0.5, half)):
+        wins, sure = _race_by_brute_force(x, Y, P, [0.8, 0.8], r)
+        assert sure.all()
+        np.testing.assert_array_equal(ev_r.race_open(x, Y), wins)
+    np.testing.assert_array_equal(half.race_open(x, Y), [True, True])
 
 
-def test_race_speed_current_times_each_pursuer_at_its_own_speed():
-    ctx = _ctx()  # evader speed 1, pursuers' limit 0.8, capture radius 0.15
+def test_race_speed_current_times_each_pursuer_at_its_own_speed(ctx_for, make_state):
+    ctx = ctx_for()  # evader speed 1, pursuers' limit 0.8, capture radius 0.15
     ev = make_evader("poisson", ctx, {"race": 1.0, "race_speed": "current"})
     x = np.array([5.0, 5.0])
     P = np.array([[5.0, 2.0], [9.0, 5.0]])
     # the first pursuer creeps (0.1), the second is at rest
-    ev.act(_state(x, P, [[0.0, 0.1], [0.0, 0.0]]))
+    ev.act(make_state(x, P, [[0.0, 0.1], [0.0, 0.0]]))
     Y = np.array([[5.0, 3.0], [8.5, 5.0], [5.0, 2.1]])
     # (5, 3): the creeping pursuer needs (1 − 0.15)/0.1 = 8.5 s against the evader's 2 s:
     # open; (8.5, 5): the resting one never gets there: open; (5, 2.1): within the capture
     # radius of the first one already: closed. With the speed limit the first two close
     # too: 1.06 s against 2 s, 0.44 s against 3.5 s
     np.testing.assert_array_equal(ev.race_open(x, Y), [True, True, False])
-    limit = make_evader("poisson", _ctx(), {"race": 1.0})
-    limit.act(_state(x, P, [[0.0, 0.1], [0.0, 0.0]]))
+    limit = make_evader("poisson", ctx_for(), {"race": 1.0})
+    limit.act(make_state(x, P, [[0.0, 0.1], [0.0, 0.0]]))
     np.testing.assert_array_equal(limit.race_open(x, Y), [False, False, False])
-    t = (np.linalg.norm(Y - P[0], axis=1) - 0.15) / 0.1
-    te = np.linalg.norm(Y - x, axis=1)
     for r in (0.1, 0.5, 2.0):
-        fast = make_evader("poisson", _ctx(), {"race": r, "race_speed": "current"})
-        fast.act(_state(x, P, [[0.0, 0.1], [0.0, 0.0]]))
-        np.testing.assert_array_equal(fast.race_open(x, Y), np.maximum(t, 0.0) >= r * te)
+        fast = make_evader("poisson", ctx_for(), {"race": r, "race_speed": "current"})
+        fast.act(make_state(x, P, [[0.0, 0.1], [0.0, 0.0]]))
+        wins, sure = _race_by_brute_force(x, Y, P, [0.1, 0.0], r)
+        assert sure.all()
+        np.testing.assert_array_equal(fast.race_open(x, Y), wins)
 
 
-def test_race_speed_seen_times_a_waiting_pursuer_at_its_fastest_speed():
+@pytest.mark.parametrize("speed", ["max", "current", "seen"])
+def test_race_open_agrees_with_a_brute_force_race_on_random_scenes(ctx_for, make_state, speed):
+    rng = np.random.default_rng({"max": 1, "current": 2, "seen": 3}[speed])
+    agree = {True: 0, False: 0}
+    unsure = 0
+    for race in (0.25, 0.5, 1.0, 2.0):
+        for _ in range(4):
+            ev = make_evader("poisson", ctx_for(), {"race": race, "race_speed": speed})
+            x = rng.uniform(3.0, 7.0, 2)
+            P = rng.uniform(1.0, 9.0, (int(rng.integers(1, 4)), 2))
+            V1, V2 = rng.normal(0.0, 0.4, (2, *P.shape))
+            V1[rng.random(len(P)) < 0.3] = 0.0  # some at rest
+            ev.act(make_state(x, P, V1))  # "seen" keeps the faster of the two steps
+            ev.act(make_state(x, P, V2))
+            speeds = {
+                "max": np.full(len(P), 0.8),
+                "current": np.linalg.norm(V2, axis=1),
+                "seen": np.maximum(np.linalg.norm(V1, axis=1), np.linalg.norm(V2, axis=1)),
+            }[speed]
+            Y = rng.uniform(1.0, 9.0, (6, 2))
+            Y = np.vstack([Y, P[0] + rng.normal(0.0, 0.3, 2)])  # one near a pursuer
+            wins, sure = _race_by_brute_force(x, Y, P, speeds, race)
+            got = ev.race_open(x, Y)
+            np.testing.assert_array_equal(got[sure], wins[sure])
+            unsure += int(np.sum(~sure))
+            for w in wins[sure]:
+                agree[bool(w)] += 1
+    assert unsure <= 6 and agree[True] >= 25 and agree[False] >= 25, (unsure, agree)
+
+
+def test_race_speed_seen_times_a_waiting_pursuer_at_its_fastest_speed(ctx_for, make_state):
     # a pursuer that came at 0.8 and now waits at rest still closes the way out near it;
     # with "current" a pursuer at rest closes nothing
     x = np.array([5.0, 5.0])
@@ -332,20 +443,20 @@ def test_race_speed_seen_times_a_waiting_pursuer_at_its_fastest_speed():
     Y = np.array([[5.0, 3.0]])  # 2 s for the evader, (1 − 0.15)/0.8 ≈ 1.06 s for the pursuer
     opened = {}
     for speed in ("seen", "current"):
-        ev = make_evader("poisson", _ctx(), {"race": 1.0, "race_speed": speed})
-        ev.act(_state(x, P, [[0.0, 0.8], [0.0, 0.0]]))
-        ev.act(_state(x, P, np.zeros((2, 2))))
+        ev = make_evader("poisson", ctx_for(), {"race": 1.0, "race_speed": speed})
+        ev.act(make_state(x, P, [[0.0, 0.8], [0.0, 0.0]]))
+        ev.act(make_state(x, P, np.zeros((2, 2))))
         opened[speed] = bool(ev.race_open(x, Y)[0])
     assert opened == {"seen": False, "current": True}
 
 
-def test_race_speed_is_checked():
+def test_race_speed_is_checked(ctx_for):
     with pytest.raises(EvadeError, match="evader.race_speed"):
-        make_evader("poisson", _ctx(), {"race": 0.5, "race_speed": "fastest"})
+        make_evader("poisson", ctx_for(), {"race": 0.5, "race_speed": "fastest"})
     with pytest.raises(EvadeError, match="evader.reach_speed"):
-        make_evader("poisson", _ctx(), {"reach": 0.5, "reach_speed": "fastest"})
+        make_evader("poisson", ctx_for(), {"reach": 0.5, "reach_speed": "fastest"})
     with pytest.raises(EvadeError, match="evader.trapped"):
-        make_evader("poisson", _ctx(), {"race": 0.5, "trapped": "hide"})
+        make_evader("poisson", ctx_for(), {"race": 0.5, "trapped": "hide"})
 
 
 def test_race_speed_current_traps_the_evader_in_a_ring_at_full_speed():
@@ -420,7 +531,7 @@ def test_trapped_flee_takes_the_flee_evaders_heading_when_every_way_out_is_close
     assert np.linalg.norm(steps["flee"] - steps["nearest"]) > 0.1
 
 
-def test_trapped_flee_also_takes_the_flee_heading_inside_a_disc():
+def test_trapped_flee_also_takes_the_flee_heading_inside_a_disc(ctx_for, make_state):
     # inside a pursuer's disc the field says nothing: the evader steps straight away from the
     # nearest pursuer, or with trapped = "flee" takes the flee evader's heading (walls and
     # every pursuer), with or without the race
@@ -429,11 +540,11 @@ def test_trapped_flee_also_takes_the_flee_heading_inside_a_disc():
 
     x = np.array([0.4, 1.2])  # 0.25 from the first pursuer, 0.4 from the wall x = 0
     P = np.array([[0.6, 1.05], [3.0, 3.5]])
-    s = _state(x, P, np.zeros((2, 2)))
-    flee = FleeEvader(_ctx()).act(s)
+    s = make_state(x, P, np.zeros((2, 2)))
+    flee = FleeEvader(ctx_for()).act(s)
     for params in ({"trapped": "flee"}, {"trapped": "flee", "race": 1.0, "reach": 0.25}):
-        np.testing.assert_allclose(make_evader("poisson", _ctx(), params).act(s), flee)
-    nearest = make_evader("poisson", _ctx(), {}).act(s)
+        np.testing.assert_allclose(make_evader("poisson", ctx_for(), params).act(s), flee)
+    nearest = make_evader("poisson", ctx_for(), {}).act(s)
     np.testing.assert_allclose(nearest, flee_nearest(x, P, 1.0))
     assert np.linalg.norm(nearest - flee) > 0.1
 
@@ -455,7 +566,7 @@ def test_the_flee_step_holds_out_longer_in_a_closing_ring():
     assert times["strongest"] >= flee.capture_time - 0.1
 
 
-def test_poisson_strong_is_poisson_with_the_strongest_options():
+def test_poisson_strong_is_poisson_with_the_strongest_options(ctx_for):
     from evade.policies.evaders.poisson import STRONG_OPTIONS
 
     s = _ring(30)
@@ -470,21 +581,21 @@ def test_poisson_strong_is_poisson_with_the_strongest_options():
     from evade import Box
 
     world = World(boundary=Box((0.0, 0.0, 0.0), (4.0, 4.0, 4.0)))
-    ev = make_evader("poisson-strong", _ctx(world, cells=16))
+    ev = make_evader("poisson-strong", ctx_for(world, cells=16))
     assert (ev.reach, ev.trapped) == (0.0, "flee")
 
 
-def test_race_is_checked():
+def test_race_is_checked(ctx_for):
     with pytest.raises(EvadeError, match="evader.race"):
-        make_evader("poisson", _ctx(), {"race": -0.5})
+        make_evader("poisson", ctx_for(), {"race": -0.5})
     with pytest.raises(EvadeError, match="evader.race"):
-        make_evader("poisson", _ctx(), {"race": "fast"})
+        make_evader("poisson", ctx_for(), {"race": "fast"})
     from evade import Box
 
     world = World(boundary=Box((0.0, 0.0, 0.0), (4.0, 4.0, 4.0)))
     with pytest.raises(EvadeError, match="evader.race"):
-        make_evader("poisson", _ctx(world, cells=16), {"race": 1.0})
-    make_evader("poisson", _ctx(world, cells=16), {"race": 0.0})  # off: any world
+        make_evader("poisson", ctx_for(world, cells=16), {"race": 1.0})
+    make_evader("poisson", ctx_for(world, cells=16), {"race": 0.0})  # off: any world
 
 
 def _off_is_the_default(s, params: dict, option: str, other_options: dict) -> None:
@@ -563,10 +674,10 @@ def test_no_return_stops_the_flips_across_a_pass():
     assert kept.dm[-1] > plain.dm[-1]
 
 
-def test_no_return_remembers_the_basin_left_and_drops_the_kept_pass():
+def test_no_return_remembers_the_basin_left_and_drops_the_kept_pass(ctx_for, make_state):
     s = _pillars(20)
-    ev = make_evader("poisson", _ctx(s.world), {"no_return": 0.3})
-    st = _state(s.evader.start, s.pursuers.starts, np.zeros((2, 2)))
+    ev = make_evader("poisson", ctx_for(s.world), {"no_return": 0.3})
+    st = make_state(s.evader.start, s.pursuers.starts, np.zeros((2, 2)))
     ev.act(st)
     sol = ev.solution
     Vf = np.where(sol.free, sol.V, -np.inf).ravel()
@@ -593,11 +704,11 @@ def test_no_return_remembers_the_basin_left_and_drops_the_kept_pass():
     assert ev._left is None
 
 
-def test_no_return_is_checked():
+def test_no_return_is_checked(ctx_for):
     with pytest.raises(EvadeError, match="evader.no_return"):
-        make_evader("poisson", _ctx(), {"no_return": -0.1})
+        make_evader("poisson", ctx_for(), {"no_return": -0.1})
     with pytest.raises(EvadeError, match="evader.no_return"):
-        make_evader("poisson", _ctx(), {"no_return": "yes"})
+        make_evader("poisson", ctx_for(), {"no_return": "yes"})
 
 
 @pytest.mark.parametrize(
