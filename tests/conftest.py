@@ -10,6 +10,25 @@ from evade import FieldConfig, PolicyContext, State, World
 _CELLS = object()  # ``field`` not given: ``FieldConfig(cells=cells)``
 
 
+def pytest_configure(config):
+    """On a parallel run (pytest-xdist), compile the Numba kernels once, in the controller and
+    before the workers start, into the cache they all read (``NUMBA_CACHE_DIR``, set by the
+    Makefile); skipped when the sources are unchanged since the last warm-up."""
+    if hasattr(config, "workerinput") or not getattr(config.option, "numprocesses", None):
+        return
+    from evade.core.compiled import HAVE_NUMBA
+
+    if not HAVE_NUMBA or config.cache is None:
+        return
+    import warmup  # tests/warmup.py (the tests folder is on sys.path: rootdir conftest)
+
+    digest = warmup.source_digest()
+    if config.cache.get("evade/numba-warm-up", None) != digest:
+        seconds = warmup.warm_up()
+        config.cache.set("evade/numba-warm-up", digest)
+        print(f"evade: Numba kernels compiled for the workers in {seconds:.0f} s")
+
+
 def _make_ctx(
     world=None,
     *,

@@ -1,0 +1,141 @@
+"""Compile the Numba kernels once, ahead of a parallel run.
+
+The kernels are compiled on first use and cached on disk (``cache=True``; the directory is
+``NUMBA_CACHE_DIR`` when set). A test suite run on several worker processes would otherwise
+compile each kernel once per worker, at the same time. :func:`warm_up` runs a small workload
+that calls the kernels, in a few processes side by side (each a share of the workload), so
+the workers that start afterwards load every kernel from the cache.
+
+    python tests/warmup.py            # every part, in parallel
+    python tests/warmup.py plane      # one part
+
+``tests/conftest.py`` runs it before a parallel run of the suite.
+
+The workload is tiny: a few steps of every evader and pursuer team on the built-in scenarios
+and maps, the 3-D scenarios, and the RL environments. A kernel it misses is compiled by the
+first worker that needs it and cached for the others.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import subprocess
+import sys
+import time
+
+__all__ = ["PARTS", "run_part", "source_digest", "warm_up"]
+
+
+def _plane() -> None:
+    from evade.policies import policy_names
+    from evade.scenarios import load_scenario
+    from evade.sim import simulate
+
+    s = load_scenario("ring-of-eight").with_(sim={"steps": 3})
+    for evader in policy_names("evader"):
+        params = {"target": (9.0, 9.0)} if evader == "harmonic" else {}
+        simulate(s.with_(evader={"policy": evader, "params": params}))
+    t = load_scenario("two-in-clutter").with_(sim={"steps": 3})
+    for team in policy_names("pursuer"):
+        simulate(t.with_(pursuers={"policy": team, "params": {}}))
+
+
+def _maps() -> None:
+    from evade.scenarios import load_scenario
+    from evade.sim import simulate
+
+    for name in ("depot", "tb3-arena", "round-room", "open-square"):
+        simulate(load_scenario(name).with_(sim={"steps": 3}))
+
+
+def _space() -> None:
+    from evade.scenarios import load_scenario
+    from evade.sim import simulate
+
+    for name in ("cage-3d", "open-cube-3d"):
+        simulate(load_scenario(name).with_(sim={"steps": 2}))
+
+
+def _envs() -> None:
+    try:
+        import gymnasium  # noqa: F401
+    except ImportError:  # the ``rl`` extra is not installed
+        return
+    import numpy as np
+
+    from evade.envs import pursuit_evasion_v0
+    from evade.scenarios import load_scenario
+
+    s = load_scenario("ring-of-eight")
+    for scripted in (None, {"evader": "poisson"}):
+        env = pursuit_evasion_v0.parallel_env(scenario=s, scripted=scripted, max_cycles=5)
+        env.reset(seed=0)
+        rng = np.random.default_rng(0)
+        for _ in range(3):
+            if not env.agents:
+                break
+            env.step({a: rng.uniform(-1, 1, 2).astype(np.float32) for a in env.agents})
+
+
+#: name → the workload of one process
+PARTS = {"plane": _plane, "maps": _maps, "space": _space, "envs": _envs}
+
+
+def run_part(name: str) -> None:
+    """Run one part of the workload in this process."""
+    PARTS[name]()
+
+
+def source_digest() -> str:
+    """A digest of evade's sources, the installed Numba and ``NUMBA_CACHE_DIR``: when it is
+    unchanged since the last warm-up (and that directory still exists), the cache is warm."""
+    import evade
+
+    root = os.path.dirname(os.path.abspath(evade.__file__))
+    h = hashlib.sha256()
+    for d, _, files in sorted(os.walk(root)):
+        for f in sorted(files):
+            if f.endswith(".py"):
+                with open(os.path.join(d, f), "rb") as fh:
+                    h.update(f.encode() + fh.read())
+    try:
+        from importlib.metadata import version
+
+        h.update(version("numba").encode())
+    except Exception:  # numba not installed: nothing to compile, the digest still works
+        pass
+    cache = os.environ.get("NUMBA_CACHE_DIR", "")
+    h.update(cache.encode() + str(os.path.isdir(cache)).encode())
+    return h.hexdigest()
+
+
+def warm_up(processes: int | None = None) -> float:
+    """Run every part, ``processes`` at a time (default: the CPU count); return the seconds.
+
+    Each part runs in a fresh interpreter (``python tests/warmup.py PART``), so parts
+    compile side by side; a part that fails is reported on stderr and does not stop the rest
+    (the tests that use its kernels then report the failure themselves).
+    """
+    processes = processes or os.cpu_count() or 1
+    t = time.perf_counter()
+    pending = list(PARTS)
+    running: list[tuple[str, subprocess.Popen]] = []
+    while pending or running:
+        while pending and len(running) < processes:
+            name = pending.pop(0)
+            cmd = [sys.executable, os.path.abspath(__file__), name]
+            running.append((name, subprocess.Popen(cmd, stderr=subprocess.PIPE, text=True)))
+        name, proc = running.pop(0)
+        _, err = proc.communicate()
+        if proc.returncode:
+            print(f"evade warm-up part {name!r} failed:\n{err}", file=sys.stderr)
+    return time.perf_counter() - t
+
+
+if __name__ == "__main__":
+    if len(sys.argv) > 1:
+        for part in sys.argv[1:]:
+            run_part(part)
+    else:
+        print(f"compiled in {warm_up():.1f} s")
