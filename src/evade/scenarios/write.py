@@ -1,14 +1,15 @@
-"""Writing: a :class:`~evade.Scenario` to the TOML-shaped dict and to TOML text."""
+"""Writing: a :class:`~evade.Scenario` to the TOML-shaped dict and to TOML text (its keys and
+values written by tomli-w)."""
 
 from __future__ import annotations
 
-import json
-import math
 from pathlib import Path
 from typing import Any
 
+import tomli_w
+
 from ..core.errors import EvadeError
-from ..core.validate import is_integer, is_number
+from ..core.validate import is_integer, is_number, show
 from ..sim import Scenario
 from .shapes import shape_to_dict
 
@@ -126,34 +127,51 @@ def _extras_to_dict(s: Scenario) -> dict:
     return out
 
 
-def _toml_value(value) -> str:
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, str):
-        return json.dumps(value, ensure_ascii=False)
-    if isinstance(value, int):
-        return str(value)
-    if isinstance(value, float):
-        if math.isfinite(value):
-            return repr(value)
-        return "nan" if value != value else ("inf" if value > 0 else "-inf")
-    if isinstance(value, dict):
-        inner = ", ".join(f"{_toml_key(k)} = {_toml_value(v)}" for k, v in value.items())
-        return "{ " + inner + " }" if inner else "{}"
-    if isinstance(value, list | tuple):
-        return "[" + ", ".join(_toml_value(v) for v in value) + "]"
-    raise EvadeError(f"scenario: cannot write {value!r} to TOML")
+# TOML's integers are signed 64-bit ones
+_INT_RANGE = (-(2**63), 2**63 - 1)
+
+
+def _toml_scalar(value, where: str) -> str:
+    """A string, boolean, integer or float as TOML, written (escaped) by tomli-w."""
+    is_int = isinstance(value, int) and not isinstance(value, bool)
+    if is_int and not _INT_RANGE[0] <= value <= _INT_RANGE[1]:
+        raise EvadeError(f"{where}: {value} does not fit TOML's 64-bit integers")
+    try:
+        line = tomli_w.dumps({"v": value})  # one key, one line: 'v = <value>'
+    except (TypeError, ValueError):
+        raise EvadeError(f"{where}: cannot write {show(value)} to TOML") from None
+    return line.removeprefix("v = ").removesuffix("\n")
 
 
 def _toml_key(key: str) -> str:
-    bare = key.replace("-", "").replace("_", "").isalnum() and key.isascii()
-    return key if bare else json.dumps(key)
+    """A key as TOML: bare where it may be, else quoted (and escaped) by tomli-w."""
+    return tomli_w.dumps({key: 0}).removesuffix(" = 0\n")
+
+
+def _toml_value(value, where: str) -> str:
+    """A value on one line: lists as ``[a, b]``, tables as ``{ k = v }`` (inline), the
+    scalars in them written by tomli-w. ``None`` (which TOML cannot hold) is an error."""
+    if isinstance(value, dict):
+        inner = ", ".join(
+            f"{_toml_key(k)} = {_toml_value(v, f'{where}.{k}')}" for k, v in value.items()
+        )
+        return "{ " + inner + " }" if inner else "{}"
+    if isinstance(value, list | tuple):
+        items = (_toml_value(v, f"{where}[{k}]") for k, v in enumerate(value))
+        return "[" + ", ".join(items) + "]"
+    if value is None:
+        raise EvadeError(f"{where}: cannot write None to TOML")
+    return _toml_scalar(value, where)
 
 
 def scenario_to_toml(scenario: Scenario) -> str:
     """The scenario as a TOML document that :func:`~evade.load_scenario` reads back unchanged.
 
-    Options set to ``None`` (which TOML cannot hold) are left out.
+    The layout of the built-in files: one section per part, one key a line, shapes and points
+    inline, the obstacles one a line. Every key and every string, number and boolean in it is
+    written (quoted and escaped) by tomli-w. Options set to ``None`` (which TOML cannot hold)
+    are left out; a ``None`` anywhere else, or an integer beyond TOML's 64 bits, is an
+    :class:`~evade.EvadeError` naming the field.
 
     Examples
     --------
@@ -167,15 +185,22 @@ def scenario_to_toml(scenario: Scenario) -> str:
     True
     """
     d = scenario_to_dict(scenario)
-    lines = [f"name = {_toml_value(d['name'])}", f"description = {_toml_value(d['description'])}"]
-    lines += ["", "[world]"]
+    lines = [
+        f"name = {_toml_value(d['name'], 'name')}",
+        f"description = {_toml_value(d['description'], 'description')}",
+        "",
+        "[world]",
+    ]
+    world = d["world"]
     for key in ("map", "boundary"):
-        if key in d["world"]:
-            lines.append(f"{key} = {_toml_value(d['world'][key])}")
-    obstacles = d["world"]["obstacles"]
-    if obstacles:
+        if key in world:
+            lines.append(f"{key} = {_toml_value(world[key], f'world.{key}')}")
+    obstacles = world["obstacles"]
+    if obstacles:  # one a line
         lines.append("obstacles = [")
-        lines += [f"    {_toml_value(o)}," for o in obstacles]
+        lines += [
+            f"    {_toml_value(o, f'world.obstacles[{k}]')}," for k, o in enumerate(obstacles)
+        ]
         lines.append("]")
     else:
         lines.append("obstacles = []")
@@ -184,6 +209,8 @@ def scenario_to_toml(scenario: Scenario) -> str:
             continue
         lines += ["", f"[{section}]"]
         lines += [
-            f"{_toml_key(k)} = {_toml_value(v)}" for k, v in d[section].items() if v is not None
+            f"{_toml_key(k)} = {_toml_value(v, f'{section}.{k}')}"
+            for k, v in d[section].items()
+            if v is not None
         ]
     return "\n".join(lines) + "\n"
