@@ -1,4 +1,5 @@
-"""Plots: every function returns a Figure, and the files it writes are valid PNG/GIF."""
+"""Plots: what they draw (the run's paths, the room), the Figure they return, and the PNG/GIF
+files they write."""
 
 import itertools
 
@@ -84,9 +85,65 @@ def test_plot_trajectory_into_given_axes(result):
 
 
 def test_plot_trajectory_round_room():
-    s = scenario(world=World(boundary=Circle((5.0, 5.0), 5.0), obstacles=[Circle((5, 2), 0.8)]))
-    fig = plotting.plot_trajectory(simulate(s.with_(sim={"steps": 5})))
-    assert isinstance(fig, Figure)
+    # what the panel shows is the run and the room: the paths drawn are the run's, the wall
+    # and the obstacle lie on their circles, the corners outside the round wall are shaded,
+    # the final discs sit on the pursuers with radius δ, and the axes frame the room
+    from matplotlib.patches import Circle as DiscPatch
+    from matplotlib.patches import PathPatch
+
+    world = World(boundary=Circle((5.0, 5.0), 5.0), obstacles=[Circle((5, 2), 0.8)])
+    r = simulate(scenario(world=world).with_(sim={"steps": 5}))
+    fig = plotting.plot_trajectory(r)
+    (ax,) = fig.axes
+    lines = {ln.get_label(): ln for ln in ax.lines}
+    np.testing.assert_array_equal(lines["evader path"].get_xydata(), r.evader)
+    np.testing.assert_array_equal(lines["evader start"].get_xydata(), r.evader[:1])
+    np.testing.assert_array_equal(lines["evader end"].get_xydata(), r.evader[-1:])
+    L = r.pursuers.shape[1]
+    red = [ln for ln in ax.lines if ln.get_color() == "tab:red"]
+    assert len(red) == L
+    for i, ln in enumerate(red):
+        np.testing.assert_array_equal(ln.get_xydata(), r.pursuers[:, i])
+    (starts,) = ax.collections
+    np.testing.assert_array_equal(starts.get_offsets(), r.pursuers[0])
+    # the wall: a closed black line on the circle of radius 5 about (5, 5)
+    (wall,) = [ln for ln in ax.lines if ln.get_color() == "black" and ln.get_linestyle() == "-"]
+    W = wall.get_xydata()
+    np.testing.assert_allclose(np.linalg.norm(W - 5.0, axis=1), 5.0, rtol=1e-9)
+    np.testing.assert_allclose(W[0], W[-1], atol=1e-9)  # closed
+    assert np.ptp(np.arctan2(W[:, 1] - 5.0, W[:, 0] - 5.0)) > 6.0  # all the way round
+    # the obstacle: a filled polygon on its circle
+    (ob,) = [p for p in ax.patches if type(p).__name__ == "Polygon"]
+    V = ob.get_xy()
+    np.testing.assert_allclose(np.linalg.norm(V - [5.0, 2.0], axis=1), 0.8, rtol=1e-9)
+    # as drawn: the room's corners (outside the round wall) and the obstacle are grey, the
+    # free space inside the wall is white
+    assert len([p for p in ax.patches if isinstance(p, PathPatch)]) == 1  # the shade
+    fig.canvas.draw()
+    img = np.asarray(fig.canvas.buffer_rgba())[..., :3].astype(int)
+
+    def pixel(x, y):
+        px, py = ax.transData.transform((x, y))
+        return img[round(img.shape[0] - py), round(px)]
+
+    grey = np.full(3, round(0.6 * 255))
+    for corner in [(0.3, 0.3), (9.7, 9.7), (0.3, 9.7), (9.7, 0.3), (5.0, 2.0)]:
+        np.testing.assert_allclose(pixel(*corner), grey, atol=2)
+    for inside in [(5.0, 8.0), (2.0, 5.0), (8.0, 6.5), (5.0, 3.3)]:
+        np.testing.assert_array_equal(pixel(*inside), [255, 255, 255])
+    # a disc of radius δ on each pursuer's last position
+    discs = [p for p in ax.patches if isinstance(p, DiscPatch)]
+    np.testing.assert_array_equal([d.center for d in discs], r.pursuers[-1])
+    assert all(d.radius == r.scenario.pursuers.radius for d in discs)
+    # the axes: the room's bounds, padded alike on every side by less than a twentieth
+    x0, y0, x1, y1 = world.bounds
+    (a0, a1), (b0, b1) = ax.get_xlim(), ax.get_ylim()
+    pad = x0 - a0
+    assert 0.0 < pad < 0.05 * (x1 - x0)
+    np.testing.assert_allclose([a1 - x1, y0 - b0, b1 - y1], pad)
+    assert ax.get_aspect() == 1.0
+    assert not r.captured
+    assert not any(lbl.get_text().startswith("captured") for lbl in ax.get_legend().get_texts())
 
 
 def test_plot_dm_one_and_many(result, poisson_result, tmp_path):
