@@ -4,6 +4,7 @@ the simulator's, the batched forms equal to the single ones, and clear errors.""
 from __future__ import annotations
 
 import warnings
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -361,6 +362,10 @@ def test_observation_order_puts_the_evader_first_for_pursuers():
                                    rtol=1e-6)  # fmt: skip
 
 
+# found from this file, not from the directory pytest is started in
+BENCH = Path(__file__).resolve().parents[1] / "benchmarks" / "bench_envs.py"
+
+
 def test_the_benchmark_runs_in_its_tiny_mode(tmp_path):
     import runpy
     import sys
@@ -371,9 +376,9 @@ def test_the_benchmark_runs_in_its_tiny_mode(tmp_path):
     sys.argv = ["bench_envs.py", "--tiny", "--write", str(out)]
     try:
         with pytest.raises(SystemExit) as ex:
-            runpy.run_path("benchmarks/bench_envs.py", run_name="__main__")
+            runpy.run_path(str(BENCH), run_name="__main__")
     finally:
         sys.argv = argv
     assert ex.value.code == 0
     text = out.read_text()
-    assert "MPE2 simple_tag_v3" in text and "evade ParallelEnv" in text
+    assert "simple_tag_v4" in text and "evade ParallelEnv" in text
