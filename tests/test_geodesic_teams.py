@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from evade import FieldConfig, PolicyContext, Rectangle, State, World, make_pursuers
+from evade import Rectangle, State, World, make_pursuers
 from evade.core.errors import EvadeError
 from evade.geometry.geodesic import GeodesicGrid
 from evade.policies import register_evader, unregister
@@ -39,21 +39,6 @@ def _still_evader():
     register_evader("test-geoteam-still", _Still)
     yield
     unregister("evader", "test-geoteam-still")
-
-
-def ctx_for(world: World, team_size: int, cells: int = 64) -> PolicyContext:
-    return PolicyContext(
-        world=world,
-        speed=1.0,
-        dt=0.05,
-        rng=np.random.default_rng(0),
-        field=FieldConfig(cells=cells),
-        pursuer_radius=0.3,
-        capture_radius=0.15,
-        evader_speed=1.0,
-        pursuer_speed=1.0,
-        team_size=team_size,
-    )
 
 
 def state_of(evader, pursuers, velocity=(0.0, 0.0)) -> State:
@@ -94,8 +79,8 @@ def test_default_metric_gives_the_euclidean_trajectories_to_the_bit(team):
     np.testing.assert_array_equal(runs[0].evader, runs[1].evader)
 
 
-def test_euclidean_surround_block_is_eq_10():
-    ctx = ctx_for(THIN_WALL, 2)
+def test_euclidean_surround_block_is_eq_10(make_ctx):
+    ctx = make_ctx(THIN_WALL, team_size=2)
     s = state_of([8.0, 5.0], [[2.0, 1.0], [9.0, 9.0]], velocity=(0.0, 1.0))
     v = make_pursuers("surround-block", ctx, {"metric": "euclidean"}).act(s)
     r = s.pursuers - s.evader
@@ -161,8 +146,8 @@ def test_shared_boundaries_touch_the_evaders_region_across_no_wall():
 # geodesic commands
 
 
-def test_geodesic_voronoi_commands_have_full_speed_and_go_round_the_wall():
-    ctx = ctx_for(LONG_WALL, 3)
+def test_geodesic_voronoi_commands_have_full_speed_and_go_round_the_wall(make_ctx):
+    ctx = make_ctx(LONG_WALL, team_size=3)
     s = state_of([2.0, 7.0], [[2.0, 3.0], [9.0, 8.0], [5.0, 2.0]])
     team = make_pursuers("voronoi", ctx, {"metric": "geodesic"})
     v = team.act(s)
@@ -178,11 +163,11 @@ def test_geodesic_voronoi_commands_have_full_speed_and_go_round_the_wall():
     assert team.info()["targets"].shape == (3, 2)
 
 
-def test_geodesic_voronoi_heads_for_the_boundary_centroid_in_an_open_room():
+def test_geodesic_voronoi_heads_for_the_boundary_centroid_in_an_open_room(make_ctx):
     # an empty room: the geodesic partition is the straight one up to the grid's bias, so
     # the pursuers in sight of their boundary head roughly where the Euclidean ones do
     world = World(boundary=Rectangle((0.0, 0.0), (10.0, 10.0)))
-    ctx = ctx_for(world, 3)
+    ctx = make_ctx(world, team_size=3)
     s = state_of([5.0, 5.0], [[1.0, 2.0], [8.0, 2.0], [5.0, 9.0]])
     geo = make_pursuers("voronoi", ctx, {"metric": "geodesic"})
     euc = make_pursuers("voronoi", ctx)
@@ -191,8 +176,8 @@ def test_geodesic_voronoi_heads_for_the_boundary_centroid_in_an_open_room():
     assert np.all(np.linalg.norm(geo.info()["targets"] - euc.info()["targets"], axis=1) < 1.5)
 
 
-def test_geodesic_surround_block_goes_round_a_thin_wall():
-    ctx = ctx_for(THIN_WALL, 1)
+def test_geodesic_surround_block_goes_round_a_thin_wall(make_ctx):
+    ctx = make_ctx(THIN_WALL, team_size=1)
     s = state_of([8.0, 1.0], [[2.0, 1.0]])
     euc = make_pursuers("surround-block", ctx).act(s)
     geo = make_pursuers("surround-block", ctx, {"metric": "geodesic"}).act(s)
@@ -203,8 +188,8 @@ def test_geodesic_surround_block_goes_round_a_thin_wall():
     assert np.linalg.norm(geo[0]) == pytest.approx(0.5, rel=1e-12)  # c, the closing speed
 
 
-def test_geodesic_surround_block_keeps_the_tangential_part():
-    ctx = ctx_for(THIN_WALL, 1)
+def test_geodesic_surround_block_keeps_the_tangential_part(make_ctx):
+    ctx = make_ctx(THIN_WALL, team_size=1)
     s = state_of([8.0, 1.0], [[2.0, 1.0]], velocity=(0.0, 1.0))
 
     def act(**options):
@@ -287,7 +272,7 @@ def test_geodesic_teams_run_in_3d(team):
     assert np.all(step <= s.pursuers.speed * s.sim.dt * (1.0 + 1e-9))
 
 
-def test_the_geodesic_teams_have_their_own_names():
+def test_the_geodesic_teams_have_their_own_names(make_ctx):
     from evade.policies import make_pursuers, policy_names, policy_options
 
     names = policy_names("pursuer")
@@ -296,17 +281,7 @@ def test_the_geodesic_teams_have_their_own_names():
         assert name in names
         assert set(policy_options("pursuer", name)) == set(policy_options("pursuer", base))
         assert policy_options("pursuer", name)["metric"].default == "geodesic"
-        ctx = _ctx_for_alias()
+        ctx = make_ctx(cells=32, pursuer_radius=0.5, team_size=2)
         team = make_pursuers(name, ctx, {})
         assert team.metric == "geodesic"
         assert make_pursuers(name, ctx, {"metric": "euclidean"}).metric == "euclidean"
-
-
-def _ctx_for_alias():
-    from evade import FieldConfig, PolicyContext, World
-
-    return PolicyContext(
-        world=World(), speed=1.0, dt=0.05, rng=np.random.default_rng(0),
-        field=FieldConfig(cells=32), pursuer_radius=0.5, capture_radius=0.15,
-        evader_speed=1.0, pursuer_speed=1.0, team_size=2,
-    )  # fmt: skip

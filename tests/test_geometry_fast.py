@@ -26,7 +26,7 @@ from evade import (
     load_scenario,
 )
 from evade.core.numeric import TINY, cap_speed, unit
-from evade.policies import PolicyContext, State, make_pursuers
+from evade.policies import State, make_pursuers
 from evade.policies.pursuers import basic as pursuers_basic
 from evade.sim import Engine, Mover
 from evade.sim import engine as engine_module
@@ -331,12 +331,8 @@ def ref_surround_block(policy, state: State) -> np.ndarray:
     feedforward=st.booleans(),
     gains=st.tuples(st.floats(0.0, 2.0), st.floats(0.0, 2.0)),
 )
-def test_pursuer_teams_match_their_plain_formulas(P, x, xv, feedforward, gains):
-    ctx = PolicyContext(
-        world=World(), speed=1.0, dt=0.05, rng=np.random.default_rng(0), field=None,
-        pursuer_radius=0.3, capture_radius=0.15, evader_speed=1.0, pursuer_speed=1.0,
-        team_size=len(P),
-    )  # fmt: skip
+def test_pursuer_teams_match_their_plain_formulas(P, x, xv, feedforward, gains, make_ctx):
+    ctx = make_ctx(field=None, team_size=len(P))
     state = State(
         t=0.0, step=0, evader=np.array(x), evader_velocity=np.array(xv), pursuers=P,
         pursuer_velocities=np.zeros_like(P),

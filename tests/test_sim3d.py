@@ -172,17 +172,14 @@ def test_elevation_needs_a_3d_world_and_a_ring_lies_flat_around_a_3d_centre():
     assert np.allclose(np.linalg.norm(pos[:, :2] - 5.0, axis=1), 2.0)
 
 
-def test_surround_block_in_3d_is_the_planar_law_in_a_plane_and_closes_in():
-    from evade.policies import PolicyContext, State, make_pursuers
+def test_surround_block_in_3d_is_the_planar_law_in_a_plane_and_closes_in(make_ctx):
+    from evade.policies import State, make_pursuers
 
     rng = np.random.default_rng(3)
     opts = {"closing_speed": 0.3, "turn_rate": 0.7}
-    common = dict(
-        speed=1.0, dt=0.05, rng=rng, field=FieldConfig(), pursuer_radius=0.3,
-        capture_radius=0.15, evader_speed=1.0, pursuer_speed=1.0, team_size=5,
-    )  # fmt: skip
-    ctx2 = PolicyContext(world=World(), **common)
-    ctx3 = PolicyContext(world=World(boundary=Box((0, 0, 0), (10, 10, 4))), **common)
+    common = dict(rng=rng, field=FieldConfig(), team_size=5)
+    ctx2 = make_ctx(World(), **common)
+    ctx3 = make_ctx(World(boundary=Box((0, 0, 0), (10, 10, 4))), **common)
     team2, team3 = (
         make_pursuers("surround-block", ctx2, opts),
         make_pursuers("surround-block", ctx3, opts),
