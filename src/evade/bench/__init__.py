@@ -1,9 +1,11 @@
 """The field-solver benchmarks behind ``benchmarks/bench_field.py`` and ``evade bench``.
 
-``--dim 2`` (the default): the planar field's control update against SciPy and PyAMG, whole
-simulation steps, accuracy along a run and batches (:mod:`.plane`, issues 3 and 8).
-``--dim 3``: the 3-D field's control update at 64³ and 128³ against PyAMG, and whole steps of
-``cage-3d`` (:mod:`.space`, issue 9). Timings are not tests; the tests run tiny versions.
+``--dim 2`` (the default): the planar field's control update against PyAMG on equal terms
+(the same system, the same warm start, PyAMG stopped at the fewest iterations within the
+accuracy rule's bounds), then against SciPy and PyAMG to a 1e-8 residual, whole simulation
+steps, accuracy along a run and batches (:mod:`.plane`, issues 3 and 8). ``--dim 3``: the
+3-D field's control update at 64³ and 128³ against PyAMG the same two ways, and whole steps
+of ``cage-3d`` (:mod:`.space`, issue 9). Timings are not tests; the tests run tiny versions.
 """
 
 from __future__ import annotations
@@ -11,6 +13,7 @@ from __future__ import annotations
 from .plane import (
     AccuracyRow,
     BatchRow,
+    EqualRow,
     Row,
     StepRow,
     accuracy_along_run,
@@ -19,6 +22,10 @@ from .plane import (
     batch_table,
     control_workload,
     copy_ms,
+    equal_table,
+    equal_terms,
+    fewest_iterations,
+    machine,
     measure,
     simulation_rate,
     step_breakdown,
@@ -31,9 +38,10 @@ from .plane import run as run_2d
 from .space import Row3, cube_cage, measure_3d, run_3d, table_3d, targets_3d
 
 __all__ = [
-    "AccuracyRow", "BatchRow", "Row", "Row3", "StepRow", "accuracy_along_run",
+    "AccuracyRow", "BatchRow", "EqualRow", "Row", "Row3", "StepRow", "accuracy_along_run",
     "accuracy_table", "add_arguments", "batch_breakdown", "batch_table", "control_workload",
-    "copy_ms", "cube_cage", "main", "measure", "measure_3d", "run", "run_2d", "run_3d",
+    "copy_ms", "cube_cage", "equal_table", "equal_terms", "fewest_iterations", "machine",
+    "main", "measure", "measure_3d", "run", "run_2d", "run_3d",
     "simulation_rate", "step_breakdown", "step_table", "table", "table_3d", "targets",
     "targets_3d", "workload",
 ]  # fmt: skip
@@ -46,20 +54,25 @@ def add_arguments(p) -> None:
         "--cells", type=int, nargs="*",
         help="grids to run (default 256 1024; with --dim 3: 64 128 cells along each side)",
     )  # fmt: skip
-    p.add_argument("--repeats", type=int, default=7, help="runs per timing (median)")
+    p.add_argument(
+        "--repeats", type=int, default=7,
+        help="runs per timing (median; the equal-terms comparison: at least 5, interleaved)",
+    )  # fmt: skip
     p.add_argument("--write", metavar="PATH", help="also write the table (markdown) to PATH")
     p.add_argument(
         "--dim", type=int, choices=(2, 3), default=2,
-        help="2: the planar field (issue 8's table); 3: the 3-D field (issue 9's)",
+        help="2: the planar field (issue 8's tables); 3: the 3-D field (issue 9's)",
     )  # fmt: skip
 
 
 def run(args) -> int:
     """Run the benchmark ``args.dim`` asks for; print its tables (and write them)."""
-    if args.cells is not None and any(c < 16 for c in args.cells):
-        from ..core.errors import EvadeError
+    from ..core.errors import EvadeError
 
+    if args.cells is not None and any(c < 16 for c in args.cells):
         raise EvadeError("--cells: every grid needs at least 16 cells")
+    if args.repeats < 1:
+        raise EvadeError(f"--repeats: must be at least 1, got {args.repeats}")
     if getattr(args, "dim", 2) == 3:
         return run_3d(args)
     return run_2d(args)

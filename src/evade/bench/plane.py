@@ -4,18 +4,26 @@ Workload (issues 3 and 8): the default scenario (``ring-of-eight``) run at the b
 grid for a few steps; then the evader's next field solve, the *control update*: warm-started
 from the previous step's solution (extrapolated in time), stopped by the accuracy rule
 (:class:`~evade.Accuracy`: ∇V's direction at the evader and N converged). Its accuracy is
-measured against a direct solve of the very same system. Peers, on that system, stopping at
-a relative residual of 1e-8: SciPy ``spsolve``; PyAMG Ruge–Stüben set-up + solve (what a
-PyAMG loop pays when the matrix changes); PyAMG solve only with the hierarchy built and a
-warm start (a lower bound for any PyAMG loop); evade's own solve at 1e-8 (cold and warm).
-Times are medians of repeated runs on one core. :func:`step_breakdown` times whole
-simulation steps of the default scenario, split into the set-up, the field solve, the
-evader's other work, the pursuers and the simulator, next to PyAMG's solve on the same grid.
+measured against a direct solve of the very same system.
+
+The headline (:func:`equal_terms`) compares it with PyAMG on equal terms: the same system
+(:meth:`~evade.PoissonField.system`), the same start (the field's own
+:meth:`~evade.PoissonField.warm_start` of the previous solution), PyAMG Ruge–Stüben with CG
+stopped at the fewest iterations whose iterate is within the accuracy rule's bounds of the
+direct solve (found beforehand, untimed), its solve alone (hierarchy built) and its set-up +
+solve; the median and range of interleaved repeats. A second table has the peers stopping at
+a relative residual of 1e-8, which do more work than the control update: SciPy ``spsolve``;
+PyAMG Ruge–Stüben set-up + solve (what a PyAMG loop pays when the matrix changes); PyAMG
+solve only with the hierarchy built and the same warm start; evade's own solve at 1e-8 (cold
+and warm). Times are on one core. :func:`step_breakdown` times whole simulation steps of the
+default scenario, split into the set-up, the field solve, the evader's other work, the
+pursuers and the simulator, next to PyAMG's solve to 1e-8 on the same grid.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import gc
 import math
 import os
 import platform
@@ -30,6 +38,42 @@ import numpy as np
 TOL = 1e-8
 #: steps of the default simulation run before the measured control update
 WARM_STEPS = 10
+#: the fewest interleaved repeats of the equal-terms comparison
+MIN_REPEATS = 5
+#: the most PyAMG CG iterations tried for the accuracy rule's bounds
+MOST_ITERATIONS = 50
+
+
+@dataclasses.dataclass
+class EqualRow:
+    """The control update against PyAMG on equal terms (:func:`equal_terms`).
+
+    Times are lists, one per interleaved repeat (evade, PyAMG solve, PyAMG set-up + solve,
+    then again); errors are ``(degrees, cells)``: ∇V's direction at the evader and N against
+    the reference solve of the same system.
+    """
+
+    grid: str  # e.g. "256×256"
+    unknowns: int
+    bounds: tuple[float, float]  # the accuracy rule's (degrees, cells)
+    control_ms: list[float]  # evade's control update (accuracy rule)
+    control_iterations: list[int]  # its iterations, per repeat
+    pyamg_iterations: int  # k: the fewest CG iterations within the bounds (0: none)
+    pyamg_solve_ms: list[float]  # k iterations, the hierarchy built beforehand
+    pyamg_setup_solve_ms: list[float]  # the hierarchy's set-up, then k iterations
+    control_error: tuple[float, float]
+    pyamg_error: tuple[float, float]  # PyAMG's k-iteration iterate
+    pyamg_error_before: tuple[float, float] | None  # its (k − 1)-iteration one (None: k = 1)
+    start_error: tuple[float, float]  # the warm start itself, before any iteration
+    reference: str = "the direct solve"
+
+    def within(self, error: tuple[float, float]) -> bool:
+        """Whether ``error`` (degrees, cells) is within the bounds."""
+        return error[0] <= self.bounds[0] and error[1] <= self.bounds[1]
+
+    def ratios(self, peer: list[float]) -> list[float]:
+        """``peer`` over the control update's time, repeat by repeat."""
+        return [p / c for p, c in zip(peer, self.control_ms, strict=True)]
 
 
 @dataclasses.dataclass
@@ -49,6 +93,7 @@ class Row:
     control_ms: float = math.nan  # the control update (accuracy rule, extrapolated start)
     control_iterations: int = 0
     copy_ms: float = math.nan  # a plain copy of five arrays of the grid (memory bandwidth)
+    equal: EqualRow | None = None  # the equal-terms comparison on the same update
 
     def speedup(self, peer: float) -> float:
         """``peer`` over the control update's time."""
@@ -133,46 +178,151 @@ def field_peak_mb(sc, cells: int, P, radius: float, x, accuracy):
         tracemalloc.stop()
 
 
+def _ms(fn):
+    """``(milliseconds, result)`` of ``fn()``, with the cyclic garbage collector off (no
+    collection of another's garbage inside a timing; reference counting still frees)."""
+    on = gc.isenabled()
+    gc.disable()
+    try:
+        t = time.perf_counter()
+        out = fn()
+        return 1e3 * (time.perf_counter() - t), out
+    finally:
+        if on:
+            gc.enable()
+
+
+def fewest_iterations(iterate, error, bounds, most: int = MOST_ITERATIONS):
+    """The fewest iterations ``k ≥ 1`` whose iterate is within ``bounds``.
+
+    ``iterate(k)`` is the iterate after ``k`` iterations, ``error(v)`` its ``(degrees,
+    cells)`` against the reference. Returns ``(k, its error, the (k − 1)-iteration one's or
+    None for k = 1)``; ``k = 0`` (and the last error) when none of the first ``most`` is.
+    """
+    before = None
+    for k in range(1, most + 1):
+        e = error(iterate(k))
+        if e[0] <= bounds[0] and e[1] <= bounds[1]:
+            return k, e, before
+        before = e
+    return 0, before, None
+
+
+def equal_terms(
+    grid: str, A, b, x0, error, bounds, rewind, control, repeats: int = MIN_REPEATS,
+    reference: str = "the direct solve",
+) -> EqualRow | None:  # fmt: skip
+    """The control update against PyAMG on equal terms; None without PyAMG.
+
+    ``A x = b`` is the update's system, ``x0`` the field's own warm start for it (what the
+    update starts from), ``error(v)`` a cell vector's ``(degrees, cells)`` against
+    ``reference``, ``bounds`` the accuracy rule's. PyAMG Ruge–Stüben with CG from ``x0``
+    stops at the fewest iterations ``k`` whose iterate is within ``bounds`` (found first,
+    untimed: PyAMG itself has no such rule). Then ``max(repeats, MIN_REPEATS)`` interleaved
+    repeats: ``rewind()`` (untimed: the field back at the previous step, so that every
+    ``control()`` is the same update), the control update, PyAMG's ``k`` iterations with the
+    hierarchy built beforehand, PyAMG's set-up + ``k`` iterations.
+    """
+    try:
+        import pyamg
+    except ImportError:
+        return None
+    A = A.tocsr()
+    x0 = np.asarray(x0, dtype=float).ravel()
+
+    def solve(ml, k):
+        # tol 0: exactly k iterations
+        return ml.solve(b, x0=x0, tol=0.0, maxiter=k, accel="cg")
+
+    ml = pyamg.ruge_stuben_solver(A)
+    k, err, before = fewest_iterations(lambda k: solve(ml, k), error, bounds)
+    steps = k or MOST_ITERATIONS
+    rewind()
+    fast = control()
+    ctl, its, so, ss = [], [], [], []
+    for _ in range(max(repeats, MIN_REPEATS)):
+        rewind()
+        ms, out = _ms(control)
+        ctl.append(ms)
+        its.append(out.iterations)
+        so.append(_ms(lambda: solve(ml, steps))[0])
+        ss.append(_ms(lambda: solve(pyamg.ruge_stuben_solver(A), steps))[0])
+    return EqualRow(
+        grid, A.shape[0], (float(bounds[0]), float(bounds[1])), ctl, its, k, so, ss,
+        error(np.nan_to_num(fast.V).ravel()), err, before, error(x0), reference,
+    )  # fmt: skip
+
+
 def measure(cells: int, repeats: int = 5, scenario=None, peers: bool = True) -> Row:
-    """One row of the table for a grid of ``cells`` along the longer side."""
+    """One row of the tables for a grid of ``cells`` along the longer side (with the
+    equal-terms comparison in ``equal`` when ``peers`` and PyAMG is installed)."""
     import scipy.sparse.linalg as spla
 
+    from ..fields import FieldSolution
+
     # the evader's next solve: for the discs it solves for (grown by ``reach``), from its
-    # last solution (for the discs of the step before)
+    # last solution (for the discs of the step before, ``ev.discs``)
     sc, ev, prev, _, x, (P, delta) = control_workload(cells, scenario, discs=True)
     field = ev.field
     accuracy = ev.accuracy
+    before = ev.discs
+
+    def rewind():
+        # the system and the hierarchy back at the previous step's discs (a cheap solve),
+        # so that the update re-assembles and updates what a step does
+        field.solve(*before, tol=0.5)
 
     def control():
         return field.solve(P, delta, x0=prev, tol=TOL, accuracy=accuracy, points=x[None, :])
 
     peak_mb = field_peak_mb(sc, cells, P, delta, x, accuracy)[0]
 
-    control_ms = _median_ms(control, repeats)
+    ref = field.solve(P, delta, method="direct")
+    A, b = field.system(P, delta)
+    A, b = A.tocsr(), b.copy()
+    # the update's own start: the field's warm start of the previous solution
+    rewind()
+    st, _, area, phi_c = field.assemble(P, delta)
+    x0 = field.warm_start(prev, st).ravel()
+    area, phi_c = area.copy(), phi_c.copy()
+    gr, nr = ref.gradient([x])[0], ref.equilibrium()
+
+    def error(v):
+        sol = FieldSolution(field, np.reshape(v, field.shape), area, phi_c, [], [], 0, "")
+        dn = float(np.linalg.norm(sol.equilibrium() - nr)) / field.h
+        return _angle(sol.gradient([x])[0], gr), dn
+
+    grid = f"{cells}×{cells}"
+    bounds = (accuracy.angle, accuracy.equilibrium)
+    equal = None
+    if peers:
+        equal = equal_terms(grid, A, b, x0, error, bounds, rewind, control, repeats)
+    if equal is not None:
+        control_ms = statistics.median(equal.control_ms)
+    else:
+        control_ms = _median_ms(control, max(repeats, MIN_REPEATS), setup=rewind)
     warm_ms = _median_ms(lambda: field.solve(P, delta, x0=prev, tol=TOL), repeats)
     cold_ms = _median_ms(lambda: field.solve(P, delta, tol=TOL), repeats)
     warm = field.solve(P, delta, x0=prev, tol=TOL)
+    rewind()
     fast = control()
 
-    A, b = field.system(P, delta)
-    A = A.tocsc()
     sp_reps = max(1, min(repeats, 2 if cells >= 512 else repeats))
-    sp_ms = _median_ms(lambda: spla.spsolve(A, b), sp_reps)
-    ref = field.solve(P, delta, method="direct")
+    A_csc = A.tocsc()
+    sp_ms = _median_ms(lambda: spla.spsolve(A_csc, b), sp_reps)
 
     rs_ms = solve_ms = math.nan
     if peers:
-        rs_ms, solve_ms = pyamg_peer_ms(A, b, np.nan_to_num(prev.V).ravel(), sp_reps, repeats)
+        rs_ms, solve_ms = pyamg_peer_ms(A, b, x0, sp_reps, repeats)
 
     gx = fast.gradient([x])[0]
-    gr = ref.gradient([x])[0]
     m = ref.active
     vrel = float(np.max(np.abs(fast.V[m] - ref.V[m])) / np.max(np.abs(ref.V[m])))
-    eq = float(np.linalg.norm(fast.equilibrium() - ref.equilibrium()) / field.h)
+    eq = float(np.linalg.norm(fast.equilibrium() - nr) / field.h)
     return Row(
         cells, int(np.prod(field.shape)), sp_ms, rs_ms, solve_ms, cold_ms, warm_ms,
         warm.iterations, _angle(gx, gr), eq, vrel, peak_mb, control_ms, fast.iterations,
-        copy_ms(cells),
+        copy_ms(cells), equal,
     )  # fmt: skip
 
 
@@ -433,8 +583,8 @@ def step_table(rows: list[StepRow]) -> str:
     """The whole-step table: set-up once, then per step the solve, policy and simulator."""
     head = (
         "| grid | steps | set-up ms (once) | field solve ms (iters) | evader's other work ms "
-        "| pursuers ms | simulator ms | whole step ms | steps/s | PyAMG solve-only ms "
-        "| step / PyAMG solve |"
+        "| pursuers ms | simulator ms | whole step ms | steps/s | PyAMG solve-only to 1e-8 ms "
+        "| step / PyAMG solve to 1e-8 |"
     )
     lines = [head, "|" + "---|" * 11]
     for r in rows:
@@ -450,6 +600,9 @@ def step_table(rows: list[StepRow]) -> str:
 
 
 def machine() -> str:
+    """The CPU, its cores, Python and the versions of the numerical packages."""
+    from importlib import metadata
+
     cpu = platform.processor() or platform.machine()
     try:
         with open("/proc/cpuinfo") as f:
@@ -459,22 +612,104 @@ def machine() -> str:
                     break
     except OSError:
         pass
-    return f"{cpu}; {os.cpu_count()} cores; Python {platform.python_version()}"
+    versions = []
+    for name, dist in (("NumPy", "numpy"), ("SciPy", "scipy"), ("PyAMG", "pyamg"),
+                       ("Numba", "numba")):  # fmt: skip
+        try:
+            versions.append(f"{name} {metadata.version(dist)}")
+        except metadata.PackageNotFoundError:
+            versions.append(f"{name} not installed")
+    python = f"Python {platform.python_version()}"
+    return f"{cpu}; {os.cpu_count()} cores; {python}; " + ", ".join(versions)
+
+
+def load_average() -> str:
+    """The 1-minute load average now (others' work on a shared machine), or ''."""
+    try:
+        return f"{os.getloadavg()[0]:.1f}"
+    except (AttributeError, OSError):
+        return ""
+
+
+def _spread(values: list[float], spec: str, unit: str = "") -> str:
+    """``median (min–max)`` of ``values``."""
+    med, lo, hi = statistics.median(values), min(values), max(values)
+    return f"{med:{spec}}{unit} ({lo:{spec}}–{hi:{spec}}{unit})"
+
+
+def _errors(e: tuple[float, float] | None) -> str:
+    return "-" if e is None else f"{e[0]:.2e}° / {e[1]:.3f}"
+
+
+def equal_table(rows: list[EqualRow]) -> str:
+    """The headline: the control update against PyAMG on equal terms (median and range of
+    the interleaved repeats; the ratios repeat by repeat)."""
+    if not rows:
+        return "(PyAMG is not installed: no equal-terms comparison)"
+    deg, cells = rows[0].bounds
+    bound = f"{deg:g}° / {cells:g} cells"
+    head = (
+        f"| grid | unknowns | **evade control update** ms (iters) | PyAMG solve only: k CG "
+        f"iterations to {bound} ms (k) | PyAMG set-up + k iterations ms | PyAMG solve only / "
+        "control update | PyAMG set-up + solve / control update | error of evade's update "
+        f"(∇V angle / N cells) | error of PyAMG at k | at k − 1 | warm start alone within "
+        f"{bound} |"
+    )
+    lines = [head, "|" + "---|" * 11]
+    for r in rows:
+        its = sorted(set(r.control_iterations))
+        it = "/".join(str(i) for i in its)
+        k = str(r.pyamg_iterations) if r.pyamg_iterations else f"> {MOST_ITERATIONS}"
+        lines.append(
+            f"| {r.grid} | {r.unknowns:,} | **{_spread(r.control_ms, '.2f')}** ({it}) "
+            f"| {_spread(r.pyamg_solve_ms, '.1f')} ({k}) "
+            f"| {_spread(r.pyamg_setup_solve_ms, '.0f')} "
+            f"| **{_spread(r.ratios(r.pyamg_solve_ms), '.1f', '×')}** "
+            f"| {_spread(r.ratios(r.pyamg_setup_solve_ms), '.0f', '×')} "
+            f"| {_errors(r.control_error)} | {_errors(r.pyamg_error)} "
+            f"| {_errors(r.pyamg_error_before)} | {'yes' if r.within(r.start_error) else 'no'} "
+            f"({_errors(r.start_error)}) |"
+        )
+    return "\n".join(lines)
+
+
+def equal_preface(rows: list[EqualRow], what: str) -> str:
+    """The paragraph above the equal-terms table: what is compared, how, on which machine."""
+    if not rows:
+        return ""
+    deg, cells = rows[0].bounds
+    n = min(len(r.control_ms) for r in rows)
+    return (
+        f"{what} Both start from the field's own warm start of the previous solution "
+        "(`warm_start`: extrapolated in time) and solve the same system (`system()`'s "
+        "matrix). evade stops by its accuracy rule: the estimated error of ∇V's direction at "
+        f"the evader below {deg:g}° and of N below {cells:g} cells. PyAMG (Ruge–Stüben, CG "
+        "acceleration) stops after the fewest CG iterations k ≥ 1 whose iterate is within "
+        f"{deg:g}° and {cells:g} cells of {rows[0].reference} (k found beforehand and "
+        'untimed: an oracle PyAMG does not have; iterate k − 1 is outside). "PyAMG solve '
+        'only" has the hierarchy built beforehand; "set-up + k iterations" builds it '
+        "too (what a loop pays when the matrix changes). The last column says whether the "
+        "warm start alone, with no iteration, is already within the bounds (neither solver "
+        "can know that without iterating; both do at least one iteration). Times: median "
+        f"(min–max) of {n} interleaved repeats (evade, PyAMG solve, PyAMG set-up + solve, "
+        "again), the ratios taken repeat by repeat. Machine: "
+        f"{machine()}; one core."
+    )
 
 
 def table(rows: list[Row], rate: float | None, rate_cells: int = 256) -> str:
     head = (
-        "| grid | spsolve ms | PyAMG set-up+solve ms | PyAMG solve-only ms "
-        "| evade 1e-8 cold ms | evade 1e-8 warm ms (iters) | **control update ms** (iters) "
-        "| vs spsolve | vs PyAMG s+s | vs PyAMG solve | ∇V angle ° | N error (cells) "
-        "| V rel. error | peak MB |"
+        "| grid | spsolve ms | PyAMG set-up+solve to 1e-8 ms | PyAMG solve-only to 1e-8 ms "
+        "| evade 1e-8 cold ms | evade 1e-8 warm ms (iters) | control update ms (iters) "
+        "| spsolve / update | PyAMG s+s to 1e-8 / update | PyAMG solve to 1e-8 / update "
+        "| ∇V angle ° | N error (cells) | V rel. error | peak MB |"
     )
     lines = [head, "|" + "---|" * 14]
     for r in rows:
         lines.append(
             f"| {r.cells}×{r.cells} | {r.spsolve_ms:.1f} | {r.pyamg_setup_solve_ms:.1f} "
             f"| {r.pyamg_solve_ms:.1f} | {r.cold_ms:.1f} | {r.warm_ms:.2f} ({r.warm_iterations}) "
-            f"| **{r.control_ms:.2f}** ({r.control_iterations}) "
+            f"| {r.control_ms:.2f} ({r.control_iterations}) "
             f"| {r.speedup(r.spsolve_ms):.0f}× | {r.speedup(r.pyamg_setup_solve_ms):.1f}× "
             f"| {r.speedup(r.pyamg_solve_ms):.1f}× | {r.angle_deg:.2e} "
             f"| {r.equilibrium_cells:.3f} | {r.value_rel:.1e} | {r.peak_mb:.0f} |"
@@ -506,26 +741,43 @@ RATIO_TARGET = 18.0  # time(1024²) / time(256²)
 STEP_TARGET = 0.1  # whole step at 256² over PyAMG's solve alone
 RATE_TARGET = 2000.0  # whole steps per second at 64²
 
+#: the verdict of a speed target met only against the peers that do more work
+ONLY_1E8 = "met on the 1e-8 comparison, not on equal terms"
+
+
+def speed_target(equal: EqualRow | None, peer: str, old: float, want: float):
+    """``(measured, met)`` of a "control update ≥ ``want``× PyAMG" target: the equal-terms
+    ratio (median and range; ``peer``: ``"solve"`` or ``"setup_solve"``) first, then the
+    one against PyAMG to 1e-8 (``old``)."""
+    text = f"to 1e-8: {old:.1f}×"
+    if equal is None:
+        return text, "yes" if old >= want else "no"
+    ratios = equal.ratios(getattr(equal, f"pyamg_{peer}_ms"))
+    got = statistics.median(ratios)
+    text = f"equal terms: {_spread(ratios, '.1f', '×')}; " + text
+    return text, "yes" if got >= want else ONLY_1E8 if old >= want else "no"
+
 
 def targets(rows: list[Row], rate: float | None, rate_cells: int, steps=(), runs=()) -> str:
     """Issue 8's targets next to what was measured (``steps``: whole-step rows; ``runs``:
-    accuracy along runs)."""
+    accuracy along runs). The speed targets against PyAMG are judged on equal terms."""
     out = ["| target | measured | met |", "|---|---|---|"]
 
     def line(name, value, ok):
-        out.append(f"| {name} | {value} | {'yes' if ok else 'no'} |")
+        met = ok if isinstance(ok, str) else "yes" if ok else "no"
+        out.append(f"| {name} | {value} | {met} |")
 
     by = {r.cells: r for r in rows}
     for c, (xso, xrs) in TARGETS.items():
         r = by.get(c)
         if r is None:
             continue
-        for label, peer, want in (
-            ("PyAMG solve only", r.pyamg_solve_ms, xso),
-            ("PyAMG set-up + solve", r.pyamg_setup_solve_ms, xrs),
+        for label, peer, old, want in (
+            ("PyAMG solve only", "solve", r.pyamg_solve_ms, xso),
+            ("PyAMG set-up + solve", "setup_solve", r.pyamg_setup_solve_ms, xrs),
         ):
-            got = r.speedup(peer)
-            line(f"{c}² control update vs {label} ≥ {want:g}×", f"{got:.1f}×", got >= want)
+            line(f"{c}² control update vs {label} ≥ {want:g}×",
+                 *speed_target(r.equal, peer, r.speedup(old), want))  # fmt: skip
     if 256 in by and 1024 in by:
         ratio = by[1024].control_ms / by[256].control_ms
         copy = by[1024].copy_ms / by[256].copy_ms
@@ -534,8 +786,16 @@ def targets(rows: list[Row], rate: float | None, rate_cells: int, steps=(), runs
     sb = {r.cells: r for r in steps}
     if 256 in sb and math.isfinite(sb[256].pyamg_solve_ms):
         q = sb[256].step_ms / sb[256].pyamg_solve_ms
-        line(f"whole step at 256² / PyAMG solve alone ≤ {STEP_TARGET:g}", f"{q:.2f}",
-             q <= STEP_TARGET)  # fmt: skip
+        got, ok = f"to 1e-8: {q:.2f}", q <= STEP_TARGET
+        eq = by[256].equal if 256 in by else None
+        if eq is not None:
+            q2 = sb[256].step_ms / statistics.median(eq.pyamg_solve_ms)
+            got = (
+                f"against PyAMG's {eq.pyamg_iterations} iteration(s) of the equal-terms table: "
+                f"{q2:.2f}; {got}"
+            )
+            ok = "yes" if q2 <= STEP_TARGET else ONLY_1E8 if ok else "no"
+        line(f"whole step at 256² / PyAMG solve alone ≤ {STEP_TARGET:g}", got, ok)
     if 64 in sb:
         got = sb[64].steps_per_s
         line(f"whole steps per second at 64² ≥ {RATE_TARGET:,.0f}", f"{got:,.0f}",
@@ -552,8 +812,25 @@ def targets(rows: list[Row], rate: float | None, rate_cells: int, steps=(), runs
     return "\n".join(out)
 
 
+EQUAL_WHAT = (
+    "The Poisson evader's control update in the default run (`ring-of-eight`, after "
+    f"{WARM_STEPS} steps) against PyAMG on the same update."
+)
+
+OLD_WHAT = (
+    "Peers to a relative residual of 1e-8: they do more work than the control update (its "
+    "ratios are not the headline). The same system; PyAMG's solve alone starts from the same "
+    'warm start, its set-up + solve and SciPy\'s `spsolve` from nothing; "evade 1e-8" is '
+    "evade's own solve to 1e-8 (cold, and warm from the previous solution). Medians of "
+    "repeated runs; the control update's column is the equal-terms table's median, and "
+    '"∇V angle", "N error" and "V rel. error" are its differences from the direct '
+    "solve of that system."
+)
+
+
 def run(args) -> int:
-    """Run the planar benchmark for parsed ``args``; print the table (and write it)."""
+    """Run the planar benchmark for parsed ``args``; print the tables (and write them)."""
+    load = load_average()
     if args.quick:
         cells, repeats = args.cells or [64, 128], 3
     else:
@@ -564,12 +841,21 @@ def run(args) -> int:
         print(f"  {c}×{c} done", file=sys.stderr, flush=True)
     rate_cells = 64 if args.quick else 256
     rate = simulation_rate(cells=rate_cells, steps=20 if args.quick else 200)
-    text = table(rows, rate, rate_cells)
+    equal = [r.equal for r in rows if r.equal is not None]
+    text = (
+        "## The control update against PyAMG on equal terms\n\n"
+        + equal_preface(equal, EQUAL_WHAT) + "\n\n" + equal_table(equal)
+        + "\n\n## Peers to a 1e-8 residual (more work than the control update)\n\n"
+        + OLD_WHAT + "\n\n" + table(rows, rate, rate_cells)
+    )  # fmt: skip
     step_rows = [
         step_breakdown(c, steps=20 if args.quick else 300)
         for c in ([64] if args.quick else [64, 256])
     ]
-    text += "\n\n## The whole simulation step\n\n" + step_table(step_rows)
+    text += (
+        "\n\n## The whole simulation step\n\nPyAMG's solve here is its solve alone to 1e-8 "
+        "on the last step's system, from the evader's last solution.\n\n" + step_table(step_rows)
+    )
     acc_rows = [
         accuracy_along_run(c, steps=40 if args.quick else 300, every=2 if args.quick else 5)
         for c in ([64] if args.quick else [64, 256])
@@ -593,8 +879,16 @@ def run(args) -> int:
     print()
     print(goals)
     if args.write:
-        _write_report(args.write, text + "\n\n## Targets (issue 8)\n\n" + goals, args)
+        body = text + "\n\n## Targets (issue 8)\n\n" + TARGETS_NOTE + "\n\n" + goals
+        _write_report(args.write, body, args, load)
     return 0
+
+
+TARGETS_NOTE = (
+    "The speed targets against PyAMG were set and first met against PyAMG to a 1e-8 "
+    "residual; they are judged here on equal terms (the headline table), with the 1e-8 "
+    "ratio next to it."
+)
 
 
 def _git_rev() -> str:
@@ -607,20 +901,20 @@ def _git_rev() -> str:
         return "unknown"
 
 
-def _write_report(path: str, text: str, args) -> None:
+def _write_report(path: str, text: str, args, load: str = "") -> None:
     from ..core.compiled import HAVE_NUMBA
     from ..core.files import write_text
 
     cmd = "python benchmarks/bench_field.py" + (" --quick" if args.quick else "")
+    busy = f" (1-minute load average {load} at the start: a shared machine)" if load else ""
     body = f"""# Field solver performance
 
-Measured with `{cmd} --write docs/performance.md` at commit `{_git_rev()}` on
-{machine()}; one core (`OMP_NUM_THREADS=1 NUMBA_NUM_THREADS=1`), Numba kernels:
-{"yes" if HAVE_NUMBA else "no (NumPy fallback)"}. Times are medians of repeated runs; every
-peer stops at relative residual 1e-8 on the same discrete system; the control update stops
-by the accuracy rule (∇V's direction at the evader and N converged; docs/model.md §4), and
-its columns "∇V angle", "N error" and "V rel. error" are its differences from the direct
-solve of that system.
+Measured with `{cmd} --write {path}` at commit `{_git_rev()}` on {machine()};
+one core (`OMP_NUM_THREADS=1 NUMBA_NUM_THREADS=1`), Numba kernels:
+{"yes" if HAVE_NUMBA else "no (NumPy fallback)"}{busy}. Every peer runs in the same process
+and on the same discrete system as the control update, which stops by the accuracy rule
+(∇V's direction at the evader and N converged; docs/model.md §4). Timings move between runs
+on a shared machine; read the ratios.
 
 {text}
 """

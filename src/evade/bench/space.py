@@ -5,13 +5,16 @@ floating balls), the evader at its centre inside the shell of 12 surround-and-bl
 pursuers, the field at ``cells`` along each side (64³ and 128³). The *control update* is
 the Poisson evader's own field solve at each step of that run: blocks around the balls
 re-assembled, the hierarchy updated above them, the last solution extrapolated in time, the
-accuracy rule. Its time is the median over the run's steps. Peers, on the system of the
-run's last control update, stopping at a relative residual of 1e-8: PyAMG Ruge–Stüben
-set-up + solve, and its solve alone with the hierarchy built and the previous step's
-solution as the start; evade's own solve at 1e-8 (a second run with the evader's
-``tol = 1e-8``). The last update's ∇V direction at the evader and N are compared with a
-solve of the same system to 1e-12 (a direct solve of a 3-D system this size is out of
-reach). Then whole steps of ``cage-3d`` itself at 64 cells, split into their parts.
+accuracy rule. The headline compares the run's last update with PyAMG on equal terms (as
+in 2-D, ``equal_terms``): the same system, the same warm start, PyAMG
+Ruge–Stüben CG stopped at the fewest iterations within the accuracy rule's bounds of a solve
+of that system to 1e-12 (a direct solve of a 3-D system this size is out of reach), the
+update repeated from the previous step's state and interleaved with PyAMG's solve alone and
+its set-up + solve. A second table has the peers to a relative residual of 1e-8 on that
+system, which do more work than the update: PyAMG Ruge–Stüben set-up + solve, its solve
+alone from the same warm start, evade's own solve at 1e-8 (a second run with the evader's
+``tol = 1e-8``), next to the control update's median over the run's steps. Then whole steps
+of ``cage-3d`` itself at 64 cells, split into their parts.
 """
 
 from __future__ import annotations
@@ -25,12 +28,18 @@ import time
 import numpy as np
 
 from .plane import (
+    MIN_REPEATS,
     TOL,
+    EqualRow,
     StepRow,
     _git_rev,
+    equal_preface,
+    equal_table,
     field_peak_mb,
+    load_average,
     machine,
     pyamg_peer_ms,
+    speed_target,
     step_breakdown,
     step_table,
 )  # fmt: skip
@@ -73,18 +82,25 @@ class Row3:
     angle_deg: float  # the last update's ∇V direction at the evader vs the 1e-12 solve
     equilibrium_cells: float  # its N vs the 1e-12 solve's, in cells
     peak_mb: float
+    equal: EqualRow | None = None  # the run's last update against PyAMG on equal terms
 
     @property
     def unknowns(self) -> int:
         return math.prod(self.grid)
 
+    @property
+    def update_ms(self) -> float:
+        """The last update's time: the equal-terms median (the run's median without it)."""
+        return statistics.median(self.equal.control_ms) if self.equal else self.control_ms
+
     def speedup(self, peer: float) -> float:
-        return peer / self.control_ms if self.control_ms > 0 else math.nan
+        """``peer`` (on the last update's system) over the last update's time."""
+        return peer / self.update_ms if self.update_ms > 0 else math.nan
 
 
 def _run(sc, steps: int, warmup: int = 3):
     """Step ``sc`` and time the evader's field solves: ``(ms list, iterations list, engine,
-    the last solve's (pursuers, radius, x0, solution))``."""
+    the last solve's (pursuers, radius, x0, solution) and the previous one's discs)``."""
     from ..sim import Engine
 
     eng = Engine(sc.with_(sim=dict(steps=warmup + steps)), stop_on_capture=False)
@@ -98,7 +114,10 @@ def _run(sc, steps: int, warmup: int = 3):
         out = solve(pursuers, radius, **kw)
         times.append(1e3 * (time.perf_counter() - t))
         its.append(out.iterations)
-        last.update(P=np.array(pursuers, dtype=float), r=radius, x0=kw.get("x0"), sol=out)
+        if "P" in last:  # the discs the previous solution was solved for
+            last.update(P_prev=last["P"], r_prev=last["r"])
+        last.update(P=np.array(pursuers, dtype=float), r=radius, x0=kw.get("x0"), sol=out,
+                    points=kw.get("points"))  # fmt: skip
         return out
 
     field.solve = timed
@@ -115,36 +134,82 @@ def _angle(a: np.ndarray, b: np.ndarray) -> float:
     return math.degrees(math.atan2(float(np.linalg.norm(np.cross(a, b))), float(a @ b)))
 
 
-def measure_3d(cells: int, steps: int = 20, peers: bool = True) -> Row3:
-    """One row: the cube cage at ``cells`` along each side."""
+def measure_3d(
+    cells: int, steps: int = 20, peers: bool = True, repeats: int = MIN_REPEATS,
+    peer_repeats: int | None = None,
+) -> Row3:  # fmt: skip
+    """One row: the cube cage at ``cells`` along each side (with the equal-terms comparison
+    of the run's last update in ``equal`` when ``peers`` and PyAMG is installed; the peers
+    to 1e-8 run ``peer_repeats`` times, by default 3 up to 64³ and once above; 0: not at
+    all)."""
     sc = cube_cage(cells)
     times, its, eng, last = _run(sc, steps)
-    field = eng.evader.field
     accuracy = eng.evader.accuracy
-    x = np.asarray(eng.state.evader, dtype=float)
-    P, r, prev, fast = last["P"], last["r"], last["x0"], last["sol"]
-    A, b = field.system(P, r)  # the last update's system (the workspace is at these balls)
-    rs_ms = so_ms = math.nan
-    if peers:
-        x0 = np.nan_to_num(prev.V).ravel() if prev is not None else None
-        reps = 3 if cells <= 64 else 1
-        rs_ms, so_ms = pyamg_peer_ms(A, b, x0, reps, reps)
-    ref = field.solve(P, r, tol=1e-12)
-    where = fast.free & ref.free
-    angle = _angle(fast.gradient([x])[0], ref.gradient([x])[0]) if where.any() else math.nan
-    eq = float(np.linalg.norm(fast.equilibrium() - ref.equilibrium()) / field.h)
+    xe = np.asarray(eng.state.evader, dtype=float)
+    P, r = last["P"], last["r"]
+    if peer_repeats is None:
+        peer_repeats = 3 if cells <= 64 else 1
+    equal, rs_ms, so_ms, angle, eq = _last_update(
+        eng.evader.field, accuracy, last, peers, repeats, peer_repeats
+    )
+    del eng, last
     # the evader at the residual rule of evade 0.1 (1e-8), a run of its own
     tight, tight_its, *_ = _run(
         sc.with_(evader=dict(params={**sc.evader.params, "tol": TOL})), max(3, steps // 2)
     )
-    del eng, field, last, fast, ref, prev
     # the memory of a field alone (walls, set-up, workspace, hierarchy, two solutions)
-    peak, lone = field_peak_mb(sc, cells, P, r, x, accuracy)
+    peak, lone = field_peak_mb(sc, cells, P, r, xe, accuracy)
     grid = (lone.nx, lone.ny, lone.nz)
     return Row3(
         grid, len(times), statistics.median(times), float(np.mean(its)),
         statistics.median(tight), float(np.mean(tight_its)), rs_ms, so_ms, angle, eq, peak,
+        equal,
     )  # fmt: skip
+
+
+def _last_update(field, accuracy, last: dict, peers: bool, repeats: int, peer_repeats: int):
+    """The run's last control update against PyAMG (on equal terms, and to 1e-8) and its
+    error against the 1e-12 solve: ``(EqualRow or None, PyAMG set-up + solve ms, PyAMG
+    solve ms, ∇V angle °, N error in cells)``."""
+    from ..fields.poisson3d import FieldSolution3D
+    from .plane import equal_terms
+
+    P, r, prev, fast = last["P"], last["r"], last["x0"], last["sol"]
+    x = np.asarray(last["points"], dtype=float)[0]  # where the update's rule looked
+
+    def rewind():
+        # the field back at the previous step: its system and hierarchy at the discs
+        # ``prev`` was solved for (a cheap solve), ``prev`` its latest solution again
+        prev.serial = field.solve(last["P_prev"], last["r_prev"], tol=0.5).serial
+
+    def control():
+        return field.solve(P, r, x0=prev, tol=TOL, accuracy=accuracy, points=x[None, :])
+
+    ref = field.solve(P, r, tol=1e-12)
+    rewind()
+    A, b = field.system(P, r)  # the update's system (the workspace now at these balls)
+    x0 = field.warm_start(prev, fast.active).ravel()  # and its own start
+    gr, nr = ref.gradient([x])[0], ref.equilibrium()
+
+    def error(v):
+        sol = FieldSolution3D(field, np.reshape(v, field.shape), fast.active, fast.free,
+                              None, [], 0, "", None)  # fmt: skip
+        dn = float(np.linalg.norm(sol.equilibrium() - nr)) / field.h
+        return _angle(sol.gradient([x])[0], gr), dn
+
+    equal, rs_ms, so_ms = None, math.nan, math.nan
+    if peers:
+        grid = "×".join(str(n) for n in (field.nx, field.ny, field.nz))
+        equal = equal_terms(
+            grid, A, b, x0, error, (accuracy.angle, accuracy.equilibrium), rewind, control,
+            repeats, reference="a solve of the same system to 1e-12",
+        )  # fmt: skip
+        if peer_repeats > 0:
+            rs_ms, so_ms = pyamg_peer_ms(A, b, x0, peer_repeats, peer_repeats)
+    where = fast.free & ref.free
+    angle = _angle(fast.gradient([x])[0], gr) if where.any() else math.nan
+    eq = float(np.linalg.norm(fast.equilibrium() - nr) / field.h)
+    return equal, rs_ms, so_ms, angle, eq
 
 
 def _fmt(v: float, spec: str) -> str:
@@ -152,18 +217,20 @@ def _fmt(v: float, spec: str) -> str:
 
 
 def table_3d(rows: list[Row3]) -> str:
+    """The peers to 1e-8 on the last update's system, next to the control update."""
     head = (
-        "| grid | unknowns | PyAMG set-up+solve ms | PyAMG solve-only ms | evade 1e-8 ms "
-        "(iters) | **control update ms** (iters) | vs PyAMG s+s | vs PyAMG solve | "
-        "∇V angle ° | N error (cells) | peak MB |"
+        "| grid | unknowns | PyAMG set-up+solve to 1e-8 ms | PyAMG solve-only to 1e-8 ms "
+        "| evade 1e-8 ms, run median (iters) | control update ms, run median (iters) "
+        "| last update ms | PyAMG s+s to 1e-8 / last update | PyAMG solve to 1e-8 / last "
+        "update | ∇V angle ° | N error (cells) | peak MB |"
     )
-    out = [head, "|" + "---|" * 11]
+    out = [head, "|" + "---|" * 12]
     for r in rows:
         g = "×".join(str(n) for n in r.grid)
         out.append(
             f"| {g} | {r.unknowns:,} | {_fmt(r.pyamg_setup_solve_ms, '.0f')} | "
             f"{_fmt(r.pyamg_solve_ms, '.1f')} | {r.tight_ms:.1f} ({r.tight_iterations:.1f}) | "
-            f"**{r.control_ms:.1f}** ({r.control_iterations:.2f}) | "
+            f"{r.control_ms:.1f} ({r.control_iterations:.2f}) | {r.update_ms:.1f} | "
             f"{_fmt(r.speedup(r.pyamg_setup_solve_ms), '.1f')}× | "
             f"{_fmt(r.speedup(r.pyamg_solve_ms), '.1f')}× | {_fmt(r.angle_deg, '.2e')} | "
             f"{r.equilibrium_cells:.3f} | {r.peak_mb:.0f} |"
@@ -172,24 +239,29 @@ def table_3d(rows: list[Row3]) -> str:
 
 
 def targets_3d(rows: list[Row3], step: StepRow | None) -> str:
+    """Issue 9's targets; the speed targets against PyAMG judged on equal terms."""
     out = ["| target | measured | met |", "|---|---|---|"]
 
     def line(name, value, ok):
-        out.append(f"| {name} | {value} | {'yes' if ok else 'no'} |")
+        met = ok if isinstance(ok, str) else "yes" if ok else "no"
+        out.append(f"| {name} | {value} | {met} |")
 
     by = {r.grid[0]: r for r in rows}
     small, big = by.get(64), by.get(128)
     if small is not None:
-        for label, peer, want in (
-            ("PyAMG solve only", small.pyamg_solve_ms, SOLVE_TARGET),
-            ("PyAMG set-up + solve", small.pyamg_setup_solve_ms, SETUP_SOLVE_TARGET),
-        ):
-            got = small.speedup(peer)
+        for label, peer, old, want in (
+            ("PyAMG solve only", "solve", small.pyamg_solve_ms, SOLVE_TARGET),
+            ("PyAMG set-up + solve", "setup_solve", small.pyamg_setup_solve_ms,
+             SETUP_SOLVE_TARGET),
+        ):  # fmt: skip
+            got = small.speedup(old)
             if math.isfinite(got):
-                line(f"64³ control update vs {label} ≥ {want:g}×", f"{got:.1f}×", got >= want)
+                line(f"64³ control update vs {label} ≥ {want:g}×",
+                     *speed_target(small.equal, peer, got, want))  # fmt: skip
     if small is not None and big is not None:
         q = big.control_ms / small.control_ms
-        line(f"time(128³)/time(64³) ≤ {RATIO_TARGET:g}", f"{q:.1f}", q <= RATIO_TARGET)
+        line(f"time(128³)/time(64³) ≤ {RATIO_TARGET:g} (run medians)", f"{q:.1f}",
+             q <= RATIO_TARGET)  # fmt: skip
     if step is not None:
         line(f"cage-3d at {step.cells} cells ≥ {RATE_TARGET:g} steps/s", f"{step.steps_per_s:.1f}",
              step.steps_per_s >= RATE_TARGET)  # fmt: skip
@@ -201,30 +273,48 @@ def targets_3d(rows: list[Row3], step: StepRow | None) -> str:
 
 def run_3d(args) -> int:
     """Run the 3-D benchmark for parsed ``args``; print the tables (and write them)."""
+    load = load_average()
     text = report_3d(args)
     print(text)
     if args.write:
-        _write_report_3d(args.write, text, args)
+        _write_report_3d(args.write, text, args, load)
     return 0
 
 
-def _write_report_3d(path: str, text: str, args) -> None:
+def _write_report_3d(path: str, text: str, args, load: str = "") -> None:
     from ..core.compiled import HAVE_NUMBA
     from ..core.files import write_text
 
     cmd = "python benchmarks/bench_field.py --dim 3" + (" --quick" if args.quick else "")
     intro = __doc__.split("\n\n", 1)[1].replace("\n", " ").strip()
+    busy = f" (1-minute load average {load} at the start: a shared machine)" if load else ""
     write_text(
         path,
         f"""# Field solver performance in 3-D
 
 Measured with `{cmd} --write {path}` at commit `{_git_rev()}` on {machine()}; one core
 (`OMP_NUM_THREADS=1 NUMBA_NUM_THREADS=1`), Numba kernels:
-{"yes" if HAVE_NUMBA else "no (NumPy fallback)"}. {intro}
+{"yes" if HAVE_NUMBA else "no (NumPy fallback)"}{busy}. {intro} Timings move between runs
+on a shared machine; read the ratios.
 
 {text}
 """,
     )
+
+
+EQUAL_WHAT_3D = (
+    "The last control update of the run (the Poisson evader in the cube cage) against PyAMG "
+    "on the same update, repeated from the previous step's state."
+)
+
+OLD_WHAT_3D = (
+    "Peers to a relative residual of 1e-8 on the last update's system: they do more work "
+    "than the control update (its ratios are not the headline). PyAMG's solve alone starts "
+    'from the same warm start, its set-up + solve from nothing; "evade 1e-8" is a second '
+    "run with the evader's `tol = 1e-8`. The control update's run median is over the run's "
+    "steps, the last update's time is the equal-terms table's median, and \"∇V angle\" and "
+    '"N error" are the last update\'s differences from the 1e-12 solve.'
+)
 
 
 def report_3d(args) -> str:
@@ -233,19 +323,30 @@ def report_3d(args) -> str:
 
     cells = args.cells or ([32, 40] if args.quick else [64, 128])
     steps = 4 if args.quick else 20
+    repeats = MIN_REPEATS if args.quick else max(args.repeats, MIN_REPEATS)
     rows = []
     for c in cells:
-        rows.append(measure_3d(c, steps=steps, peers=True))
+        rows.append(measure_3d(c, steps=steps, peers=True, repeats=repeats))
         print(f"  {c}³ done", file=sys.stderr, flush=True)
     rate_cells = 30 if args.quick else 64
     step = step_breakdown(
         rate_cells, steps=6 if args.quick else 100, scenario=load_scenario("cage-3d")
     )
-    text = table_3d(rows)
+    equal = [r.equal for r in rows if r.equal is not None]
+    text = (
+        "## The control update against PyAMG on equal terms\n\n"
+        + equal_preface(equal, EQUAL_WHAT_3D) + "\n\n" + equal_table(equal)
+        + "\n\n## Peers to a 1e-8 residual (more work than the control update)\n\n"
+        + OLD_WHAT_3D + "\n\n" + table_3d(rows)
+    )  # fmt: skip
     text += (
         f"\n\n## `cage-3d`, whole steps\n\nThe built-in scenario with {rate_cells} cells "
         f"along the longest side of its 10 × 10 × 6 hall ({step.grid} cells), stepped "
         "without stopping at capture.\n\n" + step_table([step])
     )
-    text += "\n\n## Targets (issue 9)\n\n" + targets_3d(rows, step)
+    text += (
+        "\n\n## Targets (issue 9)\n\nThe speed targets against PyAMG were set and first "
+        "met against PyAMG to a 1e-8 residual; they are judged here on equal terms, with the "
+        "1e-8 ratio next to it.\n\n" + targets_3d(rows, step)
+    )
     return text
