@@ -18,7 +18,7 @@ def pytest_configure(config):
         return
     from evade.core.compiled import HAVE_NUMBA
 
-    if not HAVE_NUMBA or config.cache is None:
+    if not HAVE_NUMBA or getattr(config, "cache", None) is None:
         return
     import warmup  # tests/warmup.py (the tests folder is on sys.path: rootdir conftest)
 
