@@ -34,7 +34,6 @@ for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA
 
 import numpy as np  # noqa: E402
 
-
 #: the MPE2 environment measured (``simple_tag_v3`` until MPE2 1.2 renamed it)
 MPE2_ENV = "simple_tag_v4"
 
