@@ -9,6 +9,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from evade import Box, Cylinder, Sphere, World
+from evade.core.compiled import HAVE_NUMBA
 from evade.discretization.cutcell3d import assemble_3d, cut_geometry_3d, tet_measures
 from evade.solver import direct_solve, multilevel_solver
 from evade.testing.convergence import observed_order
@@ -108,7 +109,8 @@ def test_spherical_shell_second_order_with_its_own_robin_data_on_the_ball():
         st_, b, _ = assemble_3d(
             np.maximum(wall, ball), phic, h, C, q, g, parts=[(wall, q, g), (ball, qp, gp)]
         )
-        x = multilevel_solver(st_, use_numba=False).solve(b, tol=1e-11).x
+        # the compiled solver where there is one (the same iteration; 96³ in NumPy is slow)
+        x = multilevel_solver(st_, use_numba=HAVE_NUMBA).solve(b, tol=1e-11).x
         m = (st_.active > 0) & (phic < 0)
         exact = A + B / rc - C * rc**2 / 6
         hs.append(h)

@@ -429,6 +429,7 @@ def test_interrupted_run_resumes_without_loss_or_duplicates(files, reference, tm
     assert rows == read_rows(ref_path)[1]
 
 
+@pytest.mark.slow  # the default suite kills a worker in tests/test_tournament_faults.py
 def test_killed_dask_worker_has_its_episodes_rerun(files, reference, tmp_path):
     distributed = pytest.importorskip("distributed")
     ref_path, _ = reference[LONG_SEEDS]

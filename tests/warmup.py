@@ -7,7 +7,7 @@ that calls the kernels, in a few processes side by side (each a share of the wor
 the workers that start afterwards load every kernel from the cache.
 
     python tests/warmup.py            # every part, in parallel
-    python tests/warmup.py plane      # one part
+    python tests/warmup.py evaders    # one part
 
 ``tests/conftest.py`` runs it before a parallel run of the suite.
 
@@ -27,7 +27,7 @@ import time
 __all__ = ["PARTS", "run_part", "source_digest", "warm_up"]
 
 
-def _plane() -> None:
+def _evaders() -> None:
     from evade.policies import policy_names
     from evade.scenarios import load_scenario
     from evade.sim import simulate
@@ -36,6 +36,13 @@ def _plane() -> None:
     for evader in policy_names("evader"):
         params = {"target": (9.0, 9.0)} if evader == "harmonic" else {}
         simulate(s.with_(evader={"policy": evader, "params": params}))
+
+
+def _teams() -> None:
+    from evade.policies import policy_names
+    from evade.scenarios import load_scenario
+    from evade.sim import simulate
+
     t = load_scenario("two-in-clutter").with_(sim={"steps": 3})
     for team in policy_names("pursuer"):
         simulate(t.with_(pursuers={"policy": team, "params": {}}))
@@ -79,7 +86,7 @@ def _envs() -> None:
 
 
 #: name → the workload of one process
-PARTS = {"plane": _plane, "maps": _maps, "space": _space, "envs": _envs}
+PARTS = {"evaders": _evaders, "space": _space, "teams": _teams, "maps": _maps, "envs": _envs}
 
 
 def run_part(name: str) -> None:
@@ -117,19 +124,19 @@ def warm_up(processes: int | None = None) -> float:
     compile side by side; a part that fails is reported on stderr and does not stop the rest
     (the tests that use its kernels then report the failure themselves).
     """
+    from concurrent.futures import ThreadPoolExecutor
+
     processes = processes or os.cpu_count() or 1
     t = time.perf_counter()
-    pending = list(PARTS)
-    running: list[tuple[str, subprocess.Popen]] = []
-    while pending or running:
-        while pending and len(running) < processes:
-            name = pending.pop(0)
-            cmd = [sys.executable, os.path.abspath(__file__), name]
-            running.append((name, subprocess.Popen(cmd, stderr=subprocess.PIPE, text=True)))
-        name, proc = running.pop(0)
-        _, err = proc.communicate()
+
+    def run(name: str) -> None:
+        cmd = [sys.executable, os.path.abspath(__file__), name]
+        proc = subprocess.run(cmd, capture_output=True, text=True, check=False)
         if proc.returncode:
-            print(f"evade warm-up part {name!r} failed:\n{err}", file=sys.stderr)
+            print(f"evade warm-up part {name!r} failed:\n{proc.stderr}", file=sys.stderr)
+
+    with ThreadPoolExecutor(processes) as pool:
+        list(pool.map(run, PARTS))
     return time.perf_counter() - t
 
 
