@@ -27,8 +27,10 @@ def _check_equal_row(eq, bounds=(0.05, 0.05)):
         assert eq.pyamg_error_before is None
     else:  # ... and the (k − 1)-iteration one does not
         assert not eq.within(eq.pyamg_error_before)
-    # evade's update itself is within the bounds of the reference (the rule's estimate holds)
-    assert eq.within(eq.control_error)
+    if eq.within(eq.control_error):  # evade's update is within the bounds: no second row
+        assert eq.held_tol is None and eq.held_ms == []
+    else:  # it is not (the rule's estimate missed): evade held to them, timed as often
+        assert eq.within(eq.held_error) and len(eq.held_ms) == n
     # set-up + solve does the solve's work and more
     assert min(eq.pyamg_setup_solve_ms) > min(eq.pyamg_solve_ms)
 
@@ -122,6 +124,30 @@ def test_the_pyamg_peer_starts_where_the_update_starts_and_stops_at_the_fewest_i
     assert k == first
     assert err == pytest.approx(errs[k - 1]) and before == pytest.approx(errs[k - 2])
     assert plane.fewest_iterations(lambda k: iterates[0], lambda v: (1.0, 1.0), bounds, 4)[0] == 0
+
+    # the whole comparison at these bounds: the rule's update (0.05°, 0.05 cells) is outside
+    # them, so evade is also held to them, at the largest power-of-ten residual that is
+    def rewind():
+        field.solve(*ev.discs, tol=0.5)
+
+    def control(tol=None):
+        if tol is not None:
+            return field.solve(P, delta, x0=prev, tol=tol)
+        return field.solve(P, delta, x0=prev, **kw)
+
+    eq = plane.equal_terms("64×64", A, b, x0, error, bounds, rewind, control)
+    _check_equal_row(eq, bounds)
+    assert eq.pyamg_iterations == k and not eq.within(eq.control_error)
+    assert eq.held_tol is not None and min(eq.held_iterations) > max(eq.control_iterations)
+    if eq.held_tol < 0.1:  # the next larger tolerance is outside
+        rewind()
+        assert not eq.within(error(np.nan_to_num(control(10 * eq.held_tol).V)))
+    text = _bench.equal_table([eq])
+    assert "outside the bounds" in text and f"stopped at residual {eq.held_tol:g}" in text
+    # a target is judged against the held solve
+    got, _ = plane.speed_target(eq, "solve", 1.0, 1.0)
+    held = eq.ratios(eq.pyamg_solve_ms, held=True)
+    assert f"{np.median(held):.1f}×" in got and f"residual {eq.held_tol:g}" in got
 
 
 def test_step_breakdown_parts_add_up_to_the_step():

@@ -66,14 +66,27 @@ class EqualRow:
     pyamg_error_before: tuple[float, float] | None  # its (k − 1)-iteration one (None: k = 1)
     start_error: tuple[float, float]  # the warm start itself, before any iteration
     reference: str = "the direct solve"
+    # where the update is outside the bounds: evade stopped at the largest residual
+    # tolerance (1e-1, 1e-2, …) whose solution is within them (None: the update is)
+    held_tol: float | None = None
+    held_ms: list[float] = dataclasses.field(default_factory=list)
+    held_iterations: list[int] = dataclasses.field(default_factory=list)
+    held_error: tuple[float, float] | None = None
 
     def within(self, error: tuple[float, float]) -> bool:
         """Whether ``error`` (degrees, cells) is within the bounds."""
         return error[0] <= self.bounds[0] and error[1] <= self.bounds[1]
 
-    def ratios(self, peer: list[float]) -> list[float]:
-        """``peer`` over the control update's time, repeat by repeat."""
-        return [p / c for p, c in zip(peer, self.control_ms, strict=True)]
+    def ratios(self, peer: list[float], held: bool = False) -> list[float]:
+        """``peer`` over the control update's time (``held``: the held solve's), repeat by
+        repeat."""
+        own = self.held_ms if held else self.control_ms
+        return [p / c for p, c in zip(peer, own, strict=True)]
+
+    def equal_ratios(self, peer: list[float]) -> list[float]:
+        """``peer`` over the time of evade's solve within the bounds: the update's, or the
+        held solve's where the update is outside them."""
+        return self.ratios(peer, held=self.held_tol is not None)
 
 
 @dataclasses.dataclass
@@ -218,10 +231,15 @@ def equal_terms(
     update starts from), ``error(v)`` a cell vector's ``(degrees, cells)`` against
     ``reference``, ``bounds`` the accuracy rule's. PyAMG Ruge–Stüben with CG from ``x0``
     stops at the fewest iterations ``k`` whose iterate is within ``bounds`` (found first,
-    untimed: PyAMG itself has no such rule). Then ``max(repeats, MIN_REPEATS)`` interleaved
-    repeats: ``rewind()`` (untimed: the field back at the previous step, so that every
-    ``control()`` is the same update), the control update, PyAMG's ``k`` iterations with the
-    hierarchy built beforehand, PyAMG's set-up + ``k`` iterations.
+    untimed: PyAMG itself has no such rule). ``control()`` is the update (the accuracy
+    rule), ``control(tol)`` the same solve stopped at the relative residual ``tol`` instead.
+    Where the update itself is outside ``bounds`` (the rule's estimate missed), it does less
+    work than PyAMG's iterate: evade is then also timed at the largest ``tol`` of 1e-1,
+    1e-2, … whose solution is within them (found the same way, untimed; ``held_*``). Then
+    ``max(repeats, MIN_REPEATS)`` interleaved repeats: ``rewind()`` (untimed: the field back
+    at the previous step, so that every update is the same), the control update (and the
+    held one), PyAMG's ``k`` iterations with the hierarchy built beforehand, PyAMG's set-up
+    + ``k`` iterations.
     """
     try:
         import pyamg
@@ -234,22 +252,38 @@ def equal_terms(
         # tol 0: exactly k iterations
         return ml.solve(b, x0=x0, tol=0.0, maxiter=k, accel="cg")
 
+    def within(e):
+        return e[0] <= bounds[0] and e[1] <= bounds[1]
+
     ml = pyamg.ruge_stuben_solver(A)
     k, err, before = fewest_iterations(lambda k: solve(ml, k), error, bounds)
     steps = k or MOST_ITERATIONS
     rewind()
-    fast = control()
-    ctl, its, so, ss = [], [], [], []
+    own = error(np.nan_to_num(control().V).ravel())
+    held = held_error = None
+    if not within(own):
+        for m in range(1, 13):
+            rewind()
+            e = error(np.nan_to_num(control(10.0**-m).V).ravel())
+            if within(e):
+                held, held_error = 10.0**-m, e
+                break
+    ctl, its, hms, hits, so, ss = [], [], [], [], [], []
     for _ in range(max(repeats, MIN_REPEATS)):
         rewind()
         ms, out = _ms(control)
         ctl.append(ms)
         its.append(out.iterations)
+        if held is not None:
+            rewind()
+            ms, out = _ms(lambda: control(held))
+            hms.append(ms)
+            hits.append(out.iterations)
         so.append(_ms(lambda: solve(ml, steps))[0])
         ss.append(_ms(lambda: solve(pyamg.ruge_stuben_solver(A), steps))[0])
     return EqualRow(
-        grid, A.shape[0], (float(bounds[0]), float(bounds[1])), ctl, its, k, so, ss,
-        error(np.nan_to_num(fast.V).ravel()), err, before, error(x0), reference,
+        grid, A.shape[0], (float(bounds[0]), float(bounds[1])), ctl, its, k, so, ss, own,
+        err, before, error(x0), reference, held, hms, hits, held_error,
     )  # fmt: skip
 
 
@@ -272,7 +306,9 @@ def measure(cells: int, repeats: int = 5, scenario=None, peers: bool = True) -> 
         # so that the update re-assembles and updates what a step does
         field.solve(*before, tol=0.5)
 
-    def control():
+    def control(tol=None):
+        if tol is not None:  # stopped at a residual instead of by the accuracy rule
+            return field.solve(P, delta, x0=prev, tol=tol)
         return field.solve(P, delta, x0=prev, tol=TOL, accuracy=accuracy, points=x[None, :])
 
     peak_mb = field_peak_mb(sc, cells, P, delta, x, accuracy)[0]
@@ -643,33 +679,48 @@ def _errors(e: tuple[float, float] | None) -> str:
 
 def equal_table(rows: list[EqualRow]) -> str:
     """The headline: the control update against PyAMG on equal terms (median and range of
-    the interleaved repeats; the ratios repeat by repeat)."""
+    the interleaved repeats; the ratios repeat by repeat). Where the update is outside the
+    bounds its row says so, and a second row has evade's solve held to them."""
     if not rows:
         return "(PyAMG is not installed: no equal-terms comparison)"
     deg, cells = rows[0].bounds
     bound = f"{deg:g}° / {cells:g} cells"
     head = (
-        f"| grid | unknowns | **evade control update** ms (iters) | PyAMG solve only: k CG "
-        f"iterations to {bound} ms (k) | PyAMG set-up + k iterations ms | PyAMG solve only / "
-        "control update | PyAMG set-up + solve / control update | error of evade's update "
-        f"(∇V angle / N cells) | error of PyAMG at k | at k − 1 | warm start alone within "
-        f"{bound} |"
+        f"| grid | unknowns | **evade** ms (iters) | PyAMG solve only: k CG iterations to "
+        f"{bound} ms (k) | PyAMG set-up + k iterations ms | PyAMG solve only / evade "
+        "| PyAMG set-up + solve / evade | error of evade's solve (∇V angle / N cells) "
+        f"| error of PyAMG at k | at k − 1 | warm start alone within {bound} |"
     )
     lines = [head, "|" + "---|" * 11]
     for r in rows:
-        its = sorted(set(r.control_iterations))
-        it = "/".join(str(i) for i in its)
         k = str(r.pyamg_iterations) if r.pyamg_iterations else f"> {MOST_ITERATIONS}"
-        lines.append(
-            f"| {r.grid} | {r.unknowns:,} | **{_spread(r.control_ms, '.2f')}** ({it}) "
+        start = f"{'yes' if r.within(r.start_error) else 'no'} ({_errors(r.start_error)})"
+        peers = (
             f"| {_spread(r.pyamg_solve_ms, '.1f')} ({k}) "
             f"| {_spread(r.pyamg_setup_solve_ms, '.0f')} "
-            f"| **{_spread(r.ratios(r.pyamg_solve_ms), '.1f', '×')}** "
-            f"| {_spread(r.ratios(r.pyamg_setup_solve_ms), '.0f', '×')} "
-            f"| {_errors(r.control_error)} | {_errors(r.pyamg_error)} "
-            f"| {_errors(r.pyamg_error_before)} | {'yes' if r.within(r.start_error) else 'no'} "
-            f"({_errors(r.start_error)}) |"
         )
+        tail = f"| {_errors(r.pyamg_error)} | {_errors(r.pyamg_error_before)} | {start} |"
+        held = r.held_tol is not None
+        name = r.grid
+        if not r.within(r.control_error):
+            name += ": the accuracy rule's update, **outside the bounds** (less work, not on "
+            name += "equal terms)"
+        for label, ms, its, err, on in (
+            (name, r.control_ms, r.control_iterations, r.control_error, False),
+            (f"{r.grid}: evade stopped at residual {r.held_tol or 0:g} (the largest power "
+             "of ten within the bounds)", r.held_ms, r.held_iterations, r.held_error, True),
+        ):  # fmt: skip
+            if on and not held:
+                continue
+            it = "/".join(str(i) for i in sorted(set(its)))
+            bold = "**" if r.within(err) else ""
+            lines.append(
+                f"| {label} | {r.unknowns:,} | {bold}{_spread(ms, '.2f')}{bold} ({it}) "
+                + peers
+                + f"| {bold}{_spread(r.ratios(r.pyamg_solve_ms, on), '.1f', '×')}{bold} "
+                f"| {_spread(r.ratios(r.pyamg_setup_solve_ms, on), '.0f', '×')} "
+                f"| {_errors(err)} " + tail
+            )
     return "\n".join(lines)
 
 
@@ -686,13 +737,19 @@ def equal_preface(rows: list[EqualRow], what: str) -> str:
         f"the evader below {deg:g}° and of N below {cells:g} cells. PyAMG (Ruge–Stüben, CG "
         "acceleration) stops after the fewest CG iterations k ≥ 1 whose iterate is within "
         f"{deg:g}° and {cells:g} cells of {rows[0].reference} (k found beforehand and "
-        'untimed: an oracle PyAMG does not have; iterate k − 1 is outside). "PyAMG solve '
-        'only" has the hierarchy built beforehand; "set-up + k iterations" builds it '
+        "untimed: an oracle PyAMG does not have; iterate k − 1 is outside). evade's update "
+        "is checked against the same bounds; where it is outside them (the rule's estimate "
+        "missed), its row says so, as it does less work than PyAMG's iterate, and a second "
+        "row has evade's solve from the same start stopped at the largest residual "
+        "tolerance 1e-1, 1e-2, … whose solution is within them (found the same way, "
+        "untimed): that row is the equal-terms one. "
+        '"PyAMG solve only" has the hierarchy built beforehand; "set-up + k iterations" builds it '
         "too (what a loop pays when the matrix changes). The last column says whether the "
         "warm start alone, with no iteration, is already within the bounds (neither solver "
         "can know that without iterating; both do at least one iteration). Times: median "
         f"(min–max) of {n} interleaved repeats (evade, PyAMG solve, PyAMG set-up + solve, "
-        "again), the ratios taken repeat by repeat. Machine: "
+        "again; evade's held solve after its update), the ratios taken repeat by repeat. "
+        "Machine: "
         f"{machine()}; one core."
     )
 
@@ -752,9 +809,10 @@ def speed_target(equal: EqualRow | None, peer: str, old: float, want: float):
     text = f"to 1e-8: {old:.1f}×"
     if equal is None:
         return text, "yes" if old >= want else "no"
-    ratios = equal.ratios(getattr(equal, f"pyamg_{peer}_ms"))
+    ratios = equal.equal_ratios(getattr(equal, f"pyamg_{peer}_ms"))
     got = statistics.median(ratios)
-    text = f"equal terms: {_spread(ratios, '.1f', '×')}; " + text
+    how = "" if equal.held_tol is None else f" (evade at residual {equal.held_tol:g})"
+    text = f"equal terms{how}: {_spread(ratios, '.1f', '×')}; " + text
     return text, "yes" if got >= want else ONLY_1E8 if old >= want else "no"
 
 

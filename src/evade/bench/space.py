@@ -182,7 +182,9 @@ def _last_update(field, accuracy, last: dict, peers: bool, repeats: int, peer_re
         # ``prev`` was solved for (a cheap solve), ``prev`` its latest solution again
         prev.serial = field.solve(last["P_prev"], last["r_prev"], tol=0.5).serial
 
-    def control():
+    def control(tol=None):
+        if tol is not None:  # stopped at a residual instead of by the accuracy rule
+            return field.solve(P, r, x0=prev, tol=tol)
         return field.solve(P, r, x0=prev, tol=TOL, accuracy=accuracy, points=x[None, :])
 
     ref = field.solve(P, r, tol=1e-12)
