@@ -12,6 +12,10 @@ kind prints one line ``evade: error: <message>`` on stderr and exits with status
 anything is written. Outputs are assembled in a hidden folder next to DIR and renamed into
 place at the end, so an interrupted run leaves no half-written DIR; an existing DIR is
 replaced only with ``--force``.
+
+Exit status (:data:`EXIT_STATUS`): 0 done; 1 a field solve failed (one line ``evade: error:
+field solve failed: <what> (<the scenario fields to change>)``, nothing written); 2 bad input
+(nothing written); 130 interrupted (nothing written).
 """
 
 from __future__ import annotations
@@ -29,9 +33,16 @@ from ..core.errors import EvadeError, SolverError
 from ..policies import parse_policy_names, policy_class, policy_names
 from .args import nonnegative_int, positive_int
 
-__all__ = ["main"]
+__all__ = ["EXIT_STATUS", "main"]
 
 PROG = "evade"
+#: The exit statuses of the ``evade`` command (also in ``evade --help``).
+EXIT_STATUS = {
+    0: "done",
+    1: "a field solve failed (nothing written)",
+    2: "bad input: a usage error or a refused scenario (nothing written)",
+    130: "interrupted (nothing written)",
+}
 RUN_FILES = (
     "metrics.json",
     "trajectory.csv",
@@ -59,6 +70,7 @@ def _build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog=PROG,
         description="Evasion of multiple pursuers with a Poisson potential field.",
+        epilog="exit status: " + "; ".join(f"{k} {v}" for k, v in EXIT_STATUS.items()),
     )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
 
@@ -184,8 +196,13 @@ def _staging(out: Path, force: bool):
     from ..core.files import current_umask
 
     out = out.absolute()
+    created = [p for p in out.parents if not p.exists()]  # removed again on a failure
     out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", suffix=".partial", dir=out.parent))
+    try:
+        tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", suffix=".partial", dir=out.parent))
+    except BaseException:
+        _remove_empty(created)
+        raise
     try:
         with contextlib.suppress(OSError):
             os.chmod(tmp, 0o777 & ~current_umask())  # mkdtemp makes 0700
@@ -201,7 +218,15 @@ def _staging(out: Path, force: bool):
             shutil.rmtree(old, ignore_errors=True)
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
+        _remove_empty(created)
         raise
+
+
+def _remove_empty(folders: list[Path]) -> None:
+    """Remove the folders a failed run created (innermost first), if still empty."""
+    for p in folders:
+        with contextlib.suppress(OSError):
+            p.rmdir()
 
 
 def _progress(label: str):
@@ -382,6 +407,16 @@ def _one_line(exc: BaseException) -> str:
     return " ".join(str(exc).split()) or type(exc).__name__
 
 
+def _solver_hint(message: str) -> str:
+    """The scenario fields to change for a failed field solve, from what failed."""
+    if "did not reach" in message:
+        return (
+            "lower field.cells or raise field.q, or loosen evader.tol; the bounds are in "
+            "docs/bounds.md"
+        )
+    return "check field.C, field.q, field.g and field.cells against docs/bounds.md"
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``evade`` console script; returns the exit status."""
     parser = _build_parser()
@@ -395,7 +430,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{PROG}: error: {_one_line(exc)}", file=sys.stderr)
         return 2
     except SolverError as exc:
-        print(f"{PROG}: error: field solve failed: {_one_line(exc)}", file=sys.stderr)
+        what = _one_line(exc)
+        print(f"{PROG}: error: field solve failed: {what} ({_solver_hint(what)})", file=sys.stderr)
         return 1
     except KeyboardInterrupt:
         print(f"{PROG}: interrupted; nothing written", file=sys.stderr)

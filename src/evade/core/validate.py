@@ -16,9 +16,9 @@ API (stable; other layers build on it):
 ``is_number(value) -> bool`` / ``is_integer(value) -> bool``
     Python or NumPy real numbers / integers; a ``bool`` is neither.
 ``number(value, where, *, positive=False, nonnegative=False) -> float``
-    A finite real number (optionally > 0 or >= 0).
-``integer(value, where, *, minimum=None) -> int``
-    An integer (optionally >= ``minimum``); ``4.0`` is not an integer.
+    A finite real number of magnitude at most :data:`MAX_MAGNITUDE` (optionally > 0 or >= 0).
+``integer(value, where, *, minimum=None, maximum=None) -> int``
+    An integer (optionally >= ``minimum``, <= ``maximum``); ``4.0`` is not an integer.
 ``string(value, where) -> str``, ``table(value, where) -> dict``
     A ``str`` / a ``dict`` (a TOML table).
 ``sequence(value, where) -> list``
@@ -27,26 +27,39 @@ API (stable; other layers build on it):
     A point of finite coordinates: 2 or 3 of them when ``dim`` is None, else exactly ``dim``.
 ``check_keys(d, allowed, where, *, extra="") -> None``
     Every key of the table ``d`` is one of ``allowed``.
+``memory_limit() -> int`` / ``check_memory(nbytes, where, what) -> None``
+    The memory bound (:data:`MEMORY_LIMIT`, or the ``EVADE_MEMORY_LIMIT`` environment
+    variable in GiB) and the check of an estimate against it, before anything is allocated.
+
+The bounds (docs/bounds.md): every real number is at most :data:`MAX_MAGNITUDE` = 1e12 in
+magnitude, so that products of a few of them stay far from overflow; an estimated allocation
+above :func:`memory_limit` is refused.
 
 The wordings, for reference: ``expected a number, got "1" (a string)``, ``must be finite, got
 nan``, ``must be positive, got 0``, ``must be zero or positive, got -1``, ``must be >= 4, got
 2``, ``expected a point [x, y], got [1, 2, 3]``, ``unknown key (allowed in [sim]: dt, steps,
-seed)``.
+seed)``, ``must be at most 1e+12 in magnitude, got 1e+308 (the bound on every number,
+docs/bounds.md)``, ``needs about 16 GiB, more than the memory bound of 4 GiB``.
 """
 
 from __future__ import annotations
 
 import json
 import math
+import os
 from collections.abc import Iterable
 
 from .errors import EvadeError
 
 __all__ = [
+    "MAX_MAGNITUDE",
+    "MEMORY_LIMIT",
     "check_keys",
+    "check_memory",
     "integer",
     "is_integer",
     "is_number",
+    "memory_limit",
     "number",
     "point",
     "sequence",
@@ -55,6 +68,17 @@ __all__ = [
     "table",
     "type_name",
 ]
+
+#: The largest magnitude of any real number given as input (coordinates, radii, speeds, gains,
+#: the field's C, q, g, policy options): products of a few such numbers stay finite.
+MAX_MAGNITUDE = 1e12
+
+#: The default memory bound in bytes (4 GiB): an input whose estimated allocation exceeds it is
+#: refused before anything is allocated. The environment variable ``EVADE_MEMORY_LIMIT`` (in
+#: GiB) replaces it.
+MEMORY_LIMIT = 4 * 2**30
+
+_GIB = 2**30
 
 
 def show(value) -> str:
@@ -68,8 +92,9 @@ def show(value) -> str:
     Returns
     -------
     str
-        ``true``/``false`` for booleans, a JSON string for strings, else the ``repr``
-        (cut to 60 characters).
+        ``true``/``false`` for booleans, a JSON string for strings, an integer of 17 digits
+        or more in three significant digits (``1e+400``), else the ``repr`` (cut to 60
+        characters).
 
     Examples
     --------
@@ -80,6 +105,10 @@ def show(value) -> str:
         return "true" if value else "false"
     if isinstance(value, str):
         return json.dumps(value)
+    if isinstance(value, int) and abs(value) >= 10**16:  # too long to read: 9.22e+18
+        digits = str(abs(value))
+        head = (digits[0] + "." + digits[1:3]).rstrip("0").rstrip(".")
+        return f"{'-' if value < 0 else ''}{head}e+{len(digits) - 1}"
     text = repr(value)
     return text if len(text) <= 60 else text[:57] + "..."
 
@@ -184,18 +213,34 @@ def number(value, where: str, *, positive: bool = False, nonnegative: bool = Fal
     ------
     EvadeError
         ``{where}: expected a number, got ...``, ``{where}: must be finite, got ...``,
+        ``{where}: must be at most 1e+12 in magnitude, got ...`` (:data:`MAX_MAGNITUDE`),
         ``{where}: must be positive, got ...`` or ``{where}: must be zero or positive, got ...``.
 
     Examples
     --------
     >>> number(2, "sim.dt", positive=True)
     2.0
+    >>> try:
+    ...     number(1e308, "field.g")
+    ... except EvadeError as exc:
+    ...     print(str(exc).split(" (")[0])
+    field.g: must be at most 1e+12 in magnitude, got 1e+308
     """
     if not is_number(value):
         raise EvadeError(f"{where}: expected a number, got {show(value)} ({type_name(value)})")
-    x = float(value)
-    if not math.isfinite(x):
-        raise EvadeError(f"{where}: must be finite, got {show(value)}")
+    try:
+        x = float(value)
+    except OverflowError:  # an integer beyond the floats
+        x = math.inf if value > 0 else -math.inf
+    else:
+        if not math.isfinite(x):
+            raise EvadeError(f"{where}: must be finite, got {show(value)}")
+    if abs(x) > MAX_MAGNITUDE:
+        raise EvadeError(
+            f"{where}: must be at most {MAX_MAGNITUDE:g} in magnitude, got "
+            f"{show(int(value)) if is_integer(value) else format(x, '.6g')} "
+            "(the bound on every number, docs/bounds.md)"
+        )
     if positive and x <= 0:
         raise EvadeError(f"{where}: must be positive, got {show(value)}")
     if nonnegative and x < 0:
@@ -203,7 +248,7 @@ def number(value, where: str, *, positive: bool = False, nonnegative: bool = Fal
     return x
 
 
-def integer(value, where: str, *, minimum: int | None = None) -> int:
+def integer(value, where: str, *, minimum: int | None = None, maximum: int | None = None) -> int:
     """An integer, as an ``int``.
 
     Parameters
@@ -214,6 +259,8 @@ def integer(value, where: str, *, minimum: int | None = None) -> int:
         The field's name, the start of any error message.
     minimum : int, optional
         The least value allowed.
+    maximum : int, optional
+        The largest value allowed.
 
     Returns
     -------
@@ -223,7 +270,8 @@ def integer(value, where: str, *, minimum: int | None = None) -> int:
     ------
     EvadeError
         ``{where}: expected an integer, got ...``, or ``{where}: must be positive, got 0``
-        (``minimum=1``), ``must be zero or positive`` (``minimum=0``), ``must be >= 4``.
+        (``minimum=1``), ``must be zero or positive`` (``minimum=0``), ``must be >= 4``,
+        ``must be <= 1000`` (``maximum``).
 
     Examples
     --------
@@ -235,7 +283,9 @@ def integer(value, where: str, *, minimum: int | None = None) -> int:
     n = int(value)
     if minimum is not None and n < minimum:
         what = {0: "zero or positive", 1: "positive"}.get(minimum, f">= {minimum}")
-        raise EvadeError(f"{where}: must be {what}, got {n}")
+        raise EvadeError(f"{where}: must be {what}, got {show(n)}")
+    if maximum is not None and n > maximum:
+        raise EvadeError(f"{where}: must be <= {maximum}, got {show(n)}")
     return n
 
 
@@ -382,3 +432,62 @@ def check_keys(d: dict, allowed: Iterable[str], where: str, *, extra: str = "") 
             path = f"{where}.{key}" if where else str(key)
             scope = f"in [{where}]" if where else "at the top level"
             raise EvadeError(f"{path}: unknown key (allowed {scope}: {', '.join(allowed)}{extra})")
+
+
+def memory_limit() -> int:
+    """The memory bound in bytes: ``EVADE_MEMORY_LIMIT`` (GiB) if set, else :data:`MEMORY_LIMIT`.
+
+    Returns
+    -------
+    int
+
+    Raises
+    ------
+    EvadeError
+        ``EVADE_MEMORY_LIMIT: expected a positive number of GiB, got ...``.
+    """
+    text = os.environ.get("EVADE_MEMORY_LIMIT", "").strip()
+    if not text:
+        return int(MEMORY_LIMIT)
+    try:
+        gib = float(text)
+    except ValueError:
+        gib = math.nan
+    if not (math.isfinite(gib) and 0 < gib <= MAX_MAGNITUDE):
+        raise EvadeError(f"EVADE_MEMORY_LIMIT: expected a positive number of GiB, got {text!r}")
+    return int(gib * _GIB)
+
+
+def _gib(nbytes: float) -> str:
+    return f"{nbytes / _GIB:.3g} GiB"
+
+
+def check_memory(nbytes: float, where: str, what: str) -> None:
+    """Raise unless an estimated allocation of ``nbytes`` fits in :func:`memory_limit`.
+
+    Parameters
+    ----------
+    nbytes : float
+        The estimate (it may be huge, or infinite, for absurd input).
+    where : str
+        The field to change, the start of the message.
+    what : str
+        What needs the memory, e.g. ``"a field grid of 2147483648 x 2147483648 cells"``.
+
+    Raises
+    ------
+    EvadeError
+        ``{where}: {what} needs about 16 GiB, more than the memory bound of 4 GiB (set
+        EVADE_MEMORY_LIMIT in GiB to raise it; docs/bounds.md)``, or ``needs far more than``.
+
+    Examples
+    --------
+    >>> check_memory(2**20, "field.cells", "a grid of 1024 cells")
+    """
+    limit = memory_limit()
+    if not nbytes <= limit:  # also NaN
+        need = f"about {_gib(nbytes)}, more" if nbytes < 1e30 else "far more"
+        raise EvadeError(
+            f"{where}: {what} needs {need} than the memory bound of {_gib(limit)} (set "
+            "EVADE_MEMORY_LIMIT in GiB to raise it; docs/bounds.md)"
+        )

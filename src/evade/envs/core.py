@@ -415,12 +415,16 @@ def _unit(v: np.ndarray) -> np.ndarray:
 
 def check_action(action, shape: tuple[int, ...], who: str) -> np.ndarray:
     """An action as a float array of ``shape``, clipped to [-1, 1]; a clear error naming the
-    agent for a wrong shape or a non-finite entry."""
+    agent for anything but real numbers (complex numbers, strings and an integer beyond the
+    floats included), a wrong shape or a non-finite entry."""
     try:
-        a = np.asarray(action, dtype=float)
-    except (TypeError, ValueError):
+        raw = np.asarray(action)
+        if raw.dtype.kind not in "biufO":  # complex numbers, strings, bytes...
+            raise TypeError
+        a = raw.astype(float)
+    except (TypeError, ValueError, OverflowError):  # not real numbers, or an int beyond floats
         raise EvadeError(
-            f"action of {who}: expected numbers of shape {shape}, got {action!r}"
+            f"action of {who}: expected numbers of shape {shape}, got {validate.show(action)}"
         ) from None
     if a.shape != shape:
         if a.size == math.prod(shape) and a.ndim <= 1 and len(shape) == 1:

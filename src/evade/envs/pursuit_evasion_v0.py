@@ -156,11 +156,22 @@ class PursuitEvasionEnv(ParallelEnv):
         if not self.agents:
             raise EvadeError("step: the episode is over; call reset()")
         d = self._core.dim
+        if not isinstance(actions, Mapping):
+            raise EvadeError(
+                f"actions: expected a dict of agent name to action, got {type(actions).__name__}"
+            )
+        unknown = [a for a in actions if a not in self.possible_agents]
+        if unknown:
+            raise EvadeError(
+                f"actions: unknown agent {unknown[0]!r} (the learned agents: "
+                f"{', '.join(self.possible_agents)})"
+            )
         A = None
         if len(actions) == len(self.possible_agents):
-            try:  # every learned agent acted: check them all at once
-                A = np.array([actions[a] for a in self.possible_agents], dtype=float)
-            except (KeyError, TypeError, ValueError):
+            try:  # every learned agent acted: check them all at once (real numbers only)
+                A = np.array([actions[a] for a in self.possible_agents])
+                A = A.astype(float) if A.dtype.kind in "biuf" else None
+            except (KeyError, TypeError, ValueError, OverflowError):
                 A = None
             if A is not None and (A.shape != (len(actions), d) or not np.isfinite(A).all()):
                 A = None

@@ -13,6 +13,9 @@ class FieldConfig:
 
     ``cells`` is the number of cells along the room's longer side. ``pursuer_q`` and
     ``pursuer_g`` override ``q`` and ``g`` on the pursuer circles (``None``: same as walls).
+    :func:`~evade.validate_scenario` bounds them (docs/bounds.md): the grid's estimated memory
+    within the memory bound, ``q · world.size >= 1e-7 · cells²`` and
+    ``g / q <= 1e5 · C · world.size²``.
 
     Examples
     --------

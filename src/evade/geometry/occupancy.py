@@ -36,6 +36,7 @@ from __future__ import annotations
 
 import hashlib
 import math
+import warnings
 from dataclasses import dataclass
 from functools import cached_property
 from pathlib import Path
@@ -44,7 +45,7 @@ import numpy as np
 
 from ..core.compiled import HAVE_NUMBA
 from ..core.errors import EvadeError
-from ..core.validate import number, sequence, show, string, type_name
+from ..core.validate import check_memory, number, sequence, show, string, type_name
 from .shapes import Rectangle, as_points
 
 __all__ = ["MAP_KEYS", "MAP_MODES", "WINDOW", "OccupancyGrid", "load_map", "map_cells"]
@@ -63,6 +64,10 @@ FREE, OCCUPIED, UNKNOWN = 0, 100, -1
 WINDOW = 64
 _CHUNK = 1 << 18  # window entries per block of the search (bounds its temporary arrays)
 _SQRT_HALF = math.sqrt(0.5)
+#: Estimated bytes per pixel of a map while it is read and its distance tables are built
+#: (about 190 measured): a map image larger than the memory bound allows is refused from its
+#: header, before its pixels are read (docs/bounds.md).
+MAP_BYTES_PER_PIXEL = 256
 _LEVELS = (1, 2, 3, 4, 5, 6, 8, 10, 12, 16, 20, 24, 32, 40, 48, 64)
 
 
@@ -554,7 +559,16 @@ def _read_image(path: Path) -> np.ndarray:
     if not path.is_file():
         raise EvadeError(f"{where}: no file {str(path)!r}")
     try:
-        with Image.open(path) as im:
+        with warnings.catch_warnings():  # the memory bound below decides, not Pillow's warning
+            warnings.simplefilter("ignore", Image.DecompressionBombWarning)
+            im = Image.open(path)
+        with im:
+            cols, rows = im.size  # from the header: checked before the pixels are read
+            check_memory(
+                float(rows) * float(cols) * MAP_BYTES_PER_PIXEL,
+                where,
+                f"a map of {cols} x {rows} pixels ({path.name})",
+            )
             im.load()
             kind = im.mode
             if kind == "1":
@@ -571,7 +585,13 @@ def _read_image(path: Path) -> np.ndarray:
             pixels = np.array(im, dtype=np.uint8)
     except EvadeError:
         raise
-    except (UnidentifiedImageError, OSError, ValueError, SyntaxError) as exc:
+    except (
+        UnidentifiedImageError,
+        Image.DecompressionBombError,
+        OSError,
+        ValueError,
+        SyntaxError,
+    ) as exc:
         why = " ".join(str(exc).split()) or type(exc).__name__
         raise EvadeError(f"{where}: cannot read {str(path)!r} as an image ({why})") from None
     return pixels

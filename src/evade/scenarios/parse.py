@@ -5,7 +5,6 @@ The layout of the document is described in :mod:`evade.scenarios.schema`.
 
 from __future__ import annotations
 
-import math
 import tomllib
 from pathlib import Path
 from typing import Any
@@ -31,7 +30,7 @@ from .schema import (
 )
 from .shapes import shape_from_dict
 from .sweep import SWEEPABLE, sweep_value
-from .validate import validate_scenario
+from .validate import check_rotation, validate_scenario
 
 __all__ = ["parse_toml", "scenario_from_dict"]
 
@@ -197,14 +196,7 @@ def _shell_from_dict(value) -> Shell:
         "radius": number(r["radius"], "pursuers.shell.radius", positive=True),
     }
     if "rotation" in r:
-        q = sequence(r["rotation"], "pursuers.shell.rotation")
-        q = [number(v, f"pursuers.shell.rotation[{k}]") for k, v in enumerate(q)]
-        if len(q) != 4 or math.hypot(*q) == 0.0:
-            raise EvadeError(
-                "pursuers.shell.rotation: expected a nonzero quaternion [w, x, y, z], got "
-                f"{show(q)}"
-            )
-        kw["rotation"] = tuple(q)
+        kw["rotation"] = check_rotation(r["rotation"], "pursuers.shell.rotation")
     return Shell(**kw)
 
 

@@ -26,14 +26,26 @@ The file format mirrors the dataclasses of :mod:`evade.sim.config` (and
     "pursuers.speed" = [0.8, 1.0]
 
 Missing sections and keys take the dataclass defaults.
+
+Besides the type and sign of every value, the magnitudes are bounded (docs/bounds.md): the
+constants below, checked by :func:`~evade.validate_scenario`.
 """
 
 from __future__ import annotations
 
 __all__ = [
+    "BYTES_PER_CELL",
+    "BYTES_PER_STEP",
+    "BYTES_PER_STEP_COORDINATE",
     "EVADER_KEYS",
     "FIELD_KEYS",
+    "MAX_ROOM_OFFSET",
+    "MAX_WALL_VALUE",
     "MIN_CELLS",
+    "MIN_FEATURE",
+    "MIN_ROOM",
+    "MIN_STEP",
+    "MIN_WALL_ABSORPTION",
     "PURSUER_KEYS",
     "RING_KEYS",
     "SHAPE_KINDS",
@@ -47,6 +59,33 @@ __all__ = [
 
 #: Fewest grid cells along the room's longer side.
 MIN_CELLS = 4
+
+# -- the bounds on magnitudes (docs/bounds.md) ------------------------------------------------
+
+#: The least room size (``world.size``, the longer side of its bounding box).
+MIN_ROOM = 1e-6
+#: The room lies within this many room sizes of the origin (a move must change a coordinate).
+MAX_ROOM_OFFSET = 1e6
+#: The thinnest obstacle (or room, or map pixel) over the room size: moves are checked for walls
+#: at about half that spacing.
+MIN_FEATURE = 1e-5
+#: The shortest step (``speed × sim.dt`` of an agent that moves) over the room size; the longest
+#: is the room size itself.
+MIN_STEP = 1e-9
+#: ``q · world.size`` must be at least this times ``field.cells²``: with less absorbing walls
+#: the discrete system is too near singular for the solver's tolerance in double precision
+#: (its condition grows as ``cells² / (q · size)``).
+MIN_WALL_ABSORPTION = 1e-7
+#: The wall value ``g / q`` may be at most this times ``C · world.size²`` (the source's scale of
+#: V): beyond it V's variation, and ∇V with it, is lost in round-off next to the constant.
+MAX_WALL_VALUE = 1e5
+#: Estimated bytes per cell of the field grid (the system, its multigrid hierarchy, the
+#: solution and the evader's cell graph: about 400 measured in 2-D, 260 in 3-D).
+BYTES_PER_CELL = 512
+#: Estimated bytes per step of a run's record, and per step and coordinate of every agent and
+#: of N (the engine keeps a few small arrays a step, then one array of each).
+BYTES_PER_STEP = 512
+BYTES_PER_STEP_COORDINATE = 16
 
 #: The top-level keys (and sections) of a scenario file.
 TOP_KEYS = (

@@ -27,6 +27,24 @@ Rules checked by :func:`validate_scenario` (also for scenarios built in Python):
   distinct valid values, and every combination of them is a valid scenario.
   ``pursuers.count`` needs a ring or ``[starts] mode = "uniform"``; ``pursuers.ring.radius`` a
   ring; ``starts.*`` a ``[starts]`` section.
+
+The bounds on magnitudes (docs/bounds.md; the constants are in :mod:`.schema`), each refused
+naming the field and the bound:
+
+* every number is at most 1e12 in magnitude (:data:`~evade.core.validate.MAX_MAGNITUDE`);
+* the room: ``world.size`` at least :data:`~.schema.MIN_ROOM`, within
+  :data:`~.schema.MAX_ROOM_OFFSET` room sizes of the origin; no obstacle (nor the room, nor a
+  map pixel) thinner than :data:`~.schema.MIN_FEATURE` times the room size;
+* a step: ``speed × sim.dt`` of an agent that moves is at most the room size and at least
+  :data:`~.schema.MIN_STEP` times it;
+* the field: ``q · world.size >= MIN_WALL_ABSORPTION · cells²`` (the walls absorb enough for
+  the solver to reach its tolerance), ``g / q <= MAX_WALL_VALUE · C · world.size²`` (and the
+  same for ``pursuer_q``, ``pursuer_g``);
+* memory: the estimated bytes of the field grid (:data:`~.schema.BYTES_PER_CELL` a cell) and of
+  the run's record (per step and agent) within :func:`~evade.core.validate.memory_limit`,
+  checked before anything is allocated;
+* the evader starts outside every pursuer's disc (radius ``pursuers.radius``), and
+  ``[starts] min_separation`` exceeds ``pursuers.radius`` too.
 """
 
 from __future__ import annotations
@@ -36,16 +54,31 @@ import math
 import numpy as np
 
 from ..core.errors import EvadeError
-from ..core.validate import integer, number, point, sequence, show, string
+from ..core.validate import check_memory, integer, number, point, sequence, show, string
 from ..discretization import check_resolved
+from ..discretization.assembly import MIN_RADIUS_CELLS
 from ..geometry import World
 from ..sim import Scenario, Starts
 from .options import check_params
-from .schema import EVADER_KEYS, MIN_CELLS, PURSUER_KEYS, STARTS_MODES
+from .schema import (
+    BYTES_PER_CELL,
+    BYTES_PER_STEP,
+    BYTES_PER_STEP_COORDINATE,
+    EVADER_KEYS,
+    MAX_ROOM_OFFSET,
+    MAX_WALL_VALUE,
+    MIN_CELLS,
+    MIN_FEATURE,
+    MIN_ROOM,
+    MIN_STEP,
+    MIN_WALL_ABSORPTION,
+    PURSUER_KEYS,
+    STARTS_MODES,
+)
 from .shapes import shape_label
 from .sweep import SWEEPABLE, apply_sweep, not_sweepable, sweep_points, sweep_value
 
-__all__ = ["validate_scenario"]
+__all__ = ["check_memory_bound", "check_rotation", "validate_scenario"]
 
 
 def _where_is(world: World, at_point, where: str) -> None:
@@ -102,6 +135,7 @@ def validate_scenario(scenario: Scenario) -> Scenario:
     string(s.description, "description")
     if not isinstance(s.world, World):
         raise EvadeError(f"world: expected a World, got {type(s.world).__name__}")
+    _check_room(s.world)
 
     f = s.field
     integer(f.cells, "field.cells", minimum=MIN_CELLS)
@@ -132,36 +166,51 @@ def validate_scenario(scenario: Scenario) -> Scenario:
     if len(given) > 1:
         a, b = given[0], given[1]
         raise EvadeError(f"pursuers.{b}: give either pursuers.{a} or pursuers.{b}, not both")
+    # the team's size first: the memory bound is checked before any position is computed
     if p.shell is not None:
         if s.world.dim != 3:
             raise EvadeError("pursuers.shell: a shell is for 3-D worlds; use pursuers.ring")
-        integer(p.shell.count, "pursuers.shell.count", minimum=1)
+        count = integer(p.shell.count, "pursuers.shell.count", minimum=1)
         number(p.shell.radius, "pursuers.shell.radius", positive=True)
-        labels = [f"pursuers.shell member {k}" for k in range(p.shell.count)]
-        positions = p.shell.positions(start)
+        check_rotation(p.shell.rotation, "pursuers.shell.rotation")
+        where_count = "pursuers.shell.count"
     elif p.ring is not None:
-        integer(p.ring.count, "pursuers.ring.count", minimum=1)
+        count = integer(p.ring.count, "pursuers.ring.count", minimum=1)
         number(p.ring.radius, "pursuers.ring.radius", positive=True)
         number(p.ring.phase, "pursuers.ring.phase")
-        labels = [f"pursuers.ring member {k}" for k in range(p.ring.count)]
-        positions = p.ring.positions(start)
+        where_count = "pursuers.ring.count"
     elif p.starts is not None:
         starts = sequence(p.starts, "pursuers.starts")
         if not starts:
             raise EvadeError("pursuers.starts: needs at least one pursuer, got []")
-        positions = np.array(
-            [point(q, f"pursuers.starts[{k}]", dim=s.world.dim) for k, q in enumerate(starts)]
-        )
-        labels = [f"pursuers.starts[{k}]" for k in range(len(starts))]
+        count, where_count = len(starts), "pursuers.starts"
     else:
         raise EvadeError(
             "pursuers: no pursuers; give pursuers.starts, pursuers.ring or pursuers.shell"
         )
 
     s_ = s.sim
-    number(s_.dt, "sim.dt", positive=True)
+    dt = number(s_.dt, "sim.dt", positive=True)
     integer(s_.steps, "sim.steps", minimum=1)
     integer(s_.seed, "sim.seed", minimum=0)
+    st_count = getattr(s.starts, "count", None)
+    if st_count is not None and is_count(st_count) and st_count > count:
+        count, where_count = st_count, "starts.count"
+    check_memory_bound(s, count, where_count)
+    _check_field(s)
+    _check_steps(s, dt)
+
+    if p.shell is not None:
+        labels = [f"pursuers.shell member {k}" for k in range(p.shell.count)]
+        positions = p.shell.positions(start)
+    elif p.ring is not None:
+        labels = [f"pursuers.ring member {k}" for k in range(p.ring.count)]
+        positions = p.ring.positions(start)
+    else:
+        positions = np.array(
+            [point(q, f"pursuers.starts[{k}]", dim=s.world.dim) for k, q in enumerate(starts)]
+        )
+        labels = [f"pursuers.starts[{k}]" for k in range(len(starts))]
 
     _where_is(s.world, start, "evader.start")
     for label, q in zip(labels, positions, strict=True):
@@ -172,7 +221,18 @@ def validate_scenario(scenario: Scenario) -> Scenario:
                 f"{label}: starts {d:.3g} from the evader, within "
                 f"pursuers.capture_radius = {capture:g}"
             )
+        if d <= radius:
+            raise EvadeError(
+                f"{label}: starts {d:.3g} from the evader, within pursuers.radius = "
+                f"{radius:g} (the evader would start inside that pursuer's disc, where the "
+                "field is not defined)"
+            )
 
+    if radius < MIN_RADIUS_CELLS * MIN_FEATURE * s.world.size:
+        raise EvadeError(
+            f"pursuers.radius: {radius:g} is too small for any field grid of the room (size "
+            f"{s.world.size:g}); at least {MIN_RADIUS_CELLS * MIN_FEATURE:g} × world.size"
+        )
     check_resolved(radius, s.world.size, f.cells, "pursuers.radius")
     if s.starts is not None:
         _validate_starts(s)
@@ -215,12 +275,145 @@ def _validate_starts(s: Scenario) -> None:
         raise EvadeError(
             f"starts.min_separation: {sep:g} must exceed pursuers.capture_radius = {capture:g}"
         )
-    x0, y0, x1, y1 = s.world.bounds
-    if sep >= math.hypot(x1 - x0, y1 - y0):
+    radius = float(s.pursuers.radius)
+    if sep <= radius:
         raise EvadeError(
-            f"starts.min_separation: {sep:g} is more than the room's diagonal "
-            f"{math.hypot(x1 - x0, y1 - y0):.3g}"
+            f"starts.min_separation: {sep:g} must exceed pursuers.radius = {radius:g} (the "
+            "evader must start outside every pursuer's disc)"
         )
+    b, d = s.world.bounds, s.world.dim
+    diagonal = math.hypot(*(b[d + a] - b[a] for a in range(d)))
+    if sep >= diagonal:
+        raise EvadeError(
+            f"starts.min_separation: {sep:g} is more than the room's diagonal {diagonal:.3g}"
+        )
+
+
+def is_count(value) -> bool:
+    """Whether ``value`` is a positive integer (a count already checked, or to be checked)."""
+    return isinstance(value, int) and not isinstance(value, bool) and value >= 1
+
+
+def check_rotation(q, where: str) -> tuple[float, float, float, float]:
+    """A quaternion ``[w, x, y, z]`` of finite entries and a norm that can be divided by."""
+    q = [number(v, f"{where}[{k}]") for k, v in enumerate(sequence(q, where))]
+    if len(q) != 4 or not math.hypot(*q) >= 1e-6:
+        raise EvadeError(
+            f"{where}: expected a quaternion [w, x, y, z] of norm at least 1e-6, got {show(q)}"
+        )
+    return (q[0], q[1], q[2], q[3])
+
+
+def _check_room(world: World) -> None:
+    """The room's size, place and thinnest feature (docs/bounds.md)."""
+    # a map world's room is the map's (known part) unless a boundary was given
+    mapped = world.grid is not None and world.boundary == world.grid.free_rectangle
+    where = "world.map" if mapped else "world.boundary"
+    size = float(world.size)
+    if not size >= MIN_ROOM:
+        raise EvadeError(
+            f"{where}: the room's size {size:g} is below the least room size {MIN_ROOM:g}"
+        )
+    far = max(abs(float(v)) for v in world.bounds)
+    if far > MAX_ROOM_OFFSET * size:
+        raise EvadeError(
+            f"{where}: the room (size {size:g}) reaches {far:g} from the origin, more than "
+            f"{MAX_ROOM_OFFSET:g} × its size; move it nearer the origin"
+        )
+    least = MIN_FEATURE * size
+    parts = [(where, world.boundary)]
+    parts += [(f"world.obstacles[{k}]", o) for k, o in enumerate(world.obstacles)]
+    for label, shape in parts:
+        thin = float(shape.inradius)
+        if not thin >= least:
+            raise EvadeError(
+                f"{label}: {shape_label(shape)} is {thin:.3g} thick at its thinnest, below "
+                f"{MIN_FEATURE:g} × world.size = {least:.3g}"
+            )
+    if world.grid is not None and not world.grid.resolution >= least:
+        raise EvadeError(
+            f"world.map.resolution: {world.grid.resolution:g} is below {MIN_FEATURE:g} × "
+            f"world.size = {least:.3g}"
+        )
+
+
+def _grid_cells(world: World, cells: int) -> float:
+    """The number of cells of the field grid of ``cells`` along the room's longer side."""
+    b, d, size = world.bounds, world.dim, float(world.size)
+    cells = float(min(cells, 10**30))  # an absurd count is refused all the same
+    n = 1.0
+    for a in range(d):
+        n *= math.ceil(cells * (b[d + a] - b[a]) / size) + 2
+    return n
+
+
+def check_memory_bound(s: Scenario, count: int, where_count: str) -> None:
+    """Raise unless the field grid and the run's record of ``count`` pursuers fit the
+    memory bound (:func:`~evade.core.validate.check_memory`)."""
+    cells = int(s.field.cells)
+    d = s.world.dim
+    grid = _grid_cells(s.world, cells)
+    shape = " × ".join([_count(cells)] * d)
+    check_memory(grid * BYTES_PER_CELL, "field.cells", f"a field grid of about {shape} cells")
+    steps = int(s.sim.steps)
+    per_step = BYTES_PER_STEP + BYTES_PER_STEP_COORDINATE * (min(count, 10**30) + 2.0) * d
+    record = (min(steps, 10**30) + 1.0) * per_step
+    where = "sim.steps" if steps >= count else where_count
+    check_memory(
+        grid * BYTES_PER_CELL + record,
+        where,
+        f"a run of {_count(steps)} steps with {_count(count)} pursuers on that grid",
+    )
+
+
+def _count(n: int) -> str:
+    return show(n)
+
+
+def _check_field(s: Scenario) -> None:
+    """The field's coefficients against each other and the room (docs/bounds.md)."""
+    f, size = s.field, float(s.world.size)
+    cells = int(f.cells)
+    least = MIN_WALL_ABSORPTION * cells * cells / size
+    if float(f.q) < least:
+        raise EvadeError(
+            f"field.q: {float(f.q):g} is too small for field.cells = {cells} in a room of size "
+            f"{size:g}: need q × world.size >= {MIN_WALL_ABSORPTION:g} × field.cells² "
+            f"(q >= {least:.3g}), else the solver cannot reach its tolerance"
+        )
+    scale = float(f.C) * size * size
+    pairs = [("field.g", "field.q", float(f.g), float(f.q))]
+    if f.pursuer_g is not None or f.pursuer_q is not None:
+        pg = float(f.g if f.pursuer_g is None else f.pursuer_g)
+        pq = float(f.q if f.pursuer_q is None else f.pursuer_q)
+        g_name = "field.g" if f.pursuer_g is None else "field.pursuer_g"
+        q_name = "field.q" if f.pursuer_q is None else "field.pursuer_q"
+        pairs.append((g_name, q_name, pg, pq))
+    for g_name, q_name, g, q in pairs:
+        if g > MAX_WALL_VALUE * scale * q:
+            raise EvadeError(
+                f"{g_name}: the wall value {g_name} / {q_name} = {g:g} / {q:g} is more than "
+                f"{MAX_WALL_VALUE:g} × field.C × world.size² = {MAX_WALL_VALUE * scale:.3g}: "
+                "∇V would be lost in round-off; lower it or raise field.C"
+            )
+
+
+def _check_steps(s: Scenario, dt: float) -> None:
+    """Every moving agent's step ``speed × sim.dt`` against the room (docs/bounds.md)."""
+    size = float(s.world.size)
+    for who, speed in (("evader.speed", s.evader.speed), ("pursuers.speed", s.pursuers.speed)):
+        v = float(speed)
+        step = v * dt
+        if v > 0 and step > size:
+            raise EvadeError(
+                f"{who}: a step of {who} × sim.dt = {v:g} × {dt:g} = {step:.3g} is longer than "
+                f"the room (world.size = {size:g}); lower {who} or sim.dt"
+            )
+        if v > 0 and step < MIN_STEP * size:
+            raise EvadeError(
+                f"{who}: a step of {who} × sim.dt = {v:g} × {dt:g} = {step:.3g} is shorter than "
+                f"{MIN_STEP:g} × world.size = {MIN_STEP * size:.3g}; raise {who} or sim.dt"
+            )
 
 
 def _validate_sweep(s: Scenario) -> None:

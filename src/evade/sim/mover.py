@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 
+from ..core.errors import EvadeError
 from ..geometry import World
 
 __all__ = ["Mover"]
@@ -16,6 +17,8 @@ _MARGIN = 1e-7
 _BISECT = 48
 # the fast path samples moves of up to this many spacings (longer ones take the array code)
 _MAX_SAMPLES = 2.0**20
+# no move is checked at more samples than this (a longer one is refused)
+_MAX_CHECKED = 2.0**22
 
 
 class Mover:
@@ -55,7 +58,14 @@ class Mover:
         return self.world.signed_distance(X)
 
     def move(self, X: np.ndarray, D: np.ndarray) -> np.ndarray:
-        """Move every row of ``X`` by the row of ``D``; returns the new positions."""
+        """Move every row of ``X`` by the row of ``D``; returns the new positions.
+
+        Raises
+        ------
+        EvadeError
+            For a non-finite move, or one of more than ``2**22`` wall-check samples (far
+            longer than the room: validated scenarios keep every step within it).
+        """
         if self.fast:
             return self._move_fast(X, D)
         return self._move_reference(X, D)
@@ -65,6 +75,13 @@ class Mover:
         X = np.array(X, dtype=float)
         out = X + D
         lengths = np.linalg.norm(D, axis=1)
+        longest = float(lengths.max()) if lengths.size else 0.0
+        if not longest / self.spacing <= _MAX_CHECKED:  # also NaN and infinity
+            raise EvadeError(
+                f"sim.dt: a move of length {longest:.3g} in a room of size "
+                f"{float(self.world.size):g} (a speed × sim.dt far longer than the room; "
+                "see docs/bounds.md)"
+            )
         m = np.maximum(1, np.ceil(lengths / self.spacing).astype(int))
         # fast path: one batched look at all samples of all moves
         mmax = int(m.max())

@@ -122,9 +122,10 @@ class PoissonEvader(PolicyBase):
         Shorten the gradient step at a maximum as above. ``False`` always moves at full speed
         (it chatters around the equilibrium, as a plain gradient follower does).
     lookahead : float, default 4.0
-        In cells (≥ 1): how far the path goes on past the pass, the radius of the fallback
-        look-ahead circle when no point of the path is in straight sight, and the distance
-        from the target's maximum inside which the evader always climbs ∇V.
+        In cells (≥ 1, at most the grid's cells): how far the path goes on past the pass,
+        the radius of the fallback look-ahead circle when no point of the path is in
+        straight sight, and the distance from the target's maximum inside which the evader
+        always climbs ∇V.
     switch_margin : float, default 0.05
         Hysteresis of the target: the fraction of the field's range ``max V − min V`` by which
         another maximum must be higher than the current target to replace it; also the
@@ -138,12 +139,14 @@ class PoissonEvader(PolicyBase):
         How each step's solve stops. None: the accuracy rule (:class:`~evade.Accuracy`,
         docs/model.md §4): as soon as the direction of ∇V at the evader is within
         ``angle_tol`` degrees and N within ``equilibrium_tol`` cells (estimated errors). A
-        number: at that relative residual instead (1e-8 is evade 0.1's rule).
+        number (from 1e-12 up to 1): at that relative residual instead (1e-8 is evade 0.1's
+        rule).
     angle_tol, equilibrium_tol : float, default 0.05
         The accuracy rule's bounds (degrees, cells), ten times inside what the benchmarks
         check against the direct solve (0.5°, one cell).
     lead : float, default 0.0
-        In seconds (≥ 0): solve the field for the pursuers where they will be ``lead``
+        In seconds (≥ 0, at most the time the pursuers take to cross the room at full speed):
+        solve the field for the pursuers where they will be ``lead``
         seconds ahead, :math:`x_{p_i} + \text{lead}\,\dot x_{p_i}` with the velocities of
         the state (``state.pursuer_velocities``, the last step's), instead of where they are.
         Each extrapolated centre is clipped to the free space along its segment from the
@@ -296,6 +299,12 @@ class PoissonEvader(PolicyBase):
         self.lookahead = validate.number(lookahead, "evader.lookahead", nonnegative=True)
         if self.lookahead < 1.0:
             raise EvadeError(f"evader.lookahead: must be at least 1 cell, got {lookahead!r}")
+        grid_cells = int(ctx.field.cells) ** int(ctx.world.dim)
+        if self.lookahead > grid_cells:  # an ascent never visits a cell twice
+            raise EvadeError(
+                f"evader.lookahead: must be at most the grid's {grid_cells} cells, got "
+                f"{lookahead!r}"
+            )
         self.switch_margin = validate.number(
             switch_margin, "evader.switch_margin", nonnegative=True
         )
@@ -303,11 +312,21 @@ class PoissonEvader(PolicyBase):
         self.tol = None if tol is None else validate.number(tol, "evader.tol", positive=True)
         if self.tol is not None and self.tol >= 1:
             raise EvadeError(f"evader.tol: must be below 1, got {tol!r}")
+        if self.tol is not None and self.tol < 1e-12:
+            raise EvadeError(
+                f"evader.tol: must be at least 1e-12 (the solver cannot reach less in double "
+                f"precision), got {tol!r}"
+            )
         self.accuracy = Accuracy(
             angle=validate.number(angle_tol, "evader.angle_tol", positive=True),
             equilibrium=validate.number(equilibrium_tol, "evader.equilibrium_tol", positive=True),
         )
         self.lead = validate.number(lead, "evader.lead", nonnegative=True)
+        if self.lead * float(ctx.pursuer_speed) > float(ctx.world.size):
+            raise EvadeError(
+                f"evader.lead: {self.lead:g} s at the pursuers' speed {ctx.pursuer_speed:g} is "
+                f"farther than the room's size {ctx.world.size:g}"
+            )
         self.reach = validate.number(reach, "evader.reach", nonnegative=True)
         if reach_speed not in self._REACH_SPEEDS:
             raise EvadeError(

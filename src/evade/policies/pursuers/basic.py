@@ -29,7 +29,8 @@ class PurePursuit(PolicyBase):
         Head straight for the evader, or along the shortest path in the free space.
     geodesic_cells : int, optional
         Cells along the room's longest side of the geodesic grid (default: the field's
-        ``cells``, or 64 without one; at most 48 in 3-D).
+        ``cells``, or 64 without one; at most 48 in 3-D). A grid whose estimated memory
+        exceeds the memory bound (docs/bounds.md) is refused.
 
     Examples
     --------
@@ -254,7 +255,15 @@ def geodesic_grid_cells(ctx: PolicyContext, cells: int | None) -> int:
     if cells is None:
         base = int(ctx.field.cells) if getattr(ctx, "field", None) is not None else 64
         return base if ctx.world.dim == 2 else min(base, 48)
-    return validate.integer(cells, "pursuers.geodesic_cells", minimum=2)
+    n = validate.integer(cells, "pursuers.geodesic_cells", minimum=2)
+    d = ctx.world.dim
+    # the grid's graph and its searches: about 550 bytes a cell measured in 2-D, 1500 in 3-D
+    validate.check_memory(
+        float(min(n, 10**30)) ** d * (1024 if d == 2 else 2048),
+        "pursuers.geodesic_cells",
+        f"a geodesic grid of {validate.show(n)}^{d} cells",
+    )
+    return n
 
 
 def _polar(state: State, d: int):

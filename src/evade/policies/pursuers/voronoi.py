@@ -212,7 +212,7 @@ class VoronoiPursuit(PolicyBase):
     min_edge : float, default 1e-6
         Shared edges shorter than this fraction of the room size count as no edge.
     circle_sides : int, default 64
-        Sides of the polygon that stands for a round room.
+        Sides of the polygon that stands for a round room (8 to 4096).
     metric : {"euclidean", "geodesic"}, default "euclidean"
         The partition by the straight-line distance in the room polygon (obstacles ignored),
         or by the shortest free-path distance on the geodesic grid.
@@ -234,7 +234,7 @@ class VoronoiPursuit(PolicyBase):
         self.min_edge = (
             validate.number(min_edge, "pursuers.min_edge", nonnegative=True) * ctx.world.size
         )
-        sides = validate.integer(circle_sides, "pursuers.circle_sides", minimum=8)
+        sides = validate.integer(circle_sides, "pursuers.circle_sides", minimum=8, maximum=4096)
         self.metric = check_metric(metric)
         self.geodesic_cells = geodesic_grid_cells(ctx, geodesic_cells)
         self._grid = None  # built on the first geodesic step
