@@ -2,7 +2,7 @@
 of the policy options and of the environments' actions either run to a finite state or are
 refused with an EvadeError that names a field; never another exception, a hang or a NaN.
 
-``FUZZ_EXAMPLES`` sets the cases of each test (default 40; ``make fuzz`` runs 2000 of each).
+``FUZZ_EXAMPLES`` sets the cases of each test (default 100; ``make fuzz`` runs 2000 of each).
 The cases are derandomized: the same every run. Every run is tiny (at most
 :data:`RUN_STEPS` steps, the field grid cut to the fewest cells that resolve the pursuers),
 except that a mutated ``field.cells`` or ``sim.steps`` is validated as it is: a huge value
@@ -41,7 +41,7 @@ from evade.scenarios import (
 )
 from evade.sim import simulate
 
-EXAMPLES = int(os.environ.get("FUZZ_EXAMPLES", "40"))
+EXAMPLES = int(os.environ.get("FUZZ_EXAMPLES", "100"))
 RUN_STEPS = 3
 # no run may take this long (a hang); the whole test is also bounded (pytest-timeout)
 RUN_SECONDS = 30.0
@@ -60,8 +60,9 @@ MAPS = ("depot", "tb3-arena")
 
 # an EvadeError names a field first: a section of the scenario file, a map key, an action
 FIELD = re.compile(
-    r"^(name|description|scenario|world|field|evader|pursuers|sim|starts|sweep|bogus|"
-    r"action of [^:]+|actions|EVADE_MEMORY_LIMIT)\b[\w.\[\]]*( member \d+)?( \(|:)"
+    r"^(world\.map(\.[^\s:]+)?:"  # a map's key as its YAML file spells it, garbled or not
+    r"|(name|description|scenario|world|field|evader|pursuers|sim|starts|sweep|bogus|"
+    r"action of [^:]+|actions|EVADE_MEMORY_LIMIT)\b[\w.\[\]]*( member \d+)?( \(|:))"
 )
 # the checks of one value by itself: they must name the mutated field
 OWN_CHECKS = ("expected ", "must be finite", "in magnitude", "unknown key", "must be positive")
