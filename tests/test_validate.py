@@ -309,10 +309,13 @@ def test_the_memory_bound_refuses_huge_grids_runs_and_teams(square, monkeypatch)
     _refused(square.with_(field=dict(cells=2**63)), r"^field\.cells: a field grid of about 9\.22e")
     _refused(square.with_(sim=dict(steps=10**9)), r"^sim\.steps: a run of 1000000000 steps")
     ring = load_scenario("ring-of-eight")
-    _refused(
-        ring.with_(pursuers=dict(ring=Ring(count=10**9, radius=2.0))),
-        r"^pursuers\.ring\.count: a run of 600 steps with 1000000000 pursuers",
-    )
+    validate_scenario(ring.with_(pursuers=dict(ring=Ring(count=1000, radius=2.0))))
+    for count in (1001, 10**9):
+        _refused(
+            ring.with_(pursuers=dict(ring=Ring(count=count, radius=2.0))),
+            rf"^pursuers\.ring\.count: {count} pursuers, more than the most a team may have "
+            r"\(1000; docs/bounds\.md\)$",
+        )
     cube = load_scenario("open-cube-3d")
     _refused(
         cube.with_(field=dict(cells=300)), r"^field\.cells: a field grid of about 300 × 300 × 300"

@@ -39,6 +39,7 @@ __all__ = [
     "BYTES_PER_STEP_COORDINATE",
     "EVADER_KEYS",
     "FIELD_KEYS",
+    "MAX_PURSUERS",
     "MAX_ROOM_OFFSET",
     "MAX_WALL_VALUE",
     "MIN_CELLS",
@@ -79,6 +80,10 @@ MIN_WALL_ABSORPTION = 1e-7
 #: The wall value ``g / q`` may be at most this times ``C · world.size²`` (the source's scale of
 #: V): beyond it V's variation, and ∇V with it, is lost in round-off next to the constant.
 MAX_WALL_VALUE = 1e5
+#: The most pursuers of a team (``pursuers.ring.count``, ``shell.count``, ``starts``,
+#: ``[starts] count``): the team policies cost at least the square of the team's size a step
+#: (the Voronoi partition of 1000 pursuers takes about a second a step).
+MAX_PURSUERS = 1000
 #: Estimated bytes per cell of the field grid (the system, its multigrid hierarchy, the
 #: solution and the evader's cell graph: about 400 measured in 2-D, 260 in 3-D).
 BYTES_PER_CELL = 512

@@ -40,6 +40,7 @@ naming the field and the bound:
 * the field: ``q · world.size >= MIN_WALL_ABSORPTION · cells²`` (the walls absorb enough for
   the solver to reach its tolerance), ``g / q <= MAX_WALL_VALUE · C · world.size²`` (and the
   same for ``pursuer_q``, ``pursuer_g``);
+* a team has at most :data:`~.schema.MAX_PURSUERS` pursuers;
 * memory: the estimated bytes of the field grid (:data:`~.schema.BYTES_PER_CELL` a cell) and of
   the run's record (per step and agent) within :func:`~evade.core.validate.memory_limit`,
   checked before anything is allocated;
@@ -65,6 +66,7 @@ from .schema import (
     BYTES_PER_STEP,
     BYTES_PER_STEP_COORDINATE,
     EVADER_KEYS,
+    MAX_PURSUERS,
     MAX_ROOM_OFFSET,
     MAX_WALL_VALUE,
     MIN_CELLS,
@@ -196,7 +198,12 @@ def validate_scenario(scenario: Scenario) -> Scenario:
     st_count = getattr(s.starts, "count", None)
     if st_count is not None and is_count(st_count) and st_count > count:
         count, where_count = st_count, "starts.count"
-    check_memory_bound(s, count, where_count)
+    if count > MAX_PURSUERS:
+        raise EvadeError(
+            f"{where_count}: {show(count)} pursuers, more than the most a team may have "
+            f"({MAX_PURSUERS}; docs/bounds.md)"
+        )
+    check_memory_bound(s, count)
     _check_field(s)
     _check_steps(s, dt)
 
@@ -347,7 +354,7 @@ def _grid_cells(world: World, cells: int) -> float:
     return n
 
 
-def check_memory_bound(s: Scenario, count: int, where_count: str) -> None:
+def check_memory_bound(s: Scenario, count: int) -> None:
     """Raise unless the field grid and the run's record of ``count`` pursuers fit the
     memory bound (:func:`~evade.core.validate.check_memory`)."""
     cells = int(s.field.cells)
@@ -358,10 +365,9 @@ def check_memory_bound(s: Scenario, count: int, where_count: str) -> None:
     steps = int(s.sim.steps)
     per_step = BYTES_PER_STEP + BYTES_PER_STEP_COORDINATE * (min(count, 10**30) + 2.0) * d
     record = (min(steps, 10**30) + 1.0) * per_step
-    where = "sim.steps" if steps >= count else where_count
     check_memory(
         grid * BYTES_PER_CELL + record,
-        where,
+        "sim.steps",
         f"a run of {_count(steps)} steps with {_count(count)} pursuers on that grid",
     )
 
