@@ -422,15 +422,16 @@ def test_bad_actions_are_refused_or_clipped():
     def case(data):
         which = data.draw(st.sampled_from(["evade/Evade-v0", "evade/Pursue-v0", "vec", "pz"]))
         action = data.draw(actions)
+        form = data.draw(st.sampled_from(["one", "all", "missing", "extra", "whole"]))
+        agents = list(parallel.possible_agents)
+        who = data.draw(st.sampled_from(agents))
         counts["cases"] += 1
         try:
             if which == "pz":
                 parallel.reset(seed=0)
-                agents = list(parallel.agents)
                 acts = {a: np.zeros(2) for a in agents}
-                form = data.draw(st.sampled_from(["one", "all", "missing", "extra", "whole"]))
                 if form == "one":
-                    acts[data.draw(st.sampled_from(agents))] = action
+                    acts[who] = action
                 elif form == "all":
                     acts = dict.fromkeys(agents, action)
                 elif form == "missing":
