@@ -62,8 +62,14 @@ def _cell(row, length: float) -> str:
     return f"{row['captures']}/{row['episodes']} ({median})"
 
 
+#: survival times this close (relative) are a tie: they differ by round-off, not by play
+_TIE = 1e-9
+
+
 def _worse(a, b) -> bool:
-    return int(a["captures"]) > int(b["captures"]) or _survival(a) < _survival(b)
+    sa, sb = _survival(a), _survival(b)
+    sooner = sa < sb and not math.isclose(sa, sb, rel_tol=_TIE)
+    return int(a["captures"]) > int(b["captures"]) or sooner
 
 
 def _key(row) -> tuple[str, str]:

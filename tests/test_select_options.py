@@ -67,7 +67,7 @@ sweep = { "pursuers.speed" = [0.8] }
 name = "pinned"
 world.boundary = { rectangle = [[0, 0], [10, 10]] }
 field = { cells = 64 }
-evader = { policy = "poisson", start = [5.0, 5.0], speed = 1e-20 }
+evader = { policy = "poisson", start = [5.0, 5.0], speed = 1e-6 }
 pursuers = { policy = "pure-pursuit", starts = [[5.5, 5.0]] }
 sim = { steps = 300 }
 
@@ -91,9 +91,10 @@ sim = { steps = 300 }
 
 def test_a_tiny_selection_gives_the_outcomes_its_scenes_force(tmp_path, capsys, monkeypatch):
     # --tiny runs the suite's first two scenes, its first team, two seeds of 40 steps (2 s).
-    # "pinned": the evader's speed (1e-20) moves it by 5e-22 a step, below the spacing of
-    # the floats at 5, so it stays put whatever it does; pure pursuit at 0.8 from 0.5 away
-    # catches it when 0.5 − 0.8 t = 0.15 (the capture radius): at t = 0.4375 in every run.
+    # "pinned": the evader's speed (1e-6, the slowest a scenario allows is a step of 1e-9 of
+    # the room) moves it by at most 5e-7 before it is caught, whatever it does; pure pursuit
+    # at 0.8 from 0.5 away closes at 0.8 ± 1e-6 and catches it when the distance reaches
+    # 0.15 (the capture radius): at t = 0.35 / (0.8 ± 1e-6) = 0.4375 ± 6e-7 in every run.
     # "far": 42.4 apart, the distance falls by at most (1 + 0.8)·2 = 3.6: never caught.
     # Every variant ties with flee then: no cell is marked.
     suite = tmp_path / "suite.toml"
@@ -122,7 +123,7 @@ def test_a_tiny_selection_gives_the_outcomes_its_scenes_force(tmp_path, capsys, 
             for e in csv.DictReader(f):
                 if e["scenario"] == "pinned":
                     assert e["captured"] == "true"
-                    assert float(e["capture_time"]) == pytest.approx(0.4375, abs=1e-12)
+                    assert float(e["capture_time"]) == pytest.approx(0.4375, abs=1e-6)
                 else:
                     assert e["captured"] == "false" and int(e["steps"]) == 40
                     # (the Poisson evader runs for the room's middle, at the pursuers: 3.6)
