@@ -35,16 +35,24 @@ from evade import (
     load_scenario,
     validate_scenario,
 )
+from evade.core.validate import MAX_MAGNITUDE
 from evade.policies import policy_names, policy_options
 from evade.scenarios import scenario_from_dict, scenario_to_dict, scenario_to_toml
 
 INT64 = (-(2**63), 2**63 - 1)
-# any text, with the characters a TOML string must escape (quotes, backslashes, the control
-# characters and DEL) drawn often
+# any text a file can hold (a lone surrogate is refused: see the last test), with the
+# characters a TOML string must escape (quotes, backslashes, the control characters and DEL)
+# drawn often
 TEXT = st.text(
-    st.one_of(st.characters(), st.sampled_from('"\\\x7f\x00\x08\t\n\r\x1b\u2028')), max_size=40
+    st.one_of(
+        st.characters(exclude_categories=["Cs"]),
+        st.sampled_from('"\\\x7f\x00\x08\t\n\r\x1b\u2028'),
+    ),
+    max_size=40,
 )
-ANY_FLOAT = st.floats(allow_nan=False, allow_infinity=False)
+# every number of a scenario is within 1e12 (docs/bounds.md)
+ANY_FLOAT = st.floats(-MAX_MAGNITUDE, MAX_MAGNITUDE)
+ANY_INT = (-int(MAX_MAGNITUDE), int(MAX_MAGNITUDE))
 ANY_ANGLE = st.floats(0, 2 * math.pi)
 
 
@@ -56,6 +64,11 @@ def _positive(lo=None, hi=None):
 
 def _nonnegative():
     return st.floats(min_value=0.0, allow_infinity=False)
+
+
+# a step speed × dt between 1e-5 and 2.5: within the bounds of every room drawn here
+SPEED = st.floats(0.01, 5.0)
+DT = st.floats(1e-3, 0.5)
 
 
 def _polar(center, rho, angle):
@@ -162,7 +175,7 @@ def _option_value(draw, param):
     return draw(
         {
             "float": ANY_FLOAT,
-            "int": st.integers(*INT64),
+            "int": st.integers(*ANY_INT),
             "bool": st.booleans(),
             "str": TEXT,
         }[base]
@@ -186,18 +199,20 @@ def scenarios(draw):
     world, center, free = draw(st.one_of(planar_rooms(), solid_rooms()))
     dim = world.dim
     # the evader near the centre; every pursuer within `free` of the centre
-    offset = draw(st.floats(0, 0.2)) * free
+    offset = draw(st.floats(0, 0.05)) * free
     if dim == 2:
         start = _polar(center, offset, draw(ANY_ANGLE))
     else:
         start = (center[0], center[1], center[2] + offset)
-    capture = draw(st.floats(0.01, 0.1)) * free
+    # the evader starts outside every pursuer's disc: at least 0.1 free from each pursuer,
+    # the discs at most 3 capture radii = 0.09 free
+    capture = draw(st.floats(0.01, 0.03)) * free
     team = draw(st.sampled_from(["starts", "ring"] if dim == 2 else ["starts", "shell"]))
     placement = {}
     if team == "starts":
         points = []
         for _ in range(draw(st.integers(1, 5))):
-            rho = draw(st.floats(0.3, 0.75)) * free  # > 0.2 free: beyond the capture radius
+            rho = draw(st.floats(0.3, 0.75)) * free  # > 0.1 free from the evader
             if dim == 2:
                 points.append(_polar(center, rho, draw(ANY_ANGLE)))
             else:
@@ -218,15 +233,24 @@ def scenarios(draw):
             rotation=rotation,
         )
     radius = draw(st.floats(0.5, 3.0)) * capture
-    cells = max(4, math.ceil(1.5 * world.size / radius)) + draw(st.integers(0, 50))
-    optional = st.one_of(st.none(), _positive())
+    # a grid within the memory bound: at most about 1540² or 175³ cells
+    radius = max(radius, world.size / (1000 if dim == 2 else 90))
+    # the evader starts outside every pursuer's disc
+    if team == "starts":
+        nearest = min(math.dist(start, p) for p in placement["starts"])
+    else:
+        nearest = placement[team].radius - offset
+    assume(nearest > 1.01 * radius)
+    cells = max(4, math.ceil(1.5 * world.size / radius)) + draw(st.integers(0, 20))
+    # within the field's bounds (docs/bounds.md): q × size ≥ 1e-7 cells², g/q ≤ 1e5 C size²
+    optional = st.one_of(st.none(), st.floats(0.1, 10.0))
     field = FieldConfig(
         cells=cells,
-        C=draw(_positive()),
-        q=draw(_positive()),
-        g=draw(_nonnegative()),
+        C=draw(st.floats(1e-3, 1e3)),
+        q=draw(st.floats(0.1, 10.0)),
+        g=draw(st.floats(0.0, 10.0)),
         pursuer_q=draw(optional),
-        pursuer_g=draw(st.one_of(st.none(), _nonnegative())),
+        pursuer_g=draw(st.one_of(st.none(), st.floats(0.0, 10.0))),
     )
     evader_policy, evader_params = draw(policies("evader"))
     pursuer_policy, pursuer_params = draw(policies("pursuer"))
@@ -234,43 +258,44 @@ def scenarios(draw):
         world=world,
         field=field,
         evader=EvaderConfig(
-            policy=evader_policy, start=start, speed=draw(_positive()), params=evader_params
+            policy=evader_policy, start=start, speed=draw(SPEED), params=evader_params
         ),
         pursuers=PursuersConfig(
             policy=pursuer_policy,
-            speed=draw(_nonnegative()),
+            speed=draw(st.one_of(st.just(0.0), SPEED)),
             radius=radius,
             capture_radius=capture,
             params=pursuer_params,
             **placement,
         ),
         sim=SimConfig(
-            dt=draw(_positive()),
-            steps=draw(st.integers(1, INT64[1])),
+            dt=draw(DT),
+            steps=draw(st.integers(1, 10**5)),
             seed=draw(st.integers(0, INT64[1])),
         ),
         name=draw(TEXT),
         description=draw(TEXT),
-        starts=draw(st.one_of(st.none(), _starts(team, capture, world))),
+        starts=draw(st.one_of(st.none(), _starts(team, max(radius, capture), world))),
         sweep=draw(_sweeps(team, cells)),
     )
     return validate_scenario(s)
 
 
 @st.composite
-def _starts(draw, team, capture, world):
+def _starts(draw, team, radius, world):
     # (uniform starts in 3-D: validate_scenario reads 2-D bounds there, so planar only)
     mode = "ring" if team != "starts" and (world.dim == 3 or draw(st.booleans())) else "uniform"
     if mode == "uniform" and world.dim == 3:
         return None
     clearance = draw(st.one_of(st.none(), st.floats(0, 0.49 * world.size)))
     if mode == "ring":
-        return Starts(mode="ring", min_separation=draw(_positive()), clearance=clearance)
+        separation = draw(st.floats(radius * 1.01, radius * 100))
+        return Starts(mode="ring", min_separation=separation, clearance=clearance)
     lo, hi = world.bounds[: world.dim], world.bounds[world.dim :]
     diagonal = math.dist(lo, hi)
     return Starts(
         mode="uniform",
-        min_separation=draw(st.floats(capture * 1.01, diagonal * 0.99)),
+        min_separation=draw(st.floats(radius * 1.01, diagonal * 0.99)),
         clearance=clearance,
         count=draw(st.one_of(st.none(), st.integers(1, 8))),
     )
@@ -281,12 +306,12 @@ def _sweeps(team, cells):
     distinct = {"unique": True, "min_size": 1, "max_size": 3}
     paths = {
         "sim.steps": st.lists(st.integers(1, 10**6), **distinct),
-        "sim.dt": st.lists(_positive(), **distinct),
-        "evader.speed": st.lists(_positive(), **distinct),
-        "field.cells": st.lists(st.integers(cells, cells + 100), **distinct),
-        "field.g": st.lists(_nonnegative(), **distinct),
-        "pursuers.speed": st.lists(_nonnegative(), **distinct),
-        "pursuers.params.turn_rate": st.lists(_nonnegative(), **distinct),
+        "sim.dt": st.lists(DT, **distinct),
+        "evader.speed": st.lists(SPEED, **distinct),
+        "field.cells": st.lists(st.integers(cells, cells + 20), **distinct),
+        "field.g": st.lists(st.floats(0.0, 10.0), **distinct),
+        "pursuers.speed": st.lists(SPEED, **distinct),
+        "pursuers.params.turn_rate": st.lists(st.floats(0.0, 1e3), **distinct),
     }
     if team == "ring":
         paths["pursuers.count"] = st.lists(st.integers(1, 12), **distinct)
@@ -342,3 +367,11 @@ def test_what_toml_cannot_hold_is_a_clear_error():
     )
     with pytest.raises(EvadeError, match=r"^evader\.target\[1\]: cannot write None"):
         scenario_to_toml(harmonic)
+
+
+def test_a_name_no_file_can_hold_is_refused_naming_the_field():
+    s = load_scenario("open-square")
+    with pytest.raises(EvadeError, match=r"^name: not valid Unicode text: '\\ud800' at 2"):
+        validate_scenario(s.with_(name="ab\ud800c"))
+    with pytest.raises(EvadeError, match=r"^description: not valid Unicode"):
+        validate_scenario(s.with_(description="\udfff"))

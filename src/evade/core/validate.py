@@ -306,10 +306,19 @@ def string(value, where: str) -> str:
     Raises
     ------
     EvadeError
-        ``{where}: expected a string, got ...``.
+        ``{where}: expected a string, got ...``, or text that no file can hold (a lone
+        surrogate, which UTF-8 cannot encode).
     """
     if not isinstance(value, str):
         raise EvadeError(f"{where}: expected a string, got {show(value)} ({type_name(value)})")
+    try:
+        value.encode("utf-8")
+    except UnicodeEncodeError as exc:
+        bad = value[exc.start : exc.end]
+        raise EvadeError(
+            f"{where}: not valid Unicode text: {bad!r} at {exc.start} (a lone surrogate) "
+            "cannot be written to a file"
+        ) from None
     return value
 
 
