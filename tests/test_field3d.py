@@ -197,3 +197,17 @@ def test_the_3d_field_with_a_pursuer_ball_warm_starts_and_equals_the_direct_solv
         f.solve([(1.0, 1.0)], 1.0)
     with pytest.raises(EvadeError, match=r"^pursuers\.radius: 0\.1 is too small"):
         f.solve(P, 0.1)
+
+
+@pytest.mark.parametrize("scenario", ["open-square", "open-cube-3d"])
+def test_a_ball_over_every_free_cell_still_gives_a_solution(scenario):
+    """Pursuers' discs can cover the whole free space late in a run (the evader is then
+    caught): the field still answers, in the plane and in space alike, with N in the room."""
+    from evade import PoissonField, load_scenario
+
+    world = load_scenario(scenario).world
+    centre = np.full(world.dim, 5.0)
+    sol = PoissonField(world, cells=16).solve(pursuers=centre[None], radius=9.0)
+    N = sol.equilibrium()
+    assert N.shape == (world.dim,) and np.all(np.isfinite(N))
+    assert world.contains(N[None])[0]

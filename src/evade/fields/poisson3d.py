@@ -495,7 +495,8 @@ def _equilibrium(o: PoissonField3D, V: np.ndarray, candidates: np.ndarray):
         flat = int(nb_argmax_where(V, candidates))
     else:
         flat = int(np.argmax(np.where(candidates, V, -np.inf)))
-    k, j, i = np.unravel_index(flat, V.shape)
+    # an empty mask (balls over every free cell) gives −1: the first cell, as in the plane
+    k, j, i = np.unravel_index(max(flat, 0), V.shape)
     Vm = _Masked(V, candidates)
     p = np.array([o.xc[i], o.yc[j], o.zc[k]])
     idx = [k, j, i]
