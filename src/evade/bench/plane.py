@@ -15,9 +15,10 @@ solve; the median and range of interleaved repeats. A second table has the peers
 a relative residual of 1e-8, which do more work than the control update: SciPy ``spsolve``;
 PyAMG Ruge–Stüben set-up + solve (what a PyAMG loop pays when the matrix changes); PyAMG
 solve only with the hierarchy built and the same warm start; evade's own solve at 1e-8 (cold
-and warm). Times are on one core. :func:`step_breakdown` times whole simulation steps of the
-default scenario, split into the set-up, the field solve, the evader's other work, the
-pursuers and the simulator, next to PyAMG's solve to 1e-8 on the same grid.
+and warm). Times are on one core under the benchmark script (the report states the
+threads). :func:`step_breakdown` times whole simulation steps of the default scenario,
+split into the set-up, the field solve, the evader's other work, the pursuers and the
+simulator, next to PyAMG's solve to 1e-8 on the same grid.
 """
 
 from __future__ import annotations
@@ -659,6 +660,18 @@ def machine() -> str:
     return f"{cpu}; {os.cpu_count()} cores; {python}; " + ", ".join(versions)
 
 
+def threads() -> str:
+    """The thread settings this process runs under, as the report states them: one core when
+    the benchmark script pinned them (``benchmarks/bench_field.py`` does, before NumPy is
+    imported), what the environment says otherwise (``evade bench`` does not pin them)."""
+    names = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "NUMBA_NUM_THREADS")
+    values = {v: os.environ.get(v) for v in names}
+    if all(x == "1" for x in values.values()):
+        return "one core (`OMP_NUM_THREADS=1 NUMBA_NUM_THREADS=1`)"
+    shown = " ".join(f"{k}={v if v is not None else 'unset'}" for k, v in values.items())
+    return f"threads not pinned (`{shown}`)"
+
+
 def load_average() -> str:
     """The 1-minute load average now (others' work on a shared machine), or ''."""
     try:
@@ -750,7 +763,7 @@ def equal_preface(rows: list[EqualRow], what: str) -> str:
         f"(min–max) of {n} interleaved repeats (evade, PyAMG solve, PyAMG set-up + solve, "
         "again; evade's held solve after its update), the ratios taken repeat by repeat. "
         "Machine: "
-        f"{machine()}; one core."
+        f"{machine()}; {threads()}."
     )
 
 
@@ -968,7 +981,7 @@ def _write_report(path: str, text: str, args, load: str = "") -> None:
     body = f"""# Field solver performance
 
 Measured with `{cmd} --write {path}` at commit `{_git_rev()}` on {machine()};
-one core (`OMP_NUM_THREADS=1 NUMBA_NUM_THREADS=1`), Numba kernels:
+{threads()}, Numba kernels:
 {"yes" if HAVE_NUMBA else "no (NumPy fallback)"}{busy}. Every peer runs in the same process
 and on the same discrete system as the control update, which stops by the accuracy rule
 (∇V's direction at the evader and N converged; docs/model.md §4). Timings move between runs

@@ -42,6 +42,7 @@ from .plane import (
     speed_target,
     step_breakdown,
     step_table,
+    threads,
 )  # fmt: skip
 
 #: issue 9's targets
@@ -294,8 +295,8 @@ def _write_report_3d(path: str, text: str, args, load: str = "") -> None:
         path,
         f"""# Field solver performance in 3-D
 
-Measured with `{cmd} --write {path}` at commit `{_git_rev()}` on {machine()}; one core
-(`OMP_NUM_THREADS=1 NUMBA_NUM_THREADS=1`), Numba kernels:
+Measured with `{cmd} --write {path}` at commit `{_git_rev()}` on {machine()};
+{threads()}, Numba kernels:
 {"yes" if HAVE_NUMBA else "no (NumPy fallback)"}{busy}. {intro} Timings move between runs
 on a shared machine; read the ratios.
 
