@@ -1,13 +1,15 @@
 """Compile the Numba kernels once, ahead of a parallel run.
 
 The kernels are compiled on first use and cached on disk (``cache=True``; the directory is
-``NUMBA_CACHE_DIR`` when set). A test suite run on several worker processes would otherwise
-compile each kernel once per worker, at the same time. :func:`warm_up` runs a small workload
-that calls the kernels, in a few processes side by side (each a share of the workload), so
-the workers that start afterwards load every kernel from the cache.
+``NUMBA_CACHE_DIR`` when set). Workers of a parallel test run share that cache, but would still
+each compile a kernel that they both need before either has cached it (the hot ones, at
+the start). :func:`warm_up` runs a small workload
+that calls the kernels, in two processes side by side (the planar kernels in one, the spatial
+ones in the other, so each kernel is compiled once), and the workers that start afterwards
+load every kernel from the cache.
 
     python tests/warmup.py            # every part, in parallel
-    python tests/warmup.py evaders    # one part
+    python tests/warmup.py plane      # one part
 
 ``tests/conftest.py`` runs it before a parallel run of the suite.
 
@@ -85,13 +87,15 @@ def _envs() -> None:
             env.step({a: rng.uniform(-1, 1, 2).astype(np.float32) for a in env.agents})
 
 
-#: name → the workload of one process
-PARTS = {"evaders": _evaders, "space": _space, "teams": _teams, "maps": _maps, "envs": _envs}
+#: name → the workloads of one process. The planar kernels and the spatial ones are separate
+#: functions, so the two parts compile disjoint sets side by side, each kernel once.
+PARTS = {"plane": (_evaders, _teams, _maps, _envs), "space": (_space,)}
 
 
 def run_part(name: str) -> None:
     """Run one part of the workload in this process."""
-    PARTS[name]()
+    for work in PARTS[name]:
+        work()
 
 
 def source_digest() -> str:
