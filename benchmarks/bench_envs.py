@@ -231,13 +231,13 @@ def main(argv=None) -> int:
     text = table(rows)
     print(text)
     if args.write:
-        import platform
+        from evade.bench.plane import machine
 
         head = (
             "# RL environment throughput\n\n"
             "`python benchmarks/bench_envs.py --write docs/rl_performance.md` "
             f"({args.steps} steps a measurement, best of {args.rounds} interleaved rounds, one "
-            f"core, {platform.processor() or platform.machine()}). Timings on this machine move "
+            f"core; {machine()}). Timings on this machine move "
             "by ±25 %; compare the ratios, measured in the same run.\n\n"
         )
         with open(args.write, "w", encoding="utf-8") as fh:
