@@ -80,3 +80,20 @@ def test_disabled_writes_nothing():
             bar.update()
         bar.close()
         assert out.getvalue() == "" and bar.done == 3
+
+
+def test_an_aborted_bar_ends_its_line_and_a_log_gets_no_final_line(clock):
+    out = Terminal()
+    bar = Progress(8, 0, True, out)
+    bar.update()
+    bar.abort()  # an interrupt: what is printed next starts on a line of its own
+    assert out.getvalue().endswith("\n") and "1/8 episodes" in out.getvalue()
+    bar.abort()
+    bar.close()  # nothing more once ended
+    assert out.getvalue().count("\n") == 1
+    log = io.StringIO()
+    plain = Progress(8, 0, True, log)
+    plain.update()
+    before = log.getvalue()
+    plain.abort()
+    assert log.getvalue() == before  # no "in all" line for a run that stopped early

@@ -113,3 +113,12 @@ class Progress:
             self.bar.close()
         else:
             print(self.line(), file=self.stream, flush=True)
+
+    def abort(self) -> None:
+        """End the bar's line where a run stops early (an interrupt, an error), so what is
+        printed next starts on a line of its own; no final line. Nothing once closed."""
+        if not self.enabled or self.closed:
+            return
+        self.closed = True
+        if self.bar is not None:
+            self.bar.close()

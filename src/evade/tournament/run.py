@@ -116,6 +116,7 @@ def tournament(
 
     out_path = Path(out).absolute() if out is not None else None
     log = EpisodeLog(plan, out_path)
+    bar = None
     try:
         todo = [ep for ep in plan.episodes if ep.key not in log.done]
         resumed = len(plan.episodes) - len(todo)
@@ -139,6 +140,8 @@ def tournament(
         wall = time.perf_counter() - t0
         bar.close()
     finally:
+        if bar is not None:
+            bar.abort()  # an interrupted bar's line ended (nothing after close)
         log.close()
 
     missing = [ep for ep in plan.episodes if ep.key not in log.done]
