@@ -47,7 +47,7 @@ test-latest:
 # that pyproject.toml allows (uv's universal resolution), from the ranges in pyproject.toml.
 lock: $(STAMP)
 	$(BIN)/uv pip compile pyproject.toml --all-extras --universal --python-version 3.11 \
-		--no-header --quiet -o $(LOCK)
+		--custom-compile-command "make lock" --quiet -o $(LOCK)
 
 lint: $(STAMP)
 	$(BIN)/ruff check src tests benchmarks examples
