@@ -168,7 +168,7 @@ def _stencil(shape, rng):
 @needs_numba
 @pytest.mark.parametrize("shape", [(1, 3, 4), (5, 6, 7), (10, 9, 12)])
 def test_fused_sweeps_and_residual_restriction_equal_the_sequential_kernels(shape):
-    from evade.solver import kernels as nb
+    from evade.solver import nb_space as nb
 
     rng = np.random.default_rng(sum(shape))
     s = _stencil(shape, rng)
@@ -194,7 +194,7 @@ def test_fused_sweeps_and_residual_restriction_equal_the_sequential_kernels(shap
 @needs_numba
 @pytest.mark.parametrize("shape", [(2, 3, 5), (7, 8, 9), (12, 10, 11)])
 def test_compiled_box_coarsening_equals_the_whole_level(shape):
-    from evade.solver import kernels as nb
+    from evade.solver import nb_space as nb
 
     rng = np.random.default_rng(sum(shape) + 1)
     f = _stencil(shape, rng)
@@ -215,7 +215,7 @@ def test_compiled_box_coarsening_equals_the_whole_level(shape):
 
 @needs_numba
 def test_compiled_extension_and_point_samples_equal_the_references():
-    from evade.solver import kernels as nb
+    from evade.fields import nb_space as nb
 
     rng = np.random.default_rng(8)
     V = rng.random((9, 10, 11))

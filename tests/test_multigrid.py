@@ -44,7 +44,7 @@ def random_stencil(rng, ny, nx):
 @needs_numba
 @pytest.mark.parametrize("shape", [(17, 23), (32, 32), (45, 30)])
 def test_compiled_kernels_match_numpy(shape):
-    from evade.solver import kernels as nbk
+    from evade.solver import nb_plane as nbk
 
     rng = np.random.default_rng(0)
     s = random_stencil(rng, *shape)

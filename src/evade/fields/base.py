@@ -77,7 +77,7 @@ class CutCellField(CutCellGrid):
             return np.where(st.active > 0, prev.extended_values(), 0.0)
         m = _WARM_LAYERS
         if self.use_numba and st.ndim == 2:
-            from ..solver.kernels import nb_fill_uncovered
+            from .nb_plane import nb_fill_uncovered
 
             if boxes:
                 cells = np.array([(cj.start, cj.stop, ci.start, ci.stop) for cj, ci in boxes])
@@ -144,7 +144,7 @@ class AccuracyMonitor:
 def extrapolated(V: np.ndarray, prior: np.ndarray, use_numba: bool) -> np.ndarray:
     """``2·V − prior`` where both are known (not NaN), ``V`` where only it is, else 0."""
     if use_numba:
-        from ..solver.kernels import nb_extrapolate
+        from .nb_plane import nb_extrapolate
 
         out = np.empty_like(V)
         nb_extrapolate(V, prior, out)

@@ -336,7 +336,7 @@ class PoissonField3D:
             x = np.where(prev.active, prev.V, 0.0)
         m = _WARM_LAYERS
         if self.use_numba:
-            from ..solver.kernels import nb_fill_uncovered3
+            from .nb_space import nb_fill_uncovered3
 
             if self._changed:
                 blocks = np.array([[v for lohi in b for v in lohi] for b in self._changed])
@@ -474,7 +474,7 @@ def _extended(o: PoissonField3D, V: np.ndarray, window=None):
     central differences, on ``window`` (slices) or the whole grid."""
     W = V if window is None else V[window]
     if o.use_numba:
-        from ..solver.kernels import nb_extend3
+        from .nb_space import nb_extend3
 
         E = nb_extend3(np.ascontiguousarray(W), _EXTENSION_LAYERS)
         if np.isnan(E).any():
@@ -490,7 +490,7 @@ def _extended(o: PoissonField3D, V: np.ndarray, window=None):
 def _equilibrium(o: PoissonField3D, V: np.ndarray, candidates: np.ndarray):
     """``(cell, N)``: the highest candidate cell and N refined by a parabola per axis."""
     if o.use_numba:
-        from ..solver.kernels import nb_argmax_where
+        from .nb_plane import nb_argmax_where
 
         flat = int(nb_argmax_where(V, candidates))
     else:
@@ -515,7 +515,7 @@ def _quick_samples(o: PoissonField3D, V: np.ndarray, active: np.ndarray, P: np.n
     is well inside the free cells (no extension needed), else None."""
     if not o.use_numba or len(P) > _QUICK_POINTS:
         return None
-    from ..solver.kernels import nb_sample3
+    from .nb_space import nb_sample3
 
     val, grad, ok = np.empty(len(P)), np.empty((len(P), 3)), np.empty(len(P), dtype=bool)
     nb_sample3(V, active, np.array(o.origin), o.h, np.ascontiguousarray(P, dtype=float),

@@ -80,7 +80,7 @@ class FieldSolution:
         #: next warm start extrapolates from the two
         self.prior = prior
         if getattr(owner, "use_numba", False) and V.ndim == 2:
-            from ..solver.kernels import nb_solution_arrays
+            from .nb_plane import nb_solution_arrays
 
             self.V = np.empty(V.shape)
             self.active = np.empty(V.shape, dtype=bool)
@@ -202,7 +202,7 @@ def window_samples(
     count as unknown (else ``V`` is NaN there already).
     """
     if use_numba:
-        from ..solver.kernels import nb_window_sample_at
+        from .nb_plane import nb_window_sample_at
 
         res = np.empty((len(P), 3))
         use = active is not None
@@ -239,7 +239,7 @@ def equilibrium_of(
     """The best cell of ``V`` among the ``mask`` cells (its flat index) and N there, refined
     by a parabola through its neighbours in x and in y (cells off the mask count as −inf)."""
     if use_numba:
-        from ..solver.kernels import nb_equilibrium
+        from .nb_plane import nb_equilibrium
 
         k, dx, dy = nb_equilibrium(V, mask)
         j, i = divmod(max(int(k), 0), V.shape[1])
@@ -284,7 +284,7 @@ def extend(V: np.ndarray, layers: int, use_numba: bool = HAVE_NUMBA) -> np.ndarr
     2·V(n1) − V(n2) (n2 the next cell the same way) or of V(n1) where n2 is unknown.
     """
     if use_numba:
-        from ..solver.kernels import nb_extend
+        from .nb_plane import nb_extend
 
         E = nb_extend(np.ascontiguousarray(V, dtype=float), layers)
         if not np.isfinite(E).all():

@@ -230,63 +230,64 @@ class LevelOps:
 
 
 class NumbaKernels(NumpyKernels):
-    """The compiled kernels (:mod:`evade.solver.kernels`): all of them in 2-D; in 3-D the
-    smoother, residual, ``pᵀAp`` and transfers (coarsening stays NumPy); other dimensions
-    fall back to the NumPy reference."""
+    """The compiled kernels (:mod:`evade.solver.nb_plane`, :mod:`evade.solver.nb_space`,
+    :mod:`evade.solver.nb_common`): all of them in 2-D; in 3-D the smoother, residual,
+    ``pᵀAp`` and transfers (coarsening stays NumPy); other dimensions fall back to the NumPy
+    reference."""
 
     name = "numba"
 
     def __init__(self):
-        from . import kernels as nb
+        from . import nb_common, nb_plane, nb_space
 
-        self._nb = nb
+        self._nb, self._nb2, self._nb3 = nb_common, nb_plane, nb_space
 
     def matvec(self, st: Stencil, x: np.ndarray) -> np.ndarray:
         if st.ndim != 2:
             return np_matvec(st, x)
         y = np.empty_like(x)
-        self._nb.nb_matvec(x, st.diag, st.wx, st.wy, y)
+        self._nb2.nb_matvec(x, st.diag, st.wx, st.wy, y)
         return y
 
     def residual(self, st: Stencil, x, b, r) -> None:
         if st.ndim == 3:
-            return self._nb.nb_residual3(x, b, st.diag, *st.faces, r, _row(st))
+            return self._nb3.nb_residual3(x, b, st.diag, *st.faces, r, _row(st))
         if st.ndim != 2:
             return np_residual(st, x, b, r)
-        self._nb.nb_residual(x, b, st.diag, st.wx, st.wy, r)
+        self._nb2.nb_residual(x, b, st.diag, st.wx, st.wy, r)
 
     def rbgs(self, st: Stencil, x, b, color: int) -> None:
         if st.ndim == 3:
-            return self._nb.nb_rbgs3(x, b, st.diag, *st.faces, color, _row(st))
+            return self._nb3.nb_rbgs3(x, b, st.diag, *st.faces, color, _row(st))
         if st.ndim != 2:
             return np_rbgs(st, x, b, color)
-        self._nb.nb_rbgs(x, b, st.diag, st.wx, st.wy, color)
+        self._nb2.nb_rbgs(x, b, st.diag, st.wx, st.wy, color)
 
     def restrict(self, r, rc) -> None:
         if r.ndim == 3:
-            return self._nb.nb_restrict3(r, rc)
+            return self._nb3.nb_restrict3(r, rc)
         if r.ndim != 2:
             return np_restrict(r, rc)
-        self._nb.nb_restrict(r, rc)
+        self._nb2.nb_restrict(r, rc)
 
     def prolong_add(self, x, ec, active) -> None:
         if x.ndim == 3:
-            return self._nb.nb_prolong_add3(x, ec, active)
+            return self._nb3.nb_prolong_add3(x, ec, active)
         if x.ndim != 2:
             return np_prolong_add(x, ec, active)
-        self._nb.nb_prolong_add(x, ec, active)
+        self._nb2.nb_prolong_add(x, ec, active)
 
     def coarsen(self, f: Stencil, c: Stencil) -> None:
         if f.ndim != 2:
             return np_coarsen(f, c)
-        self._nb.nb_coarsen(f.diag, f.wx, f.wy, f.active, c.diag, c.wx, c.wy, c.active)
+        self._nb2.nb_coarsen(f.diag, f.wx, f.wy, f.active, c.diag, c.wx, c.wy, c.active)
 
     def matvec_dot(self, st: Stencil, p, Ap) -> float:
         if st.ndim == 3:
-            return self._nb.nb_matvec_dot3(p, st.diag, *st.faces, Ap, _row(st))
+            return self._nb3.nb_matvec_dot3(p, st.diag, *st.faces, Ap, _row(st))
         if st.ndim != 2:
             return NumpyKernels.matvec_dot(st, p, Ap)
-        return self._nb.nb_matvec_dot(p, st.diag, st.wx, st.wy, Ap)
+        return self._nb2.nb_matvec_dot(p, st.diag, st.wx, st.wy, Ap)
 
     def cg_step(self, x, r, p, Ap, alpha: float) -> float:
         return self._nb.nb_cg_step(x, r, p, Ap, alpha)
@@ -301,7 +302,7 @@ class NumbaKernels(NumpyKernels):
         """``inv``: the level's inverse diagonal, kept up to date by the caller (the 3-D
         sweeps use it)."""
         if st.ndim == 3:
-            nb, d, (az, ay, ax), tmp = self._nb, st.diag, st.faces, _row(st)
+            nb, d, (az, ay, ax), tmp = self._nb3, st.diag, st.faces, _row(st)
             inv = 1.0 / d if inv is None else inv
             return LevelOps(
                 rbgs=lambda x, b, color: nb.nb_rbgs3(x, b, d, az, ay, ax, color, tmp),
@@ -316,7 +317,7 @@ class NumbaKernels(NumpyKernels):
             )
         if st.ndim != 2:
             return NumpyKernels.bind(self, st)
-        nb, d, wx, wy = self._nb, st.diag, st.wx, st.wy
+        nb, d, wx, wy = self._nb2, st.diag, st.wx, st.wy
         rbgs, res, mvd = nb.nb_rbgs, nb.nb_residual, nb.nb_matvec_dot
         return LevelOps(
             rbgs=lambda x, b, color: rbgs(x, b, d, wx, wy, color),
@@ -467,7 +468,7 @@ class VCycle:
 
     def _pack(self):
         """The levels' arrays in Numba typed lists (views of the same memory, so in-place
-        updates of the hierarchy are seen), for :func:`~.kernels.nb_vcycle`."""
+        updates of the hierarchy are seen), for :func:`~.nb_plane.nb_vcycle`."""
         from numba.typed import List
 
         lv = self.levels
@@ -511,13 +512,13 @@ class VCycle:
         self._dense = A
 
     def compiled_args(self) -> tuple:
-        """The arguments :func:`~.kernels.nb_vcycle` takes before ``(r, z)``."""
+        """The arguments :func:`~.nb_plane.nb_vcycle` takes before ``(r, z)``."""
         return (*self._packed, self._lower, self.nu)
 
     def __call__(self, r: np.ndarray) -> np.ndarray:
         """Apply the cycle to ``r``; the returned array is reused by the next call."""
         if self.compiled:
-            from .kernels import nb_vcycle
+            from .nb_plane import nb_vcycle
 
             nb_vcycle(*self.compiled_args(), np.ascontiguousarray(r, dtype=float), self._x[0])
             return self._x[0]
@@ -590,9 +591,9 @@ class MultilevelSolver:
         #: 3-D levels coarsened box by box in compiled code
         self._box3 = isinstance(self._k, NumbaKernels) and levels[0].ndim == 3
         if self._cycle.compiled or self._box3:
-            from . import kernels as nb
+            from . import nb_plane, nb_space
 
-            self._nb = nb
+            self._nb = nb_plane if self._cycle.compiled else nb_space
         #: cells' worth of work one box update costs; past the level's size a level is redone
         #: whole (0: always box by box)
         self.box_overhead = BOX_OVERHEAD_COMPILED if self._cycle.compiled else BOX_OVERHEAD
@@ -750,9 +751,9 @@ def _not_reached(tol: float, maxiter: int, last: float) -> SolverError:
 
 
 def _pcg_compiled(M: VCycle, b, x0, tol: float, maxiter: int, monitor, own=False) -> MGResult:
-    """:func:`_pcg` with the iterations in :func:`~.kernels.nb_pcg_iterate` (one call for
+    """:func:`_pcg` with the iterations in :func:`~.nb_plane.nb_pcg_iterate` (one call for
     the whole solve, or one per iteration when a ``monitor`` looks at every iterate)."""
-    from . import kernels as nb
+    from . import nb_common, nb_plane
 
     fine = M.levels[0]
     b = np.ascontiguousarray(b, dtype=float)
@@ -764,7 +765,7 @@ def _pcg_compiled(M: VCycle, b, x0, tol: float, maxiter: int, monitor, own=False
         x = np.array(x0, dtype=float).reshape(fine.shape)
     d0, wx0, wy0 = fine.diag, fine.faces[1], fine.faces[0]
     r = np.empty_like(x)
-    bb, rr = nb.nb_start(x, b, d0, wx0, wy0, fine.active, r)
+    bb, rr = nb_plane.nb_start(x, b, d0, wx0, wy0, fine.active, r)
     bn = math.sqrt(bb) or 1.0
     hist = [math.sqrt(rr) / bn]
     if hist[-1] <= tol:
@@ -773,13 +774,13 @@ def _pcg_compiled(M: VCycle, b, x0, tol: float, maxiter: int, monitor, own=False
         monitor(x, hist)
     args = M.compiled_args()
     p, z, Ap = np.empty_like(x), np.empty_like(x), np.empty_like(x)
-    nb.nb_vcycle(*args, r, z)
+    nb_plane.nb_vcycle(*args, r, z)
     p[...] = z
-    state = np.array([nb.nb_dot(r, z), 1.0])
+    state = np.array([nb_common.nb_dot(r, z), 1.0])
     count = 1 if monitor is not None else maxiter
     while len(hist) <= maxiter:
         count = min(count, maxiter + 1 - len(hist))
-        out = nb.nb_pcg_iterate(*args, b, x, r, p, z, Ap, state, tol, bn, count)
+        out = nb_plane.nb_pcg_iterate(*args, b, x, r, p, z, Ap, state, tol, bn, count)
         hist.extend(out.tolist())
         it = len(hist) - 1
         if not math.isfinite(hist[-1]):
