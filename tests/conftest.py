@@ -11,10 +11,15 @@ _CELLS = object()  # ``field`` not given: ``FieldConfig(cells=cells)``
 
 
 def pytest_configure(config):
-    """On a parallel run (pytest-xdist), compile the Numba kernels once, in the controller and
-    before the workers start, into the cache they all read (``NUMBA_CACHE_DIR``, set by the
-    Makefile); skipped when the sources are unchanged since the last warm-up."""
-    if hasattr(config, "workerinput") or not getattr(config.option, "numprocesses", None):
+    """Keep the Numba kernel cache correct, and on a parallel run (pytest-xdist) warm.
+
+    When evade's kernel modules changed since the last run, the cache is cleared (Numba
+    would load a kernel compiled against another module's old kernels; ``tests/warmup.py``)
+    and, on a parallel run, the kernels are compiled once, in the controller before the
+    workers start, into the cache they all read (``NUMBA_CACHE_DIR``, set by the Makefile).
+    Nothing happens while the kernel modules are unchanged.
+    """
+    if hasattr(config, "workerinput"):
         return
     from evade.core.compiled import HAVE_NUMBA
 
@@ -23,10 +28,13 @@ def pytest_configure(config):
     import warmup  # tests/warmup.py (the tests folder is on sys.path: rootdir conftest)
 
     digest = warmup.source_digest()
-    if config.cache.get("evade/numba-warm-up", None) != digest:
+    if config.cache.get("evade/numba-warm-up", None) == digest:
+        return
+    warmup.clear_cache()
+    if getattr(config.option, "numprocesses", None):
         seconds = warmup.warm_up()
-        config.cache.set("evade/numba-warm-up", digest)
         print(f"evade: Numba kernels compiled for the workers in {seconds:.0f} s")
+    config.cache.set("evade/numba-warm-up", digest)
 
 
 def _make_ctx(

@@ -26,7 +26,7 @@ import subprocess
 import sys
 import time
 
-__all__ = ["PARTS", "run_part", "source_digest", "warm_up"]
+__all__ = ["PARTS", "clear_cache", "run_part", "source_digest", "warm_up"]
 
 
 def _evaders() -> None:
@@ -98,18 +98,28 @@ def run_part(name: str) -> None:
         work()
 
 
-def source_digest() -> str:
-    """A digest of evade's sources, the installed Numba and ``NUMBA_CACHE_DIR``: when it is
-    unchanged since the last warm-up (and that directory still exists), the cache is warm."""
+def _kernel_sources():
+    """evade's modules that hold compiled kernels (those that use Numba), sorted."""
     import evade
 
     root = os.path.dirname(os.path.abspath(evade.__file__))
-    h = hashlib.sha256()
     for d, _, files in sorted(os.walk(root)):
         for f in sorted(files):
             if f.endswith(".py"):
-                with open(os.path.join(d, f), "rb") as fh:
-                    h.update(f.encode() + fh.read())
+                path = os.path.join(d, f)
+                with open(path, "rb") as fh:
+                    text = fh.read()
+                if b"numba" in text or b"_jit" in text:
+                    yield path, text
+
+
+def source_digest() -> str:
+    """A digest of evade's kernel modules, the installed Numba and ``NUMBA_CACHE_DIR``: when
+    it is unchanged since the last warm-up (and that directory still exists), the cache is
+    warm and up to date."""
+    h = hashlib.sha256()
+    for path, text in _kernel_sources():
+        h.update(os.path.basename(path).encode() + text)
     try:
         from importlib.metadata import version
 
@@ -119,6 +129,27 @@ def source_digest() -> str:
     cache = os.environ.get("NUMBA_CACHE_DIR", "")
     h.update(cache.encode() + str(os.path.isdir(cache)).encode())
     return h.hexdigest()
+
+
+def clear_cache() -> int:
+    """Remove evade's compiled kernels from Numba's cache; return how many files went.
+
+    Numba checks a cached kernel against its own source file only: a kernel that calls a
+    kernel of another module (``solver/nb_plane.py`` calls ``solver/nb_common.py``) would
+    otherwise be loaded compiled against the callee's old code after the callee changed.
+    The cache is ``NUMBA_CACHE_DIR`` when set, else the ``__pycache__`` folders beside
+    evade's sources (Numba's default); only its ``.nbi`` and ``.nbc`` files are removed.
+    """
+    import evade
+
+    root = os.environ.get("NUMBA_CACHE_DIR") or os.path.dirname(os.path.abspath(evade.__file__))
+    removed = 0
+    for d, _, files in os.walk(root):
+        for f in files:
+            if f.endswith((".nbi", ".nbc")):
+                os.remove(os.path.join(d, f))
+                removed += 1
+    return removed
 
 
 def warm_up(processes: int | None = None) -> float:
