@@ -261,7 +261,7 @@ def test_compiled_3d_kernels_match_numpy(shape):
     ax[:, :, [0, -1]] = 0.0
     diag = ax[:, :, :-1] + ax[:, :, 1:] + ay[:, :-1] + ay[:, 1:] + az[:-1] + az[1:] + 0.2
     st = mg.Stencil(diag, (az, ay, ax), active)
-    fast, slow = mg.kernels(True), mg.kernels(False)
+    fast, slow = mg.kernels(True, ndim=3), mg.kernels(False, ndim=3)
     x, b = rng.random(shape), rng.random(shape)
     for color in (0, 1):
         x1, x2 = x.copy(), x.copy()

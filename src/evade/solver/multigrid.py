@@ -14,24 +14,34 @@ piecewise constant (sum down, copy up), the smoother is red-black Gauss–Seidel
 red-black before the coarse correction and black-red after, so that the V-cycle is a
 symmetric preconditioner and CG may use it.
 
-The 2-D kernels are compiled with Numba when it is installed (cached on disk, so a second
-process does not compile again) and fall back to NumPy otherwise; the NumPy versions, written
-for any dimension, double as the slow reference the tests compare against.
+The kernels are compiled with Numba when it is installed (cached on disk, so a second
+process does not compile again) and fall back to NumPy otherwise; the NumPy versions
+(:mod:`evade.solver.reference`), written for any dimension, double as the slow reference the
+tests compare against. The kernel set is chosen once per hierarchy from a table by dimension
+(:func:`~evade.solver.levels.kernels`), and the cycle and CG read its capabilities
+(``whole_cycle``, ``uses_inv``, ``coarsen_box``) rather than the dimension.
 """
 
 from __future__ import annotations
 
-import itertools
 import math
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 import scipy.linalg as sla
 
-from ..core.compiled import HAVE_NUMBA
+from ..core.compiled import HAVE_NUMBA as HAVE_NUMBA
 from ..core.errors import SolverError
-from ..discretization.stencil import Stencil, axis_slice
+from ..discretization.stencil import Stencil as Stencil
+from .levels import CompiledKernels, kernels
+from .reference import Box, LevelOps, NumpyKernels, _coarse_like, _hi, _interior, _lo, coarsen_box
+from .reference import _pair_sum as _pair_sum
+from .reference import np_coarsen as np_coarsen
+from .reference import np_matvec as np_matvec
+from .reference import np_prolong_add as np_prolong_add
+from .reference import np_rbgs as np_rbgs
+from .reference import np_residual as np_residual
+from .reference import np_restrict as np_restrict
 
 __all__ = [
     "MGResult",
@@ -55,303 +65,13 @@ _COARSEST = 64
 BOX_OVERHEAD = 8000
 BOX_OVERHEAD_COMPILED = 500
 
-
-# ---------------------------------------------------------------------------------------
-# reference kernels (NumPy, any dimension)
-
-
-def _lo(d: int, a: int) -> tuple[slice, ...]:
-    return axis_slice(d, a, slice(None, -1))
-
-
-def _hi(d: int, a: int) -> tuple[slice, ...]:
-    return axis_slice(d, a, slice(1, None))
-
-
-def _interior(d: int, a: int) -> tuple[slice, ...]:
-    return axis_slice(d, a, slice(1, -1))
-
-
-def np_matvec(st: Stencil, x: np.ndarray) -> np.ndarray:
-    """``A x``."""
-    d = x.ndim
-    y = st.diag * x
-    for a in reversed(range(d)):
-        w = st.faces[a][_interior(d, a)]
-        y[_hi(d, a)] -= w * x[_lo(d, a)]
-        y[_lo(d, a)] -= w * x[_hi(d, a)]
-    return y
-
-
-def np_residual(st: Stencil, x: np.ndarray, b: np.ndarray, r: np.ndarray) -> None:
-    """``r ← b − A x``."""
-    r[...] = b - np_matvec(st, x)
-
-
-def np_rbgs(st: Stencil, x: np.ndarray, b: np.ndarray, color: int) -> None:
-    """One Gauss–Seidel half-sweep over the cells whose index sum has parity ``color``."""
-    d = x.ndim
-    s = b.copy()
-    for a in reversed(range(d)):
-        w = st.faces[a][_interior(d, a)]
-        s[_hi(d, a)] += w * x[_lo(d, a)]
-        s[_lo(d, a)] += w * x[_hi(d, a)]
-    mask = np.sum(np.indices(x.shape), axis=0) % 2 == color
-    x[mask] = (s / st.diag)[mask]
-
-
-def np_restrict(r: np.ndarray, rc: np.ndarray) -> None:
-    """``rc ← Σ`` of the 2^d children of every coarse cell."""
-    rc[...] = 0.0
-    for offset in itertools.product((0, 1), repeat=r.ndim):
-        part = r[tuple(slice(o, None, 2) for o in offset)]
-        rc[tuple(slice(0, n) for n in part.shape)] += part
-
-
-def np_prolong_add(x: np.ndarray, ec: np.ndarray, active: np.ndarray) -> None:
-    """``x += `` the coarse correction copied to its children (active cells only)."""
-    E = ec
-    for a in range(x.ndim):
-        E = np.repeat(E, 2, axis=a)
-    x += E[tuple(slice(0, n) for n in x.shape)] * active
-
-
-def _pair_sum(f: np.ndarray, axis: int, n: int) -> np.ndarray:
-    """Sum neighbouring pairs along ``axis`` (a lone last entry is kept), giving ``n``."""
-    out_shape = list(f.shape)
-    out_shape[axis] = n
-    out = np.zeros(out_shape)
-    even = f.take(np.arange(0, f.shape[axis], 2), axis=axis)
-    odd = f.take(np.arange(1, f.shape[axis], 2), axis=axis)
-    out += even
-    sl = [slice(None)] * f.ndim
-    sl[axis] = slice(0, odd.shape[axis])
-    out[tuple(sl)] += odd
-    return out
-
-
-def np_coarsen(f: Stencil, c: Stencil) -> None:
-    """The coarse level ``c`` from the fine level ``f`` (merging 2^d cells).
-
-    A coarse face along axis ``a`` lies on the even fine faces ``2, 4, ..., 2(n_c − 1)``; it
-    is open by the sum of the 2^(d−1) fine faces it covers, halved (a face 2^(d−1) times
-    larger, over twice the distance). A coarse cell's Robin term is the sum of its
-    children's (boundary measures add).
-    """
-    d = f.ndim
-    act = f.active.astype(bool)
-    robin = np.where(act, f.diag - f.face_sum(), 0.0)
-    rc = np.zeros(c.shape)
-    np_restrict(robin, rc)
-    cnt = np.zeros(c.shape)
-    np_restrict(act.astype(float), cnt)
-    for a in range(d):
-        nca = c.shape[a]
-        wc = c.faces[a]
-        wc[...] = 0.0
-        on = f.faces[a][axis_slice(d, a, slice(2, 2 * nca - 1, 2))]
-        for b in range(d):
-            if b != a:
-                on = _pair_sum(on, b, c.shape[b])
-        wc[axis_slice(d, a, slice(1, nca))] = 0.5 * on
-    c.active[...] = (cnt > 0).astype(np.uint8)
-    c.diag[...] = np.where(c.active > 0, c.face_sum() + rc, 1.0)
-
-
-class NumpyKernels:
-    """The reference kernels, for a stencil of any dimension."""
-
-    name = "numpy"
-
-    matvec = staticmethod(np_matvec)
-    residual = staticmethod(np_residual)
-    rbgs = staticmethod(np_rbgs)
-    restrict = staticmethod(np_restrict)
-    prolong_add = staticmethod(np_prolong_add)
-    coarsen = staticmethod(np_coarsen)
-
-    @staticmethod
-    def matvec_dot(st: Stencil, p: np.ndarray, Ap: np.ndarray) -> float:
-        Ap[...] = np_matvec(st, p)
-        return float(np.vdot(p, Ap))
-
-    @staticmethod
-    def cg_step(x, r, p, Ap, alpha: float) -> float:
-        x += alpha * p
-        r -= alpha * Ap
-        return float(np.vdot(r, r))
-
-    @staticmethod
-    def direction(p, z, beta: float) -> None:
-        p *= beta
-        p += z
-
-    @staticmethod
-    def dot(a, b) -> float:
-        return float(np.vdot(a, b))
-
-    def bind(self, st: Stencil) -> LevelOps:
-        """The operators of one level with its arrays bound (called many times per solve)."""
-        return LevelOps(
-            rbgs=lambda x, b, color: self.rbgs(st, x, b, color),
-            residual=lambda x, b, r: self.residual(st, x, b, r),
-            matvec_dot=lambda p, Ap: self.matvec_dot(st, p, Ap),
-        )
-
-
-def _alternating(rbgs):
-    """``sweeps(x, b, first, count)``: ``count`` half-sweeps of alternating colour."""
-
-    def sweeps(x, b, first: int, count: int) -> None:
-        for h in range(count):
-            rbgs(x, b, (first + h) % 2)
-
-    return sweeps
-
-
-@dataclass(frozen=True)
-class LevelOps:
-    """A level's smoother, residual and ``pᵀAp`` with the level's arrays bound; the arrays
-    are patched in place, never replaced, so a binding stays valid. ``sweeps(x, b, first,
-    count)`` runs ``count`` half-sweeps of alternating colour (fused into one pass over the
-    grid by the compiled 3-D kernel; the same numbers as ``rbgs`` one after the other)."""
-
-    rbgs: Any
-    residual: Any
-    matvec_dot: Any
-    sweeps: Any = None
-    #: ``(x, b, rc)``: the residual restricted to the next level at once (None: residual,
-    #: then restrict)
-    residual_restrict: Any = None
-
-    def __post_init__(self):
-        if self.sweeps is None:
-            object.__setattr__(self, "sweeps", _alternating(self.rbgs))
-
-
-class NumbaKernels(NumpyKernels):
-    """The compiled kernels (:mod:`evade.solver.nb_plane`, :mod:`evade.solver.nb_space`,
-    :mod:`evade.solver.nb_common`): all of them in 2-D; in 3-D the smoother, residual,
-    ``pᵀAp`` and transfers (coarsening stays NumPy); other dimensions fall back to the NumPy
-    reference."""
-
-    name = "numba"
-
-    def __init__(self):
-        from . import nb_common, nb_plane, nb_space
-
-        self._nb, self._nb2, self._nb3 = nb_common, nb_plane, nb_space
-
-    def matvec(self, st: Stencil, x: np.ndarray) -> np.ndarray:
-        if st.ndim != 2:
-            return np_matvec(st, x)
-        y = np.empty_like(x)
-        self._nb2.nb_matvec(x, st.diag, st.wx, st.wy, y)
-        return y
-
-    def residual(self, st: Stencil, x, b, r) -> None:
-        if st.ndim == 3:
-            return self._nb3.nb_residual3(x, b, st.diag, *st.faces, r, _row(st))
-        if st.ndim != 2:
-            return np_residual(st, x, b, r)
-        self._nb2.nb_residual(x, b, st.diag, st.wx, st.wy, r)
-
-    def rbgs(self, st: Stencil, x, b, color: int) -> None:
-        if st.ndim == 3:
-            return self._nb3.nb_rbgs3(x, b, st.diag, *st.faces, color, _row(st))
-        if st.ndim != 2:
-            return np_rbgs(st, x, b, color)
-        self._nb2.nb_rbgs(x, b, st.diag, st.wx, st.wy, color)
-
-    def restrict(self, r, rc) -> None:
-        if r.ndim == 3:
-            return self._nb3.nb_restrict3(r, rc)
-        if r.ndim != 2:
-            return np_restrict(r, rc)
-        self._nb2.nb_restrict(r, rc)
-
-    def prolong_add(self, x, ec, active) -> None:
-        if x.ndim == 3:
-            return self._nb3.nb_prolong_add3(x, ec, active)
-        if x.ndim != 2:
-            return np_prolong_add(x, ec, active)
-        self._nb2.nb_prolong_add(x, ec, active)
-
-    def coarsen(self, f: Stencil, c: Stencil) -> None:
-        if f.ndim != 2:
-            return np_coarsen(f, c)
-        self._nb2.nb_coarsen(f.diag, f.wx, f.wy, f.active, c.diag, c.wx, c.wy, c.active)
-
-    def matvec_dot(self, st: Stencil, p, Ap) -> float:
-        if st.ndim == 3:
-            return self._nb3.nb_matvec_dot3(p, st.diag, *st.faces, Ap, _row(st))
-        if st.ndim != 2:
-            return NumpyKernels.matvec_dot(st, p, Ap)
-        return self._nb2.nb_matvec_dot(p, st.diag, st.wx, st.wy, Ap)
-
-    def cg_step(self, x, r, p, Ap, alpha: float) -> float:
-        return self._nb.nb_cg_step(x, r, p, Ap, alpha)
-
-    def direction(self, p, z, beta: float) -> None:
-        self._nb.nb_direction(p, z, beta)
-
-    def dot(self, a, b) -> float:
-        return self._nb.nb_dot(a, b)
-
-    def bind(self, st: Stencil, inv: np.ndarray | None = None) -> LevelOps:
-        """``inv``: the level's inverse diagonal, kept up to date by the caller (the 3-D
-        sweeps use it)."""
-        if st.ndim == 3:
-            nb, d, (az, ay, ax), tmp = self._nb3, st.diag, st.faces, _row(st)
-            inv = 1.0 / d if inv is None else inv
-            return LevelOps(
-                rbgs=lambda x, b, color: nb.nb_rbgs3(x, b, d, az, ay, ax, color, tmp),
-                residual=lambda x, b, r: nb.nb_residual3(x, b, d, az, ay, ax, r, tmp),
-                matvec_dot=lambda p, Ap: nb.nb_matvec_dot3(p, d, az, ay, ax, Ap, tmp),
-                sweeps=lambda x, b, first, count: nb.nb_sweeps3(
-                    x, b, inv, az, ay, ax, first, count, tmp
-                ),
-                residual_restrict=lambda x, b, rc: nb.nb_residual_restrict3(
-                    x, b, d, az, ay, ax, rc, tmp
-                ),
-            )
-        if st.ndim != 2:
-            return NumpyKernels.bind(self, st)
-        nb, d, wx, wy = self._nb2, st.diag, st.wx, st.wy
-        rbgs, res, mvd = nb.nb_rbgs, nb.nb_residual, nb.nb_matvec_dot
-        return LevelOps(
-            rbgs=lambda x, b, color: rbgs(x, b, d, wx, wy, color),
-            residual=lambda x, b, r: res(x, b, d, wx, wy, r),
-            matvec_dot=lambda p, Ap: mvd(p, d, wx, wy, Ap),
-        )
-
-
-def _row(st: Stencil) -> np.ndarray:
-    """A work row of the level's length (the 3-D kernels' scratch)."""
-    return np.empty(st.shape[-1])
-
-
-def kernels(use_numba: bool = True) -> NumpyKernels:
-    """The kernel set: compiled when ``use_numba`` and Numba is installed, else NumPy."""
-    if use_numba and HAVE_NUMBA:
-        return NumbaKernels()
-    return NumpyKernels()
-
-
-def _coarse_like(f: Stencil) -> Stencil:
-    d = f.ndim
-    shape = tuple((n + 1) // 2 for n in f.shape)
-    faces = []
-    for a in range(d):
-        fs = list(shape)
-        fs[a] += 1
-        faces.append(np.empty(fs))
-    return Stencil(np.empty(shape), tuple(faces), np.empty(shape, dtype=np.uint8))
+#: the former name of the compiled kernel set's base (re-exported)
+NumbaKernels = CompiledKernels
 
 
 def build_hierarchy(fine: Stencil, use_numba: bool = True) -> list[Stencil]:
     """Coarse levels of ``fine`` down to about :data:`_COARSEST` cells."""
-    k = kernels(use_numba)
+    k = kernels(use_numba, fine.ndim)
     levels = [fine]
     while levels[-1].diag.size > _COARSEST and min(levels[-1].shape) > 2:
         f = levels[-1]
@@ -359,9 +79,6 @@ def build_hierarchy(fine: Stencil, use_numba: bool = True) -> list[Stencil]:
         k.coarsen(f, c)
         levels.append(c)
     return levels
-
-
-Box = tuple[tuple[int, int], ...]  # (lo, hi) cell bounds per array axis
 
 
 def _bounds(box) -> Box:
@@ -392,42 +109,6 @@ def merge_boxes(boxes: list[Box]) -> list[Box]:
     return [tuple((lo, hi) for lo, hi in m) for m in out]
 
 
-def coarsen_box(f: Stencil, c: Stencil, box: Box, k) -> None:
-    """Recompute the coarse cells of ``box`` (``(lo, hi)`` per axis) of ``c``, and the faces
-    between and around them, from the fine level ``f``, exactly as :func:`build_hierarchy`
-    would.
-
-    The kernel runs on a block one coarse cell wider on every side (so that the faces on the
-    box's edge are interior faces of the block), and only the box is written back.
-    """
-    d = f.ndim
-    block = [(max(lo - 1, 0), min(hi + 1, n)) for (lo, hi), n in zip(box, c.shape, strict=True)]
-    fine_cells = tuple(
-        slice(2 * b0, min(2 * b1, n)) for (b0, b1), n in zip(block, f.shape, strict=True)
-    )
-
-    def faces_of(cells, a):
-        sl = list(cells)
-        sl[a] = slice(cells[a].start, cells[a].stop + 1)
-        return tuple(sl)
-
-    sub = Stencil(
-        np.ascontiguousarray(f.diag[fine_cells]),
-        tuple(np.ascontiguousarray(f.faces[a][faces_of(fine_cells, a)]) for a in range(d)),
-        np.ascontiguousarray(f.active[fine_cells]),
-    )
-    out = _coarse_like(sub)
-    k.coarsen(sub, out)
-    # write back the box; its outer faces only where they are interior to the block (or are
-    # the domain's own edge, where the block's zero is right)
-    dst = tuple(slice(lo, hi) for lo, hi in box)
-    src = tuple(slice(lo - b0, hi - b0) for (lo, hi), (b0, _) in zip(box, block, strict=True))
-    c.diag[dst] = out.diag[src]
-    c.active[dst] = out.active[src]
-    for a in range(d):
-        c.faces[a][faces_of(dst, a)] = out.faces[a][faces_of(src, a)]
-
-
 def dense_matrix(lvl: Stencil) -> np.ndarray:
     """The level's matrix as a dense array (for the coarsest level's factorisation)."""
     d, shape = lvl.ndim, lvl.shape
@@ -449,41 +130,21 @@ class VCycle:
     def __init__(self, levels: list[Stencil], nu: int = 1, use_numba: bool = True):
         self.levels = levels
         self.nu = nu
-        self.k = kernels(use_numba)
+        #: the kernel set of the levels' dimension, chosen once
+        self.k = kernels(use_numba, levels[0].ndim)
         #: the levels' inverse diagonals where a compiled smoother multiplies by them
-        self._inv = None
-        if isinstance(self.k, NumbaKernels) and levels[0].ndim == 3:
-            self._inv = [1.0 / s.diag for s in levels]
-            self.ops = [self.k.bind(lv, inv) for lv, inv in zip(levels, self._inv, strict=True)]
-        else:
-            self.ops = [self.k.bind(lv) for lv in levels]
+        self._inv = [1.0 / s.diag for s in levels] if self.k.uses_inv else None
+        inv = self._inv or [None] * len(levels)
+        self.ops = [self.k.bind(lv, i) for lv, i in zip(levels, inv, strict=True)]
         self._dense = None
         self._x = [np.zeros(lv.shape) for lv in levels]
         self._b = [np.zeros(lv.shape) for lv in levels]
         self._r = [np.zeros(lv.shape) for lv in levels]
-        #: the whole cycle in one compiled call (2-D with Numba), else level by level
-        self.compiled = isinstance(self.k, NumbaKernels) and levels[0].ndim == 2
-        self._packed = self._pack() if self.compiled else None
+        #: the whole cycle in one compiled call (the kernel set's ``whole_cycle``), else
+        #: level by level
+        self.compiled = self.k.whole_cycle
+        self._packed = self.k.pack(levels, self._inv, self._x, self._b) if self.compiled else None
         self.factorize()
-
-    def _pack(self):
-        """The levels' arrays in Numba typed lists (views of the same memory, so in-place
-        updates of the hierarchy are seen), for :func:`~.nb_plane.nb_vcycle`."""
-        from numba.typed import List
-
-        lv = self.levels
-        self._inv = [1.0 / s.diag for s in lv]
-        width = max(s.shape[-1] for s in lv)
-        return [
-            List([s.diag for s in lv]),
-            List(self._inv),
-            List([s.faces[1] for s in lv]),
-            List([s.faces[0] for s in lv]),
-            List([s.active for s in lv]),
-            List(self._x),
-            List(self._b),
-            np.empty(width),
-        ]
 
     def refresh(self, level: int, boxes) -> None:
         """Recompute the compiled cycle's inverse diagonal of ``level`` in ``boxes`` (lists of
@@ -512,15 +173,14 @@ class VCycle:
         self._dense = A
 
     def compiled_args(self) -> tuple:
-        """The arguments :func:`~.nb_plane.nb_vcycle` takes before ``(r, z)``."""
+        """The arguments the compiled cycle (the kernel set's ``vcycle``, e.g.
+        :func:`~.nb_plane.nb_vcycle`) takes before ``(r, z)``."""
         return (*self._packed, self._lower, self.nu)
 
     def __call__(self, r: np.ndarray) -> np.ndarray:
         """Apply the cycle to ``r``; the returned array is reused by the next call."""
         if self.compiled:
-            from .nb_plane import nb_vcycle
-
-            nb_vcycle(*self.compiled_args(), np.ascontiguousarray(r, dtype=float), self._x[0])
+            self.k.vcycle(*self.compiled_args(), np.ascontiguousarray(r, dtype=float), self._x[0])
             return self._x[0]
         self._b[0][...] = r
         self._cycle(0)
@@ -586,14 +246,8 @@ class MultilevelSolver:
         self.levels = levels
         self.nu = int(nu)
         self.use_numba = bool(use_numba)
-        self._k = kernels(use_numba)
+        self._k = kernels(use_numba, levels[0].ndim)
         self._cycle = VCycle(levels, nu=self.nu, use_numba=use_numba)
-        #: 3-D levels coarsened box by box in compiled code
-        self._box3 = isinstance(self._k, NumbaKernels) and levels[0].ndim == 3
-        if self._cycle.compiled or self._box3:
-            from . import nb_plane, nb_space
-
-            self._nb = nb_plane if self._cycle.compiled else nb_space
         #: cells' worth of work one box update costs; past the level's size a level is redone
         #: whole (0: always box by box)
         self.box_overhead = BOX_OVERHEAD_COMPILED if self._cycle.compiled else BOX_OVERHEAD
@@ -612,11 +266,8 @@ class MultilevelSolver:
         level.
         """
         if self._cycle.compiled and boxes is not None:
-            cells = np.array(
-                [[b[0].start, b[0].stop, b[1].start, b[1].stop] for b in boxes], dtype=np.int64
-            ).reshape(-1, 4)
-            D, INV, WX, WY, ACT = self._cycle.compiled_args()[:5]
-            if self._nb.nb_update_levels(D, INV, WX, WY, ACT, cells, self.box_overhead):
+            args = self._cycle.compiled_args()
+            if self._k.update_levels(args, boxes, self.box_overhead):
                 self._cycle.factorize()
             return
         k = self._k
@@ -644,19 +295,7 @@ class MultilevelSolver:
                     for (lo, hi), n in zip(bx, c.shape, strict=True)
                 )
                 if all(lo < hi for lo, hi in coarse):
-                    if self._cycle.compiled:  # in place, no sub-arrays
-                        (j0, j1), (i0, i1) = coarse
-                        self._nb.nb_coarsen_box(
-                            f.diag, f.wx, f.wy, f.active, c.diag, c.wx, c.wy, c.active,
-                            j0, j1, i0, i1,
-                        )  # fmt: skip
-                    elif self._box3:
-                        self._nb.nb_coarsen_box3(
-                            f.diag, *f.faces, f.active, c.diag, *c.faces, c.active,
-                            np.array([v for lohi in coarse for v in lohi], dtype=np.int64),
-                        )  # fmt: skip
-                    else:
-                        coarsen_box(f, c, coarse, k)
+                    k.coarsen_box(f, c, coarse)
                     nxt.append(coarse)
             cur = merge_boxes(nxt)
             self._cycle.refresh(lv + 1, cur)
@@ -751,10 +390,10 @@ def _not_reached(tol: float, maxiter: int, last: float) -> SolverError:
 
 
 def _pcg_compiled(M: VCycle, b, x0, tol: float, maxiter: int, monitor, own=False) -> MGResult:
-    """:func:`_pcg` with the iterations in :func:`~.nb_plane.nb_pcg_iterate` (one call for
-    the whole solve, or one per iteration when a ``monitor`` looks at every iterate)."""
-    from . import nb_common, nb_plane
-
+    """:func:`_pcg` with the iterations in the kernel set's compiled ``pcg_iterate`` (e.g.
+    :func:`~.nb_plane.nb_pcg_iterate`; one call for the whole solve, or one per iteration
+    when a ``monitor`` looks at every iterate)."""
+    k = M.k
     fine = M.levels[0]
     b = np.ascontiguousarray(b, dtype=float)
     if x0 is None:
@@ -763,9 +402,8 @@ def _pcg_compiled(M: VCycle, b, x0, tol: float, maxiter: int, monitor, own=False
         x = x0.reshape(fine.shape)  # the caller's own scratch array: no copy
     else:
         x = np.array(x0, dtype=float).reshape(fine.shape)
-    d0, wx0, wy0 = fine.diag, fine.faces[1], fine.faces[0]
     r = np.empty_like(x)
-    bb, rr = nb_plane.nb_start(x, b, d0, wx0, wy0, fine.active, r)
+    bb, rr = k.start(x, b, fine, r)
     bn = math.sqrt(bb) or 1.0
     hist = [math.sqrt(rr) / bn]
     if hist[-1] <= tol:
@@ -774,13 +412,13 @@ def _pcg_compiled(M: VCycle, b, x0, tol: float, maxiter: int, monitor, own=False
         monitor(x, hist)
     args = M.compiled_args()
     p, z, Ap = np.empty_like(x), np.empty_like(x), np.empty_like(x)
-    nb_plane.nb_vcycle(*args, r, z)
+    k.vcycle(*args, r, z)
     p[...] = z
-    state = np.array([nb_common.nb_dot(r, z), 1.0])
+    state = np.array([k.dot(r, z), 1.0])
     count = 1 if monitor is not None else maxiter
     while len(hist) <= maxiter:
         count = min(count, maxiter + 1 - len(hist))
-        out = nb_plane.nb_pcg_iterate(*args, b, x, r, p, z, Ap, state, tol, bn, count)
+        out = k.pcg_iterate(*args, b, x, r, p, z, Ap, state, tol, bn, count)
         hist.extend(out.tolist())
         it = len(hist) - 1
         if not math.isfinite(hist[-1]):
