@@ -5,7 +5,10 @@ coarsest level); its ``solve(b, x0, tol)`` runs CG preconditioned by one V-cycle
 refreshes the hierarchy above changed boxes of the fine system, and ``aspreconditioner()``
 hands the V-cycle to SciPy's Krylov solvers. :func:`direct_solve` (sparse LU of the same
 system) is the reference, ``method="direct"`` of the fields. The stencil and the NumPy
-kernels work in any dimension; the compiled kernels are 2-D.
+reference kernels (:mod:`evade.solver.reference`) work in any dimension; the compiled kernels
+are per dimension (:mod:`evade.solver.nb_plane`, :mod:`evade.solver.nb_space`, with
+:mod:`evade.solver.nb_common`), one set chosen per hierarchy by
+:func:`evade.solver.levels.kernels`.
 """
 
 from .direct import direct_solve

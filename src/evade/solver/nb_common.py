@@ -4,8 +4,8 @@ decorators, the CG vector operations (:func:`nb_dot`, :func:`nb_cg_step`,
 hierarchy update. Imported only when Numba is there.
 
 The planar kernels are in :mod:`evade.solver.nb_plane`, the spatial ones in
-:mod:`evade.solver.nb_space`; each has a NumPy twin in :mod:`evade.solver.multigrid` that the
-tests compare it with.
+:mod:`evade.solver.nb_space`; each has a NumPy twin in :mod:`evade.solver.reference` that
+the tests compare it with.
 """
 
 import numba as nb

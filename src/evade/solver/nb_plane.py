@@ -4,7 +4,7 @@
 The level-by-level kernels (matvec, residual, smoother, transfers, coarsening), the whole
 V-cycle and CG iteration in one call each (:func:`nb_vcycle`, :func:`nb_pcg_iterate`,
 :func:`nb_start`) and the box-by-box hierarchy update (:func:`nb_update_levels`). Each has a
-NumPy twin in :mod:`evade.solver.multigrid` that the tests compare it with; the kernels
+NumPy twin in :mod:`evade.solver.reference` that the tests compare it with; the kernels
 shared with 3-D are in :mod:`evade.solver.nb_common`.
 """
 
