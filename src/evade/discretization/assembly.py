@@ -8,7 +8,6 @@ assembles the symmetric five-point system of the Robin problem.
 from __future__ import annotations
 
 import dataclasses
-import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -17,6 +16,8 @@ from ..core import validate
 from ..core.errors import EvadeError
 from ..geometry import World
 from .cutcell import CutGeometry, corners, interface_length
+from .discs import Discs, min_distance
+from .grid import MIN_RADIUS_CELLS, Grid, check_radii, check_resolved
 from .stencil import Stencil
 
 __all__ = [
@@ -28,89 +29,6 @@ __all__ = [
     "check_resolved",
     "min_distance",
 ]
-
-# a disc must be at least this many cells in radius to be resolved by the grid
-MIN_RADIUS_CELLS = 1.5
-
-
-def check_resolved(radius: float, size: float, cells: int, what: str = "pursuers.radius"):
-    """``radius`` if a grid of ``cells`` cells along ``size`` resolves it (at least
-    :data:`MIN_RADIUS_CELLS` cells), else an :class:`~evade.EvadeError` naming ``what``.
-
-    The one check of the grid against the discs: scenario validation and every field use it.
-
-    Examples
-    --------
-    >>> check_resolved(0.3, 10.0, 50)
-    0.3
-    """
-    h = size / cells
-    if radius < MIN_RADIUS_CELLS * h * (1 - 1e-12):
-        need = math.ceil(MIN_RADIUS_CELLS * size / radius)
-        raise EvadeError(
-            f"{what}: {radius:g} is too small for the field grid (h = world size {size:g} / "
-            f"field.cells {cells} = {h:.3g}; need radius >= {MIN_RADIUS_CELLS:g}·h = "
-            f"{MIN_RADIUS_CELLS * h:.3g}); use field.cells >= {need} or a larger radius"
-        )
-    return radius
-
-
-def check_radii(radii, size: float, cells: int, what: str = "pursuers.radius") -> np.ndarray:
-    """:func:`check_resolved` for an array of radii, one disc each: a copy of ``radii`` if
-    every one is finite and resolved, else the :class:`~evade.EvadeError` of the first
-    bad one, named ``what[k]``. One array test per call (the solver's hot path); the
-    per-radius checks run only to name a bad one.
-    """
-    r = np.array(radii, dtype=float)
-    if np.all(np.isfinite(r)) and np.all(r >= MIN_RADIUS_CELLS * (size / cells) * (1 - 1e-12)):
-        return r
-    for k, v in enumerate(r):
-        name = f"{what}[{k}]"
-        check_resolved(validate.number(float(v), name, positive=True), size, cells, name)
-    return r
-
-
-class Discs:
-    """Moving discs of one boundary kind: centres (k, 2) and a radius, common or one per disc.
-
-    ``radius`` is a number (every disc that size, as before per-disc radii existed) or an
-    array of k radii. :attr:`radius` is then the largest, :attr:`radii` always the k radii
-    and :attr:`uniform` says whether they are one common value.
-    """
-
-    def __init__(self, centres, radius, name: str):
-        self.centres = np.asarray(centres, dtype=float).reshape(-1, 2)
-        r = np.asarray(radius, dtype=float)
-        self.uniform = r.ndim == 0
-        if self.uniform:
-            self.radius = float(r)
-            self.radii = np.full(len(self.centres), self.radius)
-        else:
-            self.radii = r.reshape(-1).copy()
-            if len(self.radii) != len(self.centres):
-                raise EvadeError(f"{name}: {len(self.radii)} radii for {len(self.centres)} discs")
-            self.radius = float(self.radii.max()) if len(self.radii) else 0.0
-        self.name = name
-
-    def phi(self, P: np.ndarray) -> np.ndarray:
-        """Level set of the discs' outside: positive inside a disc, shape (n,)."""
-        if len(self.centres) == 0:
-            return np.full(len(P), -np.inf)
-        d = np.hypot(
-            P[:, None, 0] - self.centres[None, :, 0], P[:, None, 1] - self.centres[None, :, 1]
-        )
-        if self.uniform:
-            return self.radius - d.min(axis=1)
-        return (self.radii[None, :] - d).max(axis=1)
-
-    def phi_grid(self, X: np.ndarray, Y: np.ndarray) -> np.ndarray:
-        """The same level set on coordinate arrays ``X``, ``Y`` (any shape, the result's)."""
-        if self.uniform:
-            return self.radius - min_distance(X, Y, self.centres)
-        out = np.full(X.shape, -np.inf)
-        for (cx, cy), r in zip(self.centres, self.radii, strict=True):
-            out = np.maximum(out, r - np.hypot(X - cx, Y - cy))
-        return out
 
 
 @dataclass
@@ -134,14 +52,7 @@ class Workspace:
         )
 
 
-def min_distance(X: np.ndarray, Y: np.ndarray, centres: np.ndarray) -> np.ndarray:
-    d = np.full(X.shape, np.inf)
-    for cx, cy in centres:
-        d = np.minimum(d, np.hypot(X - cx, Y - cy))
-    return d
-
-
-class CutCellGrid:
+class CutCellGrid(Grid):
     """Grid, static geometry and the moving-disc geometry shared by both fields."""
 
     def __init__(self, world: World, cells: int):
@@ -149,33 +60,15 @@ class CutCellGrid:
             raise EvadeError(f"world: expected an evade.World, got {type(world).__name__}")
         if world.dim != 2:
             raise EvadeError(f"world: this field is planar so far, got a {world.dim}-D world")
-        cells = validate.integer(cells, "field.cells", minimum=4)
-        self.world = world
-        self.cells = int(cells)
-        x0, y0, x1, y1 = world.bounds
-        h = max(x1 - x0, y1 - y0) / self.cells
-        self.h = h
-        self.nx = max(1, math.ceil((x1 - x0) / h - 1e-9))
-        self.ny = max(1, math.ceil((y1 - y0) / h - 1e-9))
-        self.origin = (x0, y0)
-        self.xn = x0 + h * np.arange(self.nx + 1)
-        self.yn = y0 + h * np.arange(self.ny + 1)
-        self.xc = x0 + h * (np.arange(self.nx) + 0.5)
-        self.yc = y0 + h * (np.arange(self.ny) + 0.5)
-        XN, YN = np.meshgrid(self.xn, self.yn)
-        self._node_points = np.column_stack([XN.ravel(), YN.ravel()])
-        self.phi_nodes = world.signed_distance(self._node_points).reshape(XN.shape)
-        XC, YC = np.meshgrid(self.xc, self.yc)
-        self._centre_points = np.column_stack([XC.ravel(), YC.ravel()])
-        self.phi_centres = world.signed_distance(self._centre_points).reshape(XC.shape)
+        super().__init__(world, cells)
+        h = self.h
+        self._node_points = self.points("nodes")
+        self.phi_nodes = world.signed_distance(self._node_points).reshape(self.ny + 1, self.nx + 1)
+        self._centre_points = self.points("centres")
+        self.phi_centres = world.signed_distance(self._centre_points).reshape(self.shape)
         self.static = CutGeometry.from_nodes(self.phi_nodes, h)
         if not np.any(self.static.area > 0):
             raise EvadeError("world: the free space is empty on this grid")
-
-    @property
-    def shape(self) -> tuple[int, int]:
-        """(ny, nx): cells along y and x."""
-        return (self.ny, self.nx)
 
     def _check_radius(self, radius, what: str) -> float:
         r = validate.number(radius, what, positive=True)
@@ -183,13 +76,7 @@ class CutCellGrid:
 
     def _node_box(self, centre, r: float, margin: int = 1) -> tuple[slice, slice]:
         """Node slices covering the disc plus ``margin`` nodes on every side."""
-        x0, y0 = self.origin
-        h = self.h
-        i0 = max(0, math.floor((centre[0] - r - x0) / h) - margin)
-        i1 = min(self.nx, math.ceil((centre[0] + r - x0) / h) + margin)
-        j0 = max(0, math.floor((centre[1] - r - y0) / h) - margin)
-        j1 = min(self.ny, math.ceil((centre[1] + r - y0) / h) + margin)
-        return slice(j0, j1 + 1), slice(i0, i1 + 1)
+        return self.node_box(centre, r, margin)
 
     def geometry(self, groups: list[Discs]):
         """Cut geometry with the discs removed, and each disc group's share of ``ℓ``.

@@ -13,11 +13,11 @@ import numpy as np
 
 from ..core import validate
 from ..core.errors import EvadeError
-from ..discretization.assembly import MIN_RADIUS_CELLS, check_resolved
 from ..discretization.cutcell3d import assemble_3d
+from ..discretization.grid import MIN_RADIUS_CELLS, Grid, check_resolved
 from ..geometry import World, as_points
 from ..solver import direct_solve, multilevel_solver
-from .poisson3d import Balls, FieldSolution3D, PoissonField3D, pursuer_balls, sample_grid
+from .poisson3d import Balls, FieldSolution3D, PoissonField3D, pursuer_balls
 
 __all__ = ["HarmonicField3D"]
 
@@ -39,13 +39,14 @@ class HarmonicField3D:
     def __init__(self, world: World, cells: int = 48, penalty: float = 1e8):
         if not isinstance(world, World) or world.dim != 3:
             raise EvadeError("world: HarmonicField3D needs a 3-D evade.World")
-        # the grid and the walls' level sets of the 3-D Poisson field (nothing else of it)
-        self._grid = PoissonField3D(world, cells=cells)
-        g = self._grid
+        # the grid and the walls' level sets (those of the 3-D Poisson field)
+        self._grid = g = Grid(world, cells)
         self.world, self.cells, self.h, self.shape = world, g.cells, g.h, g.shape
         self.nx, self.ny, self.nz, self.origin = g.nx, g.ny, g.nz, g.origin
         self.xc, self.yc, self.zc = g.xc, g.yc, g.zc
-        self.use_numba = g.use_numba
+        self.phi_nodes = g.sample(world.signed_distance, "nodes")
+        self.phi_centres = g.sample(world.signed_distance, "centres")
+        self.use_numba = PoissonField3D.use_numba
         self.Q = validate.number(penalty, "penalty", positive=True) / self.h
 
     def _ball(self, centres, radius, what: str) -> Balls:
@@ -73,15 +74,15 @@ class HarmonicField3D:
         tball = self._ball(T, tr, "target_radius")
         g = self._grid
         balls = pursuer_balls(pursuers, radius, self.world.size, self.cells)
-        walls = g.phi_nodes
+        walls = self.phi_nodes
         parts = [(walls, self.Q, self.Q)]
-        phin, phic = walls, g.phi_centres
+        phin, phic = walls, self.phi_centres
         for b, value in ((balls, 1.0), (tball, 0.0)):
             if b is None:
                 continue
-            bn = sample_grid(b.phi, *g.node_axes)
+            bn = g.sample(b.phi, "nodes")
             phin = np.maximum(phin, bn)
-            phic = np.maximum(phic, sample_grid(b.phi, g.xc, g.yc, g.zc))
+            phic = np.maximum(phic, g.sample(b.phi, "centres"))
             parts.append((bn, self.Q, self.Q * value))
         st, rhs, geo = assemble_3d(phin, phic, self.h, 0.0, self.Q, self.Q, parts=parts)
         tol = float(tol)

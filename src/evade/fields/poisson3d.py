@@ -23,8 +23,9 @@ from ..core import validate
 from ..core.compiled import HAVE_NUMBA
 from ..core.errors import EvadeError
 from ..core.numeric import parabola_offset
-from ..discretization.assembly import check_resolved
 from ..discretization.cutcell3d import assemble_3d
+from ..discretization.discs import Balls
+from ..discretization.grid import Grid, check_resolved, sample_grid
 from ..geometry import World, as_points
 from ..solver import direct_solve, multilevel_solver
 from .base import AccuracyMonitor, extrapolated
@@ -48,34 +49,6 @@ _BALL_MARGIN = 2
 _WARM_LAYERS = 8
 
 Block = tuple[tuple[int, int], tuple[int, int], tuple[int, int]]  # (lo, hi) per array axis
-
-
-class Balls:
-    """Pursuer balls: centres (k, 3) and a common radius."""
-
-    def __init__(self, centres, radius: float):
-        self.centres = np.asarray(centres, dtype=float).reshape(-1, 3)
-        self.radius = float(radius)
-
-    def phi(self, P: np.ndarray) -> np.ndarray:
-        """Level set of the balls' outside: positive inside a ball, shape (n,)."""
-        if len(self.centres) == 0:
-            return np.full(len(P), -np.inf)
-        d = np.linalg.norm(P[:, None, :] - self.centres[None, :, :], axis=2)
-        return self.radius - d.min(axis=1)
-
-
-def sample_grid(fn, x, y, z) -> np.ndarray:
-    """``fn`` (points (n, 3) → values (n,)) at the grid points ``x × y × z``, as an array
-    (len z, len y, len x), a z-layer at a time (no whole-grid coordinate array)."""
-    out = np.empty((len(z), len(y), len(x)))
-    Y, X = np.meshgrid(y, x, indexing="ij")
-    P = np.empty((X.size, 3))
-    P[:, 0], P[:, 1] = X.ravel(), Y.ravel()
-    for k, zk in enumerate(z):
-        P[:, 2] = zk
-        out[k] = fn(P).reshape(len(y), len(x))
-    return out
 
 
 def pursuer_balls(pursuers, radius, size: float, cells: int) -> Balls | None:
@@ -107,7 +80,7 @@ class _Workspace:
         self.blocks: list[Block] = []  # the blocks that hold a ball's cells now
 
 
-class PoissonField3D:
+class PoissonField3D(Grid):
     """The evasion field of docs/model.md §2 on a 3-D world (see :mod:`.poisson3d`).
 
     Parameters are those of :class:`~evade.PoissonField`; ``cells`` counts cells along the
@@ -135,7 +108,6 @@ class PoissonField3D:
     ):
         if not isinstance(world, World) or world.dim != 3:
             raise EvadeError("world: PoissonField3D needs a 3-D evade.World")
-        self.world = world
         self.cells = validate.integer(cells, "field.cells", minimum=4)
         self.C = validate.number(C, "field.C", positive=True)
         self.q = validate.number(q, "field.q", positive=True)
@@ -146,21 +118,9 @@ class PoissonField3D:
         self.pursuer_g = self.g if pursuer_g is None else validate.number(
             pursuer_g, "field.pursuer_g", nonnegative=True
         )  # fmt: skip
-        b = world.bounds
-        lo = np.array(b[:3])
-        ext = np.array(b[3:]) - lo
-        self.h = h = float(ext.max()) / self.cells
-        self.nx, self.ny, self.nz = (max(1, math.ceil(e / h - 1e-9)) for e in ext)
-        self.origin = tuple(float(v) for v in lo)
-        self.shape = (self.nz, self.ny, self.nx)
-        self.xc, self.yc, self.zc = (
-            lo[a] + h * (np.arange(n) + 0.5) for a, n in enumerate((self.nx, self.ny, self.nz))
-        )
-        self._xn, self._yn, self._zn = (
-            lo[a] + h * np.arange(n + 1) for a, n in enumerate((self.nx, self.ny, self.nz))
-        )
-        self.phi_nodes = sample_grid(world.signed_distance, self._xn, self._yn, self._zn)
-        self.phi_centres = sample_grid(world.signed_distance, self.xc, self.yc, self.zc)
+        Grid.__init__(self, world, self.cells)
+        self.phi_nodes = self.sample(world.signed_distance, "nodes")
+        self.phi_centres = self.sample(world.signed_distance, "centres")
         self._ws = None
         self._solver = None
         self._pending: list[Block] = []
@@ -177,11 +137,6 @@ class PoissonField3D:
         return PoissonField3D(self.world, self.cells, self.C, self.q, self.g,
                               self.pursuer_q, self.pursuer_g)  # fmt: skip
 
-    @property
-    def node_axes(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """The grid nodes' x, y and z coordinates."""
-        return self._xn, self._yn, self._zn
-
     def _balls(self, pursuers, radius) -> Balls | None:
         return pursuer_balls(pursuers, radius, self.world.size, self.cells)
 
@@ -197,13 +152,7 @@ class PoissonField3D:
 
     def _ball_block(self, c: np.ndarray, r: float) -> Block:
         """The cells whose nodes a ball at ``c`` can move, with the margin (clipped)."""
-        reach = r + _BALL_MARGIN * self.h
-        out = []
-        for axis, n in zip((2, 1, 0), self.shape, strict=True):
-            lo = math.floor((c[axis] - reach - self.origin[axis]) / self.h)
-            hi = math.floor((c[axis] + reach - self.origin[axis]) / self.h) + 1
-            out.append((min(max(lo, 0), n), min(max(hi, 0), n)))
-        return tuple(out)
+        return self.ball_block(c, r, _BALL_MARGIN)
 
     def _update(self, balls: Balls | None) -> list[Block]:
         """Bring the workspace to these balls: re-assemble the blocks around them, now and
@@ -250,8 +199,8 @@ class PoissonField3D:
         rim = ((k0 == 0, k1 == self.nz), (j0 == 0, j1 == self.ny), (i0 == 0, i1 == self.nx))
         if near:
             mine = Balls(np.array(near), balls.radius)
-            bn = sample_grid(mine.phi, self._xn[i0 : i1 + 1], self._yn[j0 : j1 + 1],
-                              self._zn[k0 : k1 + 1])  # fmt: skip
+            bn = sample_grid(mine.phi, self.xn[i0 : i1 + 1], self.yn[j0 : j1 + 1],
+                              self.zn[k0 : k1 + 1])  # fmt: skip
             bc = sample_grid(mine.phi, self.xc[i0:i1], self.yc[j0:j1], self.zc[k0:k1])
             phic = np.maximum(pc, bc)
             st, b, geo = assemble_3d(
@@ -279,7 +228,7 @@ class PoissonField3D:
         phin, phic = self.phi_nodes, self.phi_centres
         if balls is None:
             return assemble_3d(phin, phic, self.h, self.C, self.q, self.g)
-        bn = sample_grid(balls.phi, self._xn, self._yn, self._zn)
+        bn = sample_grid(balls.phi, self.xn, self.yn, self.zn)
         bc = sample_grid(balls.phi, self.xc, self.yc, self.zc)
         parts = ((phin, self.q, self.g), (bn, self.pursuer_q, self.pursuer_g))
         return assemble_3d(np.maximum(phin, bn), np.maximum(phic, bc), self.h, self.C,
