@@ -11,30 +11,32 @@ of ``cage-3d`` (:mod:`.space`, issue 9). Timings are not tests; the tests run ti
 from __future__ import annotations
 
 from .plane import (
+    accuracy_along_run,
+    batch_breakdown,
+    control_workload,
+    copy_ms,
+    equal_terms,
+    fewest_iterations,
+    measure,
+    simulation_rate,
+    step_breakdown,
+    workload,
+)
+from .plane import run as run_2d
+from .report import (
     AccuracyRow,
     BatchRow,
     EqualRow,
     Row,
     StepRow,
-    accuracy_along_run,
     accuracy_table,
-    batch_breakdown,
     batch_table,
-    control_workload,
-    copy_ms,
     equal_table,
-    equal_terms,
-    fewest_iterations,
     machine,
-    measure,
-    simulation_rate,
-    step_breakdown,
     step_table,
     table,
     targets,
-    workload,
 )
-from .plane import run as run_2d
 from .space import Row3, cube_cage, measure_3d, run_3d, table_3d, targets_3d
 
 __all__ = [

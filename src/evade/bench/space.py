@@ -27,7 +27,8 @@ import time
 
 import numpy as np
 
-from .plane import (
+from .plane import field_peak_mb, pyamg_peer_ms, step_breakdown
+from .report import (
     MIN_REPEATS,
     TOL,
     EqualRow,
@@ -35,12 +36,9 @@ from .plane import (
     _git_rev,
     equal_preface,
     equal_table,
-    field_peak_mb,
     load_average,
     machine,
-    pyamg_peer_ms,
     speed_target,
-    step_breakdown,
     step_table,
     threads,
 )  # fmt: skip
