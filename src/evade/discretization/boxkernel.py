@@ -4,7 +4,7 @@ Discs carry one radius each (``radii``, an array as long as ``centres``; a commo
 that value repeated, which gives the same numbers as one scalar: ``max_k(r − d_k)`` equals
 ``r − min_k d_k`` exactly, rounding being monotone).
 
-The same computation as ``PoissonField._update_box`` (NumPy, the reference), done cell by cell
+The same computation as ``planar._update_box`` (NumPy, the reference), done cell by cell
 in one Numba kernel so that a control step costs microseconds per disc instead of a few dozen
 NumPy calls. Lengths are ``sqrt(dx² + dy²)`` rather than ``hypot`` (three times cheaper; the
 values differ from the NumPy path's in the last bit). Imported only when Numba is installed.

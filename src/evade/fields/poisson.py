@@ -14,8 +14,8 @@ import numpy as np
 
 from ..core import validate
 from ..core.errors import EvadeError
-from ..discretization.assembly import Discs, Workspace, check_radii
-from ..discretization.cutcell import corners, edge_fraction, interface_length, polygon_measures
+from ..discretization.assembly import Discs, check_radii
+from ..discretization.dims import field_dimension
 from ..discretization.stencil import Stencil, stencil_matrix
 from ..geometry import World, as_points
 from ..solver import MultilevelSolver, multilevel_solver
@@ -89,8 +89,8 @@ class PoissonField(CutCellField):
             if pursuer_g is None
             else validate.number(pursuer_g, "field.pursuer_g", nonnegative=True)
         )
-        st, b, area, _, phi_c = self._reference_system()
-        self._static_ws = Workspace(area, phi_c, st.diag, b, st.active, st.wx, st.wy)
+        self._dim = field_dimension(world.dim)
+        self._static_ws = self._dim.static(self)
         self._ws = self._static_ws.copy()
         # the multigrid set-up on the workspace's arrays, and the boxes changed since
         self._solver: MultilevelSolver | None = None
@@ -192,15 +192,8 @@ class PoissonField(CutCellField):
     def _reference_system(self, pursuers=(), radius: float | None = None):
         """The system rebuilt from scratch over the whole grid (the incremental path's check)."""
         groups = self._groups(pursuers, radius)
-        geo, _, shares = self.geometry(groups)
-        phi_c = self._centre_phi(groups)
-        ell_p = shares.get("pursuers", np.zeros(self.shape))
-        ell_w = self._robin_lengths(geo.ell - ell_p, self.q, phi_c)
-        ell_p = self._robin_lengths(ell_p, self.pursuer_q, phi_c)
-        robin = self.q * ell_w + self.pursuer_q * ell_p
-        source = self.C * geo.area + self.g * ell_w + self.pursuer_g * ell_p
-        st, b = self._assemble(geo, robin, source)
-        return st, b, geo.area, groups, phi_c
+        st, b, area, phi_c = self._dim.rebuild(self, groups)
+        return st, b, area, groups, phi_c
 
     def _system(self, pursuers=(), radius: float | None = None):
         """The system for these pursuers, updated in place from the previous one.
@@ -212,117 +205,11 @@ class PoissonField(CutCellField):
         groups = self._groups(pursuers, radius)
         ws = self._ws
         old = ws.boxes
-        if self.use_numba:
-            self._update_compiled(ws, groups)
-        else:
-            stat = self._static_ws
-            for cj, ci in ws.boxes:
-                for name in ("area", "phi_c", "diag", "b", "active"):
-                    getattr(ws, name)[cj, ci] = getattr(stat, name)[cj, ci]
-                fx = slice(ci.start, ci.stop + 1)
-                fy = slice(cj.start, cj.stop + 1)
-                ws.wx[cj, fx] = stat.wx[cj, fx]
-                ws.wy[fy, ci] = stat.wy[fy, ci]
-            ws.boxes = []
-            if groups:
-                grp = groups[0]
-                for c, r in zip(grp.centres, grp.radii, strict=True):
-                    self._update_box(ws, grp, c, float(r))
+        self._dim.update(self, ws, self._static_ws, groups)
         if self._pending is not None:
             self._pending += old + ws.boxes
         st = Stencil.planar(ws.diag, ws.wx, ws.wy, ws.active)
         return st, ws.b, ws.area, groups, ws.phi_c
-
-    def _update_compiled(self, ws, groups: list[Discs]) -> None:
-        """The workspace's boxes restored and the discs' boxes recomputed, in two compiled
-        calls (:mod:`~evade.discretization.boxkernel`); the same as the NumPy path."""
-        from ..discretization.boxkernel import restore_boxes, update_boxes
-
-        stat = self._static_ws
-        if ws.boxes:
-            cells = np.array([(cj.start, cj.stop, ci.start, ci.stop) for cj, ci in ws.boxes])
-            restore_boxes(
-                cells, stat.area, stat.phi_c, stat.diag, stat.b, stat.active, stat.wx, stat.wy,
-                ws.area, ws.phi_c, ws.diag, ws.b, ws.active, ws.wx, ws.wy,
-            )  # fmt: skip
-        ws.boxes = []
-        if not groups:
-            return
-        grp = groups[0]
-        nodes = []
-        for c, r in zip(grp.centres, grp.radii, strict=True):
-            nj, ni = self._node_box(c, float(r), margin=2)
-            if nj.stop - nj.start >= 2 and ni.stop - ni.start >= 2:
-                nodes.append((nj.start, nj.stop, ni.start, ni.stop))
-                ws.boxes.append((slice(nj.start, nj.stop - 1), slice(ni.start, ni.stop - 1)))
-        if nodes:
-            update_boxes(
-                np.array(nodes), self.phi_nodes, self.phi_centres, self.static.ell,
-                self.origin[0], self.origin[1], self.h, grp.centres, grp.radii, self.q,
-                self.pursuer_q, self.C, self.g, self.pursuer_g, ws.area, ws.phi_c, ws.wx, ws.wy,
-                ws.active, ws.diag, ws.b,
-            )  # fmt: skip
-
-    def _update_box(self, ws, grp: Discs, centre, radius: float) -> None:
-        """The cells in the box round the disc at ``centre`` (of radius ``radius``)
-        recomputed with every disc of ``grp`` counted (NumPy: the reference)."""
-        nj, ni = self._node_box(centre, radius, margin=2)
-        cj = slice(nj.start, nj.stop - 1)
-        ci = slice(ni.start, ni.stop - 1)
-        if cj.start >= cj.stop or ci.start >= ci.stop:
-            return
-        if self.use_numba:
-            from ..discretization.boxkernel import update_box
-
-            update_box(
-                nj.start, nj.stop, ni.start, ni.stop, self.phi_nodes, self.phi_centres,
-                self.static.ell, self.origin[0], self.origin[1], self.h, grp.centres,
-                grp.radii, self.q, self.pursuer_q, self.C, self.g, self.pursuer_g,
-                ws.area, ws.phi_c, ws.wx, ws.wy, ws.active, ws.diag, ws.b,
-            )  # fmt: skip
-            ws.boxes.append((cj, ci))
-            return
-        h = self.h
-        # every disc counts inside the box, so overlapping boxes agree
-        X, Y = np.meshgrid(self.xn[ni], self.yn[nj])
-        dphi = grp.phi_grid(X, Y)
-        phi = np.maximum(self.phi_nodes[nj, ni], dphi)
-        m, n = phi.shape[0] - 1, phi.shape[1] - 1
-        jj, ii = np.divmod(np.arange(m * n), n)
-        area, perim = polygon_measures(corners(phi, jj, ii), h)
-        ax = edge_fraction(phi[:-1, :], phi[1:, :])
-        ay = edge_fraction(phi[:, :-1], phi[:, 1:])
-        if ni.start == 0:
-            ax[:, 0] = 0.0
-        if ni.stop == self.nx + 1:
-            ax[:, -1] = 0.0
-        if nj.start == 0:
-            ay[0, :] = 0.0
-        if nj.stop == self.ny + 1:
-            ay[-1, :] = 0.0
-        area = area.reshape(m, n)
-        fsum = ax[:, :-1] + ax[:, 1:] + ay[:-1, :] + ay[1:, :]
-        ell = np.maximum(perim.reshape(m, n) - h * fsum, 0.0)
-        # split ℓ between walls and discs by their own interface lengths
-        own_w = self.static.ell[cj, ci]
-        own_d = interface_length(corners(dphi, jj, ii), h).reshape(m, n)
-        tot = own_w + own_d
-        with np.errstate(divide="ignore", invalid="ignore"):
-            fd = np.where(tot > 0, own_d / tot, 0.0)
-        XC, YC = np.meshgrid(self.xc[ci], self.yc[cj])
-        phi_c = np.maximum(self.phi_centres[cj, ci], grp.phi_grid(XC, YC))
-        ell_p = self._robin_lengths(ell * fd, self.pursuer_q, phi_c)
-        ell_w = self._robin_lengths(ell * (1.0 - fd), self.q, phi_c)
-        active = area > 0.0
-        ws.area[cj, ci] = area
-        ws.phi_c[cj, ci] = phi_c
-        ws.wx[cj, ni] = ax
-        ws.wy[nj, ci] = ay
-        ws.active[cj, ci] = active
-        ws.diag[cj, ci] = np.where(active, fsum + self.q * ell_w + self.pursuer_q * ell_p, 1.0)
-        src = self.C * area + self.g * ell_w + self.pursuer_g * ell_p
-        ws.b[cj, ci] = np.where(active, src, 0.0)
-        ws.boxes.append((cj, ci))
 
     def _groups(self, pursuers, radius) -> list[Discs]:
         P = pursuer_array(pursuers)

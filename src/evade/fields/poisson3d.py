@@ -23,9 +23,12 @@ from ..core import validate
 from ..core.compiled import HAVE_NUMBA
 from ..core.errors import EvadeError
 from ..core.numeric import parabola_offset
-from ..discretization.cutcell3d import assemble_3d
+from ..discretization.dims import field_dimension
 from ..discretization.discs import Balls
 from ..discretization.grid import Grid, check_resolved, sample_grid
+from ..discretization.spatial import BALL_MARGIN as _BALL_MARGIN
+from ..discretization.spatial import Block
+from ..discretization.spatial import SpaceWorkspace as _Workspace
 from ..geometry import World, as_points
 from ..solver import direct_solve, multilevel_solver
 from .base import AccuracyMonitor, extrapolated
@@ -42,13 +45,8 @@ _EXTENSION_LAYERS = 3
 _WINDOW = 10
 # up to this many points are sampled straight from the cells when they can be
 _QUICK_POINTS = 64
-# a ball's block reaches this many cells past its surface: a ball changes no node value
-# there that a cut edge (at most √3 cells long) could see, so nothing outside moves
-_BALL_MARGIN = 2
 # layers of extrapolation that fill the cells a moving ball uncovers, for a warm start
 _WARM_LAYERS = 8
-
-Block = tuple[tuple[int, int], tuple[int, int], tuple[int, int]]  # (lo, hi) per array axis
 
 
 def pursuer_balls(pursuers, radius, size: float, cells: int) -> Balls | None:
@@ -65,19 +63,6 @@ def pursuer_balls(pursuers, radius, size: float, cells: int) -> Balls | None:
         raise EvadeError("pursuers: positions must be finite")
     r = validate.number(radius, "pursuers.radius", positive=True)
     return Balls(P, check_resolved(r, size, cells, "pursuers.radius"))
-
-
-class _Workspace:
-    """The current system (updated in place block by block) and its cut-cell measures."""
-
-    def __init__(self, st, b, volume, area, phic):
-        self.st = st
-        self.b = b
-        self.volume = volume
-        self.area = area
-        self.phic = phic
-        self.wall_area = area.copy()  # the walls' own wall area per cell (fixed)
-        self.blocks: list[Block] = []  # the blocks that hold a ball's cells now
 
 
 class PoissonField3D(Grid):
@@ -121,6 +106,7 @@ class PoissonField3D(Grid):
         Grid.__init__(self, world, self.cells)
         self.phi_nodes = self.sample(world.signed_distance, "nodes")
         self.phi_centres = self.sample(world.signed_distance, "centres")
+        self._dim = field_dimension(3)
         self._ws = None
         self._solver = None
         self._pending: list[Block] = []
@@ -144,10 +130,7 @@ class PoissonField3D(Grid):
 
     def _workspace(self) -> _Workspace:
         if self._ws is None:
-            st, b, geo = assemble_3d(
-                self.phi_nodes, self.phi_centres, self.h, self.C, self.q, self.g
-            )
-            self._ws = _Workspace(st, b, geo.volume, geo.area, self.phi_centres.copy())
+            self._ws = self._dim.static(self)
         return self._ws
 
     def _ball_block(self, c: np.ndarray, r: float) -> Block:
@@ -157,82 +140,14 @@ class PoissonField3D(Grid):
     def _update(self, balls: Balls | None) -> list[Block]:
         """Bring the workspace to these balls: re-assemble the blocks around them, now and
         before (which restores the walls' rows where a ball has left). Returns the blocks."""
-        ws = self._workspace()
-        new = [] if balls is None else [self._ball_block(c, balls.radius) for c in balls.centres]
-        todo = _pair_blocks(ws.blocks, new)
-        for block in todo:
-            self._assemble_block(ws, block, balls, new)
-        ws.blocks = new
+        todo = self._dim.update(self, self._workspace(), None, balls)
         self._pending.extend(todo)
         self._changed.extend(todo)  # since the last solve (what its warm start must repair)
         return todo
 
-    def _assemble_block(self, ws: _Workspace, block: Block, balls, ball_blocks) -> None:
-        """Re-assemble the cells of ``block`` for the walls and the balls near it: compiled
-        (:mod:`~evade.discretization.boxkernel3d`) when :attr:`use_numba`, else
-        :func:`~evade.discretization.cutcell3d.assemble_3d` on the block (the reference)."""
-        (k0, k1), (j0, j1), (i0, i1) = block
-        if k0 >= k1 or j0 >= j1 or i0 >= i1:
-            return
-        cells = (slice(k0, k1), slice(j0, j1), slice(i0, i1))
-        nodes = (slice(k0, k1 + 1), slice(j0, j1 + 1), slice(i0, i1 + 1))
-        pn, pc = self.phi_nodes[nodes], self.phi_centres[cells]
-        near = []
-        if balls is not None:
-            near = [
-                c for c, bb in zip(balls.centres, ball_blocks, strict=True)
-                if all(a0 < b1 and b0 < a1 for (a0, a1), (b0, b1) in zip(bb, block, strict=True))
-            ]  # fmt: skip
-        if self.use_numba:
-            from ..discretization.boxkernel3d import nb_assemble_block3
-
-            st = ws.st
-            nb_assemble_block3(
-                np.array([k0, k1, j0, j1, i0, i1], dtype=np.int64),
-                np.array(near, dtype=float).reshape(-1, 3),
-                0.0 if balls is None else balls.radius, np.array(self.origin), self.h,
-                self.C, self.q, self.g, self.pursuer_q, self.pursuer_g,
-                self.phi_nodes, self.phi_centres, ws.wall_area,
-                st.diag, *st.faces, st.active, ws.b, ws.volume, ws.area, ws.phic,
-            )  # fmt: skip
-            return
-        rim = ((k0 == 0, k1 == self.nz), (j0 == 0, j1 == self.ny), (i0 == 0, i1 == self.nx))
-        if near:
-            mine = Balls(np.array(near), balls.radius)
-            bn = sample_grid(mine.phi, self.xn[i0 : i1 + 1], self.yn[j0 : j1 + 1],
-                              self.zn[k0 : k1 + 1])  # fmt: skip
-            bc = sample_grid(mine.phi, self.xc[i0:i1], self.yc[j0:j1], self.zc[k0:k1])
-            phic = np.maximum(pc, bc)
-            st, b, geo = assemble_3d(
-                np.maximum(pn, bn), phic, self.h, self.C, self.q, self.g,
-                parts=((pn, self.q, self.g), (bn, self.pursuer_q, self.pursuer_g)),
-                rim=rim, areas=(ws.wall_area[cells], None),
-            )  # fmt: skip
-        else:
-            phic = pc
-            st, b, geo = assemble_3d(pn, pc, self.h, self.C, self.q, self.g, rim=rim)
-        ws.st.diag[cells] = st.diag
-        ws.st.active[cells] = st.active
-        ws.b[cells] = b
-        ws.volume[cells] = geo.volume
-        ws.area[cells] = geo.area
-        ws.phic[cells] = phic
-        for a in range(3):
-            faces = list(cells)
-            faces[a] = nodes[a]
-            ws.st.faces[a][tuple(faces)] = st.faces[a]
-
     def _reference_system(self, pursuers=(), radius=None):
         """The whole system assembled at once (what the block updates must reproduce)."""
-        balls = self._balls(pursuers, radius)
-        phin, phic = self.phi_nodes, self.phi_centres
-        if balls is None:
-            return assemble_3d(phin, phic, self.h, self.C, self.q, self.g)
-        bn = sample_grid(balls.phi, self.xn, self.yn, self.zn)
-        bc = sample_grid(balls.phi, self.xc, self.yc, self.zc)
-        parts = ((phin, self.q, self.g), (bn, self.pursuer_q, self.pursuer_g))
-        return assemble_3d(np.maximum(phin, bn), np.maximum(phic, bc), self.h, self.C,
-                           self.q, self.g, parts=parts)  # fmt: skip
+        return self._dim.rebuild(self, self._balls(pursuers, radius))
 
     def system(self, pursuers=(), radius=None, *, rebuild: bool = False):
         """The discrete system ``(A, b)`` for these pursuers (CSR matrix, vector).
@@ -364,23 +279,6 @@ class PoissonField3D(Grid):
                               out.iterations, method, prior)  # fmt: skip
         sol.serial = self._serial
         return sol
-
-
-def _pair_blocks(old: list[Block], new: list[Block]) -> list[Block]:
-    """The blocks to re-assemble: each ball's block now and before, as one block when the
-    two overlap (a ball moves a little per step), else both; blocks are not merged across
-    balls (a cluster's bounding block would hold far more cells than the balls' blocks)."""
-    if len(old) != len(new):
-        return list(old) + list(new)
-    out = []
-    for a, b in zip(old, new, strict=True):
-        if all(a0 <= b1 and b0 <= a1 for (a0, a1), (b0, b1) in zip(a, b, strict=True)):
-            out.append(
-                tuple((min(a0, b0), max(a1, b1)) for (a0, a1), (b0, b1) in zip(a, b, strict=True))
-            )
-        else:
-            out.extend((a, b))
-    return out
 
 
 def _window(o: PoissonField3D, P: np.ndarray, margin: int):

@@ -1,0 +1,147 @@
+"""The spatial (3-D) discretization of the field: the static system, the rebuild and the
+block updates (docs/model.md §4), moved from the spatial field.
+
+``grid`` is the field: a :class:`~.grid.Grid` with ``phi_nodes``, ``phi_centres``, the
+boundary values ``C q g pursuer_q pursuer_g`` and ``use_numba``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .cutcell3d import assemble_3d
+from .discs import Balls
+from .grid import sample_grid
+
+__all__ = ["BALL_MARGIN", "Block", "SpaceWorkspace", "ball_block", "rebuild", "static", "update"]
+
+Block = tuple[tuple[int, int], tuple[int, int], tuple[int, int]]  # (lo, hi) per array axis
+
+# a ball's block reaches this many cells past its surface: a ball changes no node value
+# there that a cut edge (at most √3 cells long) could see, so nothing outside moves
+BALL_MARGIN = 2
+
+
+class SpaceWorkspace:
+    """The current system (updated in place block by block) and its cut-cell measures."""
+
+    def __init__(self, st, b, volume, area, phic):
+        self.st = st
+        self.b = b
+        self.volume = volume
+        self.area = area
+        self.phic = phic
+        self.wall_area = area.copy()  # the walls' own wall area per cell (fixed)
+        self.blocks: list[Block] = []  # the blocks that hold a ball's cells now
+
+
+def static(grid) -> SpaceWorkspace:
+    """The walls' and obstacles' system (no balls) over the whole grid, the workspace the
+    blocks are updated in."""
+    st, b, geo = assemble_3d(grid.phi_nodes, grid.phi_centres, grid.h, grid.C, grid.q, grid.g)
+    return SpaceWorkspace(st, b, geo.volume, geo.area, grid.phi_centres.copy())
+
+
+def rebuild(grid, balls: Balls | None):
+    """The whole system assembled at once (what the block updates must reproduce):
+    ``(stencil, rhs, geometry)``."""
+    phin, phic = grid.phi_nodes, grid.phi_centres
+    if balls is None:
+        return assemble_3d(phin, phic, grid.h, grid.C, grid.q, grid.g)
+    bn = sample_grid(balls.phi, grid.xn, grid.yn, grid.zn)
+    bc = sample_grid(balls.phi, grid.xc, grid.yc, grid.zc)
+    parts = ((phin, grid.q, grid.g), (bn, grid.pursuer_q, grid.pursuer_g))
+    return assemble_3d(np.maximum(phin, bn), np.maximum(phic, bc), grid.h, grid.C,
+                       grid.q, grid.g, parts=parts)  # fmt: skip
+
+
+def ball_block(grid, c: np.ndarray, r: float) -> Block:
+    """The cells whose nodes a ball at ``c`` can move, with the margin (clipped)."""
+    return grid.ball_block(c, r, BALL_MARGIN)
+
+
+def update(grid, ws: SpaceWorkspace, stat, balls: Balls | None) -> list[Block]:
+    """Bring the workspace to these balls: re-assemble the blocks around them, now and
+    before (which restores the walls' rows where a ball has left). Returns the blocks.
+
+    ``stat`` is not used (the blocks are re-assembled from the walls' φ, not restored).
+    """
+    new = [] if balls is None else [ball_block(grid, c, balls.radius) for c in balls.centres]
+    todo = _pair_blocks(ws.blocks, new)
+    for block in todo:
+        _assemble_block(grid, ws, block, balls, new)
+    ws.blocks = new
+    return todo
+
+
+def _assemble_block(grid, ws: SpaceWorkspace, block: Block, balls, ball_blocks) -> None:
+    """Re-assemble the cells of ``block`` for the walls and the balls near it: compiled
+    (:mod:`~evade.discretization.boxkernel3d`) when the field's ``use_numba``, else
+    :func:`~evade.discretization.cutcell3d.assemble_3d` on the block (the reference)."""
+    (k0, k1), (j0, j1), (i0, i1) = block
+    if k0 >= k1 or j0 >= j1 or i0 >= i1:
+        return
+    cells = (slice(k0, k1), slice(j0, j1), slice(i0, i1))
+    nodes = (slice(k0, k1 + 1), slice(j0, j1 + 1), slice(i0, i1 + 1))
+    pn, pc = grid.phi_nodes[nodes], grid.phi_centres[cells]
+    near = []
+    if balls is not None:
+        near = [
+            c for c, bb in zip(balls.centres, ball_blocks, strict=True)
+            if all(a0 < b1 and b0 < a1 for (a0, a1), (b0, b1) in zip(bb, block, strict=True))
+        ]  # fmt: skip
+    if grid.use_numba:
+        from ..discretization.boxkernel3d import nb_assemble_block3
+
+        st = ws.st
+        nb_assemble_block3(
+            np.array([k0, k1, j0, j1, i0, i1], dtype=np.int64),
+            np.array(near, dtype=float).reshape(-1, 3),
+            0.0 if balls is None else balls.radius, np.array(grid.origin), grid.h,
+            grid.C, grid.q, grid.g, grid.pursuer_q, grid.pursuer_g,
+            grid.phi_nodes, grid.phi_centres, ws.wall_area,
+            st.diag, *st.faces, st.active, ws.b, ws.volume, ws.area, ws.phic,
+        )  # fmt: skip
+        return
+    rim = ((k0 == 0, k1 == grid.nz), (j0 == 0, j1 == grid.ny), (i0 == 0, i1 == grid.nx))
+    if near:
+        mine = Balls(np.array(near), balls.radius)
+        bn = sample_grid(mine.phi, grid.xn[i0 : i1 + 1], grid.yn[j0 : j1 + 1],
+                          grid.zn[k0 : k1 + 1])  # fmt: skip
+        bc = sample_grid(mine.phi, grid.xc[i0:i1], grid.yc[j0:j1], grid.zc[k0:k1])
+        phic = np.maximum(pc, bc)
+        st, b, geo = assemble_3d(
+            np.maximum(pn, bn), phic, grid.h, grid.C, grid.q, grid.g,
+            parts=((pn, grid.q, grid.g), (bn, grid.pursuer_q, grid.pursuer_g)),
+            rim=rim, areas=(ws.wall_area[cells], None),
+        )  # fmt: skip
+    else:
+        phic = pc
+        st, b, geo = assemble_3d(pn, pc, grid.h, grid.C, grid.q, grid.g, rim=rim)
+    ws.st.diag[cells] = st.diag
+    ws.st.active[cells] = st.active
+    ws.b[cells] = b
+    ws.volume[cells] = geo.volume
+    ws.area[cells] = geo.area
+    ws.phic[cells] = phic
+    for a in range(3):
+        faces = list(cells)
+        faces[a] = nodes[a]
+        ws.st.faces[a][tuple(faces)] = st.faces[a]
+
+
+def _pair_blocks(old: list[Block], new: list[Block]) -> list[Block]:
+    """The blocks to re-assemble: each ball's block now and before, as one block when the
+    two overlap (a ball moves a little per step), else both; blocks are not merged across
+    balls (a cluster's bounding block would hold far more cells than the balls' blocks)."""
+    if len(old) != len(new):
+        return list(old) + list(new)
+    out = []
+    for a, b in zip(old, new, strict=True):
+        if all(a0 <= b1 and b0 <= a1 for (a0, a1), (b0, b1) in zip(a, b, strict=True)):
+            out.append(
+                tuple((min(a0, b0), max(a1, b1)) for (a0, a1), (b0, b1) in zip(a, b, strict=True))
+            )
+        else:
+            out.extend((a, b))
+    return out
