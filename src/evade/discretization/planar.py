@@ -18,7 +18,7 @@ __all__ = ["rebuild", "static", "update"]
 def static(grid) -> Workspace:
     """The walls' and obstacles' system (no discs), the workspace the boxes are restored from."""
     st, b, area, phi_c = rebuild(grid, [])
-    return Workspace(area, phi_c, st.diag, b, st.active, st.wx, st.wy)
+    return Workspace(area, None, None, phi_c, st, b)
 
 
 def rebuild(grid, groups: list[Discs]):

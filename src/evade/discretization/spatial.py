@@ -9,11 +9,12 @@ from __future__ import annotations
 
 import numpy as np
 
+from .assembly import Workspace
 from .cutcell3d import assemble_3d
 from .discs import Balls
 from .grid import sample_grid
 
-__all__ = ["BALL_MARGIN", "Block", "SpaceWorkspace", "ball_block", "rebuild", "static", "update"]
+__all__ = ["BALL_MARGIN", "Block", "ball_block", "rebuild", "static", "update"]
 
 Block = tuple[tuple[int, int], tuple[int, int], tuple[int, int]]  # (lo, hi) per array axis
 
@@ -22,24 +23,11 @@ Block = tuple[tuple[int, int], tuple[int, int], tuple[int, int]]  # (lo, hi) per
 BALL_MARGIN = 2
 
 
-class SpaceWorkspace:
-    """The current system (updated in place block by block) and its cut-cell measures."""
-
-    def __init__(self, st, b, volume, area, phic):
-        self.st = st
-        self.b = b
-        self.volume = volume
-        self.area = area
-        self.phic = phic
-        self.wall_area = area.copy()  # the walls' own wall area per cell (fixed)
-        self.blocks: list[Block] = []  # the blocks that hold a ball's cells now
-
-
-def static(grid) -> SpaceWorkspace:
+def static(grid) -> Workspace:
     """The walls' and obstacles' system (no balls) over the whole grid, the workspace the
     blocks are updated in."""
     st, b, geo = assemble_3d(grid.phi_nodes, grid.phi_centres, grid.h, grid.C, grid.q, grid.g)
-    return SpaceWorkspace(st, b, geo.volume, geo.area, grid.phi_centres.copy())
+    return Workspace(geo.volume, geo.area, geo.area.copy(), grid.phi_centres.copy(), st, b)
 
 
 def rebuild(grid, balls: Balls | None):
@@ -60,21 +48,21 @@ def ball_block(grid, c: np.ndarray, r: float) -> Block:
     return grid.ball_block(c, r, BALL_MARGIN)
 
 
-def update(grid, ws: SpaceWorkspace, stat, balls: Balls | None) -> list[Block]:
+def update(grid, ws: Workspace, stat, balls: Balls | None) -> list[Block]:
     """Bring the workspace to these balls: re-assemble the blocks around them, now and
     before (which restores the walls' rows where a ball has left). Returns the blocks.
 
     ``stat`` is not used (the blocks are re-assembled from the walls' φ, not restored).
     """
     new = [] if balls is None else [ball_block(grid, c, balls.radius) for c in balls.centres]
-    todo = _pair_blocks(ws.blocks, new)
+    todo = _pair_blocks(ws.boxes, new)
     for block in todo:
         _assemble_block(grid, ws, block, balls, new)
-    ws.blocks = new
+    ws.boxes = new
     return todo
 
 
-def _assemble_block(grid, ws: SpaceWorkspace, block: Block, balls, ball_blocks) -> None:
+def _assemble_block(grid, ws: Workspace, block: Block, balls, ball_blocks) -> None:
     """Re-assemble the cells of ``block`` for the walls and the balls near it: compiled
     (:mod:`~evade.discretization.boxkernel3d`) when the field's ``use_numba``, else
     :func:`~evade.discretization.cutcell3d.assemble_3d` on the block (the reference)."""
@@ -99,8 +87,8 @@ def _assemble_block(grid, ws: SpaceWorkspace, block: Block, balls, ball_blocks) 
             np.array(near, dtype=float).reshape(-1, 3),
             0.0 if balls is None else balls.radius, np.array(grid.origin), grid.h,
             grid.C, grid.q, grid.g, grid.pursuer_q, grid.pursuer_g,
-            grid.phi_nodes, grid.phi_centres, ws.wall_area,
-            st.diag, *st.faces, st.active, ws.b, ws.volume, ws.area, ws.phic,
+            grid.phi_nodes, grid.phi_centres, ws.own_wall,
+            st.diag, *st.faces, st.active, ws.b, ws.measure, ws.wall, ws.phi_c,
         )  # fmt: skip
         return
     rim = ((k0 == 0, k1 == grid.nz), (j0 == 0, j1 == grid.ny), (i0 == 0, i1 == grid.nx))
@@ -113,7 +101,7 @@ def _assemble_block(grid, ws: SpaceWorkspace, block: Block, balls, ball_blocks) 
         st, b, geo = assemble_3d(
             np.maximum(pn, bn), phic, grid.h, grid.C, grid.q, grid.g,
             parts=((pn, grid.q, grid.g), (bn, grid.pursuer_q, grid.pursuer_g)),
-            rim=rim, areas=(ws.wall_area[cells], None),
+            rim=rim, areas=(ws.own_wall[cells], None),
         )  # fmt: skip
     else:
         phic = pc
@@ -121,9 +109,9 @@ def _assemble_block(grid, ws: SpaceWorkspace, block: Block, balls, ball_blocks) 
     ws.st.diag[cells] = st.diag
     ws.st.active[cells] = st.active
     ws.b[cells] = b
-    ws.volume[cells] = geo.volume
-    ws.area[cells] = geo.area
-    ws.phic[cells] = phic
+    ws.measure[cells] = geo.volume
+    ws.wall[cells] = geo.area
+    ws.phi_c[cells] = phic
     for a in range(3):
         faces = list(cells)
         faces[a] = nodes[a]

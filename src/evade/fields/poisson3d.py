@@ -23,12 +23,12 @@ from ..core import validate
 from ..core.compiled import HAVE_NUMBA
 from ..core.errors import EvadeError
 from ..core.numeric import parabola_offset
+from ..discretization.assembly import Workspace
 from ..discretization.dims import field_dimension
 from ..discretization.discs import Balls
 from ..discretization.grid import Grid, check_resolved, sample_grid
 from ..discretization.spatial import BALL_MARGIN as _BALL_MARGIN
 from ..discretization.spatial import Block
-from ..discretization.spatial import SpaceWorkspace as _Workspace
 from ..geometry import World, as_points
 from ..solver import direct_solve, multilevel_solver
 from .base import AccuracyMonitor, extrapolated
@@ -128,7 +128,7 @@ class PoissonField3D(Grid):
 
     # -- the system, set up once and updated around the balls --------------------------
 
-    def _workspace(self) -> _Workspace:
+    def _workspace(self) -> Workspace:
         if self._ws is None:
             self._ws = self._dim.static(self)
         return self._ws
@@ -256,8 +256,8 @@ class PoissonField3D(Grid):
         balls = self._balls(pursuers, radius)
         self._update(balls)
         ws = self._ws
-        active = ws.volume > 0.0
-        free = active & (ws.phic < 0.0)
+        active = ws.measure > 0.0
+        free = active & (ws.phi_c < 0.0)
         prior = None
         if method == "direct":
             out = direct_solve(ws.st, ws.b, tol=tol)
