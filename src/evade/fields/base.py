@@ -12,12 +12,10 @@ from ..discretization.assembly import CutCellGrid
 from ..discretization.stencil import Stencil
 from ..solver import direct_solve, multilevel_solver
 from .config import Accuracy
-from .solution import FieldSolution, equilibrium_of, extend, window_samples
+from .sampling import PLANE, WARM_LAYERS, extend
+from .solution import FieldSolution
 
 __all__ = ["AccuracyMonitor", "CutCellField", "extrapolated", "pursuer_array"]
-
-# layers of extrapolation that fill the cells a moving disc uncovers, for a warm start
-_WARM_LAYERS = 8
 
 
 class CutCellField(CutCellGrid):
@@ -75,7 +73,7 @@ class CutCellField(CutCellGrid):
         boxes = self.changed_boxes()
         if boxes is None:  # no incremental workspace: extend everywhere
             return np.where(st.active > 0, prev.extended_values(), 0.0)
-        m = _WARM_LAYERS
+        m = WARM_LAYERS
         if self.use_numba and st.ndim == 2:
             from .nb_plane import nb_fill_uncovered
 
@@ -99,31 +97,24 @@ class AccuracyMonitor:
     ``free`` marks the candidates for N (cells whose centre is free), ``active`` the cells
     with free area; ``points`` (m, d) are where the direction of ∇V must be accurate.
     ``look(x)``, when given, returns ``(N's cell, N, ∇V at the points or None)`` for an
-    iterate (the 3-D field's); else the 2-D grid's samplers are used.
+    iterate (the 3-D field's); else the planar sampler's look is used.
     """
 
     def __init__(self, grid, active, free, points, accuracy: Accuracy, look=None):
         self.grid = grid
-        self.look = look
         self.active = active
         self.candidates = free if np.any(free) else active
         self.points = np.zeros((0, 2)) if points is None else np.asarray(points, float)
+        if look is None:
+            look = PLANE.look(grid, active, self.candidates, self.points)
+        self.look = look
         self.accuracy = accuracy
         self._last = None
-
-    def _look(self, x: np.ndarray):
-        if self.look is not None:
-            return self.look(x)
-        k, N = equilibrium_of(self.grid, x, self.candidates)
-        if len(self.points) == 0:
-            return k, N, None
-        gx, gy = window_samples(self.grid, x, self.active, self.points, (1, 2))
-        return k, N, np.column_stack([gx, gy])
 
     def __call__(self, x: np.ndarray, residuals: list[float]) -> bool:
         """True when the iterate ``x`` (after ``len(residuals) − 1`` iterations) is
         accurate enough; called first with the warm start itself."""
-        k, N, G = self._look(x)
+        k, N, G = self.look(x)
         last, self._last = self._last, (k, N, G)
         if last is None or len(residuals) < 2 or k != last[0]:
             return False

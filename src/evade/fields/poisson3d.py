@@ -22,7 +22,6 @@ import numpy as np
 from ..core import validate
 from ..core.compiled import HAVE_NUMBA
 from ..core.errors import EvadeError
-from ..core.numeric import parabola_offset
 from ..discretization.assembly import Workspace
 from ..discretization.dims import field_dimension
 from ..discretization.discs import Balls
@@ -33,20 +32,10 @@ from ..geometry import World, as_points
 from ..solver import direct_solve, multilevel_solver
 from .base import AccuracyMonitor, extrapolated
 from .config import Accuracy
-from .solution import extend_nd
+from .sampling import SPACE, WARM_LAYERS, extend_nd
+from .solution import FieldSolution
 
 __all__ = ["Balls", "FieldSolution3D", "PoissonField3D", "pursuer_balls", "sample_grid"]
-
-# layers of blocked cells given extrapolated values (for interpolation), as in 2-D
-_EXTENSION_LAYERS = 3
-# value/gradient at a few points work on the block of cells around them, this many cells
-# wider on every side (more than the 2·layers + 2 cells the extension and the central
-# differences reach, so the block's numbers are the whole grid's)
-_WINDOW = 10
-# up to this many points are sampled straight from the cells when they can be
-_QUICK_POINTS = 64
-# layers of extrapolation that fill the cells a moving ball uncovers, for a warm start
-_WARM_LAYERS = 8
 
 
 def pursuer_balls(pursuers, radius, size: float, cells: int) -> Balls | None:
@@ -198,7 +187,7 @@ class PoissonField3D(Grid):
             x = extrapolated(prev.V, prev.prior, self.use_numba)
         else:
             x = np.where(prev.active, prev.V, 0.0)
-        m = _WARM_LAYERS
+        m = WARM_LAYERS
         if self.use_numba:
             from .nb_space import nb_fill_uncovered3
 
@@ -267,7 +256,7 @@ class PoissonField3D(Grid):
                 prior = x0.V
             monitor = None
             if accuracy is not None:
-                look = _Look(self, active, free, P)
+                look = SPACE.look(self, active, free, P)
                 monitor = AccuracyMonitor(self, active, free, P, accuracy, look=look)
             out = self._hierarchy().solve(
                 ws.b, start, tol=tol, maxiter=self.maxiter, monitor=monitor,
@@ -281,202 +270,14 @@ class PoissonField3D(Grid):
         return sol
 
 
-def _window(o: PoissonField3D, P: np.ndarray, margin: int):
-    """The block of cells (slices per array axis) around the points ``P`` (n, 3), ``margin``
-    cells wider on every side, or None when it would be most of the grid."""
-    f = (P - np.array(o.origin)) / o.h - 0.5
-    n = np.array([o.nx, o.ny, o.nz])
-    lo = np.maximum(np.floor(f.min(axis=0)).astype(int) - margin, 0)
-    hi = np.minimum(np.floor(f.max(axis=0)).astype(int) + 2 + margin, n)
-    if np.prod(hi - lo) * 2 > np.prod(n):
-        return None
-    return tuple(slice(int(lo[a]), int(hi[a])) for a in (2, 1, 0))
-
-
-def _trilinear(o: PoissonField3D, F: np.ndarray, P: np.ndarray, at=(0, 0, 0)) -> np.ndarray:
-    """Trilinear interpolation in the cell values ``F``, a block of the grid whose first
-    cell is ``at`` (k, j, i); the block must hold every point's eight cells."""
-    n = np.array([o.nx, o.ny, o.nz])
-    f = np.clip((P - np.array(o.origin)) / o.h - 0.5, 0.0, n - 1.0)
-    i0 = np.minimum(np.floor(f).astype(int), np.maximum(n - 2, 0))
-    t = f - i0
-    out = np.zeros(len(P))
-    for dz in (0, 1):
-        for dy in (0, 1):
-            for dx in (0, 1):
-                w = (
-                    (t[:, 0] if dx else 1 - t[:, 0])
-                    * (t[:, 1] if dy else 1 - t[:, 1])
-                    * (t[:, 2] if dz else 1 - t[:, 2])
-                )
-                i = np.minimum(i0[:, 0] + dx, o.nx - 1) - at[2]
-                j = np.minimum(i0[:, 1] + dy, o.ny - 1) - at[1]
-                k = np.minimum(i0[:, 2] + dz, o.nz - 1) - at[0]
-                out += w * F[k, j, i]
-    return out
-
-
-def _extended(o: PoissonField3D, V: np.ndarray, window=None):
-    """``(E, ∂x, ∂y, ∂z)``: ``V`` (NaN off the free cells) extended a few layers, and its
-    central differences, on ``window`` (slices) or the whole grid."""
-    W = V if window is None else V[window]
-    if o.use_numba:
-        from .nb_space import nb_extend3
-
-        E = nb_extend3(np.ascontiguousarray(W), _EXTENSION_LAYERS)
-        if np.isnan(E).any():
-            E[np.isnan(E)] = np.nanmin(W)
-    else:
-        E = extend_nd(W, _EXTENSION_LAYERS)
-    gz, gy, gx = (
-        np.gradient(E, o.h, axis=a) if E.shape[a] >= 2 else np.zeros_like(E) for a in range(3)
-    )
-    return E, gx, gy, gz
-
-
-def _equilibrium(o: PoissonField3D, V: np.ndarray, candidates: np.ndarray):
-    """``(cell, N)``: the highest candidate cell and N refined by a parabola per axis."""
-    if o.use_numba:
-        from .nb_plane import nb_argmax_where
-
-        flat = int(nb_argmax_where(V, candidates))
-    else:
-        flat = int(np.argmax(np.where(candidates, V, -np.inf)))
-    # an empty mask (balls over every free cell) gives −1: the first cell, as in the plane
-    k, j, i = np.unravel_index(max(flat, 0), V.shape)
-    Vm = _Masked(V, candidates)
-    p = np.array([o.xc[i], o.yc[j], o.zc[k]])
-    idx = [k, j, i]
-    for axis, comp in ((2, 0), (1, 1), (0, 2)):  # array axis → coordinate
-        m = idx[axis]
-        if 0 < m < Vm.shape[axis] - 1:
-            lo, hi = list(idx), list(idx)
-            lo[axis] -= 1
-            hi[axis] += 1
-            p[comp] += o.h * parabola_offset(Vm[tuple(lo)], Vm[tuple(idx)], Vm[tuple(hi)])
-    return flat, p
-
-
-def _quick_samples(o: PoissonField3D, V: np.ndarray, active: np.ndarray, P: np.ndarray):
-    """``(V, ∇V)`` at a few points straight from the cells (compiled) when every point
-    is well inside the free cells (no extension needed), else None."""
-    if not o.use_numba or len(P) > _QUICK_POINTS:
-        return None
-    from .nb_space import nb_sample3
-
-    val, grad, ok = np.empty(len(P)), np.empty((len(P), 3)), np.empty(len(P), dtype=bool)
-    nb_sample3(V, active, np.array(o.origin), o.h, np.ascontiguousarray(P, dtype=float),
-               val, grad, ok)  # fmt: skip
-    return (val, grad) if ok.all() else None
-
-
-class _Masked:
-    """``V`` read as −inf off ``mask`` (for the few neighbours N's refinement looks at)."""
-
-    def __init__(self, V, mask):
-        self.V, self.mask, self.shape = V, mask, V.shape
-
-    def __getitem__(self, idx):
-        return float(self.V[idx]) if self.mask[idx] else -np.inf
-
-
-class _Look:
-    """What the accuracy rule looks at in a 3-D iterate: N's cell, N, ∇V at the points."""
-
-    def __init__(self, field: PoissonField3D, active, free, points):
-        self.field = field
-        self.active = active
-        self.candidates = free if np.any(free) else active
-        self.points = points
-        self.window = None if points is None or len(points) == 0 else _window(
-            field, points, _WINDOW
-        )  # fmt: skip
-
-    def __call__(self, x: np.ndarray):
-        o = self.field
-        k, N = _equilibrium(o, x, self.candidates)
-        if self.points is None or len(self.points) == 0:
-            return k, N, None
-        quick = _quick_samples(o, x, self.active, self.points)
-        if quick is not None:
-            return k, N, quick[1]
-        w = self.window
-        V = np.where(self.active, x, np.nan) if w is None else np.where(
-            self.active[w], x[w], np.nan
-        )  # fmt: skip
-        _, gx, gy, gz = _extended(o, V)
-        at = (0, 0, 0) if w is None else (w[0].start, w[1].start, w[2].start)
-        return k, N, np.column_stack([_trilinear(o, F, self.points, at) for F in (gx, gy, gz)])
-
-
-class FieldSolution3D:
-    """One solved 3-D field: trilinear V and ∇V, the equilibrium, diagnostics.
+class FieldSolution3D(FieldSolution):
+    """One solved 3-D field: a :class:`~evade.fields.solution.FieldSolution` (trilinear V
+    and ∇V, the equilibrium, diagnostics) with the 3-D constructor.
 
     ``V`` (nz, ny, nx) is NaN in cells with no free volume; ``free`` marks the cells whose
     centre is in the free region (the candidates for N); ``prior`` is the V this solve was
     warm-started from (None if it was not).
     """
 
-    def __init__(self, owner, V, active, free, balls, residuals, iterations, method, prior):
-        self._owner = owner
-        self.active = active
-        self.V = np.where(active, V, np.nan)
-        self.free = free
-        self._balls = balls
-        self.residual_history = list(residuals)
-        self.iterations = int(iterations)
-        self.method = method
-        self.prior = prior
-        self.serial = 0  # which solve of its field made it
-        self._full = None
-
-    @property
-    def field(self):
-        return self._owner
-
-    @property
-    def residual(self) -> float:
-        return self.residual_history[-1]
-
-    def extended_values(self) -> np.ndarray:
-        """V on the whole grid, extrapolated a few cells past the free region's edge."""
-        return self._extended_at(None)[0]
-
-    def _extended_at(self, window):
-        if window is not None:
-            return _extended(self._owner, self.V, window)
-        if self._full is None:
-            self._full = _extended(self._owner, self.V)
-        return self._full
-
-    def _sample(self, P: np.ndarray, which) -> list[np.ndarray]:
-        o = self._owner
-        quick = _quick_samples(o, self.V, self.active, P)
-        if quick is not None:
-            return [quick[0]] if which == (0,) else [quick[1][:, a] for a in range(3)]
-        w = None if self._full is not None else _window(o, P, _WINDOW)
-        arrays = self._extended_at(w)
-        at = (0, 0, 0) if w is None else (w[0].start, w[1].start, w[2].start)
-        return [_trilinear(o, arrays[k], P, at) for k in which]
-
-    def value(self, points) -> np.ndarray:
-        """V at ``points`` (n, 3), trilinear in the cell values."""
-        return self._sample(as_points(points, 3), (0,))[0]
-
-    def gradient(self, points) -> np.ndarray:
-        """∇V at ``points`` (n, 3): central differences, trilinearly interpolated."""
-        return np.column_stack(self._sample(as_points(points, 3), (1, 2, 3)))
-
-    def inside(self, points) -> np.ndarray:
-        """Points in this solve's free region (outside obstacles and every ball)."""
-        P = as_points(points, 3)
-        phi = self._owner.world.signed_distance(P)
-        if self._balls is not None:
-            phi = np.maximum(phi, self._balls.phi(P))
-        return phi < 0.0
-
-    def equilibrium(self) -> np.ndarray:
-        """The emergent equilibrium N: the maximum of V over the free cells, refined along
-        each axis by the parabola through the best cell and its two neighbours."""
-        ok = self.free if np.any(self.free) else self.active
-        return _equilibrium(self._owner, self.V, ok)[1]
+    def __init__(self, owner, V, active, free, balls, residuals, iterations, method, prior=None):
+        self._init_masks(owner, V, active, free, balls, residuals, iterations, method, prior)
