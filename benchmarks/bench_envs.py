@@ -231,7 +231,7 @@ def main(argv=None) -> int:
     text = table(rows)
     print(text)
     if args.write:
-        from evade.bench.plane import machine
+        from evade.bench.report import machine
 
         head = (
             "# RL environment throughput\n\n"
