@@ -170,7 +170,7 @@ def _last_update(field, accuracy, last: dict, peers: bool, repeats: int, peer_re
     """The run's last control update against PyAMG (on equal terms, and to 1e-8) and its
     error against the 1e-12 solve: ``(EqualRow or None, PyAMG set-up + solve ms, PyAMG
     solve ms, ∇V angle °, N error in cells)``."""
-    from ..fields.poisson3d import FieldSolution3D
+    from ..fields.solution import FieldSolution
     from .plane import equal_terms
 
     P, r, prev, fast = last["P"], last["r"], last["x0"], last["sol"]
@@ -193,8 +193,8 @@ def _last_update(field, accuracy, last: dict, peers: bool, repeats: int, peer_re
     gr, nr = ref.gradient([x])[0], ref.equilibrium()
 
     def error(v):
-        sol = FieldSolution3D(field, np.reshape(v, field.shape), fast.active, fast.free,
-                              None, [], 0, "", None)  # fmt: skip
+        sol = FieldSolution.from_masks(field, np.reshape(v, field.shape), fast.active,
+                                       fast.free, None, [], 0, "", None)  # fmt: skip
         dn = float(np.linalg.norm(sol.equilibrium() - nr)) / field.h
         return _angle(sol.gradient([x])[0], gr), dn
 

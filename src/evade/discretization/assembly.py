@@ -7,8 +7,7 @@ assembles the symmetric five-point system of the Robin problem.
 
 from __future__ import annotations
 
-import dataclasses
-from dataclasses import dataclass
+import functools
 
 import numpy as np
 
@@ -19,6 +18,7 @@ from .cutcell import CutGeometry, corners, interface_length
 from .discs import Discs, min_distance
 from .grid import MIN_RADIUS_CELLS, Grid, check_radii, check_resolved
 from .stencil import Stencil
+from .workspace import Workspace
 
 __all__ = [
     "MIN_RADIUS_CELLS",
@@ -31,78 +31,36 @@ __all__ = [
 ]
 
 
-@dataclass(eq=False)
-class Workspace:
-    """The arrays of one system in any dimension, patched in place box by box (see
-    :mod:`.planar` and :mod:`.spatial`).
-
-    ``measure`` is the free fraction of each cell (area in 2-D, volume in 3-D), ``phi_c``
-    the level set at the centres, ``st`` and ``b`` the rows; ``wall`` and ``own_wall`` (3-D
-    only, else None) are the wall area per cell now and the walls' own (fixed); ``boxes``
-    are the cells that hold a disc's rows now (slices in 2-D, ``(lo, hi)`` blocks in 3-D).
-    """
-
-    measure: np.ndarray
-    wall: np.ndarray | None
-    own_wall: np.ndarray | None
-    phi_c: np.ndarray
-    st: Stencil
-    b: np.ndarray
-    boxes: list = dataclasses.field(default_factory=list)
-
-    @property
-    def area(self) -> np.ndarray:
-        """The free fraction of each cell (2-D name of :attr:`measure`)."""
-        return self.measure
-
-    @property
-    def diag(self) -> np.ndarray:
-        return self.st.diag
-
-    @property
-    def active(self) -> np.ndarray:
-        return self.st.active
-
-    @property
-    def wx(self) -> np.ndarray:
-        return self.st.wx
-
-    @property
-    def wy(self) -> np.ndarray:
-        return self.st.wy
-
-    def copy(self) -> Workspace:
-        """A copy of every array (no boxes)."""
-        st = Stencil(
-            self.st.diag.copy(), tuple(w.copy() for w in self.st.faces), self.st.active.copy()
-        )
-        return Workspace(
-            self.measure.copy(),
-            None if self.wall is None else self.wall.copy(),
-            None if self.own_wall is None else self.own_wall.copy(),
-            self.phi_c.copy(),
-            st,
-            self.b.copy(),
-        )
-
-
 class CutCellGrid(Grid):
-    """Grid, static geometry and the moving-disc geometry shared by both fields."""
+    """Grid, static geometry and the moving-disc geometry shared by the fields, in 2-D or 3-D.
+
+    The walls' level set is sampled at the nodes (:attr:`phi_nodes`) and the centres
+    (:attr:`phi_centres`) in both dimensions; :attr:`static` is the planar walls' cut
+    geometry (:class:`~.cutcell.CutGeometry`; None in 3-D, whose cut cells are assembled
+    whole by :func:`~.cutcell3d.assemble_3d`). The disc geometry below (``geometry``,
+    ``_centre_phi``, ``_assemble``) is the planar one.
+    """
 
     def __init__(self, world: World, cells: int):
         if not isinstance(world, World):
             raise EvadeError(f"world: expected an evade.World, got {type(world).__name__}")
-        if world.dim != 2:
-            raise EvadeError(f"world: this field is planar so far, got a {world.dim}-D world")
         super().__init__(world, cells)
-        h = self.h
-        self._node_points = self.points("nodes")
-        self.phi_nodes = world.signed_distance(self._node_points).reshape(self.ny + 1, self.nx + 1)
-        self._centre_points = self.points("centres")
-        self.phi_centres = world.signed_distance(self._centre_points).reshape(self.shape)
-        self.static = CutGeometry.from_nodes(self.phi_nodes, h)
-        if not np.any(self.static.area > 0):
-            raise EvadeError("world: the free space is empty on this grid")
+        self.dim = world.dim
+        self.phi_nodes = self.sample(world.signed_distance, "nodes")
+        self.phi_centres = self.sample(world.signed_distance, "centres")
+        from .dims import field_dimension  # (the dimensions' modules import this one)
+
+        #: the discretization of this dimension (:mod:`.planar` or :mod:`.spatial`)
+        self._dim = field_dimension(self.dim)
+        self.static = self._dim.geometry(self)
+
+    @functools.cached_property
+    def _node_points(self) -> np.ndarray:
+        return self.points("nodes")
+
+    @functools.cached_property
+    def _centre_points(self) -> np.ndarray:
+        return self.points("centres")
 
     def _check_radius(self, radius, what: str) -> float:
         r = validate.number(radius, what, positive=True)

@@ -9,10 +9,24 @@ from __future__ import annotations
 
 import numpy as np
 
-from .assembly import Discs, Workspace
-from .cutcell import corners, edge_fraction, interface_length, polygon_measures
+from ..core.errors import EvadeError
+from .cutcell import CutGeometry, corners, edge_fraction, interface_length, polygon_measures
+from .discs import Discs
+from .workspace import Workspace
 
-__all__ = ["rebuild", "static", "update"]
+__all__ = ["CELLS", "HARMONIC_CELLS", "geometry", "harmonic", "rebuild", "static", "update"]
+
+#: the default cells along the longest side of a Poisson and of a harmonic field
+CELLS = 128
+HARMONIC_CELLS = 128
+
+
+def geometry(grid) -> CutGeometry:
+    """The walls' and obstacles' cut geometry (marching squares at the nodes), set up once."""
+    geo = CutGeometry.from_nodes(grid.phi_nodes, grid.h)
+    if not np.any(geo.area > 0):
+        raise EvadeError("world: the free space is empty on this grid")
+    return geo
 
 
 def static(grid) -> Workspace:
@@ -38,13 +52,33 @@ def rebuild(grid, groups: list[Discs]):
     return st, b, geo.area, phi_c
 
 
-def update(grid, ws: Workspace, stat: Workspace, groups: list[Discs]) -> None:
+def harmonic(grid, pursuers: Discs | None, target: Discs, Q: float):
+    """The harmonic baseline's system (docs/model.md §5): ∇²V = 0 with V = 1 on the walls and
+    the pursuers' discs and V = 0 on the target disc, as the stiff Robin limit of ``Q``.
+    Returns ``(stencil, rhs, area, phi_c)``."""
+    groups = ([] if pursuers is None else [pursuers]) + [target]
+    geo, _, shares = grid.geometry(groups)
+    phi_c = grid._centre_phi(groups)
+    ell = grid._robin_lengths(geo.ell, Q, phi_c)
+    ell_t = grid._robin_lengths(shares[target.name], Q, phi_c)
+    st, b = grid._assemble(geo, Q * ell, Q * (ell - ell_t))
+    return st, b, geo.area, phi_c
+
+
+def update(grid, ws: Workspace, stat: Workspace, groups: list[Discs]) -> list[tuple[slice, ...]]:
     """The workspace ``ws`` updated in place for these discs: the boxes of the last call put
     back to the static values (``stat``) and the discs' boxes recomputed (``ws.boxes``).
+    Returns the cell boxes that changed (those of the last call, then the new ones).
 
     Walls and obstacles were set up once; only the cells in boxes around the discs of the
     last call and of this one change.
     """
+    old = ws.boxes
+    _update(grid, ws, stat, groups)
+    return old + ws.boxes
+
+
+def _update(grid, ws: Workspace, stat: Workspace, groups: list[Discs]) -> None:
     if grid.use_numba:
         _update_compiled(grid, ws, stat, groups)
     else:

@@ -9,18 +9,38 @@ from __future__ import annotations
 
 import numpy as np
 
-from .assembly import Workspace
 from .cutcell3d import assemble_3d
 from .discs import Balls
 from .grid import sample_grid
+from .workspace import Workspace
 
-__all__ = ["BALL_MARGIN", "Block", "ball_block", "rebuild", "static", "update"]
+__all__ = [
+    "BALL_MARGIN",
+    "CELLS",
+    "HARMONIC_CELLS",
+    "Block",
+    "ball_block",
+    "geometry",
+    "harmonic",
+    "rebuild",
+    "static",
+    "update",
+]
+
+#: the default cells along the longest side of a Poisson and of a harmonic field
+CELLS = 32
+HARMONIC_CELLS = 48
 
 Block = tuple[tuple[int, int], tuple[int, int], tuple[int, int]]  # (lo, hi) per array axis
 
 # a ball's block reaches this many cells past its surface: a ball changes no node value
 # there that a cut edge (at most √3 cells long) could see, so nothing outside moves
 BALL_MARGIN = 2
+
+
+def geometry(grid) -> None:
+    """None: the spatial walls' cut cells are assembled whole (:func:`static`)."""
+    return None
 
 
 def static(grid) -> Workspace:
@@ -30,17 +50,39 @@ def static(grid) -> Workspace:
     return Workspace(geo.volume, geo.area, geo.area.copy(), grid.phi_centres.copy(), st, b)
 
 
-def rebuild(grid, balls: Balls | None):
+def rebuild(grid, groups: list[Balls]):
     """The whole system assembled at once (what the block updates must reproduce):
-    ``(stencil, rhs, geometry)``."""
+    ``(stencil, rhs, volume, phi_c)``."""
     phin, phic = grid.phi_nodes, grid.phi_centres
-    if balls is None:
-        return assemble_3d(phin, phic, grid.h, grid.C, grid.q, grid.g)
+    if not groups:
+        st, b, geo = assemble_3d(phin, phic, grid.h, grid.C, grid.q, grid.g)
+        return st, b, geo.volume, phic.copy()
+    balls = groups[0]
     bn = sample_grid(balls.phi, grid.xn, grid.yn, grid.zn)
     bc = sample_grid(balls.phi, grid.xc, grid.yc, grid.zc)
     parts = ((phin, grid.q, grid.g), (bn, grid.pursuer_q, grid.pursuer_g))
-    return assemble_3d(np.maximum(phin, bn), np.maximum(phic, bc), grid.h, grid.C,
-                       grid.q, grid.g, parts=parts)  # fmt: skip
+    phic = np.maximum(phic, bc)
+    st, b, geo = assemble_3d(np.maximum(phin, bn), phic, grid.h, grid.C,
+                             grid.q, grid.g, parts=parts)  # fmt: skip
+    return st, b, geo.volume, phic
+
+
+def harmonic(grid, pursuers: Balls | None, target: Balls, Q: float):
+    """The harmonic baseline's system (docs/model.md §5): ∇²V = 0 with V = 1 on the walls and
+    the pursuers' balls and V = 0 on the target ball, as the stiff Robin limit of ``Q``.
+    Returns ``(stencil, rhs, volume, phi_c)``."""
+    walls = grid.phi_nodes
+    parts = [(walls, Q, Q)]
+    phin, phic = walls, grid.phi_centres
+    for balls, value in ((pursuers, 1.0), (target, 0.0)):
+        if balls is None:
+            continue
+        bn = grid.sample(balls.phi, "nodes")
+        phin = np.maximum(phin, bn)
+        phic = np.maximum(phic, grid.sample(balls.phi, "centres"))
+        parts.append((bn, Q, Q * value))
+    st, rhs, geo = assemble_3d(phin, phic, grid.h, 0.0, Q, Q, parts=parts)
+    return st, rhs, geo.volume, phic
 
 
 def ball_block(grid, c: np.ndarray, r: float) -> Block:
@@ -48,18 +90,20 @@ def ball_block(grid, c: np.ndarray, r: float) -> Block:
     return grid.ball_block(c, r, BALL_MARGIN)
 
 
-def update(grid, ws: Workspace, stat, balls: Balls | None) -> list[Block]:
+def update(grid, ws: Workspace, stat, groups: list[Balls]) -> list[tuple[slice, ...]]:
     """Bring the workspace to these balls: re-assemble the blocks around them, now and
-    before (which restores the walls' rows where a ball has left). Returns the blocks.
+    before (which restores the walls' rows where a ball has left). Returns the blocks
+    re-assembled (one slice per array axis).
 
     ``stat`` is not used (the blocks are re-assembled from the walls' φ, not restored).
     """
+    balls = groups[0] if groups else None
     new = [] if balls is None else [ball_block(grid, c, balls.radius) for c in balls.centres]
     todo = _pair_blocks(ws.boxes, new)
     for block in todo:
         _assemble_block(grid, ws, block, balls, new)
     ws.boxes = new
-    return todo
+    return [tuple(slice(lo, hi) for lo, hi in blk) for blk in todo]
 
 
 def _assemble_block(grid, ws: Workspace, block: Block, balls, ball_blocks) -> None:

@@ -41,10 +41,7 @@ class BatchCore(Game):
         self._fields = None
         if self.field_features:
             field = PoissonField.from_config(scenario.world, scenario.field)
-            if isinstance(field, PoissonField):
-                self._fields = FieldBatch(field, self.size)
-            else:  # a 3-D field: replicas (the set-up shared), solved one after the other
-                self._fields = [field] + [field.replica() for _ in range(self.size - 1)]
+            self._fields = FieldBatch(field, self.size)
         self._sols = [None] * self.size
         self._accuracy = Accuracy()
         self._dm = np.zeros(self.size)
@@ -90,24 +87,17 @@ class BatchCore(Game):
         F = None
         if self.field_features:
             radius = float(self.scenario.pursuers.radius)
-            if isinstance(self._fields, FieldBatch):
-                sols = self._fields.solve(
-                    pursuers=list(X[:, 1:]), radius=radius, x0=self._sols, tol=1e-8,
-                    accuracy=self._accuracy, points=list(X[:, :1]),
-                )  # fmt: skip
-            else:
-                sols = [
-                    f.solve(pursuers=X[b, 1:], radius=radius, x0=self._sols[b], tol=1e-8,
-                            accuracy=self._accuracy, points=X[b, :1])
-                    for b, f in enumerate(self._fields)
-                ]  # fmt: skip
+            sols = self._fields.solve(
+                pursuers=list(X[:, 1:]), radius=radius, x0=self._sols, tol=1e-8,
+                accuracy=self._accuracy, points=list(X[:, :1]),
+            )  # fmt: skip
             self._sols = list(sols)
             F = np.stack([field_features(sol, X[b]) for b, sol in enumerate(sols)])
         return self.observer(X, V, F)
 
     def close(self) -> None:
         """Stop the field batch's threads, if any."""
-        if isinstance(self._fields, FieldBatch):
+        if self._fields is not None:
             self._fields.close()
         self.engine.close()
 

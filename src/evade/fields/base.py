@@ -1,4 +1,4 @@
-"""What both cut-cell fields share: the linear solve and the warm start."""
+"""What the cut-cell fields share: the linear solve, the warm start, the accuracy rule."""
 
 from __future__ import annotations
 
@@ -12,7 +12,7 @@ from ..discretization.assembly import CutCellGrid
 from ..discretization.stencil import Stencil
 from ..solver import direct_solve, multilevel_solver
 from .config import Accuracy
-from .sampling import PLANE, WARM_LAYERS, extend
+from .sampling import extrapolated, sampler
 from .solution import FieldSolution
 
 __all__ = ["AccuracyMonitor", "CutCellField", "extrapolated", "pursuer_array"]
@@ -53,42 +53,19 @@ class CutCellField(CutCellGrid):
             return out.x, out.residuals, out.iterations
         raise EvadeError(f"method: unknown solver {method!r} (known: multigrid, direct)")
 
-    def changed_boxes(self) -> list[tuple[slice, slice]] | None:
+    def changed_boxes(self) -> list[tuple[slice, ...]] | None:
         """The cell boxes the last system update changed (None: unknown, assume all)."""
         return None
 
-    def warm_start(self, prev: FieldSolution, st: Stencil) -> np.ndarray:
-        """The previous V, extrapolated in time, with the cells a disc has just uncovered
-        filled by extrapolation in space.
+    def warm_start(self, prev: FieldSolution, st) -> np.ndarray:
+        """The previous V extended past the free region's edge, 0 where the new system has
+        no free cells (``st``: the new :class:`Stencil`, or its active cells as an array).
 
-        In time: where ``prev`` was itself warm-started (``prev.prior``) and
-        :attr:`extrapolate` is on, ``2·V − V_prior`` in the cells free in both (the discs
-        move smoothly, so this start is an order closer). In space: only the boxes around
-        the discs can hold uncovered cells, so only they are extended.
+        Fields that know which boxes changed (:class:`~evade.PoissonField`) extrapolate in
+        time and repair only those boxes instead.
         """
-        if self.extrapolate and prev.prior is not None:
-            x = extrapolated(prev.V, prev.prior, self.use_numba)
-        else:
-            x = np.where(prev.active, prev.V, 0.0)
-        boxes = self.changed_boxes()
-        if boxes is None:  # no incremental workspace: extend everywhere
-            return np.where(st.active > 0, prev.extended_values(), 0.0)
-        m = WARM_LAYERS
-        if self.use_numba and st.ndim == 2:
-            from .nb_plane import nb_fill_uncovered
-
-            if boxes:
-                cells = np.array([(cj.start, cj.stop, ci.start, ci.stop) for cj, ci in boxes])
-                nb_fill_uncovered(x, prev.V, st.active > 0, prev.active, cells, m)
-            return x
-        for cj, ci in boxes:
-            wj = slice(max(cj.start - m, 0), min(cj.stop + m, self.ny))
-            wi = slice(max(ci.start - m, 0), min(ci.stop + m, self.nx))
-            new = (st.active[wj, wi] > 0) & ~prev.active[wj, wi]
-            if np.any(new):
-                E = extend(prev.V[wj, wi], m)
-                x[wj, wi] = np.where(new, E, x[wj, wi])
-        return x
+        active = st.active > 0 if isinstance(st, Stencil) else np.asarray(st, dtype=bool)
+        return np.where(active, prev.extended_values(), 0.0)
 
 
 class AccuracyMonitor:
@@ -97,16 +74,17 @@ class AccuracyMonitor:
     ``free`` marks the candidates for N (cells whose centre is free), ``active`` the cells
     with free area; ``points`` (m, d) are where the direction of ∇V must be accurate.
     ``look(x)``, when given, returns ``(N's cell, N, ∇V at the points or None)`` for an
-    iterate (the 3-D field's); else the planar sampler's look is used.
+    iterate; else the look of the grid's dimension (:func:`~.sampling.sampler`) is used.
     """
 
     def __init__(self, grid, active, free, points, accuracy: Accuracy, look=None):
         self.grid = grid
         self.active = active
         self.candidates = free if np.any(free) else active
-        self.points = np.zeros((0, 2)) if points is None else np.asarray(points, float)
+        d = active.ndim
+        self.points = np.zeros((0, d)) if points is None else np.asarray(points, float)
         if look is None:
-            look = PLANE.look(grid, active, self.candidates, self.points)
+            look = sampler(d).look(grid, active, self.candidates, self.points)
         self.look = look
         self.accuracy = accuracy
         self._last = None
@@ -132,25 +110,18 @@ class AccuracyMonitor:
         return bool(factor * float(np.max(angle)) <= self.accuracy.angle)
 
 
-def extrapolated(V: np.ndarray, prior: np.ndarray, use_numba: bool) -> np.ndarray:
-    """``2·V − prior`` where both are known (not NaN), ``V`` where only it is, else 0."""
-    if use_numba:
-        from .nb_plane import nb_extrapolate
-
-        out = np.empty_like(V)
-        nb_extrapolate(V, prior, out)
-        return out
-    known = np.isfinite(V)
-    return np.where(known & np.isfinite(prior), 2.0 * V - prior, np.where(known, V, 0.0))
-
-
-def pursuer_array(pursuers) -> np.ndarray:
+def pursuer_array(pursuers, dim: int = 2) -> np.ndarray:
+    """Pursuer positions checked at the boundary: an (L, ``dim``) float array (one point, or
+    L points flat, may be given as a flat array); (0, ``dim``) when there are none."""
     P = np.asarray(pursuers if pursuers is not None else [], dtype=float)
     if P.size == 0:
-        return np.zeros((0, 2))
-    P = P.reshape(-1, 2) if P.ndim == 1 else P
-    if P.ndim != 2 or P.shape[1] != 2:
-        raise EvadeError(f"pursuers: expected an (L, 2) array of positions, got {P.shape}")
+        return np.zeros((0, dim))
+    if P.ndim == 1 and P.size % dim == 0:
+        P = P.reshape(-1, dim)
+    if P.ndim != 2 or P.shape[1] != dim:
+        raise EvadeError(
+            f"pursuers: expected an (L, {dim}) array of positions, got {np.shape(pursuers)}"
+        )
     if not np.all(np.isfinite(P)):
         raise EvadeError("pursuers: positions must be finite")
     return P

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import os
 from concurrent.futures import ThreadPoolExecutor
 
@@ -56,7 +57,7 @@ class FieldBatch:
         size = validate.integer(size, "size", minimum=1)
         if threads is None:
             # small grids are bound by Python, which threads cannot share out
-            big = field.nx * field.ny >= PARALLEL_CELLS
+            big = math.prod(field.shape) >= PARALLEL_CELLS
             threads = min(size, os.cpu_count() or 1) if big else 1
         self.threads = validate.integer(threads, "threads", minimum=1)
         self.fields = [field] + [field.replica() for _ in range(size - 1)]
@@ -76,7 +77,7 @@ class FieldBatch:
         accuracy=None,
         points=None,
     ) -> list[FieldSolution]:
-        """Solve member ``k`` for ``pursuers[k]`` (an (L, 2) array each; L may differ).
+        """Solve member ``k`` for ``pursuers[k]`` (an (L, d) array each; L may differ).
 
         ``x0`` and ``points`` are None or one entry per member (a member's previous solution
         and its evader's position, as for :meth:`PoissonField.solve`); ``radius``, ``tol``,

@@ -1,13 +1,16 @@
-"""The evasion field (docs/model.md §2) on cut cells (§4).
+"""The evasion field (docs/model.md §2) on cut cells (§4), in 2-D and 3-D.
 
 A field object owns the grid and the static geometry (walls and obstacles, set up once);
-``solve`` takes the moving parts (pursuer discs) and returns a small :class:`FieldSolution`.
+``solve`` takes the moving parts (pursuer discs, or balls in 3-D) and returns a small
+:class:`FieldSolution`. What differs by dimension (the cut-cell measures and the box
+updates, the sampling) is chosen once per field from a table
+(:mod:`evade.discretization.dims`, :mod:`evade.fields.sampling`).
 """
 
 from __future__ import annotations
 
 import copy
-import warnings
+import math
 from collections import OrderedDict
 
 import numpy as np
@@ -18,9 +21,10 @@ from ..discretization.assembly import Discs, check_radii
 from ..discretization.dims import field_dimension
 from ..discretization.stencil import Stencil, stencil_matrix
 from ..geometry import World, as_points
-from ..solver import MultilevelSolver, multilevel_solver
+from ..solver import MultilevelSolver, direct_solve, multilevel_solver
 from .base import AccuracyMonitor, CutCellField, pursuer_array
 from .config import Accuracy, FieldConfig
+from .sampling import sampler
 from .solution import FieldSolution
 
 __all__ = ["PoissonField"]
@@ -34,15 +38,18 @@ _SHARED: OrderedDict = OrderedDict()
 class PoissonField(CutCellField):
     """The evasion field: ∇²V = −C in Ω', ∂V/∂n + qV = g on every boundary (docs/model.md §2).
 
-    Set up once for a world (grid, obstacle geometry); :meth:`solve` for the pursuers of the
-    moment. ``V`` has its maximum inside and its minimum on the boundary; the evader climbs
-    ∇V.
+    Set up once for a world (grid, obstacle geometry), planar or spatial; :meth:`solve` for
+    the pursuers of the moment. ``V`` has its maximum inside and its minimum on the
+    boundary; the evader climbs ∇V. The same calls serve both dimensions: points and
+    pursuers are (n, d) arrays, ``equilibrium()`` a d-vector.
 
     Parameters
     ----------
     world : World
-    cells : int
-        Cells along the room's longer side (square cells of size ``h``).
+        A planar or a 3-D world.
+    cells : int, optional
+        Cells along the room's longest side (square or cubic cells of size ``h``); default
+        128 in 2-D, 32 in 3-D.
     C, q, g : float
         Source, Robin coefficient and Robin data (all > 0) on walls and obstacles.
     pursuer_q, pursuer_g : float, optional
@@ -55,26 +62,28 @@ class PoissonField(CutCellField):
     >>> sol = field.solve(pursuers=[(2.0, 2.0)], radius=0.5)
     >>> bool(sol.value([[7.0, 7.0]])[0] > sol.value([[2.6, 2.6]])[0])
     True
+
+    The same calls in a 3-D world:
+
+    >>> from evade import Sphere
+    >>> field = PoissonField(World(boundary=Sphere((0, 0, 0), 1.0)), cells=12)
+    >>> sol = field.solve()
+    >>> sol.V.shape, [round(float(c), 1) + 0.0 for c in sol.equilibrium()]
+    ((12, 12, 12), [0.0, 0.0, 0.0])
     """
-
-    def __new__(cls, world=None, *args, **kwargs):
-        # a 3-D world gets the 3-D field (same calls, same solution interface)
-        if cls is PoissonField and isinstance(world, World) and world.dim == 3:
-            from .poisson3d import PoissonField3D
-
-            return PoissonField3D(world, *args, **kwargs)
-        return super().__new__(cls)
 
     def __init__(
         self,
         world: World,
-        cells: int = 128,
+        cells: int | None = None,
         C: float = 1.0,
         q: float = 1.0,
         g: float = 1.0,
         pursuer_q: float | None = None,
         pursuer_g: float | None = None,
     ):
+        if cells is None and isinstance(world, World):
+            cells = field_dimension(world.dim).CELLS
         super().__init__(world, cells)
         self.C = validate.number(C, "field.C", positive=True)
         self.q = validate.number(q, "field.q", positive=True)
@@ -89,12 +98,19 @@ class PoissonField(CutCellField):
             if pursuer_g is None
             else validate.number(pursuer_g, "field.pursuer_g", nonnegative=True)
         )
-        self._dim = field_dimension(world.dim)
+        self._sampler = sampler(self.dim)
         self._static_ws = self._dim.static(self)
         self._ws = self._static_ws.copy()
-        # the multigrid set-up on the workspace's arrays, and the boxes changed since
+        self._reset()
+
+    def _reset(self) -> None:
+        # the multigrid set-up on the workspace's arrays and the boxes changed since its last
+        # update (collected once there is a hierarchy), the boxes changed since the last
+        # solve (what its warm start repairs) and the solves so far (a solution knows its)
         self._solver: MultilevelSolver | None = None
-        self._pending: list | None = None  # (collected once there is a hierarchy)
+        self._pending: list | None = None
+        self._changed: list = []
+        self._serial = 0
 
     @classmethod
     def from_config(cls, world: World, config: FieldConfig) -> PoissonField:
@@ -114,20 +130,18 @@ class PoissonField(CutCellField):
         """A field of ``world`` and ``config`` whose static set-up (the walls' and obstacles'
         geometry and system) is computed once per process and shared: a :meth:`replica` of a
         cached field that never solves itself (the last :data:`SHARED_CACHE` set-ups are
-        kept; in 3-D a fresh field). It solves exactly as a fresh :meth:`from_config` field;
-        the Poisson evader takes its field from here, so that the episodes of a tournament or
-        of a batched RL environment set the walls up once.
+        kept). It solves exactly as a fresh :meth:`from_config` field; the Poisson evader
+        takes its field from here, so that the episodes of a tournament or of a batched RL
+        environment set the walls up once.
 
         Examples
         --------
         >>> from evade import FieldConfig, PoissonField, World
         >>> a = PoissonField.shared(World(), FieldConfig(cells=32))
         >>> b = PoissonField.shared(World(), FieldConfig(cells=32))
-        >>> a is b, a.static is b.static
-        (False, True)
+        >>> a is b, a.static_workspace is b.static_workspace, a.static is b.static
+        (False, True, True)
         """
-        if world.dim != 2:  # a 3-D field's replica is a fresh set-up: nothing to share
-            return cls.from_config(world, config)
         key = (world, config)
         base = _SHARED.pop(key, None)
         if base is None:
@@ -137,94 +151,87 @@ class PoissonField(CutCellField):
             _SHARED.pop(next(iter(_SHARED)))
         return base.replica()
 
+    @property
+    def static_workspace(self):
+        """The walls' and obstacles' system with no discs (shared by replicas; read only)."""
+        return self._static_ws
+
     def replica(self) -> PoissonField:
         """A field of the same world, grid and BVP that shares this one's static set-up
         (geometry of walls and obstacles) but solves on its own: its own system, hierarchy
         and warm starts (what :class:`~evade.fields.batch.FieldBatch` is made of)."""
         twin = copy.copy(self)
         twin._ws = self._static_ws.copy()
-        twin._solver = None
-        twin._pending = None
+        twin._reset()
         return twin
 
-    def changed_boxes(self) -> list[tuple[slice, slice]]:
-        """The cell boxes around the discs of the last system update."""
-        return self._ws.boxes
+    def changed_boxes(self) -> list[tuple[slice, ...]]:
+        """The cell boxes re-assembled since the last solve (one slice per array axis)."""
+        return list(self._changed)
 
-    def warm_start(self, prev: FieldSolution, st: Stencil) -> np.ndarray:
-        """The base class's warm start, with 0 in any cell it leaves unknown (NaN).
+    def warm_start(self, prev: FieldSolution, st) -> np.ndarray:
+        """The start of the next solve from ``prev``, a solution of this field: its V
+        extrapolated in time (``2·V − V_prior`` where :attr:`extrapolate` is on and ``prev``
+        was itself warm-started), the cells a disc has just uncovered filled by extrapolation
+        in space from known cells a few layers away, 0 in cells without free area.
 
-        Extension in space fills the cells a disc uncovered from known cells a few layers
-        away; a large disc (``reach``'s grown discs) can uncover cells farther from every
-        cell free before, and a NaN start would break the solve. With plain discs no cell
-        is ever left unknown and the start is the base class's, unchanged.
+        ``st`` is the new system's :class:`Stencil` (or its active cells, a bool array).
+        Only the boxes round the discs are repaired; how is the dimension's
+        (:mod:`evade.fields.sampling`).
         """
-        with warnings.catch_warnings():
-            # NumPy's extension warns of a window with no known value (it gives NaN there)
-            warnings.filterwarnings("ignore", "All-NaN slice", RuntimeWarning)
-            x = super().warm_start(prev, st)
-        bad = ~np.isfinite(x)
-        if np.any(bad):
-            x[bad] = 0.0
-        return x
+        active = st.active > 0 if isinstance(st, Stencil) else np.asarray(st, dtype=bool)
+        return self._sampler.warm_start(self, prev, active)
 
-    def system(self, pursuers=(), radius: float | None = None):
+    def system(self, pursuers=(), radius=None, *, rebuild: bool = False):
         """The discrete system ``(A, b)`` for these pursuers: a CSR matrix and a vector.
 
         Reference solvers and benchmarks use it to solve the very same system as
-        :meth:`solve`; cells are numbered row by row (``k = j·nx + i``).
+        :meth:`solve`; cells are numbered in array order (``k = j·nx + i`` in 2-D). The
+        workspace's system, brought up to date box by box; ``rebuild=True`` assembles the
+        whole grid at once instead (the reference the box updates are tested against).
         """
-        st, b, *_ = self._system(pursuers, radius)
-        return stencil_matrix(st), b.ravel()
+        st, b, *_ = self.assemble(pursuers, radius, rebuild=rebuild)
+        return stencil_matrix(st), b.ravel().copy()
 
-    def assemble(self, pursuers=(), radius: float | None = None, *, rebuild: bool = False):
-        """The system's parts for these pursuers: ``(stencil, rhs, area, phi_centres)``.
+    def assemble(self, pursuers=(), radius=None, *, rebuild: bool = False):
+        """The system's parts for these pursuers: ``(stencil, rhs, measure, phi_centres)``
+        (``measure``: each cell's free area, or volume in 3-D).
 
         By default the incremental path of :meth:`solve` (walls set up once, boxes around
         the discs updated; the arrays are the workspace's and change with the next call);
         ``rebuild=True`` assembles everything from scratch over the whole grid, the
         reference the incremental path must equal.
         """
-        make = self._reference_system if rebuild else self._system
-        st, b, area, _, phi_c = make(pursuers, radius)
-        return st, b, area, phi_c
-
-    def _reference_system(self, pursuers=(), radius: float | None = None):
-        """The system rebuilt from scratch over the whole grid (the incremental path's check)."""
         groups = self._groups(pursuers, radius)
-        st, b, area, phi_c = self._dim.rebuild(self, groups)
-        return st, b, area, groups, phi_c
-
-    def _system(self, pursuers=(), radius: float | None = None):
-        """The system for these pursuers, updated in place from the previous one.
-
-        Walls and obstacles were set up once; only the cells in boxes around the discs of
-        the last solve (put back to the static values) and of this one (recomputed) change.
-        The arrays returned are the workspace's and change with the next call.
-        """
-        groups = self._groups(pursuers, radius)
+        if rebuild:
+            return self._dim.rebuild(self, groups)
+        self._update(groups)
         ws = self._ws
-        old = ws.boxes
-        self._dim.update(self, ws, self._static_ws, groups)
+        return ws.st, ws.b, ws.measure, ws.phi_c
+
+    def _update(self, groups: list[Discs]) -> None:
+        """Bring the workspace to these discs: only the boxes round the discs of the last
+        update and of this one change (walls and obstacles were set up once)."""
+        changed = self._dim.update(self, self._ws, self._static_ws, groups)
         if self._pending is not None:
-            self._pending += old + ws.boxes
-        st = Stencil.planar(ws.diag, ws.wx, ws.wy, ws.active)
-        return st, ws.b, ws.area, groups, ws.phi_c
+            self._pending += changed
+        self._changed += changed
 
     def _groups(self, pursuers, radius) -> list[Discs]:
-        P = pursuer_array(pursuers)
+        P = pursuer_array(pursuers, self.dim)
         if len(P) == 0:
             return []
         if np.ndim(radius) == 0:
             r = self._check_radius(radius, "pursuers.radius")
-            return [Discs(P, r, "pursuers")]
+            return [Discs(P, r, "pursuers", dim=self.dim)]
         r = np.asarray(radius, dtype=float)
         if r.shape != (len(P),):
             raise EvadeError(
                 f"pursuers.radius: expected a number or {len(P)} radii (one per disc), "
                 f"got shape {r.shape}"
             )
-        return [Discs(P, check_radii(r, self.world.size, self.cells), "pursuers")]
+        radii = check_radii(r, self.world.size, self.cells)
+        return [Discs(P, radii, "pursuers", dim=self.dim)]
 
     def solve(
         self,
@@ -237,42 +244,66 @@ class PoissonField(CutCellField):
         accuracy: Accuracy | None = None,
         points=None,
     ) -> FieldSolution:
-        """Solve for pursuers at ``pursuers`` (L, 2), each a disc of radius ``radius`` (δ).
+        """Solve for pursuers at ``pursuers`` (L, d), each a disc (ball) of radius ``radius``.
 
         ``radius`` is one number for every disc, or an array of L radii, one per disc (a
         common value given either way gives the same system).
 
-        ``x0`` (a previous solution or a cell array) is a warm start for iterative methods.
-        The multigrid stops at the relative residual ``tol``, or, with ``accuracy`` (an
-        :class:`Accuracy`), as soon as the direction of ∇V at ``points`` (m, 2) and the
+        ``x0`` (a previous solution of this field or a cell array) is a warm start for the
+        multigrid. It stops at the relative residual ``tol``, or, with ``accuracy`` (an
+        :class:`Accuracy`), as soon as the direction of ∇V at ``points`` (m, d) and the
         equilibrium N are within it (the control loop's rule; ``tol`` still stops it if it
-        comes first).
+        comes first). ``method="direct"`` solves by sparse LU (the reference).
         """
-        st, b, area, groups, phi_c = self._system(pursuers, radius)
-        solver = monitor = None
-        if method == "multigrid":
-            solver = self._hierarchy(st)
+        tol = float(tol)
+        if not (math.isfinite(tol) and 0 < tol < 1):
+            raise EvadeError(f"tol: must be a number in (0, 1), got {tol!r}")
+        if method not in ("multigrid", "direct"):
+            raise EvadeError(f"method: unknown solver {method!r} (known: multigrid, direct)")
+        if accuracy is not None and not isinstance(accuracy, Accuracy):
+            raise EvadeError(f"accuracy: expected an Accuracy, got {accuracy!r}")
+        P = None if points is None else as_points(points, self.dim)
+        start = None
+        if x0 is not None and not isinstance(x0, FieldSolution):
+            start = np.asarray(x0, dtype=float)
+            if start.shape != self.shape or not np.all(np.isfinite(start)):
+                raise EvadeError(f"x0: expected finite cell values of shape {self.shape}")
+        groups = self._groups(pursuers, radius)
+        self._update(groups)
+        ws = self._ws
+        own = isinstance(x0, FieldSolution) and x0.field is self
+        prior = x0.V if own else None
+        if method == "direct":
+            out = direct_solve(ws.st, ws.b, tol=tol)
+        else:
+            solver = self._hierarchy()
+            active = ws.st.active > 0
+            if own:
+                start = self.warm_start(x0, active)
+            monitor = None
             if accuracy is not None:
-                if not isinstance(accuracy, Accuracy):
-                    raise EvadeError(f"accuracy: expected an Accuracy, got {accuracy!r}")
-                P = None if points is None else as_points(points)
-                active = st.active > 0
-                monitor = AccuracyMonitor(self, active, active & (phi_c < 0), P, accuracy)
-        V, res, its = self._solve_linear(st, b, method, tol, x0, solver, monitor)
-        prior = x0.V if isinstance(x0, FieldSolution) and x0.field is self else None
-        return FieldSolution(self, V, area, phi_c, groups, res, its, method, prior)
+                monitor = AccuracyMonitor(self, active, active & (ws.phi_c < 0), P, accuracy)
+            out = solver.solve(
+                ws.b, start, tol=tol, maxiter=self.maxiter, monitor=monitor, overwrite_x0=own
+            )
+        self._changed = []
+        self._serial += 1
+        sol = FieldSolution(self, out.x, ws.measure, ws.phi_c, groups, out.residuals,
+                            out.iterations, method, prior)  # fmt: skip
+        sol.serial = self._serial
+        return sol
 
     @property
     def hierarchy(self) -> MultilevelSolver | None:
         """The multigrid set-up of the last multigrid solve (None before the first)."""
         return self._solver
 
-    def _hierarchy(self, st: Stencil) -> MultilevelSolver:
+    def _hierarchy(self) -> MultilevelSolver:
         """The multigrid hierarchy of the workspace's system, set up once and then updated
         above the boxes the moving discs changed (not rebuilt)."""
         if self._solver is None or self._solver.use_numba != self.use_numba:
-            self._solver = multilevel_solver(st, use_numba=self.use_numba)
-        else:
+            self._solver = multilevel_solver(self._ws.st, use_numba=self.use_numba)
+        elif self._pending:
             self._solver.update(self._pending)
         self._pending = []
         return self._solver

@@ -8,6 +8,8 @@ cells when it can, else from a block). A solution chooses one by its field's dim
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 
 from ..core.compiled import HAVE_NUMBA
@@ -24,6 +26,7 @@ __all__ = [
     "equilibrium_of",
     "extend",
     "extend_nd",
+    "extrapolated",
     "sampler",
     "window_samples",
 ]
@@ -275,6 +278,26 @@ def _quick_samples(o, V: np.ndarray, active: np.ndarray, P: np.ndarray):
     return (val, grad) if ok.all() else None
 
 
+def extrapolated(V: np.ndarray, prior: np.ndarray, use_numba: bool) -> np.ndarray:
+    """``2·V − prior`` where both are known (not NaN), ``V`` where only it is, else 0."""
+    if use_numba:
+        from .nb_plane import nb_extrapolate
+
+        out = np.empty_like(V)
+        nb_extrapolate(V, prior, out)
+        return out
+    known = np.isfinite(V)
+    return np.where(known & np.isfinite(prior), 2.0 * V - prior, np.where(known, V, 0.0))
+
+
+def _in_time(field, prev) -> np.ndarray:
+    """The previous V extrapolated in time where :attr:`extrapolate` is on and ``prev`` was
+    itself warm-started, else the previous V (0 off its free cells)."""
+    if field.extrapolate and prev.prior is not None:
+        return extrapolated(prev.V, prev.prior, field.use_numba)
+    return np.where(prev.active, prev.V, 0.0)
+
+
 class _Masked:
     """``V`` read as −inf off ``mask`` (for the few neighbours N's refinement looks at)."""
 
@@ -368,6 +391,39 @@ class _Plane:
     def look(self, grid, active, candidates, points):
         return _PlaneLook(grid, active, candidates, points)
 
+    def warm_start(self, field, prev, active: np.ndarray) -> np.ndarray:
+        """The previous V extrapolated in time, with the cells a disc has just uncovered
+        (only the boxes round the discs now can hold any) filled by extrapolation in space
+        from the cells within ``WARM_LAYERS`` of them, and 0 in any cell left unknown (a
+        large disc can uncover cells farther than that from every cell free before)."""
+        with warnings.catch_warnings():
+            # NumPy's extension warns of a window with no known value (it gives NaN there)
+            warnings.filterwarnings("ignore", "All-NaN slice", RuntimeWarning)
+            x = self._fill(field, prev, active, _in_time(field, prev))
+        bad = ~np.isfinite(x)
+        if np.any(bad):
+            x[bad] = 0.0
+        return x
+
+    def _fill(self, field, prev, active, x):
+        boxes = field._ws.boxes
+        m = WARM_LAYERS
+        if field.use_numba:
+            from .nb_plane import nb_fill_uncovered
+
+            if boxes:
+                cells = np.array([(cj.start, cj.stop, ci.start, ci.stop) for cj, ci in boxes])
+                nb_fill_uncovered(x, prev.V, active, prev.active, cells, m)
+            return x
+        for cj, ci in boxes:
+            wj = slice(max(cj.start - m, 0), min(cj.stop + m, field.ny))
+            wi = slice(max(ci.start - m, 0), min(ci.stop + m, field.nx))
+            new = active[wj, wi] & ~prev.active[wj, wi]
+            if np.any(new):
+                E = extend(prev.V[wj, wi], m)
+                x[wj, wi] = np.where(new, E, x[wj, wi])
+        return x
+
 
 class _Space:
     """How a spatial solution is sampled: trilinear, straight from the cells (compiled) for up
@@ -405,6 +461,40 @@ class _Space:
 
     def look(self, grid, active, free, points):
         return _Look(grid, active, free, points)
+
+    def warm_start(self, field, prev, active: np.ndarray) -> np.ndarray:
+        """The previous V extrapolated in time, the cells a ball has just uncovered filled by
+        extrapolation in space and those it has just covered set to 0 (only the blocks
+        re-assembled since the last solve can hold either; the compiled fill stops
+        extending as soon as it has reached every uncovered cell, which gives them the same
+        values). From a solution other than the field's last, every cell is repaired."""
+        if prev.serial != field._serial:
+            # not the last solution: the blocks changed since are not known, repair all
+            return np.where(active, prev.extended_values(), 0.0)
+        x = _in_time(field, prev)
+        m = WARM_LAYERS
+        blocks = [tuple((s.start, s.stop) for s in b) for b in field._changed]
+        if field.use_numba:
+            from .nb_space import nb_fill_uncovered3
+
+            if blocks:
+                arr = np.array([[v for lohi in b for v in lohi] for b in blocks])
+                nb_fill_uncovered3(x, prev.V, active, prev.active, arr, m)
+            return x
+        for (k0, k1), (j0, j1), (i0, i1) in blocks:
+            blk = (slice(k0, k1), slice(j0, j1), slice(i0, i1))
+            now, before = active[blk], prev.active[blk]
+            x[blk] = np.where(now, x[blk], 0.0)
+            new = now & ~before
+            if np.any(new):
+                w = (slice(max(k0 - m, 0), k1 + m), slice(max(j0 - m, 0), j1 + m),
+                     slice(max(i0 - m, 0), i1 + m))  # fmt: skip
+                E = extend_nd(prev.V[w], m)
+                inner = tuple(
+                    slice(b.start - a.start, b.stop - a.start) for a, b in zip(w, blk, strict=True)
+                )
+                x[blk] = np.where(new, E[inner], x[blk])
+        return x
 
 
 #: the planar sampler (d = 2)

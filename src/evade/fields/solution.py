@@ -92,14 +92,14 @@ class FieldSolution:
             self._free = np.empty(V.shape, dtype=bool)
             nb_solution_arrays(
                 np.ascontiguousarray(V, dtype=float), np.ascontiguousarray(area),
-                np.ascontiguousarray(phi_centres), 1.0 / owner.h**2, self.V, self.active,
+                np.ascontiguousarray(phi_centres), 1.0 / owner.h**V.ndim, self.V, self.active,
                 self._area_fraction, self._free,
             )  # fmt: skip
         else:
             active = area > 0.0
             self.V = np.where(active, V, np.nan)
             self.active = active
-            self._area_fraction = (area / owner.h**2).astype(np.float32)
+            self._area_fraction = (area / owner.h**V.ndim).astype(np.float32)
             # cells whose centre is in the free region: candidates for the equilibrium
             self._free = active & (phi_centres < 0)
         self._finish(groups, residuals, iterations, method)
