@@ -165,25 +165,25 @@ def _aperture(c00, c10, c01, c11):
 
 
 @_jit
-def _ball_phi(x, y, z, centres, r):
-    best = math.inf
+def _ball_phi(x, y, z, centres, radii):
+    """The balls' level set at (x, y, z): ``max_k (radii[k] − |(x, y, z) − centres[k]|)``
+    (for equal radii the same number as ``r − min_k d_k``: rounding is monotone)."""
+    best = -math.inf
     for m in range(centres.shape[0]):
         dx, dy, dz = x - centres[m, 0], y - centres[m, 1], z - centres[m, 2]
-        d2 = dx * dx + dy * dy + dz * dz
-        if d2 < best:
-            best = d2
-    return r - math.sqrt(best)
+        best = max(best, radii[m] - math.sqrt(dx * dx + dy * dy + dz * dz))
+    return best
 
 
 @_jit
 def nb_assemble_block3(
-    block, centres, r, origin, h, C, q, g, pq, pg,
+    block, centres, radii, origin, h, C, q, g, pq, pg,
     phi_w, phic_w, wall_area,
     diag, fz, fy, fx, active, rhs, volume, area, phic,
 ):  # fmt: skip
     """Re-assemble the cells ``block = (k0, k1, j0, j1, i0, i1)`` of the system in place for
     the walls (node values ``phi_w``, centre values ``phic_w``, own wall area
-    ``wall_area``) and the balls of radius ``r`` at ``centres`` (those near the block):
+    ``wall_area``) and the balls of radii ``radii`` at ``centres`` (those near the block):
     diagonal, the faces of the block's cells (faces on the grid's rim stay shut), activity,
     right-hand side, free volume, wall area and the centres' level set."""
     k0, k1, j0, j1, i0, i1 = block[0], block[1], block[2], block[3], block[4], block[5]
@@ -199,7 +199,7 @@ def nb_assemble_block3(
             for i in range(ni):
                 w = phi_w[k0 + k, j0 + j, i0 + i]
                 if balls:
-                    b = _ball_phi(origin[0] + h * (i0 + i), y, z, centres, r)
+                    b = _ball_phi(origin[0] + h * (i0 + i), y, z, centres, radii)
                     bn[k, j, i] = b
                     pn[k, j, i] = max(w, b)
                 else:
@@ -241,7 +241,7 @@ def nb_assemble_block3(
                 I = i0 + i
                 pc = phic_w[K, J, I]
                 if balls:
-                    pc = max(pc, _ball_phi(origin[0] + h * (I + 0.5), yc, zc, centres, r))
+                    pc = max(pc, _ball_phi(origin[0] + h * (I + 0.5), yc, zc, centres, radii))
                 phic[K, J, I] = pc
                 v, a = _cell(pn, k, j, i, X, F, C8, _KUHN_CORNERS, _CORNER_XYZ)
                 vol = v * h3

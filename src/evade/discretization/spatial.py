@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from .cutcell3d import assemble_3d
-from .discs import Balls
+from .discs import Balls, Discs
 from .grid import sample_grid
 from .workspace import Workspace
 
@@ -98,7 +98,9 @@ def update(grid, ws: Workspace, stat, groups: list[Balls]) -> list[tuple[slice, 
     ``stat`` is not used (the blocks are re-assembled from the walls' φ, not restored).
     """
     balls = groups[0] if groups else None
-    new = [] if balls is None else [ball_block(grid, c, balls.radius) for c in balls.centres]
+    new = [] if balls is None else [
+        ball_block(grid, c, float(r)) for c, r in zip(balls.centres, balls.radii, strict=True)
+    ]  # fmt: skip
     todo = _pair_blocks(ws.boxes, new)
     for block in todo:
         _assemble_block(grid, ws, block, balls, new)
@@ -116,10 +118,10 @@ def _assemble_block(grid, ws: Workspace, block: Block, balls, ball_blocks) -> No
     cells = (slice(k0, k1), slice(j0, j1), slice(i0, i1))
     nodes = (slice(k0, k1 + 1), slice(j0, j1 + 1), slice(i0, i1 + 1))
     pn, pc = grid.phi_nodes[nodes], grid.phi_centres[cells]
-    near = []
+    near = []  # the balls whose blocks meet this one, as indices
     if balls is not None:
         near = [
-            c for c, bb in zip(balls.centres, ball_blocks, strict=True)
+            k for k, bb in enumerate(ball_blocks)
             if all(a0 < b1 and b0 < a1 for (a0, a1), (b0, b1) in zip(bb, block, strict=True))
         ]  # fmt: skip
     if grid.use_numba:
@@ -128,8 +130,9 @@ def _assemble_block(grid, ws: Workspace, block: Block, balls, ball_blocks) -> No
         st = ws.st
         nb_assemble_block3(
             np.array([k0, k1, j0, j1, i0, i1], dtype=np.int64),
-            np.array(near, dtype=float).reshape(-1, 3),
-            0.0 if balls is None else balls.radius, np.array(grid.origin), grid.h,
+            np.array(balls.centres[near] if near else [], dtype=float).reshape(-1, 3),
+            np.array(balls.radii[near] if near else [], dtype=float), np.array(grid.origin),
+            grid.h,
             grid.C, grid.q, grid.g, grid.pursuer_q, grid.pursuer_g,
             grid.phi_nodes, grid.phi_centres, ws.own_wall,
             st.diag, *st.faces, st.active, ws.b, ws.measure, ws.wall, ws.phi_c,
@@ -137,7 +140,7 @@ def _assemble_block(grid, ws: Workspace, block: Block, balls, ball_blocks) -> No
         return
     rim = ((k0 == 0, k1 == grid.nz), (j0 == 0, j1 == grid.ny), (i0 == 0, i1 == grid.nx))
     if near:
-        mine = Balls(np.array(near), balls.radius)
+        mine = Discs(balls.centres[near], balls.radii[near], "pursuers", dim=3)
         bn = sample_grid(mine.phi, grid.xn[i0 : i1 + 1], grid.yn[j0 : j1 + 1],
                           grid.zn[k0 : k1 + 1])  # fmt: skip
         bc = sample_grid(mine.phi, grid.xc[i0:i1], grid.yc[j0:j1], grid.zc[k0:k1])
