@@ -97,9 +97,12 @@ def _disc_phi(x, y, centres, radii):
 
 @_jit
 def update_box(
-    nj0, nj1, ni0, ni1, phi_nodes, phi_centres, static_ell, x0, y0, h, centres, radii,
-    q, pq, C, g, pg, area, phi_c, wx, wy, active, diag, b,
+    nj0, nj1, ni0, ni1, phi_nodes, phi_centres, static_ell, cap_x, cap_y, x0, y0, h,
+    centres, radii, q, pq, C, g, pg, area, phi_c, wx, wy, active, diag, b,
 ):  # fmt: skip
+    """The cells of the node box ``[nj0, nj1) × [ni0, ni1)`` (and their faces) recomputed
+    for the walls and the discs; every aperture is bounded by the static ``cap_x``,
+    ``cap_y`` (a disc never reopens a face that a thin wall shut)."""
     ny, nx = area.shape
     mj = nj1 - nj0  # nodes in the box along y
     mi = ni1 - ni0
@@ -113,12 +116,12 @@ def update_box(
     for a in range(mj - 1):
         for c in range(mi):
             i = ni0 + c
-            f = _edge_fraction(phi[a, c], phi[a + 1, c])
+            f = min(_edge_fraction(phi[a, c], phi[a + 1, c]), cap_x[nj0 + a, i])
             wx[nj0 + a, i] = 0.0 if (i == 0 or i == nx) else f
     for a in range(mj):
         for c in range(mi - 1):
             j = nj0 + a
-            f = _edge_fraction(phi[a, c], phi[a, c + 1])
+            f = min(_edge_fraction(phi[a, c], phi[a, c + 1]), cap_y[j, ni0 + c])
             wy[j, ni0 + c] = 0.0 if (j == 0 or j == ny) else f
     p = np.empty(4)
     pd = np.empty(4)
@@ -178,7 +181,7 @@ def restore_boxes(boxes, s_area, s_phi, s_diag, s_b, s_act, s_wx, s_wy, area, ph
 
 @_jit
 def update_boxes(
-    nodes, phi_nodes, phi_centres, static_ell, x0, y0, h, centres, radii,
+    nodes, phi_nodes, phi_centres, static_ell, cap_x, cap_y, x0, y0, h, centres, radii,
     q, pq, C, g, pg, area, phi_c, wx, wy, active, diag, b,
 ):  # fmt: skip
     """:func:`update_box` for every node box ``(j0, j1, i0, i1)`` of ``nodes``, in order.
@@ -213,6 +216,6 @@ def update_boxes(
                 n += 1
         update_box(
             nodes[k, 0], nodes[k, 1], nodes[k, 2], nodes[k, 3], phi_nodes, phi_centres,
-            static_ell, x0, y0, h, near[:n], near_r[:n], q, pq, C, g, pg, area, phi_c, wx,
-            wy, active, diag, b,
+            static_ell, cap_x, cap_y, x0, y0, h, near[:n], near_r[:n], q, pq, C, g, pg, area,
+            phi_c, wx, wy, active, diag, b,
         )  # fmt: skip

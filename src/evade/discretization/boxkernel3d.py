@@ -176,16 +176,42 @@ def _ball_phi(x, y, z, centres, radii):
 
 
 @_jit
+def _capped_wall(a, pn, k, j, i, K, J, I, cap_z, cap_y, cap_x, fz, fy, fx):
+    """The cell's wall area ``a`` (unit measure) plus what the caps took off its six faces
+    (the stored apertures are the capped ones; in the order of cut_geometry_3d: z, y, x,
+    each the lower face, then the upper)."""
+    for d in range(2):
+        if cap_z[K + d, J, I] < 1.0:
+            ap = _aperture(pn[k + d, j, i], pn[k + d, j + 1, i], pn[k + d, j, i + 1],
+                           pn[k + d, j + 1, i + 1])  # fmt: skip
+            a += ap - min(ap, cap_z[K + d, J, I])
+    for d in range(2):
+        if cap_y[K, J + d, I] < 1.0:
+            ap = _aperture(pn[k, j + d, i], pn[k + 1, j + d, i], pn[k, j + d, i + 1],
+                           pn[k + 1, j + d, i + 1])  # fmt: skip
+            a += ap - min(ap, cap_y[K, J + d, I])
+    for d in range(2):
+        if cap_x[K, J, I + d] < 1.0:
+            ap = _aperture(pn[k, j, i + d], pn[k + 1, j, i + d], pn[k, j + 1, i + d],
+                           pn[k + 1, j + 1, i + d])  # fmt: skip
+            a += ap - min(ap, cap_x[K, J, I + d])
+    return a
+
+
+@_jit
 def nb_assemble_block3(
     block, centres, radii, origin, h, C, q, g, pq, pg,
-    phi_w, phic_w, wall_area,
+    phi_w, phic_w, wall_area, cap_z, cap_y, cap_x,
     diag, fz, fy, fx, active, rhs, volume, area, phic,
 ):  # fmt: skip
     """Re-assemble the cells ``block = (k0, k1, j0, j1, i0, i1)`` of the system in place for
     the walls (node values ``phi_w``, centre values ``phic_w``, own wall area
     ``wall_area``) and the balls of radii ``radii`` at ``centres`` (those near the block):
     diagonal, the faces of the block's cells (faces on the grid's rim stay shut), activity,
-    right-hand side, free volume, wall area and the centres' level set."""
+    right-hand side, free volume, wall area and the centres' level set. Every aperture is
+    bounded by the static caps ``cap_z``, ``cap_y``, ``cap_x`` (a ball never reopens a face
+    that a thin wall shut), and what a cap takes off a face is wall of the cells on both
+    sides (:func:`~evade.discretization.cutcell3d.cut_geometry_3d`)."""
     k0, k1, j0, j1, i0, i1 = block[0], block[1], block[2], block[3], block[4], block[5]
     nz, ny, nx = diag.shape
     nk, nj, ni = k1 - k0 + 1, j1 - j0 + 1, i1 - i0 + 1
@@ -214,23 +240,23 @@ def nb_assemble_block3(
         for j in range(nj - 1):
             for i in range(ni - 1):
                 K = k0 + k
-                fz[K, j0 + j, i0 + i] = 0.0 if K == 0 or K == nz else _aperture(
+                fz[K, j0 + j, i0 + i] = 0.0 if K == 0 or K == nz else min(_aperture(
                     pn[k, j, i], pn[k, j + 1, i], pn[k, j, i + 1], pn[k, j + 1, i + 1]
-                )  # fmt: skip
+                ), cap_z[K, j0 + j, i0 + i])  # fmt: skip
     for k in range(nk - 1):
         for j in range(nj):
             for i in range(ni - 1):
                 J = j0 + j
-                fy[k0 + k, J, i0 + i] = 0.0 if J == 0 or J == ny else _aperture(
+                fy[k0 + k, J, i0 + i] = 0.0 if J == 0 or J == ny else min(_aperture(
                     pn[k, j, i], pn[k + 1, j, i], pn[k, j, i + 1], pn[k + 1, j, i + 1]
-                )  # fmt: skip
+                ), cap_y[k0 + k, J, i0 + i])  # fmt: skip
     for k in range(nk - 1):
         for j in range(nj - 1):
             for i in range(ni):
                 I = i0 + i
-                fx[k0 + k, j0 + j, I] = 0.0 if I == 0 or I == nx else _aperture(
+                fx[k0 + k, j0 + j, I] = 0.0 if I == 0 or I == nx else min(_aperture(
                     pn[k, j, i], pn[k + 1, j, i], pn[k, j + 1, i], pn[k + 1, j + 1, i]
-                )  # fmt: skip
+                ), cap_x[k0 + k, j0 + j, I])  # fmt: skip
     for k in range(nk - 1):
         K = k0 + k
         zc = origin[2] + h * (K + 0.5)
@@ -245,7 +271,7 @@ def nb_assemble_block3(
                 phic[K, J, I] = pc
                 v, a = _cell(pn, k, j, i, X, F, C8, _KUHN_CORNERS, _CORNER_XYZ)
                 vol = v * h3
-                A = a * h2
+                A = _capped_wall(a, pn, k, j, i, K, J, I, cap_z, cap_y, cap_x, fz, fy, fx) * h2
                 volume[K, J, I] = vol
                 area[K, J, I] = A
                 d = -pc

@@ -111,18 +111,27 @@ class CutGeometry:
     ay: np.ndarray  # (ny+1, nx), open fraction of horizontal faces
     ell: np.ndarray  # (ny, nx), boundary length inside each cell
     h: float
+    # static caps of the faces, (ay-shaped, ax-shaped): every aperture is min(α, cap), so a
+    # face a wall inside a cell cuts off (cap 0, :mod:`.subcell`) stays shut; None: no caps
+    caps: tuple[np.ndarray, np.ndarray] | None = None
 
     @classmethod
-    def from_nodes(cls, phi: np.ndarray, h: float) -> CutGeometry:
+    def from_nodes(cls, phi: np.ndarray, h: float, caps=None) -> CutGeometry:
+        """The measures of node values ``phi``; ``caps`` (``(cap_y, cap_x)``, shaped like
+        ``ay`` and ``ax``) bound the apertures, and what a cap takes off a face is wall
+        (``ℓ = perimeter − h·Σ α`` counts it) in the cells on both sides."""
         ny, nx = phi.shape[0] - 1, phi.shape[1] - 1
         ax = edge_fraction(phi[:-1, :], phi[1:, :])
         ay = edge_fraction(phi[:, :-1], phi[:, 1:])
+        if caps is not None:
+            ay = np.minimum(ay, caps[0])
+            ax = np.minimum(ax, caps[1])
         _close_outer(ax, ay)
         jj, ii = np.divmod(np.arange(nx * ny), nx)
         area, perim = polygon_measures(corners(phi, jj, ii), h)
         area = area.reshape(ny, nx)
         perim = perim.reshape(ny, nx)
-        geo = cls(area=area, ax=ax, ay=ay, ell=np.zeros_like(area), h=h)
+        geo = cls(area=area, ax=ax, ay=ay, ell=np.zeros_like(area), h=h, caps=caps)
         geo.ell = np.maximum(perim - h * geo.face_sum(), 0.0)
         return geo
 
@@ -132,7 +141,7 @@ class CutGeometry:
 
     def copy(self) -> CutGeometry:
         return CutGeometry(
-            self.area.copy(), self.ax.copy(), self.ay.copy(), self.ell.copy(), self.h
+            self.area.copy(), self.ax.copy(), self.ay.copy(), self.ell.copy(), self.h, self.caps
         )
 
     def update(self, phi: np.ndarray, jj: np.ndarray, ii: np.ndarray) -> np.ndarray:
@@ -149,6 +158,12 @@ class CutGeometry:
         self.ax[jj, ii + 1] = edge_fraction(P[:, 1], P[:, 2])
         self.ay[jj + 1, ii] = edge_fraction(P[:, 3], P[:, 2])
         self.ax[jj, ii] = edge_fraction(P[:, 0], P[:, 3])
+        if self.caps is not None:
+            cy, cx = self.caps
+            self.ay[jj, ii] = np.minimum(self.ay[jj, ii], cy[jj, ii])
+            self.ax[jj, ii + 1] = np.minimum(self.ax[jj, ii + 1], cx[jj, ii + 1])
+            self.ay[jj + 1, ii] = np.minimum(self.ay[jj + 1, ii], cy[jj + 1, ii])
+            self.ax[jj, ii] = np.minimum(self.ax[jj, ii], cx[jj, ii])
         _close_outer(self.ax, self.ay)
         fsum = self.ax[jj, ii] + self.ax[jj, ii + 1] + self.ay[jj, ii] + self.ay[jj + 1, ii]
         self.ell[jj, ii] = np.maximum(perim - h * fsum, 0.0)

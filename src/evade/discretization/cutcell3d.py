@@ -144,12 +144,14 @@ def _rim_flags(rim) -> tuple[tuple[bool, bool], ...]:
     return tuple((bool(lo), bool(hi)) for lo, hi in rim)
 
 
-def cut_geometry_3d(phi: np.ndarray, h: float, rim=True) -> CutGeometry3D:
+def cut_geometry_3d(phi: np.ndarray, h: float, rim=True, caps=None) -> CutGeometry3D:
     """The cut-cell measures of the node level set ``phi`` (nz+1, ny+1, nx+1), spacing h.
 
     ``rim`` says which outer faces of the array are the grid's edge, shut as wall: True (all
     six), or ``((lo, hi),) * 3`` per array axis (a block of a larger grid has open faces
-    where it borders the rest).
+    where it borders the rest). ``caps`` (one array per axis, shaped like the faces) bound
+    the apertures (:mod:`.subcell`: 0 where a wall inside a cell cuts a face off); what a
+    cap takes off a face is wall area of the cells on both sides.
     """
     phi = np.asarray(phi, dtype=float)
     nz, ny, nx = (n - 1 for n in phi.shape)
@@ -171,6 +173,15 @@ def cut_geometry_3d(phi: np.ndarray, h: float, rim=True) -> CutGeometry3D:
         vol[cut] += v
         area[cut] += a
     faces = tuple(_face_apertures(phi, a) for a in range(3))
+    if caps is not None:
+        area = area.reshape(nz, ny, nx)
+        for a, (f, cap) in enumerate(zip(faces, caps, strict=True)):
+            if np.any(cap < 1.0):
+                lost = f - np.minimum(f, cap)  # exactly 0 where the cap is 1
+                np.minimum(f, cap, out=f)
+                area += lost[(slice(None),) * a + (slice(None, -1),)]
+                area += lost[(slice(None),) * a + (slice(1, None),)]
+        area = area.ravel()
     for a, (f, (lo, hi)) in enumerate(zip(faces, _rim_flags(rim), strict=True)):
         if lo:  # the grid's rim is wall
             f[(slice(None),) * a + (0,)] = 0.0
@@ -191,6 +202,7 @@ def assemble_3d(
     *,
     rim=True,
     areas=None,
+    caps=None,
 ):
     """The 7-point system of ∇²V = −C with ∂V/∂n + qV = g on the walls, and its geometry.
 
@@ -203,16 +215,18 @@ def assemble_3d(
     between them in proportion to the area each piece's own zero level has in the cell.
     ``areas`` may give some pieces' own wall areas (a list with None for those to compute;
     the walls' is fixed, so the moving field passes it), ``rim`` is
-    :func:`cut_geometry_3d`'s (a block of the grid assembled on its own).
+    :func:`cut_geometry_3d`'s (a block of the grid assembled on its own), and so is
+    ``caps`` (the static face caps of :func:`~.subcell.face_caps`), which bound the
+    apertures of the whole level set and of the first part (the walls) alone.
     Returns ``(stencil, rhs, geometry)``; cells without free volume get identity rows.
     """
-    geo = cut_geometry_3d(phi_nodes, h, rim)
+    geo = cut_geometry_3d(phi_nodes, h, rim, caps)
     d = -np.asarray(phi_centres, dtype=float)
     if parts:
         given = [None] * len(parts) if areas is None else list(areas)
         own = [
-            cut_geometry_3d(p, h, rim).area if a is None else a
-            for (p, _, _), a in zip(parts, given, strict=True)
+            cut_geometry_3d(p, h, rim, caps if k == 0 else None).area if a is None else a
+            for k, ((p, _, _), a) in enumerate(zip(parts, given, strict=True))
         ]
         total = sum(own)
         with np.errstate(divide="ignore", invalid="ignore"):

@@ -12,6 +12,7 @@ import numpy as np
 from ..core.errors import EvadeError
 from .cutcell import CutGeometry, corners, edge_fraction, interface_length, polygon_measures
 from .discs import Discs
+from .subcell import face_caps
 from .workspace import Workspace
 
 __all__ = ["CELLS", "HARMONIC_CELLS", "geometry", "harmonic", "rebuild", "static", "update"]
@@ -23,7 +24,8 @@ HARMONIC_CELLS = 128
 
 def geometry(grid) -> CutGeometry:
     """The walls' and obstacles' cut geometry (marching squares at the nodes), set up once."""
-    geo = CutGeometry.from_nodes(grid.phi_nodes, grid.h)
+    # the faces a wall thinner than a cell cuts off stay shut (docs/model.md §4)
+    geo = CutGeometry.from_nodes(grid.phi_nodes, grid.h, caps=face_caps(grid))
     if not np.any(geo.area > 0):
         raise EvadeError("world: the free space is empty on this grid")
     return geo
@@ -120,10 +122,20 @@ def _update_compiled(grid, ws: Workspace, stat: Workspace, groups: list[Discs]) 
     if nodes:
         update_boxes(
             np.array(nodes), grid.phi_nodes, grid.phi_centres, grid.static.ell,
-            grid.origin[0], grid.origin[1], grid.h, grp.centres, grp.radii, grid.q,
+            *_caps(grid), grid.origin[0], grid.origin[1], grid.h, grp.centres, grp.radii, grid.q,
             grid.pursuer_q, grid.C, grid.g, grid.pursuer_g, ws.area, ws.phi_c, ws.wx, ws.wy,
             ws.active, ws.diag, ws.b,
         )  # fmt: skip
+
+
+def _caps(grid) -> tuple[np.ndarray, np.ndarray]:
+    """The static face caps ``(cap_x, cap_y)`` for the compiled kernels (ones if none)."""
+    caps = grid.static.caps
+    if caps is None:
+        caps = getattr(grid, "_unit_caps", None)
+        if caps is None:
+            caps = grid._unit_caps = (np.ones(grid.static.ay.shape), np.ones(grid.static.ax.shape))
+    return caps[1], caps[0]
 
 
 def _update_box(grid, ws: Workspace, grp: Discs, centre, radius: float) -> None:
@@ -139,7 +151,7 @@ def _update_box(grid, ws: Workspace, grp: Discs, centre, radius: float) -> None:
 
         update_box(
             nj.start, nj.stop, ni.start, ni.stop, grid.phi_nodes, grid.phi_centres,
-            grid.static.ell, grid.origin[0], grid.origin[1], grid.h, grp.centres,
+            grid.static.ell, *_caps(grid), grid.origin[0], grid.origin[1], grid.h, grp.centres,
             grp.radii, grid.q, grid.pursuer_q, grid.C, grid.g, grid.pursuer_g,
             ws.area, ws.phi_c, ws.wx, ws.wy, ws.active, ws.diag, ws.b,
         )  # fmt: skip
@@ -155,6 +167,9 @@ def _update_box(grid, ws: Workspace, grp: Discs, centre, radius: float) -> None:
     area, perim = polygon_measures(corners(phi, jj, ii), h)
     ax = edge_fraction(phi[:-1, :], phi[1:, :])
     ay = edge_fraction(phi[:, :-1], phi[:, 1:])
+    if grid.static.caps is not None:  # a disc never reopens a face a thin wall shut
+        ay = np.minimum(ay, grid.static.caps[0][nj, ci])
+        ax = np.minimum(ax, grid.static.caps[1][cj, ni])
     if ni.start == 0:
         ax[:, 0] = 0.0
     if ni.stop == grid.nx + 1:

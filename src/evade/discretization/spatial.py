@@ -12,6 +12,7 @@ import numpy as np
 from .cutcell3d import assemble_3d
 from .discs import Balls, Discs
 from .grid import sample_grid
+from .subcell import face_caps
 from .workspace import Workspace
 
 __all__ = [
@@ -46,7 +47,8 @@ def geometry(grid) -> None:
 def static(grid) -> Workspace:
     """The walls' and obstacles' system (no balls) over the whole grid, the workspace the
     blocks are updated in."""
-    st, b, geo = assemble_3d(grid.phi_nodes, grid.phi_centres, grid.h, grid.C, grid.q, grid.g)
+    st, b, geo = assemble_3d(grid.phi_nodes, grid.phi_centres, grid.h, grid.C, grid.q, grid.g,
+                             caps=face_caps(grid))  # fmt: skip
     return Workspace(geo.volume, geo.area, geo.area.copy(), grid.phi_centres.copy(), st, b)
 
 
@@ -54,8 +56,9 @@ def rebuild(grid, groups: list[Balls]):
     """The whole system assembled at once (what the block updates must reproduce):
     ``(stencil, rhs, volume, phi_c)``."""
     phin, phic = grid.phi_nodes, grid.phi_centres
+    caps = face_caps(grid)
     if not groups:
-        st, b, geo = assemble_3d(phin, phic, grid.h, grid.C, grid.q, grid.g)
+        st, b, geo = assemble_3d(phin, phic, grid.h, grid.C, grid.q, grid.g, caps=caps)
         return st, b, geo.volume, phic.copy()
     balls = groups[0]
     bn = sample_grid(balls.phi, grid.xn, grid.yn, grid.zn)
@@ -63,7 +66,7 @@ def rebuild(grid, groups: list[Balls]):
     parts = ((phin, grid.q, grid.g), (bn, grid.pursuer_q, grid.pursuer_g))
     phic = np.maximum(phic, bc)
     st, b, geo = assemble_3d(np.maximum(phin, bn), phic, grid.h, grid.C,
-                             grid.q, grid.g, parts=parts)  # fmt: skip
+                             grid.q, grid.g, parts=parts, caps=caps)  # fmt: skip
     return st, b, geo.volume, phic
 
 
@@ -81,7 +84,7 @@ def harmonic(grid, pursuers: Balls | None, target: Balls, Q: float):
         phin = np.maximum(phin, bn)
         phic = np.maximum(phic, grid.sample(balls.phi, "centres"))
         parts.append((bn, Q, Q * value))
-    st, rhs, geo = assemble_3d(phin, phic, grid.h, 0.0, Q, Q, parts=parts)
+    st, rhs, geo = assemble_3d(phin, phic, grid.h, 0.0, Q, Q, parts=parts, caps=face_caps(grid))
     return st, rhs, geo.volume, phic
 
 
@@ -134,11 +137,15 @@ def _assemble_block(grid, ws: Workspace, block: Block, balls, ball_blocks) -> No
             np.array(balls.radii[near] if near else [], dtype=float), np.array(grid.origin),
             grid.h,
             grid.C, grid.q, grid.g, grid.pursuer_q, grid.pursuer_g,
-            grid.phi_nodes, grid.phi_centres, ws.own_wall,
+            grid.phi_nodes, grid.phi_centres, ws.own_wall, *face_caps(grid),
             st.diag, *st.faces, st.active, ws.b, ws.measure, ws.wall, ws.phi_c,
         )  # fmt: skip
         return
     rim = ((k0 == 0, k1 == grid.nz), (j0 == 0, j1 == grid.ny), (i0 == 0, i1 == grid.nx))
+    caps = tuple(
+        c[tuple(nodes[a] if b == a else cells[b] for b in range(3))]
+        for a, c in enumerate(face_caps(grid))
+    )  # the block's faces
     if near:
         mine = Discs(balls.centres[near], balls.radii[near], "pursuers", dim=3)
         bn = sample_grid(mine.phi, grid.xn[i0 : i1 + 1], grid.yn[j0 : j1 + 1],
@@ -148,11 +155,11 @@ def _assemble_block(grid, ws: Workspace, block: Block, balls, ball_blocks) -> No
         st, b, geo = assemble_3d(
             np.maximum(pn, bn), phic, grid.h, grid.C, grid.q, grid.g,
             parts=((pn, grid.q, grid.g), (bn, grid.pursuer_q, grid.pursuer_g)),
-            rim=rim, areas=(ws.own_wall[cells], None),
+            rim=rim, areas=(ws.own_wall[cells], None), caps=caps,
         )  # fmt: skip
     else:
         phic = pc
-        st, b, geo = assemble_3d(pn, pc, grid.h, grid.C, grid.q, grid.g, rim=rim)
+        st, b, geo = assemble_3d(pn, pc, grid.h, grid.C, grid.q, grid.g, rim=rim, caps=caps)
     ws.st.diag[cells] = st.diag
     ws.st.active[cells] = st.active
     ws.b[cells] = b

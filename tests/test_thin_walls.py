@@ -1,0 +1,150 @@
+"""Walls thinner than a cell (docs/model.md §4): the field's cells and faces follow the free
+space's connectivity. Two rooms split by a wall with no door, in the plane, on a map and in
+space, at grids whose node lines miss the wall: the stencil graph has the rooms apart and V
+in one room does not move when the pursuers in the other do. Worlds without such walls keep
+their systems bit for bit; moving discs never reopen a shut face; incremental = rebuild."""
+
+import numpy as np
+import pytest
+from scipy.sparse.csgraph import connected_components
+
+from evade import Box, PoissonField, Rectangle, World, builtin_scenarios, load_scenario
+from evade.core.compiled import HAVE_NUMBA
+from evade.discretization.assembly import CutCellGrid
+from evade.discretization.subcell import face_caps, sub_steps
+from evade.geometry.occupancy import OccupancyGrid
+
+NUMBA = [False, True] if HAVE_NUMBA else [False]
+
+
+def _rooms(x0):
+    """A 10 x 10 room split by a 10 cm wall at x in [x0, x0 + 0.1], no door."""
+    wall = Rectangle((x0, 0.0), (x0 + 0.1, 10.0))
+    return World(boundary=Rectangle((0, 0), (10, 10)), obstacles=[wall])
+
+
+def _map_rooms():
+    """The same rooms as a map of 5 cm pixels with a 2-pixel wall at x in [5.05, 5.15]."""
+    cells = np.zeros((200, 200), dtype=int)
+    cells[:, 101:103] = 100
+    return World(grid=OccupancyGrid(cells, resolution=0.05))
+
+
+def _plate(x0):
+    """A 4 x 2 x 2 box split by a 6 cm plate at x in [x0, x0 + 0.06]."""
+    return World(
+        boundary=Box((0, 0, 0), (4, 2, 2)), obstacles=[Box((x0, 0, 0), (x0 + 0.06, 2, 2))]
+    )
+
+
+def _components(field):
+    A, _ = field.system()
+    A = A.tocsr().copy()
+    A.setdiag(0)
+    A.eliminate_zeros()
+    return connected_components(A, directed=False)[1].reshape(field.shape)
+
+
+def _separated(field, in_a, a_pursuer, b_moves, r):
+    """The rooms are two components and V at ``in_a`` does not move as the pursuer in B
+    does (``b_moves``: its positions)."""
+    lab = _components(field)
+    d = len(field.shape)
+    left = lab[(slice(None),) * (d - 1) + (slice(0, 3),)]
+    right = lab[(slice(None),) * (d - 1) + (slice(-3, None),)]
+    assert not set(left.ravel()) & set(right.ravel())
+    V = [field.solve(np.vstack([a_pursuer, p]), r, method="direct").value(in_a) for p in b_moves]
+    for v in V[1:]:
+        assert np.max(np.abs(v - V[0]) / np.abs(V[0])) < 1e-12
+    return V
+
+
+IN_A_2D = np.array([[7.5, 5.0], [8.5, 2.0], [6.0, 8.0]])  # >= 2h from the wall
+B_2D = [np.array([[2.0, 3.0]]), np.array([[3.0, 7.0]]), np.array([[4.4, 5.0]])]
+
+
+@pytest.mark.parametrize("x0", [4.95, 5.02, 5.07])
+def test_two_rooms_in_the_plane_stay_apart(x0):
+    # 64 cells: h = 0.156; at 5.02 the wall lies strictly between two node lines
+    field = PoissonField(_rooms(x0), cells=64)
+    _separated(field, IN_A_2D, np.array([[8.0, 8.5]]), B_2D, 0.5)
+
+
+def test_two_rooms_on_a_map_stay_apart():
+    field = PoissonField(_map_rooms(), cells=64)
+    assert (face_caps(field)[1] == 0).sum() == 64  # every row's face at the wall is shut
+    _separated(field, IN_A_2D, np.array([[8.0, 8.5]]), B_2D, 0.5)
+
+
+@pytest.mark.parametrize("x0", [2.0, 2.03])
+def test_two_rooms_in_space_stay_apart(x0):
+    # 32 cells: h = 0.125; at 2.0 the plate's face is a node plane (phi = -2e-16 there)
+    field = PoissonField(_plate(x0), cells=32)
+    a = np.array([[3.0, 1.0, 1.0], [3.4, 0.6, 1.5]])
+    moves = [np.array([[1.0, 0.6, 0.6]]), np.array([[1.0, 1.4, 1.3]])]
+    _separated(field, a, np.array([[3.3, 1.4, 0.5]]), moves, 0.4)
+
+
+def test_a_shut_face_is_a_robin_wall_on_both_sides():
+    # the wall lies inside column 32; of its two faces at x = 5.0 and 5.156 one is shut,
+    # and the whole free cells on both sides of it gain that face's length as wall
+    g = CutCellGrid(_rooms(5.02), cells=64)
+    caps_x = face_caps(g)[1]
+    shut = np.flatnonzero((caps_x == 0).all(axis=0))
+    assert len(shut) == 1 and (caps_x[:, [i for i in range(g.nx + 1) if i != shut[0]]] == 1).all()
+    i = shut[0]
+    rows = slice(1, g.ny - 1)
+    assert (g.static.ax[:, i] == 0).all()
+    for c in (i - 1, i):
+        assert np.allclose(g.static.ell[rows, c], g.h, rtol=0, atol=1e-14)
+
+
+def test_worlds_without_thin_walls_keep_every_face():
+    for name in builtin_scenarios():
+        s = load_scenario(name)
+        if name == "depot":
+            continue  # a real map: its one- and two-pixel walls are thin
+        caps = face_caps(PoissonField.from_config(s.world, s.field))
+        assert all((c == 1.0).all() for c in caps), name
+
+
+def test_sub_steps_resolve_the_thinnest_wall():
+    for x0, cells in ((5.02, 64), (5.02, 16), (5.02, 512)):
+        w = _rooms(x0)
+        h = 10.0 / cells
+        S = sub_steps(w, h)
+        assert 2 <= S <= 16 and (h / S < 0.1 or S == 16)
+    with pytest.warns(UserWarning, match="thinner than"):
+        sub_steps(_rooms(5.02), 10.0 / 4)
+
+
+@pytest.mark.parametrize("use_numba", NUMBA)
+def test_discs_over_a_thin_wall_keep_it_shut_and_updates_equal_a_rebuild(use_numba):
+    field = PoissonField(_rooms(5.02), cells=64)
+    field.use_numba = use_numba
+    caps_x = face_caps(field)[1]
+    r = 0.5
+    for x in np.linspace(4.3, 5.8, 7):  # a pursuer crossing the wall's cells
+        P = np.array([[x, 5.0 + 0.1 * x], [2.0, 2.0]])
+        st, b, area, _ = field.assemble(P, r)
+        assert (st.wx[caps_x == 0] == 0).all()
+        st2, b2, area2, _ = field.assemble(P, r, rebuild=True)
+        got, ref = (st.diag, st.wx, st.wy, b, area), (st2.diag, st2.wx, st2.wy, b2, area2)
+        for u, v in zip(got, ref, strict=True):
+            assert np.allclose(u, v, rtol=0, atol=1e-13 * np.abs(v).max())
+
+
+@pytest.mark.parametrize("use_numba", NUMBA)
+def test_balls_over_a_thin_plate_keep_it_shut_and_updates_equal_a_rebuild(use_numba):
+    field = PoissonField(_plate(2.03), cells=32)
+    field.use_numba = use_numba
+    caps_x = face_caps(field)[2]
+    assert (caps_x == 0).sum() == 16 * 16
+    r = 0.4
+    for x in np.linspace(1.5, 2.6, 5):  # a ball crossing the plate's cells
+        P = np.array([[x, 1.0, 0.9 + 0.1 * x], [0.5, 0.5, 0.5]])
+        A, b = field.system(P, r)
+        assert (field._ws.st.faces[2][caps_x == 0] == 0).all()
+        A2, b2 = field.system(P, r, rebuild=True)
+        assert abs(A - A2).max() <= 1e-13 * abs(A2).max()
+        assert np.allclose(b, b2, rtol=0, atol=1e-13 * np.abs(b2).max())
