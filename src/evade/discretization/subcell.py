@@ -153,21 +153,29 @@ def _joined_nearby(world, grid, faces, axis: int, S: int, rep) -> np.ndarray:
     top = org + h * np.array(grid.shape, dtype=float)
     axes = [np.arange(n) / S for n in dims]
     offs = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, d)
-    out = np.zeros(len(faces), dtype=bool)
     e = np.zeros(d, dtype=np.int64)
     e[axis] = 1
-    structure = ndimage.generate_binary_structure(d, 1)
-    here = tuple(slice(S, 2 * S + 1) for _ in range(d))
-    there = tuple(slice(2 * S, 3 * S + 1) if a == axis else here[a] for a in range(d))
-    for k, f in enumerate(faces):
-        lo = f - e  # the lower cell; the upper one is f
-        P = org + h * (lo - 1 + offs)
+    structure = np.zeros((3,) * (d + 1), dtype=bool)
+    structure[1] = ndimage.generate_binary_structure(d, 1)  # no link from patch to patch
+    here = (slice(None), *(slice(S, 2 * S + 1) for _ in range(d)))
+    there = list(here)
+    there[1 + axis] = slice(2 * S, 3 * S + 1)
+    out = np.zeros(len(faces), dtype=bool)
+    step = max(1, _CHUNK // len(offs))
+    for f0 in range(0, len(faces), step):
+        fs = faces[f0 : f0 + step]
+        lo = fs - e  # the lower cells; the upper ones are the faces' own indices
+        P = (org + h * ((lo - 1)[:, None, :] + offs[None, :, :])).reshape(-1, d)
         inside = np.all((P >= org - 1e-12 * h) & (P <= top + 1e-12 * h), axis=1)
-        phi = world.signed_distance(P[:, ::-1])
-        labels, _ = ndimage.label(((phi < 0.0) & inside).reshape(dims), structure)
-        mine = labels[here][rep(lo)]
-        other = labels[there][rep(f)]
-        out[k] = bool(np.intersect1d(mine[mine > 0], other[other > 0]).size)
+        free = (world.signed_distance(P[:, ::-1]) < 0.0) & inside
+        labels, _ = ndimage.label(free.reshape((len(fs), *dims)), structure)
+        mine = np.stack([rep(c) for c in lo])
+        theirs = np.stack([rep(c) for c in fs])
+        a = np.where(mine, labels[here], 0).reshape(len(fs), -1)
+        b = np.where(theirs, labels[tuple(there)], 0).reshape(len(fs), -1)
+        for k in range(len(fs)):
+            u, v = a[k], b[k]
+            out[f0 + k] = bool(np.intersect1d(u[u > 0], v[v > 0]).size)
     return out
 
 
