@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from scipy.sparse.csgraph import connected_components
 
-from evade import Box, PoissonField, Rectangle, World, builtin_scenarios, load_scenario
+from evade import Box, PoissonField, Polygon, Rectangle, World, builtin_scenarios, load_scenario
 from evade.core.compiled import HAVE_NUMBA
 from evade.discretization.assembly import CutCellGrid
 from evade.discretization.subcell import face_caps, sub_steps
@@ -148,3 +148,38 @@ def test_balls_over_a_thin_plate_keep_it_shut_and_updates_equal_a_rebuild(use_nu
         A2, b2 = field.system(P, r, rebuild=True)
         assert abs(A - A2).max() <= 1e-13 * abs(A2).max()
         assert np.allclose(b, b2, rtol=0, atol=1e-13 * np.abs(b2).max())
+
+
+def test_a_thin_diagonal_wall_keeps_the_rooms_apart():
+    # 8 cm across, at 45 degrees from corner to corner: no axis sub-edge steps over it
+    d = 0.08 / np.sqrt(2)
+    strip = Polygon(
+        [(-1, -1 - d + 0.03), (-1, -1 + d + 0.03), (11, 11 + d + 0.03), (11, 11 - d + 0.03)]
+    )
+    field = PoissonField(World(boundary=Rectangle((0, 0), (10, 10)), obstacles=[strip]), cells=64)
+    lab = _components(field)
+    assert lab[-3, 2] != lab[2, -3]
+    upper_left = np.array([[2.0, 8.0], [1.0, 6.0], [4.0, 9.0]])
+    V = [
+        field.solve(np.array([[2.5, 8.5], p]), 0.4, method="direct").value(upper_left)
+        for p in ([7.0, 2.0], [8.5, 5.0])
+    ]
+    assert np.max(np.abs(V[1] - V[0]) / np.abs(V[0])) < 1e-12
+
+
+def test_a_door_in_a_thin_wall_stays_open():
+    # the wall of the two rooms with a 1 m door: one component, and V in one room feels the
+    # pursuers in the other
+    walls = [Rectangle((5.02, 0.0), (5.12, 7.0)), Rectangle((5.02, 8.0), (5.12, 10.0))]
+    field = PoissonField(World(boundary=Rectangle((0, 0), (10, 10)), obstacles=walls), cells=64)
+    shut = (face_caps(field)[1] == 0).any(axis=1)  # per row of cells (h = 0.156)
+    door = (field.yc > 7.0) & (field.yc < 8.0)
+    wall = (field.yc < 7.0 - 2 * field.h) | (field.yc > 8.0 + 2 * field.h)
+    assert not shut[door].any() and shut[wall].all()
+    lab = _components(field)
+    assert len(set(lab[field.static.area > 0].ravel())) == 1
+    V = [
+        field.solve(np.array([[8.0, 8.5], p[0]]), 0.5, method="direct").value(IN_A_2D)
+        for p in B_2D[:2]
+    ]
+    assert np.max(np.abs(V[1] - V[0]) / np.abs(V[0])) > 1e-4
