@@ -34,9 +34,9 @@ class Discs:
         self.name = name
         # distances as the fields have always computed them: hypot in 2-D, the norm of the
         # difference otherwise
-        planar = self.dim == 2
-        self._distances = self._hypot if planar else self._norm
-        self._phi_grid = self._phi_grid_plane if planar else self._phi_grid_points
+        distances, phi_grid = _BY_DIM.get(self.dim, _BY_DIM[3])
+        self._distances = distances.__get__(self)
+        self._phi_grid = phi_grid.__get__(self)
 
     def _hypot(self, P: np.ndarray) -> np.ndarray:
         return np.hypot(
@@ -71,6 +71,11 @@ class Discs:
         for (cx, cy), r in zip(self.centres, self.radii, strict=True):
             out = np.maximum(out, r - np.hypot(X - cx, Y - cy))
         return out
+
+
+# the distances and the grid level set per dimension (hypot and the per-disc loop in the
+# plane, the norm of the difference otherwise)
+_BY_DIM = {2: (Discs._hypot, Discs._phi_grid_plane), 3: (Discs._norm, Discs._phi_grid_points)}
 
 
 class Balls(Discs):

@@ -103,40 +103,23 @@ class Grid:
             raise EvadeError(f"world: expected an evade.World, got {type(world).__name__}")
         cells = validate.integer(cells, "field.cells", minimum=4)
         self.world = world
-        if world.dim == 2:
-            self.cells = int(cells)
-            x0, y0, x1, y1 = world.bounds
-            h = max(x1 - x0, y1 - y0) / self.cells
-            self.h = h
-            self.nx = max(1, math.ceil((x1 - x0) / h - 1e-9))
-            self.ny = max(1, math.ceil((y1 - y0) / h - 1e-9))
-            self.origin = (x0, y0)
-            self.xn = x0 + h * np.arange(self.nx + 1)
-            self.yn = y0 + h * np.arange(self.ny + 1)
-            self.xc = x0 + h * (np.arange(self.nx) + 0.5)
-            self.yc = y0 + h * (np.arange(self.ny) + 0.5)
-            self.shape = (self.ny, self.nx)
-            self.node_axes = (self.xn, self.yn)
-            self.centre_axes = (self.xc, self.yc)
-            self._sample = self._sample_plane
-        else:
-            self.cells = cells
-            b = world.bounds
-            lo = np.array(b[:3])
-            ext = np.array(b[3:]) - lo
-            self.h = h = float(ext.max()) / self.cells
-            self.nx, self.ny, self.nz = (max(1, math.ceil(e / h - 1e-9)) for e in ext)
-            self.origin = tuple(float(v) for v in lo)
-            self.shape = (self.nz, self.ny, self.nx)
-            self.xc, self.yc, self.zc = (
-                lo[a] + h * (np.arange(n) + 0.5) for a, n in enumerate((self.nx, self.ny, self.nz))
-            )
-            self.xn, self.yn, self.zn = (
-                lo[a] + h * np.arange(n + 1) for a, n in enumerate((self.nx, self.ny, self.nz))
-            )
-            self.node_axes = (self.xn, self.yn, self.zn)
-            self.centre_axes = (self.xc, self.yc, self.zc)
-            self._sample = self._sample_space
+        self.cells = int(cells)
+        d = world.dim
+        b = world.bounds  # lower corner, then upper corner
+        lo, hi = b[:d], b[d:]
+        self.h = h = max(u - v for u, v in zip(hi, lo, strict=True)) / self.cells
+        n = [max(1, math.ceil((u - v) / h - 1e-9)) for u, v in zip(hi, lo, strict=True)]
+        self.origin = tuple(float(v) for v in lo)
+        #: the cells per axis, in array order ((ny, nx) or (nz, ny, nx))
+        self.shape = tuple(reversed(n))
+        #: the node and centre coordinates along each axis (x, y[, z])
+        self.node_axes = tuple(v + h * np.arange(k + 1) for v, k in zip(lo, n, strict=True))
+        self.centre_axes = tuple(v + h * (np.arange(k) + 0.5) for v, k in zip(lo, n, strict=True))
+        for name, k, xn, xc in zip("xyz", n, self.node_axes, self.centre_axes, strict=False):
+            setattr(self, f"n{name}", k)
+            setattr(self, f"{name}n", xn)
+            setattr(self, f"{name}c", xc)
+        self._sample = _SAMPLERS[d].__get__(self)
 
     def points(self, at: str = "nodes") -> np.ndarray:
         """The planar grid's nodes or centres as points (n, 2), row by row (y, then x)."""
@@ -153,6 +136,7 @@ class Grid:
         return fn(self.points(at)).reshape(len(y), len(x))
 
     def _sample_space(self, fn, at: str) -> np.ndarray:
+        # a z-layer at a time (no whole-grid coordinate array)
         return sample_grid(fn, *self._axes(at))
 
     def _axes(self, at: str) -> tuple[np.ndarray, ...]:
@@ -182,3 +166,7 @@ class Grid:
             hi = math.floor((c[axis] + reach - self.origin[axis]) / self.h) + 1
             out.append((min(max(lo, 0), n), min(max(hi, 0), n)))
         return tuple(out)
+
+
+# how each dimension samples a level set over the grid
+_SAMPLERS = {2: Grid._sample_plane, 3: Grid._sample_space}

@@ -77,13 +77,19 @@ def face_caps(grid) -> tuple[np.ndarray, ...]:
     return caps
 
 
+def _plane_apertures(phi: np.ndarray, axis: int) -> np.ndarray:
+    if axis == 1:  # x-faces: the vertical edges
+        return edge_fraction(phi[:-1, :], phi[1:, :])
+    return edge_fraction(phi[:, :-1], phi[:, 1:])
+
+
+# the node model's face apertures per dimension (marching squares' edges, Kuhn's faces)
+_APERTURES = {2: _plane_apertures, 3: _face_apertures}
+
+
 def _node_open(phi: np.ndarray, axis: int) -> np.ndarray:
     """Whether the node model opens each face across ``axis`` (its aperture > 0)."""
-    if phi.ndim == 3:
-        return _face_apertures(phi, axis) > 0.0
-    if axis == 1:  # x-faces: the vertical edges
-        return edge_fraction(phi[:-1, :], phi[1:, :]) > 0.0
-    return edge_fraction(phi[:, :-1], phi[:, 1:]) > 0.0
+    return _APERTURES[phi.ndim](phi, axis) > 0.0
 
 
 def _compute(grid) -> tuple[np.ndarray, ...]:
