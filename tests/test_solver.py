@@ -202,7 +202,7 @@ def test_multigrid_solves_a_3d_system_at_a_multigrid_rate():
     rng = np.random.default_rng(9)
     st = _random_stencil_nd(rng, (18, 20, 22))
     b = rng.random(st.shape) * st.active
-    ml = multilevel_solver(st, use_numba=True)  # falls back to the NumPy kernels in 3-D
+    ml = multilevel_solver(st, use_numba=True)  # the compiled 3-D cycle where Numba is
     assert len(ml.levels) >= 3 and all(lv.ndim == 3 for lv in ml.levels)
     out = ml.solve(b, tol=1e-10)
     ref = spla.spsolve(stencil_matrix(st).tocsc(), b.ravel()).reshape(st.shape)
@@ -214,11 +214,13 @@ def test_multigrid_solves_a_3d_system_at_a_multigrid_rate():
     assert np.allclose(totals, totals[0])
 
 
-def test_updating_3d_boxes_gives_a_fresh_setup():
+@pytest.mark.parametrize("box_overhead", [0, 10**9])  # box by box / whole levels
+@pytest.mark.parametrize("use_numba", KERNELS)
+def test_updating_3d_boxes_gives_a_fresh_setup(use_numba, box_overhead):
     rng = np.random.default_rng(10)
     st = _random_stencil_nd(rng, (20, 18, 22))
-    ml = multilevel_solver(st, use_numba=False)
-    ml.box_overhead = 0
+    ml = multilevel_solver(st, use_numba=use_numba)
+    ml.box_overhead = box_overhead
     for _ in range(3):
         lo = [int(rng.integers(0, n - 6)) for n in st.shape]
         box = tuple(slice(a, a + 5) for a in lo)
@@ -266,3 +268,41 @@ def test_a_changed_face_on_a_box_edge_is_picked_up(use_numba):
         for a, f in zip(ml.levels[1:], fresh[1:], strict=True):
             for name in ("diag", "wx", "wy", "active"):
                 assert np.array_equal(getattr(a, name), getattr(f, name)), name
+
+
+@pytest.mark.skipif(not HAVE_NUMBA, reason="needs Numba")
+@pytest.mark.parametrize("shape", [(1, 3, 4), (6, 5, 7), (17, 12, 20)])
+@pytest.mark.parametrize("nu", [1, 2])
+def test_compiled_3d_cycle_equals_the_numpy_reference_cycle(shape, nu):
+    from evade.solver.multigrid import VCycle
+
+    rng = np.random.default_rng(sum(shape) + nu)
+    st = _random_stencil_nd(rng, shape)
+    levels = build_hierarchy(st, use_numba=False)
+    fast = VCycle(levels, nu=nu, use_numba=True)
+    slow = VCycle(levels, nu=nu, use_numba=False)
+    assert fast.compiled and not slow.compiled
+    for _ in range(3):
+        r = rng.standard_normal(shape)
+        a, b = fast(r).copy(), slow(r).copy()
+        # the same operations; the reference divides by the diagonal, the compiled smoother
+        # multiplies by its inverse
+        assert np.allclose(a, b, rtol=1e-12, atol=1e-12 * np.abs(b).max())
+
+
+@pytest.mark.skipif(not HAVE_NUMBA, reason="needs Numba")
+@pytest.mark.parametrize("warm", [False, True])
+def test_compiled_3d_cg_follows_the_reference_iteration(warm):
+    rng = np.random.default_rng(12)
+    st = _random_stencil_nd(rng, (14, 19, 16))
+    b = rng.random(st.shape) * st.active
+    x0 = rng.random(st.shape) if warm else None
+    seen = []
+    fast = multilevel_solver(st, use_numba=True).solve(b, x0, tol=1e-10)
+    slow = multilevel_solver(st, use_numba=False).solve(
+        b, x0, tol=1e-10, monitor=lambda x, h: seen.append(len(h)) and False
+    )
+    assert fast.iterations == slow.iterations >= 3
+    assert seen == list(range(1, slow.iterations + 1))
+    assert np.allclose(fast.residuals, slow.residuals, rtol=1e-6, atol=1e-14)
+    assert np.allclose(fast.x, slow.x, atol=1e-9 * np.abs(slow.x).max())

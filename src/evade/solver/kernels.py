@@ -11,7 +11,8 @@ The kernels now live by dimension:
   ``nb_coarsen_box``, ``nb_update_levels``, ``nb_start``);
 - :mod:`evade.solver.nb_space`: the 3-D multigrid kernels (``nb_rbgs3``, ``nb_sweeps3``,
   ``nb_residual3``, ``nb_matvec_dot3``, ``nb_restrict3``, ``nb_prolong_add3``,
-  ``nb_residual_restrict3``, ``nb_coarsen_box3``).
+  ``nb_residual_restrict3``, ``nb_coarsen_box3``, ``nb_coarsen3``, ``nb_vcycle3``,
+  ``nb_pcg_iterate3``, ``nb_start3``, ``nb_update_levels3``).
 
 The field kernels that used to be here as well (extension, sampling, arg-max, warm start,
 solution arrays) belong to the layer above and are not re-exported (the solver does not

@@ -8,12 +8,16 @@ calls only its own dimension's compiled module (``_MODULES``, looked up through
 these capabilities instead of testing the dimension:
 
 - ``whole_cycle``: the whole V-cycle and each CG iteration are one compiled call
-  (:class:`CompiledPlane`: ``nb_vcycle``, ``nb_pcg_iterate``, ``nb_update_levels``); else
-  the cycle runs level by level;
+  (:class:`CompiledPlane`: ``nb_vcycle``, ``nb_pcg_iterate``, ``nb_update_levels``;
+  :class:`CompiledSpace`: ``nb_vcycle3``, ``nb_pcg_iterate3``, ``nb_update_levels3``); else
+  the cycle runs level by level on the NumPy reference's level kernels;
 - ``uses_inv``: the smoother multiplies by the levels' inverse diagonals, which the cycle
   keeps up to date;
 - ``coarsen_box(f, c, box)``: a box of a coarse level recomputed in place (compiled in 2-D
   and 3-D; the NumPy reference works on a copied block).
+
+So there are two execution paths: the NumPy reference, level by level, and the compiled
+set of the dimension, a call per cycle.
 """
 
 from __future__ import annotations
@@ -22,7 +26,7 @@ import numpy as np
 
 from ..core import compiled
 from ..discretization.stencil import Stencil
-from .reference import Box, LevelOps, NumpyKernels
+from .reference import Box, NumpyKernels
 
 __all__ = ["CompiledKernels", "CompiledPlane", "CompiledSpace", "kernels"]
 
@@ -50,12 +54,49 @@ class CompiledKernels(NumpyKernels):
         return self._nb.nb_dot(a, b)
 
 
-class CompiledPlane(CompiledKernels):
-    """All the kernels of the plane compiled (:mod:`evade.solver.nb_plane`), the whole
-    V-cycle and each CG iteration in one call."""
+class _CompiledWhole(CompiledKernels):
+    """A compiled set whose whole V-cycle and CG iterations are one call each: what the
+    planar and spatial sets share (the packed levels, the hierarchy update's boxes)."""
 
     whole_cycle = True
     uses_inv = True
+    #: the order of the levels' face arrays (by array axis) in the packed arguments
+    face_order: tuple[int, ...] = ()
+    #: the module's ``nb_update_levels`` kernel
+    _update = None
+
+    def pack(self, levels: list[Stencil], inv, xs, bs) -> list:
+        """The levels' arrays in Numba typed lists (views of the same memory, so in-place
+        updates of the hierarchy are seen), for the compiled cycle (e.g.
+        :func:`~.nb_plane.nb_vcycle`): diagonals, inverse diagonals, faces
+        (:attr:`face_order`), activities, work arrays and a work row."""
+        from numba.typed import List
+
+        width = max(s.shape[-1] for s in levels)
+        return [
+            List([s.diag for s in levels]),
+            List(inv),
+            *(List([s.faces[a] for s in levels]) for a in self.face_order),
+            List([s.active for s in levels]),
+            List(xs),
+            List(bs),
+            np.empty(width),
+        ]
+
+    def update_levels(self, args, boxes, box_overhead: int) -> bool:
+        """The coarse levels above the fine ``boxes`` brought up to date (``args``: the
+        packed levels); True when the coarsest level changed."""
+        cells = np.array(
+            [[v for s in b for v in (s.start, s.stop)] for b in boxes], dtype=np.int64
+        ).reshape(-1, 2 * len(self.face_order))
+        return self._update(*args[: 3 + len(self.face_order)], cells, box_overhead)
+
+
+class CompiledPlane(_CompiledWhole):
+    """All the kernels of the plane compiled (:mod:`evade.solver.nb_plane`), the whole
+    V-cycle and each CG iteration in one call."""
+
+    face_order = (1, 0)  # wx, wy
 
     def __init__(self):
         super().__init__()
@@ -64,6 +105,7 @@ class CompiledPlane(CompiledKernels):
         #: p, z, Ap, state, tol, bn, count)``: the compiled cycle and CG iterations
         self.vcycle = nb.nb_vcycle
         self.pcg_iterate = nb.nb_pcg_iterate
+        self._update = nb.nb_update_levels
 
     def matvec(self, st: Stencil, x: np.ndarray) -> np.ndarray:
         y = np.empty_like(x)
@@ -88,16 +130,6 @@ class CompiledPlane(CompiledKernels):
     def matvec_dot(self, st: Stencil, p, Ap) -> float:
         return self._nb2.nb_matvec_dot(p, st.diag, st.wx, st.wy, Ap)
 
-    def bind(self, st: Stencil, inv: np.ndarray | None = None) -> LevelOps:
-        """The level's operators (``inv`` is not used: the whole cycle has its own)."""
-        nb, d, wx, wy = self._nb2, st.diag, st.wx, st.wy
-        rbgs, res, mvd = nb.nb_rbgs, nb.nb_residual, nb.nb_matvec_dot
-        return LevelOps(
-            rbgs=lambda x, b, color: rbgs(x, b, d, wx, wy, color),
-            residual=lambda x, b, r: res(x, b, d, wx, wy, r),
-            matvec_dot=lambda p, Ap: mvd(p, d, wx, wy, Ap),
-        )
-
     def coarsen_box(self, f: Stencil, c: Stencil, box: Box) -> None:
         """In place, no sub-arrays."""
         (j0, j1), (i0, i1) = box
@@ -105,47 +137,25 @@ class CompiledPlane(CompiledKernels):
             f.diag, f.wx, f.wy, f.active, c.diag, c.wx, c.wy, c.active, j0, j1, i0, i1
         )
 
-    def pack(self, levels: list[Stencil], inv, xs, bs) -> list:
-        """The levels' arrays in Numba typed lists (views of the same memory, so in-place
-        updates of the hierarchy are seen), for :func:`~.nb_plane.nb_vcycle`."""
-        from numba.typed import List
-
-        width = max(s.shape[-1] for s in levels)
-        return [
-            List([s.diag for s in levels]),
-            List(inv),
-            List([s.faces[1] for s in levels]),
-            List([s.faces[0] for s in levels]),
-            List([s.active for s in levels]),
-            List(xs),
-            List(bs),
-            np.empty(width),
-        ]
-
     def start(self, x, b, fine: Stencil, r) -> tuple[float, float]:
         """``r ← b − A x`` on the fine level; returns ``(bᵀb, rᵀr)``."""
         return self._nb2.nb_start(x, b, fine.diag, fine.faces[1], fine.faces[0], fine.active, r)
 
-    def update_levels(self, args, boxes, box_overhead: int) -> bool:
-        """The coarse levels above the fine ``boxes`` brought up to date (``args``: the
-        packed levels); True when the coarsest level changed."""
-        cells = np.array(
-            [[b[0].start, b[0].stop, b[1].start, b[1].stop] for b in boxes], dtype=np.int64
-        ).reshape(-1, 4)
-        D, INV, WX, WY, ACT = args[:5]
-        return self._nb2.nb_update_levels(D, INV, WX, WY, ACT, cells, box_overhead)
 
+class CompiledSpace(_CompiledWhole):
+    """All the kernels of space compiled (:mod:`evade.solver.nb_space`), the whole V-cycle
+    and each CG iteration in one call (the coarsest level solved by LAPACK, as the NumPy
+    reference does)."""
 
-class CompiledSpace(CompiledKernels):
-    """The compiled kernels of space (:mod:`evade.solver.nb_space`): the smoother, residual,
-    ``pᵀAp``, transfers and box coarsening; whole levels are coarsened by the NumPy
-    reference and the cycle runs level by level."""
-
-    uses_inv = True
+    face_order = (0, 1, 2)  # az, ay, ax
 
     def __init__(self):
         super().__init__()
-        self._nb3 = compiled.kernels(_MODULES[3])
+        self._nb3 = nb = compiled.kernels(_MODULES[3])
+        #: the compiled cycle and CG iterations (as :class:`CompiledPlane`'s)
+        self.vcycle = nb.nb_vcycle3
+        self.pcg_iterate = nb.nb_pcg_iterate3
+        self._update = nb.nb_update_levels3
 
     def residual(self, st: Stencil, x, b, r) -> None:
         return self._nb3.nb_residual3(x, b, st.diag, *st.faces, r, _row(st))
@@ -159,25 +169,12 @@ class CompiledSpace(CompiledKernels):
     def prolong_add(self, x, ec, active) -> None:
         return self._nb3.nb_prolong_add3(x, ec, active)
 
+    def coarsen(self, f: Stencil, c: Stencil) -> None:
+        """The whole level, by the box kernel (array-equal to the NumPy reference's)."""
+        self._nb3.nb_coarsen3(f.diag, *f.faces, f.active, c.diag, *c.faces, c.active)
+
     def matvec_dot(self, st: Stencil, p, Ap) -> float:
         return self._nb3.nb_matvec_dot3(p, st.diag, *st.faces, Ap, _row(st))
-
-    def bind(self, st: Stencil, inv: np.ndarray | None = None) -> LevelOps:
-        """``inv``: the level's inverse diagonal, kept up to date by the caller (the fused
-        sweeps use it)."""
-        nb, d, (az, ay, ax), tmp = self._nb3, st.diag, st.faces, _row(st)
-        inv = 1.0 / d if inv is None else inv
-        return LevelOps(
-            rbgs=lambda x, b, color: nb.nb_rbgs3(x, b, d, az, ay, ax, color, tmp),
-            residual=lambda x, b, r: nb.nb_residual3(x, b, d, az, ay, ax, r, tmp),
-            matvec_dot=lambda p, Ap: nb.nb_matvec_dot3(p, d, az, ay, ax, Ap, tmp),
-            sweeps=lambda x, b, first, count: nb.nb_sweeps3(
-                x, b, inv, az, ay, ax, first, count, tmp
-            ),
-            residual_restrict=lambda x, b, rc: nb.nb_residual_restrict3(
-                x, b, d, az, ay, ax, rc, tmp
-            ),
-        )
 
     def coarsen_box(self, f: Stencil, c: Stencil, box: Box) -> None:
         """In place, from the fine level."""
@@ -185,6 +182,11 @@ class CompiledSpace(CompiledKernels):
             f.diag, *f.faces, f.active, c.diag, *c.faces, c.active,
             np.array([v for lohi in box for v in lohi], dtype=np.int64),
         )  # fmt: skip
+
+    def start(self, x, b, fine: Stencil, r) -> tuple[float, float]:
+        """``x`` zeroed in unused cells, ``r ← b − A x`` on the fine level; returns ``(bᵀb,
+        rᵀr)`` (the reference CG's kernels one after the other)."""
+        return self._nb3.nb_start3(x, b, fine.diag, *fine.faces, fine.active, r, _row(fine))
 
 
 def _row(st: Stencil) -> np.ndarray:

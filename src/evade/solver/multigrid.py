@@ -134,16 +134,19 @@ class VCycle:
         self.k = kernels(use_numba, levels[0].ndim)
         #: the levels' inverse diagonals where a compiled smoother multiplies by them
         self._inv = [1.0 / s.diag for s in levels] if self.k.uses_inv else None
-        inv = self._inv or [None] * len(levels)
-        self.ops = [self.k.bind(lv, i) for lv, i in zip(levels, inv, strict=True)]
         self._dense = None
         self._x = [np.zeros(lv.shape) for lv in levels]
         self._b = [np.zeros(lv.shape) for lv in levels]
-        self._r = [np.zeros(lv.shape) for lv in levels]
         #: the whole cycle in one compiled call (the kernel set's ``whole_cycle``), else
-        #: level by level
+        #: level by level on the reference's level operators (``ops``)
         self.compiled = self.k.whole_cycle
-        self._packed = self.k.pack(levels, self._inv, self._x, self._b) if self.compiled else None
+        if self.compiled:
+            self.ops = None
+            self._packed = self.k.pack(levels, self._inv, self._x, self._b)
+        else:
+            self.ops = [self.k.bind(lv) for lv in levels]
+            self._r = [np.zeros(lv.shape) for lv in levels]
+            self._packed = None
         self.factorize()
 
     def refresh(self, level: int, boxes) -> None:
@@ -194,16 +197,15 @@ class VCycle:
             return
         k, op = self.k, self.ops[level]
         x[...] = 0.0
-        op.sweeps(x, b, 0, 2 * self.nu)  # ν times red then black
-        if op.residual_restrict is not None:
-            op.residual_restrict(x, b, self._b[level + 1])
-        else:
-            r = self._r[level]
-            op.residual(x, b, r)
-            k.restrict(r, self._b[level + 1])
+        for h in range(2 * self.nu):  # ν times red then black
+            op.rbgs(x, b, h % 2)
+        r = self._r[level]
+        op.residual(x, b, r)
+        k.restrict(r, self._b[level + 1])
         self._cycle(level + 1)
         k.prolong_add(x, self._x[level + 1], lv.active)
-        op.sweeps(x, b, 1, 2 * self.nu)  # ν times black then red
+        for h in range(2 * self.nu):  # ν times black then red
+            op.rbgs(x, b, (1 + h) % 2)
 
 
 @dataclass(frozen=True)

@@ -65,29 +65,36 @@ def _chol_solve(L, b, x):
 
 @_jit
 def _merge_boxes(B, n):
-    """Greedy merge of the first ``n`` boxes ``(j0, j1, i0, i1)`` of ``B`` in place (each box
-    that overlaps or touches an earlier merged box is folded into it; empty boxes dropped):
-    the compiled twin of :func:`evade.solver.multigrid.merge_boxes`. Returns the new count."""
-    out = np.empty((max(n, 1), 4), dtype=np.int64)
+    """Greedy merge of the first ``n`` boxes of ``B`` in place (a row ``(lo, hi)`` per axis:
+    ``(j0, j1, i0, i1)`` in 2-D, ``(k0, k1, j0, j1, i0, i1)`` in 3-D; each box that overlaps
+    or touches an earlier merged box is folded into it; empty boxes dropped): the compiled
+    twin of :func:`evade.solver.multigrid.merge_boxes`. Returns the new count."""
+    w = B.shape[1]
+    out = np.empty((max(n, 1), w), dtype=np.int64)
     c = 0
     for k in range(n):
-        j0, j1, i0, i1 = B[k, 0], B[k, 1], B[k, 2], B[k, 3]
-        if j0 >= j1 or i0 >= i1:
+        empty = False
+        for a in range(0, w, 2):
+            empty = empty or B[k, a] >= B[k, a + 1]
+        if empty:
             continue
         done = False
         for m in range(c):
-            if out[m, 0] <= j1 and j0 <= out[m, 1] and out[m, 2] <= i1 and i0 <= out[m, 3]:
-                out[m, 0] = min(out[m, 0], j0)
-                out[m, 1] = max(out[m, 1], j1)
-                out[m, 2] = min(out[m, 2], i0)
-                out[m, 3] = max(out[m, 3], i1)
+            touch = True
+            for a in range(0, w, 2):
+                touch = touch and out[m, a] <= B[k, a + 1] and B[k, a] <= out[m, a + 1]
+            if touch:
+                for a in range(0, w, 2):
+                    out[m, a] = min(out[m, a], B[k, a])
+                    out[m, a + 1] = max(out[m, a + 1], B[k, a + 1])
                 done = True
                 break
         if not done:
-            out[c, 0], out[c, 1], out[c, 2], out[c, 3] = j0, j1, i0, i1
+            for a in range(w):
+                out[c, a] = B[k, a]
             c += 1
     for m in range(c):
-        for a in range(4):
+        for a in range(w):
             B[m, a] = out[m, a]
     return c
 

@@ -1,11 +1,17 @@
-"""Compiled multigrid kernels of space (Numba, cached on disk; 7-point stencil) for the
-level-by-level cycle: smoother, fused sweeps, residual, ``pᵀAp``, transfers and the box-by-box
-coarsening. Imported only when Numba is there.
+"""Compiled multigrid kernels of space (Numba, cached on disk; 7-point stencil): smoother,
+fused sweeps, residual, ``pᵀAp``, transfers and the box-by-box coarsening; the whole V-cycle
+and CG iteration in one call each (:func:`nb_vcycle3`, :func:`nb_pcg_iterate3`,
+:func:`nb_start3`) and the box-by-box hierarchy update (:func:`nb_update_levels3`). Imported
+only when Numba is there.
 
 The kernels shared with 2-D are in :mod:`evade.solver.nb_common`.
 """
 
-from .nb_common import _fast, _jit
+import numpy as np
+import scipy.linalg as sla
+from numba import njit, objmode
+
+from .nb_common import _fast, _jit, _merge_boxes, nb_cg_step, nb_direction, nb_dot
 
 # ---------------------------------------------------------------------------------------
 # 3-D kernels for the level-by-level cycle (7-point stencil; faces az (nz+1, ny, nx),
@@ -223,3 +229,165 @@ def nb_coarsen_box3(diag, fz, fy, fx, active, dc, cz, cy, cx, ac, box):
                     dc[K, J, I] = _fsum3(cz, cy, cx, K, J, I) + dc[K, J, I]
                 else:
                     dc[K, J, I] = 1.0
+
+
+@_jit
+def nb_coarsen3(diag, fz, fy, fx, active, dc, cz, cy, cx, ac):
+    """The whole coarse level from the fine level: :func:`nb_coarsen_box3` over all of it
+    (array-equal to :func:`.reference.np_coarsen`)."""
+    box = np.array([0, dc.shape[0], 0, dc.shape[1], 0, dc.shape[2]], dtype=np.int64)
+    nb_coarsen_box3(diag, fz, fy, fx, active, dc, cz, cy, cx, ac, box)
+
+
+# ---------------------------------------------------------------------------------------
+# the whole V-cycle and the CG iteration in one compiled call each: the level kernels above
+# called in the order of the NumPy-level cycle (multigrid.VCycle._cycle) and of its CG
+# (multigrid._pcg), so that the results are theirs bit for bit. The coarsest level is solved
+# by LAPACK (SciPy's ``cho_solve``, from object mode: some 15 µs a cycle) as the reference
+# does, whose rounding a compiled triangular solve would not reproduce.
+
+
+def _lapack_cho_solve(L, b, x):
+    """``x ← (L Lᵀ)⁻¹ b`` by LAPACK (the coarsest level's solve, in the interpreter)."""
+    x[...] = sla.cho_solve((L, True), b.ravel(), check_finite=False).reshape(x.shape)
+
+
+@njit(cache=True)  # not nogil: object mode holds the GIL
+def _coarsest3(L, b, x):
+    with objmode():
+        _lapack_cho_solve(L, b, x)
+
+
+@_jit
+def nb_vcycle3(D, INV, AZ, AY, AX, ACT, X, B, tmp, L, nu, r, z):
+    """``z ←`` one symmetric V(ν, ν) cycle applied to ``r`` (``X``, ``B``: per-level work
+    arrays; level 0's are ``z`` and ``r`` themselves; ``INV`` the inverse diagonals; ``tmp``
+    a work row as long as the longest row): the fused sweeps of the colours ``0, 1, …``
+    before the coarse correction and ``1, 0, …`` after it, the residual restricted at
+    once."""
+    n = len(D)
+    if n == 1:
+        _coarsest3(L, r, z)
+        return
+    for lv in range(n - 1):
+        x = z if lv == 0 else X[lv]
+        b = r if lv == 0 else B[lv]
+        x[:, :, :] = 0.0
+        nb_sweeps3(x, b, INV[lv], AZ[lv], AY[lv], AX[lv], 0, 2 * nu, tmp)
+        nb_residual_restrict3(x, b, D[lv], AZ[lv], AY[lv], AX[lv], B[lv + 1], tmp)
+    _coarsest3(L, B[n - 1], X[n - 1])
+    for lv in range(n - 2, -1, -1):
+        x = z if lv == 0 else X[lv]
+        b = r if lv == 0 else B[lv]
+        nb_prolong_add3(x, X[lv + 1], ACT[lv])
+        nb_sweeps3(x, b, INV[lv], AZ[lv], AY[lv], AX[lv], 1, 2 * nu, tmp)
+
+
+@_jit
+def nb_start3(x, b, diag, az, ay, ax, active, r, tmp):
+    """The start of CG: ``x`` times the activity (unused cells zero), ``r ← b − A x``;
+    returns ``(bᵀb, rᵀr)``, each kernel the reference CG's."""
+    fx, fa = x.ravel(), active.ravel()
+    for k in range(fx.size):
+        fx[k] = fx[k] * fa[k]
+    bb = nb_dot(b, b)
+    nb_residual3(x, b, diag, az, ay, ax, r, tmp)
+    return bb, nb_dot(r, r)
+
+
+@_jit
+def nb_pcg_iterate3(
+    D, INV, AZ, AY, AX, ACT, X, B, tmp, L, nu, b, x, r, p, z, Ap, state, tol, bn, count
+):
+    """Up to ``count`` iterations of CG preconditioned by :func:`nb_vcycle3`: the planar
+    :func:`~.nb_plane.nb_pcg_iterate` (its ``state``, early stop and breakdown) on the
+    spatial kernels."""
+    out = np.empty(count)
+    d0, az0, ay0, ax0 = D[0], AZ[0], AY[0], AX[0]
+    rz = state[0]
+    for it in range(count):
+        if state[1] == 0.0:
+            nb_vcycle3(D, INV, AZ, AY, AX, ACT, X, B, tmp, L, nu, r, z)
+            rz_new = nb_dot(r, z)
+            nb_direction(p, z, rz_new / rz)
+            rz = rz_new
+            state[0] = rz
+        state[1] = 0.0
+        pAp = nb_matvec_dot3(p, d0, az0, ay0, ax0, Ap, tmp)
+        if not (pAp > 0.0 and np.isfinite(pAp)):
+            out[it] = np.nan
+            return out[: it + 1]
+        rr = nb_cg_step(x, r, p, Ap, rz / pAp)
+        rel = np.sqrt(rr) / bn
+        out[it] = rel
+        if rel <= tol:
+            nb_residual3(x, b, d0, az0, ay0, ax0, r, tmp)
+            true = np.sqrt(nb_dot(r, r)) / bn
+            if true <= tol:
+                out[it] = true
+                return out[: it + 1]
+    return out
+
+
+@_jit
+def _invert_boxes3(d, inv, B, n):
+    for m in range(n):
+        for k in range(B[m, 0], B[m, 1]):
+            for j in range(B[m, 2], B[m, 3]):
+                for i in range(B[m, 4], B[m, 5]):
+                    inv[k, j, i] = 1.0 / d[k, j, i]
+
+
+@_jit
+def nb_update_levels3(D, INV, AZ, AY, AX, ACT, boxes, overhead):
+    """The whole hierarchy update of :meth:`evade.solver.MultilevelSolver.update` for 3-D
+    levels in one call (:func:`~.nb_plane.nb_update_levels` in space): fine ``boxes``
+    ``(k0, k1, j0, j1, i0, i1)`` widened by a cell and merged, each coarse level recomputed
+    over the boxes above them (or whole, once the boxes would cost more: ``overhead`` cells
+    per box), the inverse diagonals refreshed where the diagonals changed. Returns False
+    when nothing changed below the fine level."""
+    shape = D[0].shape
+    m = boxes.shape[0]
+    B = np.empty((max(m, 1), 6), dtype=np.int64)
+    for k in range(m):
+        for a in range(3):
+            B[k, 2 * a] = max(boxes[k, 2 * a] - 1, 0)
+            B[k, 2 * a + 1] = min(boxes[k, 2 * a + 1] + 1, shape[a])
+    c = _merge_boxes(B, m)
+    _invert_boxes3(D[0], INV[0], B, c)
+    whole = False
+    for lv in range(len(D) - 1):
+        if not whole and c == 0:
+            return False
+        f = D[lv]
+        if not whole:
+            cost = overhead * c
+            for k in range(c):
+                cost += (B[k, 1] - B[k, 0]) * (B[k, 3] - B[k, 2]) * (B[k, 5] - B[k, 4])
+            whole = cost >= f.size
+        dc = D[lv + 1]
+        fz, fy, fx, fa = AZ[lv], AY[lv], AX[lv], ACT[lv]
+        cz, cy, cx, ca = AZ[lv + 1], AY[lv + 1], AX[lv + 1], ACT[lv + 1]
+        if whole:
+            nb_coarsen3(f, fz, fy, fx, fa, dc, cz, cy, cx, ca)
+            fi, fd = INV[lv + 1].ravel(), dc.ravel()
+            for q in range(fd.size):
+                fi[q] = 1.0 / fd[q]
+            continue
+        cs = dc.shape
+        n2 = 0
+        box = np.empty(6, dtype=np.int64)
+        for k in range(c):
+            empty = False
+            for a in range(3):
+                lo, hi = B[k, 2 * a] // 2, min((B[k, 2 * a + 1] + 1) // 2, cs[a])
+                box[2 * a], box[2 * a + 1] = lo, hi
+                empty = empty or lo >= hi
+            if not empty:
+                nb_coarsen_box3(f, fz, fy, fx, fa, dc, cz, cy, cx, ca, box)
+                for a in range(6):
+                    B[n2, a] = box[a]
+                n2 += 1
+        c = _merge_boxes(B, n2)
+        _invert_boxes3(dc, INV[lv + 1], B, c)
+    return True

@@ -156,9 +156,8 @@ class NumpyKernels:
     def dot(a, b) -> float:
         return float(np.vdot(a, b))
 
-    def bind(self, st: Stencil, inv: np.ndarray | None = None) -> LevelOps:
-        """The operators of one level with its arrays bound (called many times per solve);
-        ``inv`` (the level's inverse diagonal) is not used here."""
+    def bind(self, st: Stencil) -> LevelOps:
+        """The operators of one level with its arrays bound (called many times per solve)."""
         return LevelOps(
             rbgs=lambda x, b, color: self.rbgs(st, x, b, color),
             residual=lambda x, b, r: self.residual(st, x, b, r),
@@ -170,34 +169,15 @@ class NumpyKernels:
         coarsen_box(f, c, box, self)
 
 
-def _alternating(rbgs):
-    """``sweeps(x, b, first, count)``: ``count`` half-sweeps of alternating colour."""
-
-    def sweeps(x, b, first: int, count: int) -> None:
-        for h in range(count):
-            rbgs(x, b, (first + h) % 2)
-
-    return sweeps
-
-
 @dataclass(frozen=True)
 class LevelOps:
-    """A level's smoother, residual and ``pᵀAp`` with the level's arrays bound; the arrays
-    are patched in place, never replaced, so a binding stays valid. ``sweeps(x, b, first,
-    count)`` runs ``count`` half-sweeps of alternating colour (fused into one pass over the
-    grid by the compiled 3-D kernel; the same numbers as ``rbgs`` one after the other)."""
+    """A level's smoother, residual and ``pᵀAp`` with the level's arrays bound (the NumPy
+    reference's level-by-level cycle); the arrays are patched in place, never replaced, so a
+    binding stays valid."""
 
     rbgs: Any
     residual: Any
     matvec_dot: Any
-    sweeps: Any = None
-    #: ``(x, b, rc)``: the residual restricted to the next level at once (None: residual,
-    #: then restrict)
-    residual_restrict: Any = None
-
-    def __post_init__(self):
-        if self.sweeps is None:
-            object.__setattr__(self, "sweeps", _alternating(self.rbgs))
 
 
 def _coarse_like(f: Stencil) -> Stencil:
