@@ -234,3 +234,43 @@ def test_compiled_extension_matches_numpy():
         b = _extend(V, 4, use_numba=False)
         assert np.isfinite(a).all()
         assert np.array_equal(a, b)
+
+
+@needs_numba
+@pytest.mark.parametrize("shape", [(1, 5), (2, 1), (7, 6), (33, 20)])
+@pytest.mark.parametrize("count", [1, 2, 4, 6])
+def test_one_pass_legs_equal_the_sweeps_one_after_the_other(shape, count):
+    # the fused down leg (sweeps + restricted residual) and up leg (correction + sweeps)
+    # of the compiled V-cycle: the sequential kernels' numbers, bit for bit
+    from evade.solver import nb_plane as nb
+
+    rng = np.random.default_rng(sum(shape) + count)
+    s = random_stencil(rng, *shape)
+    b = rng.standard_normal(shape)
+    inv, tmp = 1.0 / s.diag, np.empty(shape[1])
+    coarse = tuple((n + 1) // 2 for n in shape)
+    x, ref = rng.random(shape), np.zeros(shape)  # the fused leg zeroes x itself
+    rc, rc_ref = np.empty(coarse), np.empty(coarse)
+    nb.nb_smooth_restrict(x, b, s.diag, inv, s.wx, s.wy, count, rc, tmp)
+    for h in range(count):
+        mg.np_rbgs(s, ref, b, h % 2)
+    assert np.allclose(x, ref, rtol=1e-13, atol=1e-13)  # the reference divides
+    if count % 2 == 0:  # whole sweeps: the compiled sweep's numbers exactly
+        seq = np.zeros(shape)
+        for _ in range(count // 2):
+            nb.nb_sweep(seq, b, inv, s.wx, s.wy, 0, tmp)
+        assert np.array_equal(x, seq)
+    nb.nb_residual_restrict(x, b, s.diag, s.wx, s.wy, rc_ref)
+    assert np.array_equal(rc, rc_ref)
+    ec = rng.standard_normal(coarse)
+    up, seq = x.copy(), x.copy()
+    nb.nb_prolong_smooth(up, ec, s.active, b, inv, s.wx, s.wy, count, tmp)
+    nb.nb_prolong_add(seq, ec, s.active)
+    ref = seq.copy()
+    for h in range(count):
+        mg.np_rbgs(s, ref, b, (1 + h) % 2)
+    assert np.allclose(up, ref, rtol=1e-13, atol=1e-13)
+    if count % 2 == 0:
+        for _ in range(count // 2):
+            nb.nb_sweep(seq, b, inv, s.wx, s.wy, 1, tmp)
+        assert np.array_equal(up, seq)

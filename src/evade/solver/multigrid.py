@@ -134,7 +134,8 @@ class VCycle:
         self.k = kernels(use_numba, levels[0].ndim)
         #: the levels' inverse diagonals where a compiled smoother multiplies by them
         self._inv = [1.0 / s.diag for s in levels] if self.k.uses_inv else None
-        self._dense = None
+        self._factorised = None
+        self._work = None
         self._x = [np.zeros(lv.shape) for lv in levels]
         self._b = [np.zeros(lv.shape) for lv in levels]
         #: the whole cycle in one compiled call (the kernel set's ``whole_cycle``), else
@@ -163,17 +164,30 @@ class VCycle:
             np.divide(1.0, d[sl], out=inv[sl])
 
     def factorize(self) -> None:
-        """(Re)factorise the coarsest level, unless its matrix is the one factorised last."""
-        A = dense_matrix(self.levels[-1])
-        if self._dense is not None and np.array_equal(A, self._dense):
+        """(Re)factorise the coarsest level, unless its coefficients are those factorised
+        last (compared array by array: cheaper than building the dense matrix)."""
+        last = self.levels[-1]
+        arrays = (last.diag, *last.faces)
+        if self._factorised is not None and all(
+            np.array_equal(a, b) for a, b in zip(arrays, self._factorised, strict=True)
+        ):
             return
+        A = dense_matrix(last)
         try:
             L = np.linalg.cholesky(A)
         except np.linalg.LinAlgError:
             raise SolverError("multigrid: the coarsest level is not positive definite") from None
         self._chol = (L, True)
         self._lower = L
-        self._dense = A
+        #: copies of the coarsest level's coefficients that ``L`` factorises
+        self._factorised = tuple(a.copy() for a in arrays)
+
+    def work(self) -> tuple[np.ndarray, ...]:
+        """Four fine-level work arrays of the compiled CG (``r, p, z, Ap``), kept between
+        solves: fresh ones would cost their first touch of memory every solve."""
+        if self._work is None:
+            self._work = tuple(np.empty(self.levels[0].shape) for _ in range(4))
+        return self._work
 
     def compiled_args(self) -> tuple:
         """The arguments the compiled cycle (the kernel set's ``vcycle``, e.g.
@@ -404,7 +418,7 @@ def _pcg_compiled(M: VCycle, b, x0, tol: float, maxiter: int, monitor, own=False
         x = x0.reshape(fine.shape)  # the caller's own scratch array: no copy
     else:
         x = np.array(x0, dtype=float).reshape(fine.shape)
-    r = np.empty_like(x)
+    r, p, z, Ap = M.work()
     bb, rr = k.start(x, b, fine, r)
     bn = math.sqrt(bb) or 1.0
     hist = [math.sqrt(rr) / bn]
@@ -413,7 +427,6 @@ def _pcg_compiled(M: VCycle, b, x0, tol: float, maxiter: int, monitor, own=False
     if monitor is not None:
         monitor(x, hist)
     args = M.compiled_args()
-    p, z, Ap = np.empty_like(x), np.empty_like(x), np.empty_like(x)
     k.vcycle(*args, r, z)
     p[...] = z
     state = np.array([k.dot(r, z), 1.0])

@@ -214,17 +214,68 @@ def nb_residual_restrict(x, b, diag, wx, wy, rc):
 
 
 @_jit
+def _residual_row_add(x, b, diag, wx, wy, j, rc):
+    """``rc[j // 2] +=`` row ``j``'s residual summed in pairs of cells (one row of
+    :func:`nb_residual_restrict`, the same terms in the same order)."""
+    out = rc[j // 2]
+    for i in range(x.shape[1]):
+        out[i // 2] += _residual_at(x, b, diag, wx, wy, j, i)
+
+
+@_jit
+def nb_smooth_restrict(x, b, diag, inv, wx, wy, count, rc, tmp):
+    """The down leg of a level in one pass over its rows: ``x ← 0``, ``count`` half-sweeps
+    of alternating colour (red first), then ``rc ←`` the restricted residual. Half-sweep h
+    works on row j − h while the first works on row j (row j + 1 zeroed just before), and
+    the residual on row j − count, so each row is used while it is in cache; every cell is
+    updated from the very values the sweeps one after the other (:func:`nb_sweep`, then
+    :func:`nb_residual_restrict`) would use, so the numbers are theirs bit for bit."""
+    ny = x.shape[0]
+    rc[:, :] = 0.0
+    x[0, :] = 0.0
+    for j in range(ny + count):
+        if j + 1 < ny:
+            x[j + 1, :] = 0.0  # the row the first half-sweep on row j reads ahead
+        for h in range(count):
+            p = j - h
+            if 0 <= p < ny:
+                _half_row(x, b, inv, wx, wy, p, (p + h) % 2, tmp)
+        q = j - count
+        if q >= 0:
+            _residual_row_add(x, b, diag, wx, wy, q, rc)
+
+
+@_jit
+def nb_prolong_smooth(x, ec, active, b, inv, wx, wy, count, tmp):
+    """The up leg of a level in one pass over its rows: ``x +=`` the coarse correction
+    (:func:`nb_prolong_add`), then ``count`` half-sweeps of alternating colour (black
+    first), half-sweep h on row j − 1 − h while the correction is added to row j (the
+    numbers of the steps one after the other, bit for bit)."""
+    ny, nx = x.shape
+    for j in range(ny + count):
+        if j < ny:
+            xr, ar, er = x[j], active[j], ec[j // 2]
+            for i in range(nx):
+                if ar[i]:
+                    xr[i] += er[i // 2]
+        for h in range(count):
+            p = j - 1 - h
+            if 0 <= p < ny:
+                _half_row(x, b, inv, wx, wy, p, (p + 1 + h) % 2, tmp)
+
+
+@_jit
 def nb_vcycle(D, INV, WX, WY, ACT, X, B, tmp, L, nu, r, z):
     """``z ←`` one symmetric V(ν, ν) cycle applied to ``r`` (``X``, ``B``: per-level work
-    arrays; level 0's are ``z`` and ``r`` themselves; ``INV`` the inverse diagonals)."""
+    arrays; level 0's are ``z`` and ``r`` themselves; ``INV`` the inverse diagonals): on each
+    level ν red-black sweeps and the residual restricted (:func:`nb_smooth_restrict`), then
+    up again the correction and ν black-red sweeps (:func:`nb_prolong_smooth`), one pass
+    over the level each."""
     n = len(D)
     for lv in range(n - 1):
         x = z if lv == 0 else X[lv]
         b = r if lv == 0 else B[lv]
-        x[:, :] = 0.0
-        for _ in range(nu):
-            nb_sweep(x, b, INV[lv], WX[lv], WY[lv], 0, tmp)
-        nb_residual_restrict(x, b, D[lv], WX[lv], WY[lv], B[lv + 1])
+        nb_smooth_restrict(x, b, D[lv], INV[lv], WX[lv], WY[lv], 2 * nu, B[lv + 1], tmp)
     if n == 1:
         _chol_solve(L, r, z)
         return
@@ -232,9 +283,7 @@ def nb_vcycle(D, INV, WX, WY, ACT, X, B, tmp, L, nu, r, z):
     for lv in range(n - 2, -1, -1):
         x = z if lv == 0 else X[lv]
         b = r if lv == 0 else B[lv]
-        nb_prolong_add(x, X[lv + 1], ACT[lv])
-        for _ in range(nu):
-            nb_sweep(x, b, INV[lv], WX[lv], WY[lv], 1, tmp)
+        nb_prolong_smooth(x, X[lv + 1], ACT[lv], b, INV[lv], WX[lv], WY[lv], 2 * nu, tmp)
 
 
 @_jit
