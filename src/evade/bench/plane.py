@@ -179,7 +179,7 @@ def fewest_iterations(iterate, error, bounds, most: int = MOST_ITERATIONS):
 
 def equal_terms(
     grid: str, A, b, x0, error, bounds, rewind, control, repeats: int = MIN_REPEATS,
-    reference: str = "the direct solve",
+    reference: str = "the direct solve", cycle=None,
 ) -> EqualRow | None:  # fmt: skip
     """The control update against PyAMG on equal terms; None without PyAMG.
 
@@ -195,7 +195,8 @@ def equal_terms(
     ``max(repeats, MIN_REPEATS)`` interleaved repeats: ``rewind()`` (untimed: the field back
     at the previous step, so that every update is the same), the control update (and the
     held one), PyAMG's ``k`` iterations with the hierarchy built beforehand, PyAMG's set-up
-    + ``k`` iterations.
+    + ``k`` iterations; ``cycle()``, when given, runs one V-cycle of the update's hierarchy
+    (timed right after each update, with the hierarchy at the update's system).
     """
     try:
         import pyamg
@@ -224,12 +225,14 @@ def equal_terms(
             if within(e):
                 held, held_error = 10.0**-m, e
                 break
-    ctl, its, hms, hits, so, ss = [], [], [], [], [], []
+    ctl, its, hms, hits, so, ss, cyc = [], [], [], [], [], [], []
     for _ in range(max(repeats, MIN_REPEATS)):
         rewind()
         ms, out = _ms(control)
         ctl.append(ms)
         its.append(out.iterations)
+        if cycle is not None:
+            cyc.append(_ms(cycle)[0])
         if held is not None:
             rewind()
             ms, out = _ms(lambda: control(held))
@@ -239,7 +242,7 @@ def equal_terms(
         ss.append(_ms(lambda: solve(pyamg.ruge_stuben_solver(A), steps))[0])
     return EqualRow(
         grid, A.shape[0], (float(bounds[0]), float(bounds[1])), ctl, its, k, so, ss, own,
-        err, before, error(x0), reference, held, hms, hits, held_error,
+        err, before, error(x0), reference, held, hms, hits, held_error, cyc,
     )  # fmt: skip
 
 
@@ -288,7 +291,11 @@ def measure(cells: int, repeats: int = 5, scenario=None, peers: bool = True) -> 
     bounds = (accuracy.angle, accuracy.equilibrium)
     equal = None
     if peers:
-        equal = equal_terms(grid, A, b, x0, error, bounds, rewind, control, repeats)
+        rhs = b.reshape(field.shape)
+        equal = equal_terms(
+            grid, A, b, x0, error, bounds, rewind, control, repeats,
+            cycle=lambda: field.hierarchy.cycle(rhs),
+        )  # fmt: skip
     if equal is not None:
         control_ms = statistics.median(equal.control_ms)
     else:

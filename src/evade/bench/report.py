@@ -51,6 +51,10 @@ class EqualRow:
     held_ms: list[float] = dataclasses.field(default_factory=list)
     held_iterations: list[int] = dataclasses.field(default_factory=list)
     held_error: tuple[float, float] | None = None
+    # one V-cycle of the update's own hierarchy on its system, per repeat (after the
+    # update; empty: not measured): the work around the cycle is the update's time less
+    # its cycles
+    vcycle_ms: list[float] = dataclasses.field(default_factory=list)
 
     def within(self, error: tuple[float, float]) -> bool:
         """Whether ``error`` (degrees, cells) is within the bounds."""
@@ -253,12 +257,13 @@ def equal_table(rows: list[EqualRow]) -> str:
     deg, cells = rows[0].bounds
     bound = f"{deg:g}° / {cells:g} cells"
     head = (
-        f"| grid | unknowns | **evade** ms (iters) | PyAMG solve only: k CG iterations to "
+        "| grid | unknowns | **evade** ms (iters) | one V-cycle ms | evade / V-cycle "
+        f"| PyAMG solve only: k CG iterations to "
         f"{bound} ms (k) | PyAMG set-up + k iterations ms | PyAMG solve only / evade "
         "| PyAMG set-up + solve / evade | error of evade's solve (∇V angle / N cells) "
         f"| error of PyAMG at k | at k − 1 | warm start alone within {bound} |"
     )
-    lines = [head, "|" + "---|" * 11]
+    lines = [head, "|" + "---|" * 13]
     for r in rows:
         k = str(r.pyamg_iterations) if r.pyamg_iterations else f"> {MOST_ITERATIONS}"
         start = f"{'yes' if r.within(r.start_error) else 'no'} ({_errors(r.start_error)})"
@@ -283,12 +288,21 @@ def equal_table(rows: list[EqualRow]) -> str:
             bold = "**" if r.within(err) else ""
             lines.append(
                 f"| {label} | {r.unknowns:,} | {bold}{_spread(ms, '.2f')}{bold} ({it}) "
+                + _cycle_cells(r, ms)
                 + peers
                 + f"| {bold}{_spread(r.ratios(r.pyamg_solve_ms, on), '.1f', '×')}{bold} "
                 f"| {_spread(r.ratios(r.pyamg_setup_solve_ms, on), '.0f', '×')} "
                 f"| {_errors(err)} " + tail
             )
     return "\n".join(lines)
+
+
+def _cycle_cells(r: EqualRow, ms: list[float]) -> str:
+    """The V-cycle's columns of a row: its time and the update's in V-cycles (medians)."""
+    if not r.vcycle_ms:
+        return "| - | - "
+    cyc = statistics.median(r.vcycle_ms)
+    return f"| {_spread(r.vcycle_ms, '.2f')} | {statistics.median(ms) / cyc:.1f} "
 
 
 def equal_preface(rows: list[EqualRow], what: str) -> str:
@@ -313,7 +327,11 @@ def equal_preface(rows: list[EqualRow], what: str) -> str:
         '"PyAMG solve only" has the hierarchy built beforehand; "set-up + k iterations" builds it '
         "too (what a loop pays when the matrix changes). The last column says whether the "
         "warm start alone, with no iteration, is already within the bounds (neither solver "
-        "can know that without iterating; both do at least one iteration). Times: median "
+        'can know that without iterating; both do at least one iteration). "One V-cycle" '
+        "is the update's own multigrid cycle on its system, timed after each update; "
+        '"evade / V-cycle" is the update in cycles: the update does one cycle per CG '
+        "iteration, the rest is the work around it (system and hierarchy updates, warm "
+        "start, the accuracy rule's looks, CG's vector work, the solution). Times: median "
         f"(min–max) of {n} interleaved repeats (evade, PyAMG solve, PyAMG set-up + solve, "
         "again; evade's held solve after its update), the ratios taken repeat by repeat. "
         "Machine: "

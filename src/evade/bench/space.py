@@ -170,7 +170,7 @@ def _last_update(field, accuracy, last: dict, peers: bool, repeats: int, peer_re
     """The run's last control update against PyAMG (on equal terms, and to 1e-8) and its
     error against the 1e-12 solve: ``(EqualRow or None, PyAMG set-up + solve ms, PyAMG
     solve ms, ∇V angle °, N error in cells)``."""
-    from ..fields.solution import FieldSolution
+    from ..fields import FieldSolution
     from .plane import equal_terms
 
     P, r, prev, fast = last["P"], last["r"], last["x0"], last["sol"]
@@ -189,12 +189,14 @@ def _last_update(field, accuracy, last: dict, peers: bool, repeats: int, peer_re
     ref = field.solve(P, r, tol=1e-12)
     rewind()
     A, b = field.system(P, r)  # the update's system (the workspace now at these balls)
+    rhs = np.array(b, dtype=float).reshape(field.shape)
     x0 = field.warm_start(prev, fast.active).ravel()  # and its own start
     gr, nr = ref.gradient([x])[0], ref.equilibrium()
 
     def error(v):
-        sol = FieldSolution.from_masks(field, np.reshape(v, field.shape), fast.active,
-                                       fast.free, None, [], 0, "", None)  # fmt: skip
+        sol = FieldSolution.from_masks(
+            field, np.reshape(v, field.shape), fast.active, fast.free, None, [], 0, ""
+        )
         dn = float(np.linalg.norm(sol.equilibrium() - nr)) / field.h
         return _angle(sol.gradient([x])[0], gr), dn
 
@@ -204,6 +206,7 @@ def _last_update(field, accuracy, last: dict, peers: bool, repeats: int, peer_re
         equal = equal_terms(
             grid, A, b, x0, error, (accuracy.angle, accuracy.equilibrium), rewind, control,
             repeats, reference="a solve of the same system to 1e-12",
+            cycle=lambda: field.hierarchy.cycle(rhs),
         )  # fmt: skip
         if peer_repeats > 0:
             rs_ms, so_ms = pyamg_peer_ms(A, b, x0, peer_repeats, peer_repeats)
