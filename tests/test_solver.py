@@ -306,3 +306,30 @@ def test_compiled_3d_cg_follows_the_reference_iteration(warm):
     assert seen == list(range(1, slow.iterations + 1))
     assert np.allclose(fast.residuals, slow.residuals, rtol=1e-6, atol=1e-14)
     assert np.allclose(fast.x, slow.x, atol=1e-9 * np.abs(slow.x).max())
+
+
+@pytest.mark.skipif(not HAVE_NUMBA, reason="needs Numba")
+@pytest.mark.parametrize("shape", [(1, 3, 4), (2, 1, 5), (7, 6, 9)])
+@pytest.mark.parametrize("count", [1, 2, 4])
+def test_3d_one_pass_legs_equal_the_kernels_one_after_the_other(shape, count):
+    # the compiled 3-D cycle's down leg (sweeps + restricted residual) and up leg
+    # (correction + sweeps): the numbers of the separate kernels, bit for bit
+    from evade.solver import nb_space as nb
+
+    rng = np.random.default_rng(sum(shape) + count)
+    st = _random_stencil_nd(rng, shape)
+    b = rng.standard_normal(shape)
+    inv, tmp = 1.0 / st.diag, np.empty(shape[-1])
+    coarse = tuple((n + 1) // 2 for n in shape)
+    x, seq = rng.random(shape), np.zeros(shape)  # the fused leg zeroes x itself
+    rc, rc_seq = np.empty(coarse), np.empty(coarse)
+    nb.nb_smooth_restrict3(x, b, st.diag, inv, *st.faces, count, rc, tmp)
+    nb.nb_sweeps3(seq, b, inv, *st.faces, 0, count, tmp)
+    nb.nb_residual_restrict3(seq, b, st.diag, *st.faces, rc_seq, tmp)
+    assert np.array_equal(x, seq) and np.array_equal(rc, rc_seq)
+    ec = rng.standard_normal(coarse)
+    seq = x.copy()
+    nb.nb_prolong_smooth3(x, ec, st.active, b, inv, *st.faces, count, tmp)
+    nb.nb_prolong_add3(seq, ec, st.active)
+    nb.nb_sweeps3(seq, b, inv, *st.faces, 1, count, tmp)
+    assert np.array_equal(x, seq)

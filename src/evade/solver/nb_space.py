@@ -259,12 +259,67 @@ def _coarsest3(L, b, x):
 
 
 @_jit
+def _residual_plane_add3(x, b, diag, az, ay, ax, k, rc, tmp):
+    """``rc[k // 2] +=`` plane ``k``'s residual summed over pairs of cells in y and x (one
+    plane of :func:`nb_residual_restrict3`, the same terms in the same order)."""
+    ny, nx = x.shape[1], x.shape[2]
+    for j in range(ny):
+        _row3(x, az, ay, ax, k, j, tmp)
+        out = rc[k // 2, j // 2]
+        for i in range(nx):
+            out[i // 2] += b[k, j, i] - diag[k, j, i] * x[k, j, i] + tmp[i]
+
+
+@_jit
+def nb_smooth_restrict3(x, b, diag, inv, az, ay, ax, count, rc, tmp):
+    """The down leg of a level in one pass over its planes: ``x ← 0``, ``count`` half-sweeps
+    of alternating colour (red first; :func:`nb_sweeps3`'s pipeline), then ``rc ←`` the
+    restricted residual on plane k − ``count`` while the first half-sweep is on plane k
+    (plane k + 1 zeroed just before): the numbers of :func:`nb_sweeps3` then
+    :func:`nb_residual_restrict3`, bit for bit."""
+    nz = x.shape[0]
+    rc[:, :, :] = 0.0
+    x[0] = 0.0
+    for k in range(nz + count):
+        if k + 1 < nz:
+            x[k + 1] = 0.0
+        for h in range(count):
+            p = k - h
+            if 0 <= p < nz:
+                _half_plane3(x, b, inv, az, ay, ax, p, h % 2, tmp)
+        q = k - count
+        if q >= 0:
+            _residual_plane_add3(x, b, diag, az, ay, ax, q, rc, tmp)
+
+
+@_jit
+def nb_prolong_smooth3(x, ec, active, b, inv, az, ay, ax, count, tmp):
+    """The up leg of a level in one pass over its planes: ``x +=`` the coarse correction
+    (:func:`nb_prolong_add3`) on plane k, then ``count`` half-sweeps of alternating colour
+    (black first) on planes k − 1 − h: the numbers of the steps one after the other, bit
+    for bit."""
+    nz, ny, nx = x.shape
+    for k in range(nz + count):
+        if k < nz:
+            for j in range(ny):
+                xr, ar, er = x[k, j], active[k, j], ec[k // 2, j // 2]
+                for i in range(nx):
+                    if ar[i]:
+                        xr[i] += er[i // 2]
+        for h in range(count):
+            p = k - 1 - h
+            if 0 <= p < nz:
+                _half_plane3(x, b, inv, az, ay, ax, p, (1 + h) % 2, tmp)
+
+
+@_jit
 def nb_vcycle3(D, INV, AZ, AY, AX, ACT, X, B, tmp, L, nu, r, z):
     """``z ←`` one symmetric V(ν, ν) cycle applied to ``r`` (``X``, ``B``: per-level work
     arrays; level 0's are ``z`` and ``r`` themselves; ``INV`` the inverse diagonals; ``tmp``
-    a work row as long as the longest row): the fused sweeps of the colours ``0, 1, …``
-    before the coarse correction and ``1, 0, …`` after it, the residual restricted at
-    once."""
+    a work row as long as the longest row): on each level the half-sweeps of the colours
+    ``0, 1, …`` and the residual restricted (:func:`nb_smooth_restrict3`), then up again
+    the correction and the colours ``1, 0, …`` (:func:`nb_prolong_smooth3`), one pass over
+    the level each."""
     n = len(D)
     if n == 1:
         _coarsest3(L, r, z)
@@ -272,15 +327,12 @@ def nb_vcycle3(D, INV, AZ, AY, AX, ACT, X, B, tmp, L, nu, r, z):
     for lv in range(n - 1):
         x = z if lv == 0 else X[lv]
         b = r if lv == 0 else B[lv]
-        x[:, :, :] = 0.0
-        nb_sweeps3(x, b, INV[lv], AZ[lv], AY[lv], AX[lv], 0, 2 * nu, tmp)
-        nb_residual_restrict3(x, b, D[lv], AZ[lv], AY[lv], AX[lv], B[lv + 1], tmp)
+        nb_smooth_restrict3(x, b, D[lv], INV[lv], AZ[lv], AY[lv], AX[lv], 2 * nu, B[lv + 1], tmp)
     _coarsest3(L, B[n - 1], X[n - 1])
     for lv in range(n - 2, -1, -1):
         x = z if lv == 0 else X[lv]
         b = r if lv == 0 else B[lv]
-        nb_prolong_add3(x, X[lv + 1], ACT[lv])
-        nb_sweeps3(x, b, INV[lv], AZ[lv], AY[lv], AX[lv], 1, 2 * nu, tmp)
+        nb_prolong_smooth3(x, X[lv + 1], ACT[lv], b, INV[lv], AZ[lv], AY[lv], AX[lv], 2 * nu, tmp)
 
 
 @_jit
