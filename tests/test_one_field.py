@@ -38,7 +38,7 @@ def script(world: World) -> dict:
     sols = [sol]
     for k in range(1, 4):
         P = P0 + k * step
-        st, b, measure, phi_c = field.assemble(P, 1.0)
+        st, *_ = field.assemble(P, 1.0)
         start = field.warm_start(sols[-1], st)
         assert start.shape == field.shape and np.all(np.isfinite(start))
         sol = field.solve(P, 1.0, x0=sols[-1], accuracy=Accuracy(), points=me)
@@ -71,7 +71,7 @@ def test_the_same_script_of_public_calls_runs_in_both_dimensions(world):
     # the incremental system equals the one rebuilt from scratch, array by array
     st, b, m, pc = field.assemble(P, 1.0)
     st2, b2, m2, pc2 = field.assemble(P, 1.0, rebuild=True)
-    for a, c in [(st.diag, st2.diag), (b, b2), (m, m2), *zip(st.faces, st2.faces)]:
+    for a, c in [(st.diag, st2.diag), (b, b2), (m, m2), *zip(st.faces, st2.faces, strict=True)]:
         np.testing.assert_allclose(a, c, rtol=1e-12, atol=1e-14)
     # the centres' level set: the same free centres (the box updates take the discs' φ only
     # within their boxes, where it can change a sign; the 3-D rebuild takes it everywhere)
