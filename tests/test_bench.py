@@ -186,3 +186,16 @@ def test_bench_3d_tiny_run_reports_its_targets():
     assert "32×32×32" in text and "to 1e-8" in text
     goals = _bench.targets_3d([row], None)
     assert goals.startswith("| target | measured | met |")
+
+
+def test_the_update_in_v_cycles_is_its_median_over_the_cycles_median():
+    from evade.bench.report import CYCLES_TARGET, cycle_target
+
+    eq = _bench.EqualRow.__new__(_bench.EqualRow)
+    eq.control_ms, eq.vcycle_ms = [3.0, 2.0, 9.0], [1.0, 1.0, 0.5]
+    text, ok = cycle_target(eq)
+    assert text.startswith("3.0 V-cycles") and ok is (3.0 <= CYCLES_TARGET)
+    eq.control_ms = [1.5, 2.0, 2.5]
+    assert cycle_target(eq)[1] is True
+    eq.vcycle_ms = []
+    assert cycle_target(eq) is None

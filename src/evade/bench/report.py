@@ -386,6 +386,21 @@ RATE_TARGET = 2000.0  # whole steps per second at 64²
 #: the verdict of a speed target met only against the peers that do more work
 ONLY_1E8 = "met on the 1e-8 comparison, not on equal terms"
 
+# issue 20's targets: the control update ≥ this × PyAMG's solve alone on equal terms, and
+# the update in V-cycles (the work round the cycle no more than the cycle itself: ≤ 2)
+TARGETS_20 = {256: 10.0, 1024: 10.0}
+CYCLES_TARGET = 2.0
+
+
+def cycle_target(equal: EqualRow | None):
+    """``(measured, met)`` of "the control update costs at most :data:`CYCLES_TARGET` V-cycles"
+    (median update over median cycle), or None without cycle timings."""
+    if equal is None or not equal.vcycle_ms:
+        return None
+    cyc = statistics.median(equal.vcycle_ms)
+    q = statistics.median(equal.control_ms) / cyc
+    return f"{q:.1f} V-cycles (one V-cycle {cyc:.2f} ms)", q <= CYCLES_TARGET
+
 
 def speed_target(equal: EqualRow | None, peer: str, old: float, want: float):
     """``(measured, met)`` of a "control update ≥ ``want``× PyAMG" target: the equal-terms
@@ -421,6 +436,15 @@ def targets(rows: list[Row], rate: float | None, rate_cells: int, steps=(), runs
         ):
             line(f"{c}² control update vs {label} ≥ {want:g}×",
                  *speed_target(r.equal, peer, r.speedup(old), want))  # fmt: skip
+    for c, want in TARGETS_20.items():
+        r = by.get(c)
+        if r is None:
+            continue
+        line(f"{c}² control update vs PyAMG solve only ≥ {want:g}× (issue 20)",
+             *speed_target(r.equal, "solve", r.speedup(r.pyamg_solve_ms), want))  # fmt: skip
+        cyc = cycle_target(r.equal)
+        if cyc is not None:
+            line(f"{c}² control update ≤ {CYCLES_TARGET:g} V-cycles (issue 20)", *cyc)
     if 256 in by and 1024 in by:
         ratio = by[1024].control_ms / by[256].control_ms
         copy = by[1024].copy_ms / by[256].copy_ms

@@ -29,11 +29,13 @@ import numpy as np
 
 from .plane import field_peak_mb, pyamg_peer_ms, step_breakdown
 from .report import (
+    CYCLES_TARGET,
     MIN_REPEATS,
     TOL,
     EqualRow,
     StepRow,
     _git_rev,
+    cycle_target,
     equal_preface,
     equal_table,
     load_average,
@@ -49,6 +51,7 @@ SETUP_SOLVE_TARGET = 30.0  # 64³ control update vs PyAMG set-up + solve
 RATIO_TARGET = 10.0  # time(128³) / time(64³)
 RATE_TARGET = 20.0  # cage-3d steps per second at 64 cells
 MEMORY_TARGET_MB = 1024.0  # a 128³ field
+SOLVE_TARGET_20 = 6.0  # issue 20: 64³ control update vs PyAMG solve alone, on equal terms
 
 
 def cube_cage(cells: int, steps: int = 20):
@@ -262,6 +265,13 @@ def targets_3d(rows: list[Row3], step: StepRow | None) -> str:
             if math.isfinite(got):
                 line(f"64³ control update vs {label} ≥ {want:g}×",
                      *speed_target(small.equal, peer, got, want))  # fmt: skip
+    if small is not None:
+        line(f"64³ control update vs PyAMG solve only ≥ {SOLVE_TARGET_20:g}× (issue 20)",
+             *speed_target(small.equal, "solve", small.speedup(small.pyamg_solve_ms),
+                           SOLVE_TARGET_20))  # fmt: skip
+        cyc = cycle_target(small.equal)
+        if cyc is not None:
+            line(f"64³ control update ≤ {CYCLES_TARGET:g} V-cycles (issue 20)", *cyc)
     if small is not None and big is not None:
         q = big.control_ms / small.control_ms
         line(f"time(128³)/time(64³) ≤ {RATIO_TARGET:g} (run medians)", f"{q:.1f}",
