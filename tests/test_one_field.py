@@ -93,9 +93,15 @@ def test_replicas_shared_set_ups_and_batches_solve_as_a_fresh_field(world):
     fresh = PoissonField.from_config(world, config).solve(P, 1.0)
     a = PoissonField.shared(world, config)
     b = PoissonField.shared(world, config)
-    assert a is not b and a.static_workspace is b.static_workspace
+    assert a is not b and a.static is b.static and a.phi_nodes is b.phi_nodes
+    if d == 2:  # the planar updates restore from the static system, shared
+        assert a.static_workspace is b.static_workspace
     for f in (a, b, a.replica()):
         np.testing.assert_array_equal(f.solve(P, 1.0).V, fresh.V)
+    # a replica of a field that has solved solves as a fresh field too
+    moved = [[3.0] * d, [7.0, 3.0] + [5.0] * (d - 2)]
+    ref = PoissonField.from_config(world, config).solve(moved, 1.0)
+    np.testing.assert_array_equal(a.replica().solve(moved, 1.0).V, ref.V)
     batch = FieldBatch(PoissonField.from_config(world, config), size=2, threads=1)
     sols = batch.solve([P, P[:1]], radius=1.0)
     np.testing.assert_array_equal(sols[0].V, fresh.V)

@@ -15,11 +15,22 @@ from .discs import Discs
 from .subcell import face_caps
 from .workspace import Workspace
 
-__all__ = ["CELLS", "HARMONIC_CELLS", "geometry", "harmonic", "rebuild", "static", "update"]
+__all__ = [
+    "CELLS",
+    "HARMONIC_CELLS",
+    "RESTORES",
+    "geometry",
+    "harmonic",
+    "rebuild",
+    "static",
+    "update",
+]
 
 #: the default cells along the longest side of a Poisson and of a harmonic field
 CELLS = 128
 HARMONIC_CELLS = 128
+#: the box updates put the static values back (so a field keeps a pristine static copy)
+RESTORES = True
 
 
 def geometry(grid) -> CutGeometry:

@@ -19,6 +19,7 @@ __all__ = [
     "BALL_MARGIN",
     "CELLS",
     "HARMONIC_CELLS",
+    "RESTORES",
     "Block",
     "ball_block",
     "geometry",
@@ -31,6 +32,8 @@ __all__ = [
 #: the default cells along the longest side of a Poisson and of a harmonic field
 CELLS = 32
 HARMONIC_CELLS = 48
+#: the block updates re-assemble from the walls' level set (no static copy to restore from)
+RESTORES = False
 
 Block = tuple[tuple[int, int], tuple[int, int], tuple[int, int]]  # (lo, hi) per array axis
 

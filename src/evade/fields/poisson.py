@@ -99,8 +99,11 @@ class PoissonField(CutCellField):
             else validate.number(pursuer_g, "field.pursuer_g", nonnegative=True)
         )
         self._sampler = sampler(self.dim)
-        self._static_ws = self._dim.static(self)
-        self._ws = self._static_ws.copy()
+        ws = self._dim.static(self)
+        # the planar box updates put the walls' values back from a pristine copy of the static
+        # system; the spatial ones re-assemble from the walls' level set and need none
+        self._static_ws = ws if self._dim.RESTORES else None
+        self._ws = ws.copy() if self._dim.RESTORES else ws
         self._reset()
 
     def _reset(self) -> None:
@@ -153,7 +156,9 @@ class PoissonField(CutCellField):
 
     @property
     def static_workspace(self):
-        """The walls' and obstacles' system with no discs (shared by replicas; read only)."""
+        """The walls' and obstacles' system with no discs, which the box updates restore
+        from (shared by replicas; read only). None where the dimension's updates re-assemble
+        from the walls' level set instead (3-D)."""
         return self._static_ws
 
     def replica(self) -> PoissonField:
@@ -161,7 +166,9 @@ class PoissonField(CutCellField):
         (geometry of walls and obstacles) but solves on its own: its own system, hierarchy
         and warm starts (what :class:`~evade.fields.batch.FieldBatch` is made of)."""
         twin = copy.copy(self)
-        twin._ws = self._static_ws.copy()
+        twin._ws = self._ws.copy()
+        # the next update puts the walls' rows back in the boxes the discs held here
+        twin._ws.boxes = list(self._ws.boxes)
         twin._reset()
         return twin
 
