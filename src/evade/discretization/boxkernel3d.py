@@ -201,7 +201,7 @@ def _capped_wall(a, pn, k, j, i, K, J, I, cap_z, cap_y, cap_x, fz, fy, fx):
 @_jit
 def nb_assemble_block3(
     block, centres, radii, origin, h, C, q, g, pq, pg,
-    phi_w, phic_w, wall_area, cap_z, cap_y, cap_x,
+    phi_w, phic_w, wall_area, cap_z, cap_y, cap_x, capped,
     diag, fz, fy, fx, active, rhs, volume, area, phic,
 ):  # fmt: skip
     """Re-assemble the cells ``block = (k0, k1, j0, j1, i0, i1)`` of the system in place for
@@ -211,7 +211,8 @@ def nb_assemble_block3(
     right-hand side, free volume, wall area and the centres' level set. Every aperture is
     bounded by the static caps ``cap_z``, ``cap_y``, ``cap_x`` (a ball never reopens a face
     that a thin wall shut), and what a cap takes off a face is wall of the cells on both
-    sides (:func:`~evade.discretization.cutcell3d.cut_geometry_3d`)."""
+    sides (:func:`~evade.discretization.cutcell3d.cut_geometry_3d`). ``capped`` False says
+    every cap is 1 (no face shut): the caps are then skipped, which changes no number."""
     k0, k1, j0, j1, i0, i1 = block[0], block[1], block[2], block[3], block[4], block[5]
     nz, ny, nx = diag.shape
     nk, nj, ni = k1 - k0 + 1, j1 - j0 + 1, i1 - i0 + 1
@@ -240,23 +241,29 @@ def nb_assemble_block3(
         for j in range(nj - 1):
             for i in range(ni - 1):
                 K = k0 + k
-                fz[K, j0 + j, i0 + i] = 0.0 if K == 0 or K == nz else min(_aperture(
-                    pn[k, j, i], pn[k, j + 1, i], pn[k, j, i + 1], pn[k, j + 1, i + 1]
-                ), cap_z[K, j0 + j, i0 + i])  # fmt: skip
+                if K == 0 or K == nz:
+                    fz[K, j0 + j, i0 + i] = 0.0
+                    continue
+                ap = _aperture(pn[k, j, i], pn[k, j + 1, i], pn[k, j, i + 1], pn[k, j + 1, i + 1])
+                fz[K, j0 + j, i0 + i] = min(ap, cap_z[K, j0 + j, i0 + i]) if capped else ap
     for k in range(nk - 1):
         for j in range(nj):
             for i in range(ni - 1):
                 J = j0 + j
-                fy[k0 + k, J, i0 + i] = 0.0 if J == 0 or J == ny else min(_aperture(
-                    pn[k, j, i], pn[k + 1, j, i], pn[k, j, i + 1], pn[k + 1, j, i + 1]
-                ), cap_y[k0 + k, J, i0 + i])  # fmt: skip
+                if J == 0 or J == ny:
+                    fy[k0 + k, J, i0 + i] = 0.0
+                    continue
+                ap = _aperture(pn[k, j, i], pn[k + 1, j, i], pn[k, j, i + 1], pn[k + 1, j, i + 1])
+                fy[k0 + k, J, i0 + i] = min(ap, cap_y[k0 + k, J, i0 + i]) if capped else ap
     for k in range(nk - 1):
         for j in range(nj - 1):
             for i in range(ni):
                 I = i0 + i
-                fx[k0 + k, j0 + j, I] = 0.0 if I == 0 or I == nx else min(_aperture(
-                    pn[k, j, i], pn[k + 1, j, i], pn[k, j + 1, i], pn[k + 1, j + 1, i]
-                ), cap_x[k0 + k, j0 + j, I])  # fmt: skip
+                if I == 0 or I == nx:
+                    fx[k0 + k, j0 + j, I] = 0.0
+                    continue
+                ap = _aperture(pn[k, j, i], pn[k + 1, j, i], pn[k, j + 1, i], pn[k + 1, j + 1, i])
+                fx[k0 + k, j0 + j, I] = min(ap, cap_x[k0 + k, j0 + j, I]) if capped else ap
     for k in range(nk - 1):
         K = k0 + k
         zc = origin[2] + h * (K + 0.5)
@@ -271,7 +278,10 @@ def nb_assemble_block3(
                 phic[K, J, I] = pc
                 v, a = _cell(pn, k, j, i, X, F, C8, _KUHN_CORNERS, _CORNER_XYZ)
                 vol = v * h3
-                A = _capped_wall(a, pn, k, j, i, K, J, I, cap_z, cap_y, cap_x, fz, fy, fx) * h2
+                wa = a
+                if capped:
+                    wa = _capped_wall(a, pn, k, j, i, K, J, I, cap_z, cap_y, cap_x, fz, fy, fx)
+                A = wa * h2
                 volume[K, J, I] = vol
                 area[K, J, I] = A
                 d = -pc

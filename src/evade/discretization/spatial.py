@@ -12,7 +12,7 @@ import numpy as np
 from .cutcell3d import assemble_3d
 from .discs import Balls, Discs
 from .grid import sample_grid
-from .subcell import face_caps
+from .subcell import face_caps, has_caps
 from .workspace import Workspace
 
 __all__ = [
@@ -140,7 +140,7 @@ def _assemble_block(grid, ws: Workspace, block: Block, balls, ball_blocks) -> No
             np.array(balls.radii[near] if near else [], dtype=float), np.array(grid.origin),
             grid.h,
             grid.C, grid.q, grid.g, grid.pursuer_q, grid.pursuer_g,
-            grid.phi_nodes, grid.phi_centres, ws.own_wall, *face_caps(grid),
+            grid.phi_nodes, grid.phi_centres, ws.own_wall, *face_caps(grid), has_caps(grid),
             st.diag, *st.faces, st.active, ws.b, ws.measure, ws.wall, ws.phi_c,
         )  # fmt: skip
         return

@@ -25,7 +25,7 @@ from scipy import ndimage
 from .cutcell import edge_fraction
 from .cutcell3d import _face_apertures
 
-__all__ = ["MAX_STEPS", "face_caps", "sub_steps"]
+__all__ = ["MAX_STEPS", "face_caps", "has_caps", "sub_steps"]
 
 #: the most sub-steps per cell side, per dimension (the lattice's cost is S^d per cell)
 MAX_STEPS = {2: 16, 3: 8}
@@ -75,6 +75,14 @@ def face_caps(grid) -> tuple[np.ndarray, ...]:
         caps = _compute(grid)
         grid._face_caps = caps
     return caps
+
+
+def has_caps(grid) -> bool:
+    """Whether any face of ``grid`` is shut by a wall thinner than a cell (a cap below 1)."""
+    got = getattr(grid, "_has_caps", None)
+    if got is None:
+        got = grid._has_caps = bool(any(np.any(c < 1.0) for c in face_caps(grid)))
+    return got
 
 
 def _plane_apertures(phi: np.ndarray, axis: int) -> np.ndarray:

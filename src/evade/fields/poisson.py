@@ -280,23 +280,27 @@ class PoissonField(CutCellField):
         ws = self._ws
         own = isinstance(x0, FieldSolution) and x0.field is self
         prior = x0.V if own else None
+        active = ws.st.active > 0
+        # the candidates for N, for the accuracy rule and a solution that keeps its masks
+        need = accuracy is not None or not self._sampler.fractions
+        free = active & (ws.phi_c < 0) if need else None
         if method == "direct":
             out = direct_solve(ws.st, ws.b, tol=tol)
         else:
             solver = self._hierarchy()
-            active = ws.st.active > 0
             if own:
                 start = self.warm_start(x0, active)
             monitor = None
             if accuracy is not None:
-                monitor = AccuracyMonitor(self, active, active & (ws.phi_c < 0), P, accuracy)
+                monitor = AccuracyMonitor(self, active, free, P, accuracy)
             out = solver.solve(
                 ws.b, start, tol=tol, maxiter=self.maxiter, monitor=monitor, overwrite_x0=own
             )
         self._changed = []
         self._serial += 1
         sol = FieldSolution(self, out.x, ws.measure, ws.phi_c, groups, out.residuals,
-                            out.iterations, method, prior)  # fmt: skip
+                            out.iterations, method, prior,
+                            masks=None if free is None else (active, free))  # fmt: skip
         sol.serial = self._serial
         return sol
 

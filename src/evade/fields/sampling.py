@@ -356,6 +356,8 @@ class _Plane:
     a few points or from the whole extended grid; N from :func:`equilibrium_of`."""
 
     dim = 2
+    #: a solution keeps each cell's free fraction (its grid's ``area_fraction``)
+    fractions = True
 
     def extended(self, sol, window=None):
         """``(E, ∂x, ∂y)`` of the whole grid (made once per solution)."""
@@ -431,6 +433,9 @@ class _Space:
     extended grid; N by the best cell and a parabola per axis."""
 
     dim = 3
+    #: a solution keeps its masks only (its grid's ``area_fraction`` is 1 where a cell has
+    #: free volume, else 0): the fractions of a 3-D grid cost a pass over it per solve
+    fractions = False
 
     def extended(self, sol, window=None):
         """``(E, ∂x, ∂y, ∂z)`` on ``window`` or the whole grid (made once per solution)."""

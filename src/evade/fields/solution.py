@@ -77,12 +77,28 @@ class FieldSolution:
     """
 
     def __init__(
-        self, owner, V, area, phi_centres, groups, residuals, iterations, method, prior=None
+        self,
+        owner,
+        V,
+        area,
+        phi_centres,
+        groups,
+        residuals,
+        iterations,
+        method,
+        prior=None,
+        *,
+        masks=None,
     ):
         self._owner = owner
         #: V of the solution this one was warm-started from (None: not warm-started); the
         #: next warm start extrapolates from the two
         self.prior = prior
+        if masks is not None and not sampler(V.ndim).fractions:
+            # the solve's own masks (active, free); no free fractions are kept in 3-D
+            self._init_masks(owner, V, *masks, None, residuals, iterations, method, prior)
+            self._groups = groups
+            return
         if getattr(owner, "use_numba", False):
             from .nb_plane import nb_solution_arrays
 
