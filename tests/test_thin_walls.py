@@ -183,3 +183,62 @@ def test_a_door_in_a_thin_wall_stays_open():
         for p in B_2D[:2]
     ]
     assert np.max(np.abs(V[1] - V[0]) / np.abs(V[0])) > 1e-4
+
+
+TWO_ROOMS = """
+name = "two-rooms"
+description = "two rooms split by a 10 cm wall, no door; the pursuer in the left one"
+
+[world]
+boundary = {{ rectangle = [[0, 0], [10, 10]] }}
+obstacles = [ {{ rectangle = [[{x0}, 0.0], [{x1}, 10.0]] }} ]
+
+[field]
+cells = 64
+
+[evader]
+policy = "{evader}"
+start = [2.5, 5.0]
+speed = 1.0
+
+[pursuers]
+policy = "pure-pursuit"
+starts = [[0.5, 0.5]]
+speed = 0.5
+radius = 0.4
+
+[sim]
+dt = 0.05
+steps = 60
+seed = 0
+"""
+
+
+def test_components_part_the_rooms_and_are_shared_with_replicas():
+    field = PoissonField(_rooms(5.02), cells=64)
+    lab = field.components()
+    left = lab[0, 0]
+    assert lab.max() == 1 and np.all(lab[:, :31] == left) and np.all(lab[:, -31:] != left)
+    assert field.replica().components() is lab
+    space = PoissonField(_plate(2.03), cells=32).components()
+    assert space.max() == 1 and space[0, 0, 0] != space[0, 0, -1]
+    one = PoissonField(World(boundary=Rectangle((0, 0), (10, 10))), cells=32).components()
+    assert np.all(one == 0)
+
+
+@pytest.mark.parametrize("evader", ["poisson", "poisson-strong"])
+def test_the_poisson_evader_seeks_its_equilibrium_in_its_own_room(tmp_path, evader):
+    """The empty room beyond a thin wall holds the field's highest value; the evader's N(t)
+    stays in its own room (the other is out of its reach), and so does the evader."""
+    from evade import simulate
+
+    path = tmp_path / "rooms.toml"
+    # the wall between the node lines x = 25h and 26h (h = 10/64): only the caps shut it
+    path.write_text(TWO_ROOMS.format(x0=3.95, x1=4.05, evader=evader))
+    result = simulate(load_scenario(path))
+    field = PoissonField(_rooms(3.95), cells=64)
+    sol = field.solve([[0.5, 0.5]], 0.4)
+    assert sol.equilibrium()[0] > 4.05  # the field's own maximum is in the empty room
+    N = result.equilibrium[np.all(np.isfinite(result.equilibrium), axis=1)]
+    assert len(N) > 10 and np.all(N[:, 0] < 3.95)
+    assert np.all(result.evader[:, 0] < 3.95)

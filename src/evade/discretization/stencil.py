@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 
-__all__ = ["Stencil", "axis_slice", "stencil_matrix"]
+__all__ = ["Stencil", "axis_slice", "stencil_components", "stencil_matrix"]
 
 
 def axis_slice(ndim: int, axis: int, s: slice) -> tuple[slice, ...]:
@@ -95,3 +95,40 @@ def stencil_matrix(st: Stencil) -> sp.csr_matrix:
         diagonals += [off, off]
         offsets += [stride, -stride]
     return sp.diags(diagonals, offsets, shape=(N, N), format="csr")
+
+
+def stencil_components(st: Stencil) -> np.ndarray:
+    """The connected components of the stencil's active cells through its open faces (an
+    aperture > 0): a label 0, 1, … per cell in array order, −1 where a cell is inactive.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> wx = np.ones((1, 5)); wx[0, 2] = 0.0  # the face between cells 1 and 2 shut
+    >>> st = Stencil.planar(np.ones((1, 4)), wx, np.zeros((2, 4)), np.ones((1, 4), np.uint8))
+    >>> stencil_components(st).tolist()
+    [[0, 0, 1, 1]]
+    """
+    from scipy.sparse.csgraph import connected_components
+
+    d, shape = st.ndim, st.shape
+    N = math.prod(shape)
+    idx = np.arange(N).reshape(shape)
+    on = st.active > 0
+    rows, cols = [], []
+    for a in range(d):
+        lo = axis_slice(d, a, slice(None, -1))
+        hi = axis_slice(d, a, slice(1, None))
+        inner = st.faces[a][axis_slice(d, a, slice(1, -1))] > 0.0
+        link = inner & on[lo] & on[hi]
+        rows.append(idx[lo][link])
+        cols.append(idx[hi][link])
+    r, c = np.concatenate(rows), np.concatenate(cols)
+    graph = sp.coo_matrix((np.ones(r.size), (r, c)), shape=(N, N)).tocsr()
+    _, lab = connected_components(graph, directed=False)
+    lab = lab.reshape(shape)
+    out = np.full(shape, -1, dtype=np.int64)
+    if np.any(on):
+        _, dense = np.unique(lab[on], return_inverse=True)
+        out[on] = dense.reshape(-1)
+    return out

@@ -19,7 +19,7 @@ from ..core import validate
 from ..core.errors import EvadeError
 from ..discretization.assembly import Discs, check_radii
 from ..discretization.dims import field_dimension
-from ..discretization.stencil import Stencil, stencil_matrix
+from ..discretization.stencil import Stencil, stencil_components, stencil_matrix
 from ..geometry import World, as_points
 from ..solver import MultilevelSolver, direct_solve, multilevel_solver
 from .base import AccuracyMonitor, CutCellField, pursuer_array
@@ -104,6 +104,8 @@ class PoissonField(CutCellField):
         # system; the spatial ones re-assemble from the walls' level set and need none
         self._static_ws = ws if self._dim.RESTORES else None
         self._ws = ws.copy() if self._dim.RESTORES else ws
+        # what is computed once from the walls alone, shared with the replicas
+        self._walls: dict = {}
         self._reset()
 
     def _reset(self) -> None:
@@ -160,6 +162,31 @@ class PoissonField(CutCellField):
         from (shared by replicas; read only). None where the dimension's updates re-assemble
         from the walls' level set instead (3-D)."""
         return self._static_ws
+
+    def components(self) -> np.ndarray:
+        """The connected components of the free space as the walls and obstacles leave it
+        on this grid (no discs): a label 0, 1, … per cell (array order), −1 where a cell has
+        no free area. Cells with different labels never exchange a flux: V in one
+        component does not depend on the pursuers in another (a wall thinner than a cell
+        separates too, docs/model.md §4). Computed once, shared with the replicas.
+
+        Examples
+        --------
+        >>> from evade import PoissonField, Rectangle, World
+        >>> rooms = World(boundary=Rectangle((0, 0), (10, 10)),
+        ...               obstacles=[Rectangle((5.02, 0), (5.12, 10))])
+        >>> int(PoissonField(rooms, cells=64).components().max()) + 1  # two rooms
+        2
+        """
+        got = self._walls.get("components")
+        if got is None:
+            st = (
+                self._static_ws.st
+                if self._static_ws is not None
+                else self._dim.rebuild(self, [])[0]
+            )
+            got = self._walls["components"] = stencil_components(st)
+        return got
 
     def replica(self) -> PoissonField:
         """A field of the same world, grid and BVP that shares this one's static set-up

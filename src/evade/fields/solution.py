@@ -205,12 +205,16 @@ class FieldSolution:
             phi = np.maximum(phi, grp.phi(P))
         return phi < 0.0
 
-    def equilibrium(self) -> np.ndarray:
+    def equilibrium(self, within: np.ndarray | None = None) -> np.ndarray:
         """The emergent equilibrium N: the maximum of V over the free region, shape (d,).
 
-        The best cell is refined by a parabola through its neighbours along each axis.
+        ``within`` (bool, the shape of V) restricts it to those cells, e.g. the component
+        of the free space an agent is in (:meth:`PoissonField.components`). The best cell
+        is refined by a parabola through its neighbours along each axis.
         """
-        ok = self._free
+        ok = self._free if within is None else self._free & within
+        if not np.any(ok):
+            ok = self.active if within is None else self.active & within
         if not np.any(ok):
             ok = self.active
         return self._sampler.equilibrium(self, ok)

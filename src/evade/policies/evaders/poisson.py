@@ -376,6 +376,9 @@ class PoissonEvader(PolicyBase):
         # a pass moves by about a step of the pursuers' per step: look for it that far
         self._keep_radius = max(3.0 * self.field.h, 3.0 * (ctx.speed + ctx.pursuer_speed) * ctx.dt)
         self._grid = None if mode == "gradient" else CellGraph(self.field)
+        # the free space's component the evader is in, (label, cells); None: one component
+        self._component = None
+        self._one_component = None
 
     def info(self) -> dict:
         """``equilibrium`` (N(t)), ``target``, ``path`` (None where not computed), ``solution``."""
@@ -431,7 +434,8 @@ class PoissonEvader(PolicyBase):
         self.discs = (P, radius)
         self._P = P
         self._state = state
-        self.equilibrium = np.asarray(sol.equilibrium(), dtype=float)
+        within = self._reachable(x)
+        self.equilibrium = np.asarray(sol.equilibrium(within=within), dtype=float)
         self.path = None
         if not bool(sol.inside(x)[0]):
             return self._trapped_step(state)
@@ -575,6 +579,29 @@ class PoissonEvader(PolicyBase):
             s = line_search_step(sol, x, d, s, sign=1.0)
         return (s / ctx.dt) * d
 
+    def _reachable(self, x: np.ndarray) -> np.ndarray | None:
+        """The cells of the component of the free space the evader is in (walls, obstacles
+        and walls thinner than a cell part the components: :meth:`PoissonField.components`),
+        or None where the walls leave one component. N and the tracked maxima are sought
+        there: a maximum in another room is one the evader cannot reach."""
+        if self._one_component is None:
+            self._one_component = bool(self.field.components().max() <= 0)
+        if self._one_component:
+            return None
+        f = self.field
+        labels = f.components()
+        n = labels.shape[::-1]  # cells along x, y(, z)
+        at = tuple(
+            min(max(math.floor((x[c] - f.origin[c]) / f.h), 0), n[c] - 1)
+            for c in range(x.size - 1, -1, -1)
+        )
+        k = int(labels[at])
+        if k < 0:
+            return None
+        if self._component is None or self._component[0] != k:
+            self._component = (k, labels == k)
+        return self._component[1]
+
     def _track(self, sol, x: np.ndarray) -> np.ndarray | None:
         """The equilibrium mode's step, or None to take the gradient step instead."""
         G = self._grid
@@ -587,6 +614,11 @@ class PoissonEvader(PolicyBase):
         if e is None:
             return None
         top = int(roots[int(np.argmax(Vf))])  # the highest cell, ties to the larger index
+        if self._component is not None and not self._one_component:
+            # the highest cell of the evader's own component: one in another is out of reach
+            mine = np.where(self._component[1].ravel(), Vf, -np.inf)
+            if np.any(np.isfinite(mine)):
+                top = int(roots[int(np.argmax(mine))])
         cur = top
         if self.target is not None:
             k = G.cell(self.target)
