@@ -66,10 +66,6 @@ class CutCellGrid(Grid):
         r = validate.number(radius, what, positive=True)
         return check_resolved(r, self.world.size, self.cells, what)
 
-    def _node_box(self, centre, r: float, margin: int = 1) -> tuple[slice, slice]:
-        """Node slices covering the disc plus ``margin`` nodes on every side."""
-        return self.node_box(centre, r, margin)
-
     def geometry(self, groups: list[Discs]):
         """Cut geometry with the discs removed, and each disc group's share of ``ℓ``.
 
@@ -83,7 +79,7 @@ class CutCellGrid(Grid):
             gphi = np.full(phi.shape, -np.inf)
             for c, r in zip(grp.centres, grp.radii, strict=True):
                 r = float(r)
-                sj, si = self._node_box(c, r)
+                sj, si = self.node_box(c, r)
                 if sj.start >= sj.stop or si.start >= si.stop:
                     continue
                 sub = self._node_points.reshape(self.ny + 1, self.nx + 1, 2)[sj, si]
@@ -121,7 +117,7 @@ class CutCellGrid(Grid):
         C = self._centre_points.reshape(self.ny, self.nx, 2)
         for grp in groups:
             for c, r in zip(grp.centres, grp.radii, strict=True):
-                sj, si = self._node_box(c, float(r), margin=2)
+                sj, si = self.node_box(c, float(r), margin=2)
                 sj = slice(sj.start, sj.stop - 1)  # the cells inside the node box
                 si = slice(si.start, si.stop - 1)
                 sub = C[sj, si]

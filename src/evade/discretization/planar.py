@@ -126,7 +126,7 @@ def _update_compiled(grid, ws: Workspace, stat: Workspace, groups: list[Discs]) 
     grp = groups[0]
     nodes = []
     for c, r in zip(grp.centres, grp.radii, strict=True):
-        nj, ni = grid._node_box(c, float(r), margin=2)
+        nj, ni = grid.node_box(c, float(r), margin=2)
         if nj.stop - nj.start >= 2 and ni.stop - ni.start >= 2:
             nodes.append((nj.start, nj.stop, ni.start, ni.stop))
             ws.boxes.append((slice(nj.start, nj.stop - 1), slice(ni.start, ni.stop - 1)))
@@ -152,7 +152,7 @@ def _caps(grid) -> tuple[np.ndarray, np.ndarray]:
 def _update_box(grid, ws: Workspace, grp: Discs, centre, radius: float) -> None:
     """The cells in the box round the disc at ``centre`` (of radius ``radius``)
     recomputed with every disc of ``grp`` counted (NumPy: the reference)."""
-    nj, ni = grid._node_box(centre, radius, margin=2)
+    nj, ni = grid.node_box(centre, radius, margin=2)
     cj = slice(nj.start, nj.stop - 1)
     ci = slice(ni.start, ni.stop - 1)
     if cj.start >= cj.stop or ci.start >= ci.stop:

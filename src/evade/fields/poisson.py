@@ -214,7 +214,9 @@ class PoissonField(CutCellField):
         (:mod:`evade.fields.sampling`).
         """
         active = st.active > 0 if isinstance(st, Stencil) else np.asarray(st, dtype=bool)
-        return self._sampler.warm_start(self, prev, active)
+        return self._sampler.warm_start(
+            self, prev, active, self._ws.boxes, self._changed, self._serial
+        )
 
     def system(self, pursuers=(), radius=None, *, rebuild: bool = False):
         """The discrete system ``(A, b)`` for these pursuers: a CSR matrix and a vector.

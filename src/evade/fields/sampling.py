@@ -393,22 +393,22 @@ class _Plane:
     def look(self, grid, active, candidates, points):
         return _PlaneLook(grid, active, candidates, points)
 
-    def warm_start(self, field, prev, active: np.ndarray) -> np.ndarray:
+    def warm_start(self, field, prev, active: np.ndarray, boxes, changed, serial) -> np.ndarray:
         """The previous V extrapolated in time, with the cells a disc has just uncovered
-        (only the boxes round the discs now can hold any) filled by extrapolation in space
-        from the cells within ``WARM_LAYERS`` of them, and 0 in any cell left unknown (a
-        large disc can uncover cells farther than that from every cell free before)."""
+        (only the ``boxes`` round the discs now can hold any) filled by extrapolation in
+        space from the cells within ``WARM_LAYERS`` of them, and 0 in any cell left unknown
+        (a large disc can uncover cells farther than that from every cell free before).
+        ``changed`` and ``serial`` are not needed in the plane."""
         with warnings.catch_warnings():
             # NumPy's extension warns of a window with no known value (it gives NaN there)
             warnings.filterwarnings("ignore", "All-NaN slice", RuntimeWarning)
-            x = self._fill(field, prev, active, _in_time(field, prev))
+            x = self._fill(field, prev, active, boxes, _in_time(field, prev))
         bad = ~np.isfinite(x)
         if np.any(bad):
             x[bad] = 0.0
         return x
 
-    def _fill(self, field, prev, active, x):
-        boxes = field._ws.boxes
+    def _fill(self, field, prev, active, boxes, x):
         m = WARM_LAYERS
         if field.use_numba:
             from .nb_plane import nb_fill_uncovered
@@ -467,18 +467,19 @@ class _Space:
     def look(self, grid, active, free, points):
         return _Look(grid, active, free, points)
 
-    def warm_start(self, field, prev, active: np.ndarray) -> np.ndarray:
+    def warm_start(self, field, prev, active: np.ndarray, boxes, changed, serial) -> np.ndarray:
         """The previous V extrapolated in time, the cells a ball has just uncovered filled by
         extrapolation in space and those it has just covered set to 0 (only the blocks
-        re-assembled since the last solve can hold either; the compiled fill stops
-        extending as soon as it has reached every uncovered cell, which gives them the same
-        values). From a solution other than the field's last, every cell is repaired."""
-        if prev.serial != field._serial:
+        ``changed`` since the last solve can hold either; the compiled fill stops extending
+        as soon as it has reached every uncovered cell, which gives them the same values).
+        From a solution other than the field's last (``serial``, the field's solves so far),
+        every cell is repaired. ``boxes`` are not needed in space."""
+        if prev.serial != serial:
             # not the last solution: the blocks changed since are not known, repair all
             return np.where(active, prev.extended_values(), 0.0)
         x = _in_time(field, prev)
         m = WARM_LAYERS
-        blocks = [tuple((s.start, s.stop) for s in b) for b in field._changed]
+        blocks = [tuple((s.start, s.stop) for s in b) for b in changed]
         if field.use_numba:
             from .nb_space import nb_fill_uncovered3
 

@@ -96,8 +96,7 @@ class FieldSolution:
         self.prior = prior
         if masks is not None and not sampler(V.ndim).fractions:
             # the solve's own masks (active, free); no free fractions are kept in 3-D
-            self._init_masks(owner, V, *masks, None, residuals, iterations, method, prior)
-            self._groups = groups
+            self._init_masks(owner, V, *masks, groups, residuals, iterations, method, prior)
             return
         if getattr(owner, "use_numba", False):
             from .nb_plane import nb_solution_arrays
@@ -128,18 +127,19 @@ class FieldSolution:
         whose centre is free); ``balls`` the pursuers' :class:`~evade.fields.poisson3d.Balls`
         or None. The 3-D field's constructor."""
         self = cls.__new__(cls)
-        FieldSolution._init_masks(self, owner, V, active, free, balls, residuals, iterations,
+        groups = [] if balls is None else [balls]
+        FieldSolution._init_masks(self, owner, V, active, free, groups, residuals, iterations,
                                   method, prior)  # fmt: skip
         return self
 
-    def _init_masks(self, owner, V, active, free, balls, residuals, iterations, method, prior):
+    def _init_masks(self, owner, V, active, free, groups, residuals, iterations, method, prior):
         self._owner = owner
         self.active = active
         self.V = np.where(active, V, np.nan)
         self._free = free
         self._area_fraction = None
         self.prior = prior
-        self._finish([] if balls is None else [balls], residuals, iterations, method)
+        self._finish(groups, residuals, iterations, method)
 
     def _finish(self, groups, residuals, iterations, method):
         self._groups = groups

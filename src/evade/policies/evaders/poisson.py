@@ -376,9 +376,11 @@ class PoissonEvader(PolicyBase):
         # a pass moves by about a step of the pursuers' per step: look for it that far
         self._keep_radius = max(3.0 * self.field.h, 3.0 * (ctx.speed + ctx.pursuer_speed) * ctx.dt)
         self._grid = None if mode == "gradient" else CellGraph(self.field)
-        # the free space's component the evader is in, (label, cells); None: one component
+        # the free space's component the evader is in, (label, cells), the last one found;
+        # and the cells of this step's (None: the walls leave one component)
         self._component = None
         self._one_component = None
+        self._within = None
 
     def info(self) -> dict:
         """``equilibrium`` (N(t)), ``target``, ``path`` (None where not computed), ``solution``."""
@@ -434,8 +436,8 @@ class PoissonEvader(PolicyBase):
         self.discs = (P, radius)
         self._P = P
         self._state = state
-        within = self._reachable(x)
-        self.equilibrium = np.asarray(sol.equilibrium(within=within), dtype=float)
+        self._within = self._reachable(x)
+        self.equilibrium = np.asarray(sol.equilibrium(within=self._within), dtype=float)
         self.path = None
         if not bool(sol.inside(x)[0]):
             return self._trapped_step(state)
@@ -614,9 +616,9 @@ class PoissonEvader(PolicyBase):
         if e is None:
             return None
         top = int(roots[int(np.argmax(Vf))])  # the highest cell, ties to the larger index
-        if self._component is not None and not self._one_component:
+        if self._within is not None:
             # the highest cell of the evader's own component: one in another is out of reach
-            mine = np.where(self._component[1].ravel(), Vf, -np.inf)
+            mine = np.where(self._within.ravel(), Vf, -np.inf)
             if np.any(np.isfinite(mine)):
                 top = int(roots[int(np.argmax(mine))])
         cur = top
