@@ -394,3 +394,21 @@ def test_steps_record_the_same_equilibrium_rows():
     assert np.all(s.world.contains(res.evader))
     assert np.all(s.world.signed_distance(res.evader) < 0.0)
     assert np.isclose(TINY, 1e-12)
+
+
+def test_a_move_from_a_concave_corner_is_no_longer_than_asked():
+    """Sliding out of the corner where an obstacle meets the room's wall: the target pushed
+    off the obstacle landed far along it, and the move came out longer than asked. Both
+    paths now keep it within its length, and still agree to the bit."""
+    world = World(
+        boundary=Polygon(((0, 0), (10, 0), (10, 4), (4, 4), (4, 10), (0, 10))),
+        obstacles=(Rectangle((1.0, 5.0), (4.0, 6.0)), Circle((1.0, 1.0), 1.0)),
+    )
+    X = np.array([[3.9999975, 6.0000025]])
+    D = np.array([[-0.46436857, -0.77094865]])
+    fast, plain = Mover(world), Mover(world)
+    plain.fast = False
+    out = fast.move(X, D)
+    assert same(out, plain.move(X, D))
+    assert np.linalg.norm(out - X) <= np.linalg.norm(D) + 1e-9
+    assert np.all(world.signed_distance(out) < 0.0)

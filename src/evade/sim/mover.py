@@ -102,6 +102,7 @@ class Mover:
         for _ in range(3):  # slide along the wall (a few times, for corners)
             if np.linalg.norm(rest) <= self.margin:
                 break
+            left = np.linalg.norm(rest)  # what is left of the move
             n = self.world.normal(x1)[0]
             rn = float(rest @ n)
             if rn > 0.0:
@@ -113,7 +114,13 @@ class Mover:
             if 0.0 < over <= np.linalg.norm(rest):
                 # a concave wall (a round room): bring the target back to the wall's level
                 target = self._push_in(target)
-            x1, rest = self._advance(x1, target - x1)
+            step = target - x1
+            size = np.linalg.norm(step)
+            if size > left:
+                # never farther than the move has left (a target pushed off a corner can
+                # land far along another wall)
+                step = step * (left / size)
+            x1, rest = self._advance(x1, step)
         return x1
 
     def _advance(self, x: np.ndarray, d: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -197,6 +204,7 @@ class Mover:
         for _ in range(3):  # slide along the wall (a few times, for corners)
             if rest is None or _norm(rest) <= margin:
                 break
+            left = _norm(rest)  # what is left of the move
             n = np.array(world._normal1(px, py))
             rn = float(rest @ n)
             if rn > 0.0:
@@ -210,7 +218,11 @@ class Mover:
             if 0.0 < over <= size:
                 # a concave wall (a round room): bring the target back to the wall's level
                 tx, ty = self._push_in_fast(tx, ty)
-            px, py, rest = self._advance_fast(px, py, np.array([tx - px, ty - py]))
+            step = np.array([tx - px, ty - py])
+            length = _norm(step)
+            if length > left:
+                step = step * (left / length)  # never farther than the move has left
+            px, py, rest = self._advance_fast(px, py, step)
         return px, py
 
     def _advance_fast(self, px: float, py: float, d: np.ndarray):
