@@ -104,9 +104,37 @@ def test_policies_of_the_first_interface_still_run():
     register_evader("test-old-style", Old)
     try:
         r = simulate(_small(steps=3).with_(evader=dict(policy="test-old-style")))
-        assert np.allclose(r.equilibrium, [1.0, 2.0])
+        # N at every time it acted; at the final time it is not asked again (no look())
+        assert np.allclose(r.equilibrium[:-1], [1.0, 2.0])
+        assert np.all(np.isnan(r.equilibrium[-1]))
     finally:
         unregister("evader", "test-old-style")
+
+
+@pytest.mark.parametrize("params", [{}, {"reach": 0.25, "trapped": "flee"}])
+def test_a_result_never_makes_the_evader_act(params):
+    # the final N comes from the evader's look(), which leaves it as it was: its field,
+    # solution and target; and N there is what one more act() would have given
+    s = _small(steps=6).with_(evader=dict(params=params))
+    eng = Engine(s, stop_on_capture=False)
+    eng.reset()
+    while not eng.done:
+        eng.step()
+    ev = eng.evader
+    before = (ev.solution, ev.target, ev.discs, ev.field.hierarchy, ev.field.changed_boxes())
+    serial = ev.field._serial
+    r = eng.result()
+    r2 = eng.result()
+    assert ev.field._serial == serial  # the evader's own field solved nothing
+    after = (ev.solution, ev.target, ev.discs, ev.field.hierarchy, ev.field.changed_boxes())
+    assert after[0] is before[0] and after[3] is before[3] and after[4] == before[4]
+    np.testing.assert_array_equal(after[1], before[1])
+    np.testing.assert_array_equal(r.equilibrium, r2.equilibrium)
+    ev.act(eng.state)  # the step a look stands for
+    np.testing.assert_array_equal(r.equilibrium[-1], ev.equilibrium)
+    C, R = r.discs
+    np.testing.assert_array_equal(C[-1], ev.discs[0])
+    np.testing.assert_array_equal(R[-1], np.broadcast_to(ev.discs[1], R[-1].shape))
 
 
 def test_the_engine_refuses_to_run_past_the_end_or_before_reset():

@@ -226,6 +226,38 @@ def test_plot_field_with_seen_speeds_draws_the_discs_of_the_run():
     assert int(V.mask.sum()) == masked(eng.evader.discs_for(st))
 
 
+@pytest.mark.parametrize("policy", ["poisson-strong", "poisson"])
+def test_plot_field_draws_the_discs_the_run_recorded(policy):
+    # a preset's grown discs are drawn as the run solved for them (Result.discs), not
+    # rebuilt for the plain ``poisson``; a Result without recorded discs (read back from
+    # files) rebuilds them from the scenario's own evader, preset included
+    import dataclasses
+
+    from matplotlib.patches import Circle as MplCircle
+
+    from evade import load_scenario
+
+    s = load_scenario("ring-of-eight").with_(
+        field=dict(cells=64), sim=dict(steps=30), evader=dict(policy=policy)
+    )
+    r = simulate(s)
+    C, R = r.discs
+    grown = policy == "poisson-strong"
+    assert bool(np.any(R[20] > s.pursuers.radius)) == grown
+    for res in (r, dataclasses.replace(r, discs=None)):
+        fig = plotting.plot_field(res, steps=[20])
+        ax = next(ax for ax in fig.axes if ax.images)
+        dashed = [p for p in ax.patches if isinstance(p, MplCircle) and p.get_linestyle() == "--"]
+        if grown:
+            got = sorted((round(p.center[0], 9), round(p.center[1], 9), round(p.radius, 9))
+                         for p in dashed)  # fmt: skip
+            want = sorted((round(c[0], 9), round(c[1], 9), round(float(q), 9))
+                          for c, q in zip(C[20], R[20], strict=True))  # fmt: skip
+            assert got == want
+        else:
+            assert not dashed
+
+
 def test_plot_field_from_states():
     s = scenario()
     states = [((5.0, 5.0), [(1.0, 8.0), (8.0, 1.0)]), ((6.0, 5.0), [(2.0, 7.0), (7.0, 2.0)])]

@@ -274,12 +274,49 @@ def test_reach_is_checked(ctx_for):
         make_evader("poisson", ctx_for(), {"reach": 0.5, "reach_speed": "mean"})
 
 
-def test_reach_is_planar_only(ctx_for):
+def test_reach_grows_apollonius_balls_in_space(ctx_for, make_state):
+    # in 3-D the points a pursuer reaches first form the Apollonius ball |y − p| < k|y − x|:
+    # the grown ball is that one grown by δ, checked on its rim in every direction, and the
+    # field is solved for one radius per ball
     from evade import Box
 
     world = World(boundary=Box((0.0, 0.0, 0.0), (4.0, 4.0, 4.0)))
-    with pytest.raises(EvadeError, match="evader.reach"):
-        make_evader("poisson", ctx_for(world, cells=16), {"reach": 0.5})
+    ctx = ctx_for(world, cells=16)  # pursuers at 0.8 of the evader's speed, δ = 0.3
+    ev = make_evader("poisson", ctx, {"reach": 1.0, "reach_speed": "max"})
+    x, p = np.array([3.0, 2.0, 2.0]), np.array([0.8, 2.4, 2.2])
+    k, delta = 0.8, 0.3
+    D = float(np.linalg.norm(p - x))
+    rho = k * D / (1 - k * k)
+    for compiled in (True, False):
+        C, R = ev.reach_discs(x, [p], compiled=compiled)
+        np.testing.assert_allclose(C[0], (p - k * k * x) / (1 - k * k))
+        np.testing.assert_allclose(R[0], rho + delta)
+    rng = np.random.default_rng(3)
+    u = rng.normal(size=(50, 3))
+    rim = C[0] + rho * u / np.linalg.norm(u, axis=1)[:, None]
+    np.testing.assert_allclose(
+        np.linalg.norm(rim - p, axis=1), k * np.linalg.norm(rim - x, axis=1), atol=1e-12
+    )
+    P = np.array([p, [0.5, 0.5, 0.5]])
+    ev.act(make_state(x, P, np.zeros((2, 3))))
+    C, R = ev.reach_discs(x, P)
+    grp = ev.solution._groups[0]
+    np.testing.assert_allclose(grp.centres, C)
+    np.testing.assert_allclose(grp.radii, R)
+    assert bool(ev.solution.inside(x)[0])
+    near = x + (D / (1 + k) - delta - 0.3) * (p - x) / D  # short of the grown ball
+    assert bool(ev.solution.inside(near)[0]) and not bool(ev.solution.inside(p)[0])
+    meet = x + (D / (1 + k)) * (p - x) / D  # the meeting point is inside it
+    assert not bool(ev.solution.inside(meet)[0])
+
+
+@pytest.mark.parametrize("option", ["race", "no_return"])
+def test_the_planar_ways_out_are_refused_in_space(ctx_for, option):
+    from evade import Box
+
+    world = World(boundary=Box((0.0, 0.0, 0.0), (4.0, 4.0, 4.0)))
+    with pytest.raises(EvadeError, match=rf"^evader\.{option}: .*planar only"):
+        make_evader("poisson", ctx_for(world, cells=16), {option: 0.5})
 
 
 def test_the_default_is_the_plain_field_and_reach_speed_current(ctx_for):
@@ -362,7 +399,7 @@ def _race_by_brute_force(x, Y, P, speeds, race, *, v_e=1.0, r_c=0.15, n=120):
 
 def test_race_open_compares_the_times_to_each_point(ctx_for, make_state):
     ctx = ctx_for()  # evader speed 1, pursuers 0.8, capture radius 0.15
-    ev = make_evader("poisson", ctx, {"race": 1.0})
+    ev = make_evader("poisson", ctx, {"race": 1.0, "race_speed": "max"})
     x = np.array([5.0, 5.0])
     P = np.array([[5.0, 2.0], [9.0, 9.0]])
     ev.act(make_state(x, P, np.zeros((2, 2))))
@@ -372,7 +409,7 @@ def test_race_open_compares_the_times_to_each_point(ctx_for, make_state):
     np.testing.assert_array_equal(ev.race_open(x, Y), [True, False])
     # at half the pursuers' speed (race = 0.5) the pursuer gets within 1 − 0.8 = 0.2 of
     # (5, 3) while the evader runs its 2: the evader wins both
-    half = make_evader("poisson", ctx_for(), {"race": 0.5})
+    half = make_evader("poisson", ctx_for(), {"race": 0.5, "race_speed": "max"})
     half.act(make_state(x, P, np.zeros((2, 2))))
     for r, ev_r in ((1.0, ev), (0.5, half)):
         wins, sure = _race_by_brute_force(x, Y, P, [0.8, 0.8], r)
@@ -394,7 +431,7 @@ def test_race_speed_current_times_each_pursuer_at_its_own_speed(ctx_for, make_st
     # radius of the first one already: closed. With the speed limit the first two close
     # too: 1.06 s against 2 s, 0.44 s against 3.5 s
     np.testing.assert_array_equal(ev.race_open(x, Y), [True, True, False])
-    limit = make_evader("poisson", ctx_for(), {"race": 1.0})
+    limit = make_evader("poisson", ctx_for(), {"race": 1.0, "race_speed": "max"})
     limit.act(make_state(x, P, [[0.0, 0.1], [0.0, 0.0]]))
     np.testing.assert_array_equal(limit.race_open(x, Y), [False, False, False])
     for r in (0.1, 0.5, 2.0):
@@ -483,7 +520,7 @@ def test_race_speed_current_lets_the_evader_out_of_a_slow_ring():
         return bool(np.any(np.linalg.norm(r.evader - c, axis=1) > inner))
 
     assert left_the_ring({})
-    assert not left_the_ring({"race": 0.5})
+    assert not left_the_ring({"race": 0.5, "race_speed": "max"})
     assert left_the_ring({"race": 0.5, "race_speed": "current"})
     # the fastest speeds seen so far are this ring's slow ones too: out, as with "current"
     seen = {"reach": 0.25, "reach_speed": "seen", "race": 1.0, "race_speed": "seen"}
@@ -504,7 +541,7 @@ def test_race_keeps_a_trapped_evader_at_its_basins_maximum():
     # race it stays at the ring's centre instead of running for the gap toward N
     s = _ring(20)
     plain = simulate(s)
-    raced = simulate(s.with_(evader=dict(params={"race": 1.0})))
+    raced = simulate(s.with_(evader=dict(params={"race": 1.0, "race_speed": "max"})))
     assert np.linalg.norm(plain.evader[-1] - plain.evader[0]) > 0.5
     assert np.linalg.norm(raced.evader[-1] - raced.evader[0]) < 0.1
     assert raced.dm[-1] > plain.dm[-1]
@@ -522,7 +559,9 @@ def test_trapped_flee_takes_the_flee_evaders_heading_when_every_way_out_is_close
     s = _ring(5).with_(evader=dict(start=[5.3, 4.8]), pursuers=dict(ring=None, starts=ring))
     steps = {}
     for trapped in ("flee", "nearest"):
-        eng = Engine(s.with_(evader=dict(params={"race": 1.0, "trapped": trapped})))
+        eng = Engine(
+            s.with_(evader=dict(params={"race": 1.0, "race_speed": "max", "trapped": trapped}))
+        )
         state = eng.reset()
         steps[trapped] = eng.evader.act(state)
     flee = FleeEvader(eng.evader.ctx).act(state)
@@ -542,7 +581,10 @@ def test_trapped_flee_also_takes_the_flee_heading_inside_a_disc(ctx_for, make_st
     P = np.array([[0.6, 1.05], [3.0, 3.5]])
     s = make_state(x, P, np.zeros((2, 2)))
     flee = FleeEvader(ctx_for()).act(s)
-    for params in ({"trapped": "flee"}, {"trapped": "flee", "race": 1.0, "reach": 0.25}):
+    for params in (
+        {"trapped": "flee"},
+        {"trapped": "flee", "race": 1.0, "race_speed": "max", "reach": 0.25},
+    ):
         np.testing.assert_allclose(make_evader("poisson", ctx_for(), params).act(s), flee)
     nearest = make_evader("poisson", ctx_for(), {}).act(s)
     np.testing.assert_allclose(nearest, flee_nearest(x, P, 1.0))
@@ -611,7 +653,14 @@ def _off_is_the_default(s, params: dict, option: str, other_options: dict) -> No
         assert not np.array_equal(other.evader, base.evader)
 
 
-@pytest.mark.parametrize("params", [{"race": 0.0}, {"race": 0.0, "reach": 0.25}, {"race": 1.0}])
+@pytest.mark.parametrize(
+    "params",
+    [
+        {"race": 0.0, "race_speed": "max"},
+        {"race": 0.0, "reach": 0.25},
+        {"race": 1.0, "race_speed": "max"},
+    ],
+)
 def test_race_zero_is_the_default_step_for_step(params):
     _off_is_the_default(
         _ring(40), params, "race", {k: v for k, v in params.items() if k != "race"}
@@ -687,21 +736,20 @@ def test_no_return_remembers_the_basin_left_and_drops_the_kept_pass(ctx_for, mak
     # a last position in another basin: a crossing, that basin is the one left
     other = np.flatnonzero(np.isfinite(Vf) & (roots != own))
     assert other.size
-    ev._prev = G.centres[other[0]].copy()
-    ev._pass = np.array([1.0, 1.0])
+    f = ev.exits  # the exit filter: it remembers the basin left
+    f._prev = G.centres[other[0]].copy()
     x = np.asarray(s.evader.start, dtype=float)
-    back = ev._basin_left(x, Vf, roots, own)
-    assert back == int(roots[other[0]])
-    np.testing.assert_allclose(ev._left, G.centres[back])
-    assert ev._pass is None
+    back, crossed = f.basin_left(G, x, Vf, roots, own)
+    assert back == int(roots[other[0]]) and crossed  # the evader drops its kept pass then
+    np.testing.assert_allclose(f._left, G.centres[back])
     # no crossing since, and still another basin: remembered
-    assert ev._basin_left(x, Vf, roots, own) == back
+    assert f.basin_left(G, x, Vf, roots, own) == (back, False)
     # back across: the basin left is now the first one
-    assert ev._basin_left(x, Vf, roots, back) == own
+    assert f.basin_left(G, x, Vf, roots, back) == (own, True)
     # the basin left is the evader's own (the two merged): forgotten
-    ev._prev = None
-    assert ev._basin_left(x, Vf, roots, own) == -1
-    assert ev._left is None
+    f._prev = None
+    assert f.basin_left(G, x, Vf, roots, own) == (-1, False)
+    assert f._left is None
 
 
 def test_no_return_is_checked(ctx_for):
@@ -712,7 +760,8 @@ def test_no_return_is_checked(ctx_for):
 
 
 @pytest.mark.parametrize(
-    "params", [{"no_return": 0.0}, {"no_return": 0.0, "race": 0.5}, {"no_return": 0.3}]
+    "params",
+    [{"no_return": 0.0}, {"no_return": 0.0, "race": 0.5, "race_speed": "max"}, {"no_return": 0.3}],
 )
 def test_no_return_zero_is_the_default_step_for_step(params):
     rest = {k: v for k, v in params.items() if k != "no_return"}

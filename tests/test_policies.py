@@ -20,7 +20,7 @@ from evade import (
     make_evader,
     make_pursuers,
 )
-from evade.policies import policy_class, policy_names, policy_options
+from evade.policies import policy_class, policy_names, policy_options, preset_of
 from evade.policies.pursuers.voronoi import room_polygon, voronoi_cell
 
 # --------------------------------------------------------------------------------------------
@@ -109,8 +109,12 @@ def test_every_registered_policy_documents_its_options(kind, name, make_ctx):
         else:  # "optional": None, said what it stands for; or required
             assert spec.endswith("optional") or "(required)" in text, (name, opt, spec)
             doc_default = None
+        preset = preset_of(kind, name)
         if p.default == doc_default:
             pass
+        elif preset is not None and opt in preset.options:
+            # a preset's defaults are data in the registry, not a class with its own docstring
+            assert p.default == preset.options[opt], (name, opt)
         else:  # an alias's own default, named in its own docstring
             assert where is not cls, (name, opt, p.default, doc_default)
             own = inspect.cleandoc(cls.__doc__)
@@ -119,7 +123,11 @@ def test_every_registered_policy_documents_its_options(kind, name, make_ctx):
             ), (name, opt, p.default)
         if spec.startswith("{"):  # a choice: the default is one, and each one builds
             choices = ast.literal_eval(spec[: spec.index("}") + 1])
-            assert p.default in choices, (name, opt)
+            # the default is one of them, or None where the option is optional
+            assert p.default in choices or (p.default is None and spec.endswith("optional")), (
+                name,
+                opt,
+            )
             for value in sorted(choices):
                 policy_class(kind, name)(make_ctx(team_size=2), **{opt: value})
         if "(required)" in text:

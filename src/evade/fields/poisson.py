@@ -116,6 +116,7 @@ class PoissonField(CutCellField):
         self._pending: list | None = None
         self._changed: list = []
         self._serial = 0
+        self._origin = None  # the field a fork continues (its solutions warm-start this one)
 
     @classmethod
     def from_config(cls, world: World, config: FieldConfig) -> PoissonField:
@@ -198,6 +199,40 @@ class PoissonField(CutCellField):
         twin._ws.boxes = list(self._ws.boxes)
         twin._reset()
         return twin
+
+    def fork(self) -> PoissonField:
+        """A field that goes on from this one's present state on its own: the same system
+        and boxes, the same record of what changed since the last solve, and this field's
+        solutions warm-start it as they would this one, so its next solve gives the numbers
+        this field's next solve would; solving it leaves this field as it is (what a
+        policy's look ahead uses). It sets up its own hierarchy on its first solve, which
+        equals the updated one.
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from evade import PoissonField, World
+        >>> field = PoissonField(World(), cells=32)
+        >>> prev = field.solve([(2.0, 2.0)], 0.5)
+        >>> a = field.fork().solve([(2.5, 2.0)], 0.5, x0=prev, tol=1e-3)
+        >>> b = field.solve([(2.5, 2.0)], 0.5, x0=prev, tol=1e-3)
+        >>> bool(np.array_equal(a.V, b.V, equal_nan=True))
+        True
+        """
+        twin = copy.copy(self)
+        twin._ws = self._ws.copy()
+        twin._ws.boxes = list(self._ws.boxes)
+        twin._solver = None
+        twin._pending = None
+        twin._changed = list(self._changed)
+        twin._origin = self if self._origin is None else self._origin
+        return twin
+
+    def _owns(self, sol) -> bool:
+        """Whether ``sol`` is a solution of this field (or of the field it forks)."""
+        return isinstance(sol, FieldSolution) and (
+            sol.field is self or (self._origin is not None and sol.field is self._origin)
+        )
 
     def changed_boxes(self) -> list[tuple[slice, ...]]:
         """The cell boxes re-assembled since the last solve (one slice per array axis)."""
@@ -307,7 +342,7 @@ class PoissonField(CutCellField):
         groups = self._groups(pursuers, radius)
         self._update(groups)
         ws = self._ws
-        own = isinstance(x0, FieldSolution) and x0.field is self
+        own = self._owns(x0)
         prior = x0.V if own else None
         active = ws.st.active > 0
         # the candidates for N, for the accuracy rule and a solution that keeps its masks

@@ -7,8 +7,10 @@ parameters with defaults; scenario files pass them as extra keys of ``[evader]``
 
 A name maps to an *entry point*, a ``"module:Class"`` string that is imported only when the
 policy is first looked up (as Gymnasium registers environments), or to a class registered
-directly. The registry never imports the implementations itself: listing the names costs
-nothing, and a policy with heavy dependencies loads only when it is used.
+directly, or to a :class:`Preset`: another registered policy with other option defaults, as
+data (``poisson-strong`` is ``poisson`` with the strongest setting's options). The registry
+never imports the implementations itself: listing the names costs nothing, and a policy with
+heavy dependencies loads only when it is used.
 
 Examples
 --------
@@ -25,6 +27,9 @@ from __future__ import annotations
 
 import importlib
 import inspect
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from types import MappingProxyType
 from typing import Any
 
 from ..core.errors import EvadeError
@@ -33,6 +38,7 @@ from .base import PolicyContext
 __all__ = [
     "EVADERS",
     "PURSUERS",
+    "Preset",
     "entry_point",
     "make_evader",
     "make_pursuers",
@@ -40,31 +46,97 @@ __all__ = [
     "policy_class",
     "policy_names",
     "policy_options",
+    "preset_of",
     "register_evader",
     "register_pursuer",
     "unregister",
 ]
 
-#: name → ``"module:Class"`` entry point or the class itself (once loaded or registered).
-EVADERS: dict[str, str | type] = {
+
+def _frozen(mapping) -> MappingProxyType:
+    return MappingProxyType(dict(mapping))
+
+
+@dataclass(frozen=True)
+class Preset:
+    """A registered name for another policy with other option defaults: data, not a class.
+
+    Parameters
+    ----------
+    base : str
+        The registered name of the policy it presets (an entry point, or a class, not
+        another preset).
+    options : Mapping
+        Option defaults that replace the base policy's; options given when the policy is
+        built still win.
+    by_dim : Mapping of int to Mapping, optional
+        Further defaults for worlds of one dimension (e.g. ``{3: {"reach": 0.0}}``: an
+        option the preset was not measured with in space keeps the base's value there).
+    summary : str
+        One line for the listings and the documentation.
+
+    Examples
+    --------
+    >>> from evade.policies import make_evader, preset_of
+    >>> preset_of("evader", "poisson-strong").base
+    'poisson'
+    >>> sorted(preset_of("evader", "poisson-strong").options)
+    ['reach', 'reach_speed', 'trapped']
+    """
+
+    base: str
+    options: Mapping[str, Any] = field(default_factory=dict)
+    by_dim: Mapping[int, Mapping[str, Any]] = field(default_factory=dict)
+    summary: str = ""
+
+    def __post_init__(self):
+        object.__setattr__(self, "options", _frozen(self.options))
+        object.__setattr__(
+            self, "by_dim", _frozen({int(d): _frozen(o) for d, o in self.by_dim.items()})
+        )
+
+    def defaults(self, dim: int | None = None) -> dict[str, Any]:
+        """The option defaults it sets, in a world of dimension ``dim`` (None: any)."""
+        out = dict(self.options)
+        if dim is not None:
+            out.update(self.by_dim.get(int(dim), {}))
+        return out
+
+
+#: the strongest setting on the held-out scenes (docs/model.md §7), as evader options: discs
+#: grown by a quarter of the pursuers' reach at their current speeds, and the flee evader's
+#: heading where the field shows no way out
+STRONG_OPTIONS = MappingProxyType({"reach": 0.25, "reach_speed": "current", "trapped": "flee"})
+
+#: name → ``"module:Class"`` entry point, the class itself (once loaded or registered), or a
+#: :class:`Preset` of another name.
+EVADERS: dict[str, str | type | Preset] = {
     "poisson": "evade.policies.evaders.poisson:PoissonEvader",
-    # the same with the strongest setting's options by default (STRONG_OPTIONS)
-    "poisson-strong": "evade.policies.evaders.poisson:StrongPoissonEvader",
+    "poisson-strong": Preset(
+        "poisson",
+        STRONG_OPTIONS,
+        by_dim={3: {"reach": 0.0}},  # grown balls were not measured in space
+        summary="poisson with the strongest setting on the held-out scenes",
+    ),
     "harmonic": "evade.policies.evaders.harmonic:HarmonicEvader",
     "modified-hpf": "evade.policies.evaders.modified_hpf:ModifiedHPFEvader",
     "random-walk": "evade.policies.evaders.basic:RandomWalkEvader",
     "flee": "evade.policies.evaders.basic:FleeEvader",
     "straight": "evade.policies.evaders.basic:StraightEvader",
 }
-#: name → ``"module:Class"`` entry point or the class itself.
-PURSUERS: dict[str, str | type] = {
+_GEODESIC = {"metric": "geodesic"}
+
+#: name → ``"module:Class"`` entry point, the class itself, or a :class:`Preset`.
+PURSUERS: dict[str, str | type | Preset] = {
     "pure-pursuit": "evade.policies.pursuers.basic:PurePursuit",
     "surround-block": "evade.policies.pursuers.basic:SurroundBlock",
     "voronoi": "evade.policies.pursuers.voronoi:VoronoiPursuit",
-    # the same teams measuring distance along the free space (metric = "geodesic")
-    "pure-pursuit-geodesic": "evade.policies.pursuers.basic:GeodesicPurePursuit",
-    "surround-block-geodesic": "evade.policies.pursuers.basic:GeodesicSurroundBlock",
-    "voronoi-geodesic": "evade.policies.pursuers.voronoi:GeodesicVoronoi",
+    # the same teams measuring distance along the free space
+    "pure-pursuit-geodesic": Preset("pure-pursuit", _GEODESIC, summary="pure-pursuit, geodesic"),
+    "surround-block-geodesic": Preset(
+        "surround-block", _GEODESIC, summary="surround-block, geodesic"
+    ),
+    "voronoi-geodesic": Preset("voronoi", _GEODESIC, summary="voronoi, geodesic"),
 }
 
 _KINDS = ("evader", "pursuer")
@@ -83,11 +155,9 @@ def _register(kind: str, name: str, target):
 
     def add(obj):
         old = table.get(name)
-        if old is not None and old is not obj:
-            # the same class or entry point again (a module reloaded, say) is fine
-            path = obj if isinstance(obj, str) else _path(obj)
-            if (old if isinstance(old, str) else _path(old)) != path:
-                raise ValueError(f"{kind} policy {name!r} is already registered")
+        # the same class, entry point or preset again (a module reloaded, say) is fine
+        if old is not None and old is not obj and _key(old) != _key(obj):
+            raise ValueError(f"{kind} policy {name!r} is already registered")
         table[name] = obj
         if isinstance(obj, type) and not obj.__dict__.get("name"):
             obj.name = name  # the first name it was registered under (aliases keep it)
@@ -95,6 +165,15 @@ def _register(kind: str, name: str, target):
 
     if target is None:
         return add  # used as a class decorator
+    if isinstance(target, Preset):
+        base = table.get(target.base)
+        if base is None or isinstance(base, Preset):
+            raise ValueError(
+                f"{kind} preset {name!r}: its base {target.base!r} must be a registered "
+                "policy that is not itself a preset"
+            )
+        add(target)
+        return None
     if isinstance(target, str):
         if ":" not in target:
             raise ValueError(f"entry point must look like 'module:Class', got {target!r}")
@@ -107,11 +186,20 @@ def _path(cls: type) -> str:
     return f"{cls.__module__}:{cls.__qualname__}"
 
 
+def _key(obj):
+    """What identifies a registration: a preset itself, else its ``"module:Class"``."""
+    if isinstance(obj, Preset):
+        return obj
+    return obj if isinstance(obj, str) else _path(obj)
+
+
 def register_evader(name: str, entry_point: str | type | None = None):
     """Register an evader policy under ``name``.
 
     ``register_evader(name, "module:Class")`` adds a lazily loaded entry point;
-    ``register_evader(name, Class)`` or ``@register_evader(name)`` on a class adds the class.
+    ``register_evader(name, Class)`` or ``@register_evader(name)`` on a class adds the class;
+    ``register_evader(name, Preset("poisson", {...}))`` another name's policy with other
+    option defaults.
 
     Examples
     --------
@@ -199,9 +287,17 @@ def parse_policy_names(value, kind: str, flag: str, *, allow_all: bool = True) -
 
 
 def entry_point(kind: str, name: str) -> str:
-    """The ``"module:Class"`` a name stands for (without importing it)."""
+    """The ``"module:Class"`` a name stands for (without importing it; a preset's base's)."""
     obj = _table(kind)[name]
+    if isinstance(obj, Preset):
+        return entry_point(kind, obj.base)
     return obj if isinstance(obj, str) else _path(obj)
+
+
+def preset_of(kind: str, name: str) -> Preset | None:
+    """The :class:`Preset` a name stands for, or None for a policy of its own."""
+    obj = _table(kind).get(name)
+    return obj if isinstance(obj, Preset) else None
 
 
 def _load(kind: str, name: str, target: str) -> type:
@@ -230,14 +326,48 @@ def policy_class(kind: str, name: str, where: str = "policy") -> type:
         known = ", ".join(sorted(table))
         raise EvadeError(f"{where}: unknown {kind} policy {name!r} (known: {known})")
     obj = table[name]
+    if isinstance(obj, Preset):
+        return policy_class(kind, obj.base, where)
     return _load(kind, name, obj) if isinstance(obj, str) else obj
 
 
-def policy_options(kind: str, name: str, where: str = "policy") -> dict[str, inspect.Parameter]:
-    """The keyword options a policy accepts, as ``inspect.Parameter`` objects."""
-    cls = policy_class(kind, name, where)
+def _own_options(cls: type) -> dict[str, inspect.Parameter]:
+    """A class's options: the fields of its ``Options`` dataclass where it has one (options
+    in one validated, frozen dataclass), else its keyword-only ``__init__`` parameters."""
+    spec = getattr(cls, "Options", None)
+    if spec is not None and hasattr(spec, "__dataclass_fields__"):
+        return {
+            f.name: inspect.Parameter(
+                f.name, inspect.Parameter.KEYWORD_ONLY, default=f.default, annotation=f.type
+            )
+            for f in spec.__dataclass_fields__.values()
+            if f.init
+        }
     params = inspect.signature(cls.__init__).parameters
     return {k: p for k, p in params.items() if p.kind is inspect.Parameter.KEYWORD_ONLY}
+
+
+def policy_options(
+    kind: str, name: str, where: str = "policy", *, dim: int | None = None
+) -> dict[str, inspect.Parameter]:
+    """The keyword options a policy accepts, as ``inspect.Parameter`` objects, with their
+    defaults (a preset's where ``name`` is one; ``dim``: its defaults in a world of that
+    dimension)."""
+    options = _own_options(policy_class(kind, name, where))
+    preset = preset_of(kind, name)
+    if preset is not None:
+        for k, v in preset.defaults(dim).items():
+            options[k] = options[k].replace(default=v)
+    return options
+
+
+def _make(kind: str, name: str, ctx: PolicyContext, options, where: str):
+    cls = policy_class(kind, name, where)
+    preset = preset_of(kind, name)
+    given = dict(options or {})
+    if preset is not None:
+        given = {**preset.defaults(ctx.world.dim), **given}
+    return cls(ctx, **given)
 
 
 def make_evader(name: str, ctx: PolicyContext, options: dict[str, Any] | None = None):
@@ -255,7 +385,7 @@ def make_evader(name: str, ctx: PolicyContext, options: dict[str, Any] | None = 
     >>> make_evader("flee", ctx).act(state).round(3).tolist()  # straight away from the pursuer
     [1.0, 0.0]
     """
-    return policy_class("evader", name, "evader.policy")(ctx, **(options or {}))
+    return _make("evader", name, ctx, options, "evader.policy")
 
 
 def make_pursuers(name: str, ctx: PolicyContext, options: dict[str, Any] | None = None):
@@ -274,4 +404,4 @@ def make_pursuers(name: str, ctx: PolicyContext, options: dict[str, Any] | None 
     >>> make_pursuers("pure-pursuit", ctx).act(state).round(3).tolist()  # each at the evader
     [[1.0, 0.0], [0.0, -1.0]]
     """
-    return policy_class("pursuer", name, "pursuers.policy")(ctx, **(options or {}))
+    return _make("pursuer", name, ctx, options, "pursuers.policy")

@@ -211,6 +211,7 @@ class Engine:
         self._nan = np.full(d, np.nan)
         self._nan.flags.writeable = False  # one "no equilibrium" row, shared by every step
         self._N = [self._nan]
+        self._D = [None]  # the evader's discs at each recorded time (None: none reported)
         self._final_look = None
         return self.state
 
@@ -237,7 +238,9 @@ class Engine:
             state = self.state
         if evader_velocity is None:
             ve = _velocities(self.evader.act(state), (d,), "evader", s.evader.policy)
-            self._N[-1] = _equilibrium(self.evader, d, self._nan)
+            info = policy_info(self.evader)
+            self._N[-1] = _equilibrium_of(info, d, self._nan)
+            self._D[-1] = info.get("discs")
         else:
             ve = _velocities(evader_velocity, (d,), "evader", "the given action")
         if holes is None or holes.any():
@@ -271,6 +274,7 @@ class Engine:
         self._X.append(x1.copy())
         self._XP.append(P1.copy())
         self._N.append(self._nan)
+        self._D.append(None)
         self._final_look = None
         return StepInfo(
             snapshot=(self.t, self._k, self._x, self._xv, self._P, self._Pv),
@@ -285,16 +289,19 @@ class Engine:
     def result(self) -> Result:
         """The run so far as a :class:`~evade.Result` (its scenario carries the seed used).
 
-        Once the run is ``done``, an evader with a field (its ``info()`` has ``equilibrium``)
-        takes one more look at the final positions, so that N(t) is known at the last
-        recorded time too; before that, N at the current time is NaN (nothing acts).
+        Once the run is ``done``, an evader that can look without acting (a ``look(state)``
+        method returning what its ``info()`` would after acting on ``state``, as the Poisson
+        evader has) is asked for N at the final positions, so that N(t) is known at the
+        last recorded time too; before that, and for other evaders, N at the current time
+        is NaN. Asking for a result never makes a policy act or changes its state.
         """
         self._require_reset("result")
         d = self.dim
-        info = policy_info(self.evader)
-        if self.done and "equilibrium" in info and self._final_look != self._k:
-            self.evader.act(self.state)
-            self._N[-1] = _equilibrium(self.evader, d, self._nan)
+        look = getattr(self.evader, "look", None)
+        if self.done and callable(look) and self._final_look != self._k:
+            info = look(self.state)
+            self._N[-1] = _equilibrium_of(info, d, self._nan)
+            self._D[-1] = info.get("discs")
             self._final_look = self._k
         n = self._k + 1
         X = np.array(self._X).reshape(n, d)
@@ -313,6 +320,7 @@ class Engine:
             captured=bool(self._captured),
             capture_time=self._capture_time,
             min_distance=float(min(self._min_dm, float(np.min(dm)))),
+            discs=_disc_arrays(self._D, self.team_size, d),
         )
 
 
@@ -408,8 +416,28 @@ def build_policies(scenario: Scenario, seed: int, team_size: int):
     return evader, pursuers
 
 
-def _equilibrium(policy, d: int, nan: np.ndarray) -> np.ndarray:
-    e = policy_info(policy).get("equilibrium")
+def _disc_arrays(recorded: list, L: int, d: int):
+    """The recorded discs as ``(centres (n, L, d), radii (n, L))``, NaN where none were
+    reported; None when the evader reported none at all."""
+    if all(r is None for r in recorded):
+        return None
+    n = len(recorded)
+    C = np.full((n, L, d), np.nan)
+    R = np.full((n, L), np.nan)
+    for k, got in enumerate(recorded):
+        if got is None:
+            continue
+        centres, radius = got
+        centres = np.asarray(centres, dtype=float).reshape(-1, d)
+        if centres.shape[0] != L:
+            continue  # a policy's own discs of another count: not drawn
+        C[k] = centres
+        R[k] = np.broadcast_to(np.asarray(radius, dtype=float), (L,))
+    return C, R
+
+
+def _equilibrium_of(info: dict, d: int, nan: np.ndarray) -> np.ndarray:
+    e = info.get("equilibrium")
     if e is None:
         return nan
     return np.asarray(e, dtype=float).reshape(d)

@@ -32,6 +32,11 @@ class Result:
         The first moment DM reached the capture radius, interpolated within the step.
     min_distance : float
         The smallest DM over the run, closest approaches within steps included.
+    discs : tuple of ndarray or None
+        ``(centres (T+1, L, d), radii (T+1, L))``: the discs the evader's field was solved
+        for at each recorded time (its ``info()["discs"]``: moved by ``lead``, grown by
+        ``reach``), NaN where it solved none; None when the evader reports no discs, or for
+        a result read back from files (they are not written). The pictures draw these.
 
     Examples
     --------
@@ -53,6 +58,7 @@ class Result:
     captured: bool
     capture_time: float | None
     min_distance: float
+    discs: tuple[np.ndarray, np.ndarray] | None = None
 
     @property
     def distances(self) -> np.ndarray:

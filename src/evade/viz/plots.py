@@ -287,18 +287,36 @@ def _stream_grid(sol, world, n: int = 100):
     return sx, sy, G[:, 0].reshape(XX.shape), G[:, 1].reshape(XX.shape)
 
 
-def _evader_discs(scenario, states, velocities, seen=None):
-    """The discs the scenario's Poisson evader solves for in each state, or None where they
-    are the pursuers' own (another evader, or no option that moves or grows them). ``seen``:
-    per state, each pursuer's fastest speed up to it (``reach_speed="seen"``), or None."""
-    if scenario.evader.policy != "poisson":
+def _recorded_discs(result, idx):
+    """The discs the run recorded at the steps ``idx`` (:attr:`~evade.Result.discs`), or None
+    where it recorded none there, or where they are the pursuers' own at every step."""
+    got = getattr(result, "discs", None)
+    if got is None:
         return None
+    C, R = got
+    if not all(np.all(np.isfinite(C[k])) and np.all(np.isfinite(R[k])) for k in idx):
+        return None
+    delta = float(result.scenario.pursuers.radius)
+    own = all(np.array_equal(C[k], result.pursuers[k]) and np.all(R[k] == delta) for k in idx)
+    return None if own else [(C[k], R[k]) for k in idx]
+
+
+def _evader_discs(scenario, states, velocities, seen=None):
+    """The discs the scenario's evader solves for in each state, rebuilt from its options
+    (an evader with ``discs_for``, the Poisson evader and its presets), or None where they
+    are the pursuers' own (another evader, or no option that moves or grows them). ``seen``:
+    per state, each pursuer's fastest speed up to it (the ``"seen"`` speed model), or
+    None."""
     from ..policies import State, make_evader
     from ..sim.engine import policy_context
 
     ctx = policy_context(scenario, "evader", np.random.default_rng(0))
-    evader = make_evader("poisson", ctx, scenario.evader.params)
-    if evader.reach == 0.0 and evader.lead == 0.0:
+    try:
+        evader = make_evader(scenario.evader.policy, ctx, scenario.evader.params)
+    except Exception:  # an evader that cannot be built here draws no discs of its own
+        return None
+    model = getattr(evader, "disc_model", None)
+    if model is None or model.plain or not hasattr(evader, "discs_for"):
         return None
     out = []
     for k, ((e, P), V) in enumerate(zip(states, velocities, strict=True)):
@@ -318,11 +336,14 @@ def plot_field(source, snapshots: int = 4, path=None, *, steps: Sequence[int] | 
     (colour, NaN masked), streamlines of ∇V, the obstacles, the pursuers as discs of radius δ,
     the evader as + with its path so far, and the field's equilibrium as a star.
 
-    The field is the one the scenario's evader acts on: for the ``poisson`` evader with
-    ``reach`` (the planar default) or ``lead``, the discs its options make of the pursuers
-    (:meth:`~evade.policies.evaders.poisson.PoissonEvader.discs_for`; their outlines dashed),
-    with the pursuers' velocities of that moment from the Result's positions (zero for the
-    ``(scenario, states)`` form); for any other evader the plain discs of radius δ.
+    The field is the one the scenario's evader acts on: where its discs are not the
+    pursuers' own (the Poisson evader and its presets with ``reach`` or ``lead``), the discs
+    the run recorded (:attr:`~evade.Result.discs`; their outlines dashed), or, for a Result
+    read back from files and for the ``(scenario, states)`` form, the discs its options
+    make of the pursuers
+    (:meth:`~evade.policies.evaders.poisson.PoissonEvader.discs_for`), with the pursuers'
+    velocities of that moment from the Result's positions (zero for the ``(scenario,
+    states)`` form); for any other evader the plain discs of radius δ.
     """
     from ..core.errors import EvadeError, SolverError
     from ..fields import PoissonField
@@ -337,6 +358,7 @@ def plot_field(source, snapshots: int = 4, path=None, *, steps: Sequence[int] | 
         trails = [None] * len(states)
         velocities = [np.zeros_like(p) for _, p in states]
         seen = None
+        recorded = None
     else:
         scenario = source.scenario
         times, E, P = _arrays(source)
@@ -354,12 +376,13 @@ def plot_field(source, snapshots: int = 4, path=None, *, steps: Sequence[int] | 
                 np.linalg.norm(np.diff(P, axis=0), axis=2) / dt, axis=0
             )
         seen = [fastest[k] for k in idx]
+        recorded = _recorded_discs(source, idx)
     if not states:
         raise ValueError("plot_field: no states to plot")
 
     radius = scenario.pursuers.radius
     field = PoissonField.from_config(scenario.world, scenario.field)
-    discs = _evader_discs(scenario, states, velocities, seen)
+    discs = recorded if recorded is not None else _evader_discs(scenario, states, velocities, seen)
     sols = []
     for k, (_, pursuers) in enumerate(states):
         centres, radii = (pursuers, radius) if discs is None else discs[k]

@@ -738,32 +738,41 @@ def nb_farthest_visible3(pts, x, allowed, origin, h, nz, ny, nx):
 
 
 @_jit
-def nb_reach_discs(x, P, V, mode, pursuer_speed, reach, speed, cap, delta, gap):
-    """:meth:`PoissonEvader.reach_discs`, compiled: centres (L, 2) and radii (L,) of the
-    pursuers' discs grown into the Apollonius regions they reach first. ``mode`` 0 takes
-    ``pursuer_speed`` for every pursuer, 1 the norm of its velocity ``V[i]``, 2 the part of
-    ``V[i]`` toward the evader; ``gap`` is the nearest a grown disc may come to the evader
-    (2h). The same operations in the same order as the NumPy method, so the same numbers."""
-    L = P.shape[0]
-    C = np.empty((L, 2))
+def nb_reach_discs(x, P, V, S, mode, pursuer_speed, reach, speed, cap, delta, gap):
+    """The grown discs (:meth:`~.poisson_parts.DiscModel.grown`), compiled: centres (L, d)
+    and radii (L,) of the pursuers' discs grown into the Apollonius regions (balls in 3-D)
+    they reach first. ``mode`` 0 takes ``pursuer_speed`` for every pursuer, 1 the norm of
+    its velocity ``V[i]``, 2 the part of ``V[i]`` toward the evader, 3 the given speed
+    ``S[i]``; ``gap`` is the nearest a grown disc may come to the evader (2h). The same
+    operations in the same order as the NumPy code, so the same numbers."""
+    L, d = P.shape
+    C = np.empty((L, d))
     R = np.empty(L)
     for i in range(L):
-        o0 = P[i, 0] - x[0]
-        o1 = P[i, 1] - x[1]
-        D = np.sqrt(o0 * o0 + o1 * o1)
+        D2 = 0.0
+        for c in range(d):
+            o = P[i, c] - x[c]
+            D2 += o * o
+        D = np.sqrt(D2)
         if not D > 1e-12:
-            C[i, 0] = P[i, 0]
-            C[i, 1] = P[i, 1]
+            for c in range(d):
+                C[i, c] = P[i, c]
             R[i] = 0.0 + delta
             continue
-        u0 = o0 / D
-        u1 = o1 / D
         if mode == 0:
             s = pursuer_speed
         elif mode == 1:
-            s = np.sqrt(V[i, 0] * V[i, 0] + V[i, 1] * V[i, 1])
+            s2 = 0.0
+            for c in range(d):
+                s2 += V[i, c] * V[i, c]
+            s = np.sqrt(s2)
+        elif mode == 2:
+            toward = 0.0
+            for c in range(d):
+                toward += V[i, c] * ((P[i, c] - x[c]) / D)
+            s = max(-toward, 0.0)
         else:
-            s = max(-(V[i, 0] * u0 + V[i, 1] * u1), 0.0)
+            s = S[i]
         k = reach * s / speed
         rho = cap
         if k < 1.0:
@@ -771,6 +780,6 @@ def nb_reach_discs(x, P, V, mode, pursuer_speed, reach, speed, cap, delta, gap):
         near = max(delta, min(delta + k * D / (1.0 + k), D - gap))
         r = rho + delta
         R[i] = r
-        C[i, 0] = P[i, 0] + (r - near) * u0
-        C[i, 1] = P[i, 1] + (r - near) * u1
+        for c in range(d):
+            C[i, c] = P[i, c] + (r - near) * ((P[i, c] - x[c]) / D)
     return C, R

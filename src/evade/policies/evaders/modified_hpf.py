@@ -55,11 +55,21 @@ class ModifiedHPFEvader(PolicyBase):
         N = None if self.solution is None else self.solution.equilibrium()
         return {"solution": self.solution, "equilibrium": N}
 
+    def look(self, state: State) -> dict:
+        """What :meth:`info` would report after acting on ``state``, without acting (each
+        step's field is solved afresh, so this is the very solution ``act`` would get)."""
+        sol = self._solve(state)
+        return {"solution": sol, "equilibrium": sol.equilibrium()}
+
+    def _solve(self, state: State):
+        P = np.asarray(state.pursuers, dtype=float).reshape(-1, 2)
+        return self.field.solve(pursuers=P, radius=self.ctx.pursuer_radius)
+
     def act(self, state: State) -> np.ndarray:
         ctx = self.ctx
         x = np.asarray(state.evader, dtype=float)
         P = np.asarray(state.pursuers, dtype=float).reshape(-1, 2)
-        sol = self.field.solve(pursuers=P, radius=ctx.pursuer_radius)
+        sol = self._solve(state)
         self.solution = sol
         if not bool(sol.inside(x)[0]):
             return flee_nearest(x, P, ctx.speed)

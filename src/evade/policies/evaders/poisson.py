@@ -2,37 +2,32 @@
 
 from __future__ import annotations
 
-import inspect
+import copy
 import math
-from types import MappingProxyType
+from dataclasses import fields
 
 import numpy as np
 
-from ...core import validate
-from ...core.compiled import HAVE_NUMBA, kernels
 from ...core.errors import EvadeError
 from ...core.numeric import TINY, unit
 from ...fields import Accuracy, PoissonField
 from ..base import PolicyBase, PolicyContext, State
-from ..common import flee_nearest, line_search_step
-from .basic import FleeEvader
+from ..common import line_search_step
+from ..registry import STRONG_OPTIONS
 from .cellgraph import CellGraph, lookahead_point
+from .poisson_parts import DiscModel, ExitFilter, PoissonOptions, PursuerSpeeds, TrappedRule
 
-__all__ = ["STRONG_OPTIONS", "STRONG_REACH", "PoissonEvader", "StrongPoissonEvader"]
+__all__ = [
+    "STRONG_OPTIONS",
+    "STRONG_REACH",
+    "PoissonEvader",
+    "PoissonOptions",
+    "StrongPoissonEvader",
+]
 
 #: the ``reach`` chosen on the held-out scenes (docs/model.md §7): the strongest setting
-#: there; not the default, which keeps the control loop's speed (the paper's plain field)
-STRONG_REACH = 0.25
-
-#: the strongest setting on the held-out scenes (docs/model.md §7), as evader options:
-#: discs grown by :data:`STRONG_REACH` at the pursuers' current speeds, and the flee
-#: evader's heading where the field shows no way out (``[evader]`` keys of a scenario)
-STRONG_OPTIONS = MappingProxyType(
-    {"reach": STRONG_REACH, "reach_speed": "current", "trapped": "flee"}
-)
-
-# the compiled kernel's mode for each ``reach_speed`` (graphkernels.nb_reach_discs)
-_REACH_MODE = {"max": 0, "current": 1, "closing": 2, "seen": 1}  # "seen": speeds as |V|
+#: there (:data:`STRONG_OPTIONS`, the registry's ``poisson-strong`` preset)
+STRONG_REACH = STRONG_OPTIONS["reach"]
 
 
 class PoissonEvader(PolicyBase):
@@ -102,8 +97,9 @@ class PoissonEvader(PolicyBase):
        straight segment between free cell centres can cut a ball). The route headed for
        is kept while it stays above ``w − pass_margin·(max V − min V)`` and is at most
        ``lookahead`` cells longer than the new one, and the target is replaced by N only
-       when N is higher by ``pass_margin`` (not ``switch_margin``) of the range. The
-       planar steps 3-5 apply where no such route is there.
+       when N is higher by ``target_margin`` of the range (by default ``pass_margin`` in
+       space, ``switch_margin`` in the plane). The planar steps 3-5 apply where no such
+       route is there.
 
     Both modes work in 2-D and 3-D worlds: the cell graph (:class:`.cellgraph.CellGraph`)
     takes the dimension from the field's grid, and in 3-D the pursuer discs are balls.
@@ -112,6 +108,15 @@ class PoissonEvader(PolicyBase):
     replaced by the gradient step). When the evader is not in the free region of the solve
     (inside a pursuer's disc) the field says nothing useful there, and it flees straight
     away from the nearest pursuer at full speed (or as ``trapped`` says).
+
+    The evader is made of parts (:mod:`.poisson_parts`, docs/model.md §7): a disc model
+    (plain, ``lead``, ``reach``), one speed model for every part that needs the pursuers'
+    speeds (``speeds``), an exit filter (``race``, ``no_return``), a trapped rule
+    (``trapped``) and this tracker. Its options are one frozen dataclass,
+    :class:`~.poisson_parts.PoissonOptions` (attribute ``options``); each means the same in
+    2-D and 3-D, or is refused in 3-D with a message. The options of the tracker's ways out
+    (``lookahead``, ``switch_margin``, ``pass_margin``, ``target_margin``, ``race``,
+    ``no_return``) are refused in the gradient mode, which does not use them.
 
     Parameters
     ----------
@@ -135,6 +140,12 @@ class PoissonEvader(PolicyBase):
         wider (on its best route to the target) than the one taken to replace it. The
         pursuers close the gap the evader runs for, so a small margin makes it turn back and
         forth inside the ring.
+    target_margin : float, optional
+        Hysteresis of the target alone: the fraction of the range by which another maximum
+        must be higher than the target to replace it. None (the default) takes
+        ``switch_margin`` in a planar world and ``pass_margin`` in a 3-D one (in space a new
+        target beyond the shell of balls draws the evader straight back through it, so the
+        target changes less readily).
     tol : float or None, default None
         How each step's solve stops. None: the accuracy rule (:class:`~evade.Accuracy`,
         docs/model.md §4): as soon as the direction of ∇V at the evader is within
@@ -159,8 +170,8 @@ class PoissonEvader(PolicyBase):
         the pursuers' real positions. 0 (the default) is the plain field, step for step the
         same.
     reach : float, default 0.0
-        (≥ 0; planar worlds.) Grow each pursuer's disc into the region that pursuer reaches
-        before the evader, as if it were ``reach`` times as fast as it is: with :math:`k =
+        (≥ 0.) Grow each pursuer's disc (ball, in a 3-D world) into the region that pursuer
+        reaches before the evader, as if it were ``reach`` times as fast as it is: with :math:`k =
         \text{reach}\cdot s_i/v_e` (:math:`s_i` the pursuer's speed, see ``reach_speed``)
         and :math:`D = |x_{p_i} - x|`, the points it reaches first form the Apollonius disc
         :math:`|y - x_{p_i}| < k\,|y - x|`, of radius :math:`\rho = kD/(1-k^2)`, centred
@@ -172,20 +183,29 @@ class PoissonEvader(PolicyBase):
         capped disc, its edge still at the meeting point, stands in for it). Its near side
         is kept at least ``2h`` from the evader (or where the plain disc's is, if that is
         nearer), so the evader is inside a grown disc only where it is inside the plain
-        one. ``reach = 1`` makes the free region about the evader's dominance region less δ
+        one. In space the region reached first is the Apollonius ball of the same radius and
+        centre (the derivation, docs/model.md §7, holds in any dimension), and the field
+        takes one radius per ball. ``reach = 1`` makes the free region about the evader's
+        dominance region less δ
         (its Voronoi cell at equal speeds); smaller values shrink the discs toward the
         plain ones. The escape step inside a disc is unchanged. 0 (the default) is the
         paper's plain field, step for step. The strongest setting on eleven held-out scenes
         (docs/model.md §7, :data:`STRONG_OPTIONS`) is ``reach = 0.25`` with ``reach_speed =
         "current"`` (:data:`STRONG_REACH`) and ``trapped = "flee"``: there, with 20 seeds,
         it lowered the captures from 304 to 184 of 880 and the cells where the evader did
-        worse than ``flee`` from 8 to 0 of 44 (the grown discs alone: 221 and 5). It is
-        not the default because it costs the control loop: the grown discs change with the
-        pursuers' speeds, so a step's field moves more and its warm start is worse (two
-        multigrid iterations instead of one at 1024², and about 9 % slower environment
-        steps against pursuers that change speed every step).
-    reach_speed : {"current", "max", "closing", "seen"}, default "current"
-        The speed :math:`s_i` in ``reach``: each pursuer's speed over the last step
+        worse than ``flee`` from 8 to 0 of 44 (the grown discs alone: 221 and 5): the
+        registry's ``poisson-strong`` preset.
+    speeds : {"current", "max", "seen", "closing"}, default "current"
+        The one speed model: the pursuers' speeds every part that needs them uses (``reach``
+        and ``race``, unless ``reach_speed`` or ``race_speed`` name another). Each
+        pursuer's speed over the last step (``state.pursuer_velocities``), the pursuers'
+        speed limit (``pursuers.speed``), the fastest each has been seen to move so far this
+        episode (:meth:`fastest_seen`), or the part of its last velocity toward the point
+        the part is about (the evader for ``reach``, the way out for ``race``; 0 when it
+        moves away).
+    reach_speed : {"current", "max", "closing", "seen"}, optional
+        The speed model of ``reach`` (None, the default: ``speeds``), the speed :math:`s_i`
+        there: each pursuer's speed over the last step
         (``state.pursuer_velocities``), the pursuers' speed limit (``pursuers.speed``), the
         part of its last velocity toward the evader (0 when it moves away), or the fastest
         it has been seen to move so far this episode (:meth:`fastest_seen`). A pursuer at
@@ -199,12 +219,13 @@ class PoissonEvader(PolicyBase):
         (≥ 0; planar worlds, equilibrium mode.) Leave the basin only by a way out the evader
         wins the race to: a way out (the midpoint :math:`y` of its edge, step 4) is closed
         when some pursuer could get within the capture radius :math:`r_c` of it before the
-        evader gets there, with the pursuers' time scaled by ``race``,
+        evader gets there, with the pursuers' time scaled by ``race`` (refused in a 3-D
+        world, where the evader takes one route instead of a way out of its basin),
 
         .. math:: \min_i\,\frac{|y - x_{p_i}| - r_c}{s_p} \;<\;
                   \text{race}\cdot\frac{|y - x|}{v_e}
 
-        (:math:`s_p` = ``pursuers.speed``, straight-line distances: the pursuers' real
+        (:math:`s_p` the speeds of ``race_speed``, straight-line distances: the pursuers' real
         positions, whatever ``lead`` or ``reach`` do to the field's discs). The widest way
         out is then chosen among the open ones; when every way out is closed the evader is
         trapped for now and flees the nearest pursuer at full speed (as the ``flee`` evader
@@ -215,12 +236,14 @@ class PoissonEvader(PolicyBase):
         way out must be reached first; smaller values let the evader try gaps it would lose
         by a little, since the pursuers need not head for the gap. 0 (the default) is the
         plain rule, step for step the same.
-    race_speed : {"max", "current", "seen"}, default "max"
-        The pursuers' speed :math:`s_p` in ``race``: the speed limit (``pursuers.speed``),
-        the pessimistic bound, each pursuer's own speed over the last step
-        (``state.pursuer_velocities``; a pursuer at rest closes no way out), or the fastest
-        each has been seen to move so far (:meth:`fastest_seen`; one waiting at rest after
-        running still closes the ways out near it). The limit
+    race_speed : {"current", "max", "closing", "seen"}, optional
+        The speed model of ``race`` (None, the default: ``speeds``), the pursuers' speed
+        :math:`s_p` there: the speed limit (``pursuers.speed``), the pessimistic bound,
+        each pursuer's own speed over the last step (``state.pursuer_velocities``; a pursuer
+        at rest closes no way out), the part of it toward the way out (a pursuer moving
+        away closes none), or the fastest each has been seen to move so far
+        (:meth:`fastest_seen`; one waiting at rest after running still closes the ways out
+        near it). The limit
         closes every gap a team *could* reach first, even one whose pursuers move slowly
         (the ring of the README's demo closes at 0.15 of the evader's speed, so ``"max"``
         keeps the evader inside it); ``"current"`` races the pursuers as they move.
@@ -234,7 +257,8 @@ class PoissonEvader(PolicyBase):
         which in a closing ring keeps it near the middle, where the capture comes last (the
         nearest-pursuer step runs it from one pursuer toward the others).
     no_return : float, default 0.0
-        (≥ 0; equilibrium mode, the planar ways out of step 4.) Hysteresis on the basin: once
+        (≥ 0; equilibrium mode, the planar ways out of step 4: refused in a 3-D world.)
+        Hysteresis on the basin: once
         the evader has crossed from one basin into another, a way out back into the basin
         just left counts as narrower by ``no_return·(max V − min V)`` when the ways out are
         compared (also in the keep rule of step 4), and the pass kept on the way in is
@@ -264,104 +288,34 @@ class PoissonEvader(PolicyBase):
         ∇V in the target's basin).
     """
 
-    _MODES = ("equilibrium", "gradient")
-    _REACH_SPEEDS = ("current", "max", "closing", "seen")
-    _RACE_SPEEDS = ("max", "current", "seen")
-    _TRAPPED = ("nearest", "flee")
+    #: the options, in one validated, frozen dataclass (the registry reads them from here)
+    Options = PoissonOptions
 
-    def __init__(
-        self,
-        ctx: PolicyContext,
-        *,
-        mode: str = "equilibrium",
-        line_search: bool = True,
-        lookahead: float = 4.0,
-        switch_margin: float = 0.05,
-        pass_margin: float = 0.3,
-        tol: float | None = None,
-        angle_tol: float = 0.05,
-        equilibrium_tol: float = 0.05,
-        lead: float = 0.0,
-        reach: float = 0.0,
-        reach_speed: str = "current",
-        race: float = 0.0,
-        race_speed: str = "max",
-        no_return: float = 0.0,
-        trapped: str = "nearest",
-    ):
-        if mode not in self._MODES:
-            raise EvadeError(
-                f"evader.mode: unknown mode {mode!r} (known: {', '.join(self._MODES)})"
-            )
+    def __init__(self, ctx: PolicyContext, **options):
+        known = {f.name for f in fields(PoissonOptions)}
+        for key in options:
+            if key not in known:
+                raise EvadeError(
+                    f"evader.{key}: not an option of the Poisson evader "
+                    f"(known: {', '.join(sorted(known))})"
+                )
+        opts = PoissonOptions(**options).check(ctx)
         self.ctx = ctx
-        self.mode = mode
-        self.line_search = bool(line_search)
-        self.lookahead = validate.number(lookahead, "evader.lookahead", nonnegative=True)
-        if self.lookahead < 1.0:
-            raise EvadeError(f"evader.lookahead: must be at least 1 cell, got {lookahead!r}")
-        grid_cells = int(ctx.field.cells) ** int(ctx.world.dim)
-        if self.lookahead > grid_cells:  # an ascent never visits a cell twice
-            raise EvadeError(
-                f"evader.lookahead: must be at most the grid's {grid_cells} cells, got "
-                f"{lookahead!r}"
-            )
-        self.switch_margin = validate.number(
-            switch_margin, "evader.switch_margin", nonnegative=True
-        )
-        self.pass_margin = validate.number(pass_margin, "evader.pass_margin", nonnegative=True)
-        self.tol = None if tol is None else validate.number(tol, "evader.tol", positive=True)
-        if self.tol is not None and self.tol >= 1:
-            raise EvadeError(f"evader.tol: must be below 1, got {tol!r}")
-        if self.tol is not None and self.tol < 1e-12:
-            raise EvadeError(
-                f"evader.tol: must be at least 1e-12 (the solver cannot reach less in double "
-                f"precision), got {tol!r}"
-            )
-        self.accuracy = Accuracy(
-            angle=validate.number(angle_tol, "evader.angle_tol", positive=True),
-            equilibrium=validate.number(equilibrium_tol, "evader.equilibrium_tol", positive=True),
-        )
-        self.lead = validate.number(lead, "evader.lead", nonnegative=True)
-        if self.lead * float(ctx.pursuer_speed) > float(ctx.world.size):
-            raise EvadeError(
-                f"evader.lead: {self.lead:g} s at the pursuers' speed {ctx.pursuer_speed:g} is "
-                f"farther than the room's size {ctx.world.size:g}"
-            )
-        self.reach = validate.number(reach, "evader.reach", nonnegative=True)
-        if reach_speed not in self._REACH_SPEEDS:
-            raise EvadeError(
-                f"evader.reach_speed: unknown value {reach_speed!r} "
-                f"(known: {', '.join(self._REACH_SPEEDS)})"
-            )
-        self.reach_speed = reach_speed
-        if self.reach > 0.0 and ctx.world.dim != 2:
-            raise EvadeError(
-                f"evader.reach: grown discs are planar only, got a {ctx.world.dim}-D world"
-            )
-        self.race = validate.number(race, "evader.race", nonnegative=True)
-        if self.race > 0.0 and ctx.world.dim != 2:
-            raise EvadeError(
-                f"evader.race: the race to a way out is planar only, got a {ctx.world.dim}-D world"
-            )
-        if race_speed not in self._RACE_SPEEDS:
-            raise EvadeError(
-                f"evader.race_speed: unknown value {race_speed!r} "
-                f"(known: {', '.join(self._RACE_SPEEDS)})"
-            )
-        self.race_speed = race_speed
-        self.no_return = validate.number(no_return, "evader.no_return", nonnegative=True)
-        if trapped not in self._TRAPPED:
-            raise EvadeError(
-                f"evader.trapped: unknown value {trapped!r} (known: {', '.join(self._TRAPPED)})"
-            )
-        self.trapped = trapped
-        # ``trapped="flee"``: the flee evader's heading, with its defaults
-        self._flee = FleeEvader(ctx) if trapped == "flee" else None
-        self._state = None  # the state of this step: the pursuers' real positions and
-        # velocities (``race``, the trapped step), whatever the discs are
-        self._seen = None  # each pursuer's fastest speed so far ("seen" speeds)
+        self.options = opts
+        for f in fields(opts):
+            setattr(self, f.name, getattr(opts, f.name))
+        # the speed models the parts use, resolved (``speeds`` where not given)
+        self.reach_speed = opts.reach_speeds
+        self.race_speed = opts.race_speeds
+        self.accuracy = Accuracy(angle=opts.angle_tol, equilibrium=opts.equilibrium_tol)
         # the walls' set-up shared with every other evader of this world and grid
         self.field = PoissonField.shared(ctx.world, ctx.field)
+        # the parts (docs/model.md §7)
+        self.speeds_model = PursuerSpeeds(ctx)
+        self.disc_model = DiscModel(ctx, opts, self.field.h)
+        self.exits = ExitFilter(ctx, opts)
+        self.trapped_rule = TrappedRule(ctx, opts.trapped)
+        self._state = None  # the state of this step (the pursuers' real positions)
         self.solution = None
         self.discs = None
         self.equilibrium = None
@@ -369,13 +323,12 @@ class PoissonEvader(PolicyBase):
         self.path = None
         self._pass = None  # the pass the evader is heading for
         self._aim = None  # 3-D: the point of the route headed for
-        self._P = None  # the pursuers' positions at this step
+        self._P = None  # the discs' centres at this step
         self._span = 0.0  # max V − min V over the free cells at this step
-        self._prev = None  # ``no_return``: the evader's position at the last step tracked
-        self._left = None  # ``no_return``: the maximum of the basin just left
         # a pass moves by about a step of the pursuers' per step: look for it that far
         self._keep_radius = max(3.0 * self.field.h, 3.0 * (ctx.speed + ctx.pursuer_speed) * ctx.dt)
-        self._grid = None if mode == "gradient" else CellGraph(self.field)
+        self._grid = None if opts.mode == "gradient" else CellGraph(self.field)
+        self._target_margin = opts.target_hysteresis(ctx.world.dim)
         # the free space's component the evader is in, (label, cells), the last one found;
         # and the cells of this step's (None: the walls leave one component)
         self._component = None
@@ -383,48 +336,48 @@ class PoissonEvader(PolicyBase):
         self._within = None
 
     def info(self) -> dict:
-        """``equilibrium`` (N(t)), ``target``, ``path`` (None where not computed), ``solution``."""
+        """``equilibrium`` (N(t)), ``target``, ``path`` (None where not computed),
+        ``solution``, and ``discs``: ``(centres, radius)`` the field was solved for."""
         return {
             "equilibrium": self.equilibrium,
             "target": self.target,
             "path": self.path,
             "solution": self.solution,
+            "discs": self.discs,
         }
+
+    def look(self, state: State) -> dict:
+        """What :meth:`act` would report for ``state`` (its :meth:`info`), without changing
+        this evader: the step is taken by a copy of it that solves on a fork of its field
+        (:meth:`~evade.PoissonField.fork`), so the numbers are those of the next ``act``
+        and this evader's field, solution and target stay as they are. The simulator asks
+        it for N at the final time."""
+        twin = copy.copy(self)
+        twin.field = self.field.fork()
+        twin.speeds_model = copy.copy(self.speeds_model)
+        twin.exits = copy.copy(self.exits)
+        twin.act(state)
+        return twin.info()
 
     def discs_for(self, state: State, *, seen=None) -> tuple[np.ndarray, float | np.ndarray]:
         """The pursuers' discs the field is solved for in ``state``: ``(centres, radius)``,
         moved by ``lead`` and grown by ``reach`` (then one radius per disc); the pursuers'
-        own discs when both are off. ``field.solve(*discs_for(state))`` is the field this
-        evader acts on (the plots draw it). ``seen`` (L,): the pursuers' fastest speeds so
-        far, for ``reach_speed="seen"``; None: :meth:`fastest_seen` of ``state``."""
-        x = np.asarray(state.evader, dtype=float)
-        P = np.asarray(state.pursuers, dtype=float).reshape(-1, x.size)
-        if self.lead > 0.0 and len(P):
-            P = self.led_pursuers(state)
-        radius = self.ctx.pursuer_radius
-        if self.reach > 0.0 and len(P):
-            if self.reach_speed == "seen" and seen is None:
-                seen = self.fastest_seen(state)
-            P, radius = self.reach_discs(x, P, state.pursuer_velocities, speeds=seen)
-        return P, radius
+        own discs when both are off (:class:`~.poisson_parts.DiscModel`). ``seen`` (L,): the
+        pursuers' fastest speeds so far, for the ``"seen"`` speed model; None:
+        :meth:`fastest_seen` of ``state``."""
+        return self.disc_model.discs(state, self.speeds_model, seen=seen)
 
     def fastest_seen(self, state: State) -> np.ndarray:
         """Each pursuer's fastest speed seen so far this episode, this state's included: the
         largest norm of its velocity over the states :meth:`act` was given and ``state``
-        (``state.pursuer_velocities``); shape (L,). The ``"seen"`` speed of ``reach_speed``
-        and ``race_speed``."""
-        d = np.asarray(state.evader, dtype=float).size
-        V = np.asarray(state.pursuer_velocities, dtype=float).reshape(-1, d)
-        now = np.linalg.norm(V, axis=1)
-        if self._seen is not None and self._seen.shape == now.shape:
-            now = np.maximum(self._seen, now)
-        return now
+        (``state.pursuer_velocities``); shape (L,). The ``"seen"`` speed model."""
+        return self.speeds_model.fastest(state)
 
     def act(self, state: State) -> np.ndarray:
         x = np.asarray(state.evader, dtype=float)
-        if self.reach_speed == "seen" or self.race_speed == "seen":
-            self._seen = self.fastest_seen(state)
-        P, radius = self.discs_for(state, seen=self._seen)
+        if self.options.needs_seen:
+            self.speeds_model.observe(state)
+        P, radius = self.disc_model.discs(state, self.speeds_model)
         if self.tol is None:
             sol = self.field.solve(
                 pursuers=P, radius=radius, x0=self.solution, tol=1e-8,
@@ -440,7 +393,7 @@ class PoissonEvader(PolicyBase):
         self.equilibrium = np.asarray(sol.equilibrium(within=self._within), dtype=float)
         self.path = None
         if not bool(sol.inside(x)[0]):
-            return self._trapped_step(state)
+            return self.trapped_rule.step(state)
         if self.mode == "equilibrium":
             v = self._track(sol, x)
             if v is not None:
@@ -451,123 +404,29 @@ class PoissonEvader(PolicyBase):
         """The disc centres the field is solved for with ``lead > 0``: each pursuer moved on
         by ``lead`` seconds at its velocity, clipped to the free space along the way (see the
         class's ``lead``); shape (L, d)."""
-        d = np.asarray(state.evader, dtype=float).size
-        P = np.asarray(state.pursuers, dtype=float).reshape(-1, d)
-        V = np.asarray(state.pursuer_velocities, dtype=float).reshape(-1, d)
-        step = self.lead * V
-        out = P.copy()
-        world = self.ctx.world
-        # samples a quarter cell apart along each segment: the first one out of the free space
-        # or too near the evader stops it
-        n = max(1, math.ceil(float(np.max(np.linalg.norm(step, axis=1))) / (0.25 * self.field.h)))
-        ts = np.linspace(0.0, 1.0, n + 1)[1:]
-        floor = np.maximum(world.signed_distance(P), 0.0)
-        x = np.asarray(state.evader, dtype=float)
-        gap = np.minimum(
-            np.linalg.norm(P - x, axis=1), self.ctx.pursuer_radius + 2.0 * self.field.h
-        )
-        for i in range(len(P)):
-            if not np.any(step[i]):
-                continue
-            pts = P[i] + ts[:, None] * step[i]
-            bad = np.flatnonzero(
-                (world.signed_distance(pts) > floor[i])
-                | (np.linalg.norm(pts - x, axis=1) < gap[i])
-            )
-            m = len(ts) if bad.size == 0 else int(bad[0])
-            if m > 0:
-                out[i] = pts[m - 1]
-        return out
+        return self.disc_model.led(state)
 
     def reach_discs(
         self, evader, pursuers, velocities=None, *, speeds=None, compiled: bool | None = None
     ) -> tuple[np.ndarray, np.ndarray]:
-        """The discs the field is solved for with ``reach > 0``: centres (L, 2) and radii
+        """The discs the field is solved for with ``reach > 0``: centres (L, d) and radii
         (L,), each pursuer's disc grown into the region it reaches first (see the class's
-        ``reach`` and ``reach_speed``; ``velocities`` (L, 2), the pursuers' last ones, are
-        used with ``reach_speed="current"`` and ``"closing"``, ``speeds`` (L,), their fastest
+        ``reach`` and ``reach_speed``; ``velocities`` (L, d), the pursuers' last ones, are
+        used with the ``"current"`` and ``"closing"`` models, ``speeds`` (L,), their fastest
         so far, with ``"seen"``: None takes the norms of ``velocities``). ``compiled``: the
         Numba kernel (None: when Numba is installed) or the NumPy code; the same numbers."""
-        x = np.asarray(evader, dtype=float).reshape(2)
-        P = np.asarray(pursuers, dtype=float).reshape(-1, 2)
-        ctx = self.ctx
-        delta = float(ctx.pursuer_radius)
-        if self.reach_speed == "seen":
-            if speeds is None:
-                V = np.zeros_like(P) if velocities is None else np.asarray(velocities, float)
-                speeds = np.linalg.norm(V.reshape(-1, 2), axis=1)
-            # the speeds as velocities along x: "current" then takes their norms
-            velocities = np.column_stack([np.asarray(speeds, dtype=float).reshape(-1),
-                                          np.zeros(len(P))])  # fmt: skip
-        if HAVE_NUMBA if compiled is None else compiled:
-            V = np.zeros_like(P) if velocities is None else np.asarray(velocities, dtype=float)
-            return kernels("evade.policies.evaders.graphkernels").nb_reach_discs(
-                x, P, np.ascontiguousarray(V.reshape(-1, 2)), _REACH_MODE[self.reach_speed],
-                float(ctx.pursuer_speed), self.reach, float(ctx.speed),
-                2.0 * ctx.world.size, delta, 2.0 * self.field.h,
-            )  # fmt: skip
-        off = P - x
-        D = np.linalg.norm(off, axis=1)
-        moving = D > TINY
-        u = np.zeros_like(P)
-        u[moving] = off[moving] / D[moving, None]  # from the evader through the pursuer
-        if self.reach_speed == "max":
-            speed = np.full(len(P), float(ctx.pursuer_speed))
-        else:
-            V = np.zeros_like(P) if velocities is None else np.asarray(velocities, dtype=float)
-            V = V.reshape(-1, 2)
-            if self.reach_speed in ("current", "seen"):
-                speed = np.linalg.norm(V, axis=1)
-            else:  # the closing speed: the part of its velocity toward the evader
-                speed = np.maximum(-np.sum(V * u, axis=1), 0.0)
-        k = self.reach * speed / float(ctx.speed)
-        cap = 2.0 * ctx.world.size
-        slow = k < 1.0
-        rho = np.full(len(P), cap)
-        rho[slow] = np.minimum(k[slow] * D[slow] / (1.0 - k[slow] ** 2), cap)
-        # how far the disc reaches from the pursuer toward the evader: to the meeting point
-        # (grown by δ), never nearer the evader than 2h, never short of the plain disc
-        near = np.maximum(delta, np.minimum(delta + k * D / (1.0 + k), D - 2.0 * self.field.h))
-        rho = np.where(moving, rho, 0.0)
-        near = np.where(moving, near, delta)
-        R = rho + delta
-        return P + (R - near)[:, None] * u, R
-
-    def race_open(self, evader, points) -> np.ndarray:
-        """Whether the evader wins the race (see the class's ``race``) to each of ``points``
-        (m, 2) against the pursuers' real positions of this step; shape (m,) of bool."""
-        ctx = self.ctx
-        x = np.asarray(evader, dtype=float).reshape(-1)
-        Y = np.asarray(points, dtype=float).reshape(-1, x.size)
-        P = np.asarray(self._state.pursuers, dtype=float).reshape(-1, x.size)
-        if len(P) == 0:
-            return np.ones(len(Y), dtype=bool)
-        te = np.linalg.norm(Y - x, axis=1) / float(ctx.speed)
-        dp = np.linalg.norm(Y[:, None, :] - P[None, :, :], axis=2)
-        gap = np.maximum(dp - float(ctx.capture_radius), 0.0)
-        if self.race_speed == "max":
-            tp = np.min(gap, axis=1) / max(float(ctx.pursuer_speed), TINY)
-        else:  # each pursuer at its own speed (last step's, or fastest so far); at rest: never
-            if self.race_speed == "seen":
-                sp = self._seen
-            else:
-                V = np.asarray(self._state.pursuer_velocities, dtype=float)
-                sp = np.linalg.norm(V.reshape(-1, x.size), axis=1)
-            with np.errstate(divide="ignore", invalid="ignore"):
-                t = np.where(sp[None, :] > TINY, gap / np.maximum(sp[None, :], TINY), np.inf)
-            t = np.where(gap <= 0.0, 0.0, t)
-            tp = np.min(t, axis=1)
-        return tp >= self.race * te
-
-    def _trapped_step(self, state: State) -> np.ndarray:
-        """The step with no way out (inside a disc, or every way closed by ``race``): straight
-        away from the nearest pursuer, or the flee evader's heading (``trapped="flee"``)."""
-        if self._flee is not None:
-            return self._flee.act(state)
-        x = np.asarray(state.evader, dtype=float)
-        return flee_nearest(
-            x, np.asarray(state.pursuers, float).reshape(-1, x.size), self.ctx.speed
+        return self.disc_model.grown(
+            evader, pursuers, velocities, speeds=speeds, compiled=compiled
         )
+
+    def race_open(self, evader, points, *, state: State | None = None) -> np.ndarray:
+        """Whether the evader wins the race (see the class's ``race``) to each of ``points``
+        (m, d) against the pursuers of ``state`` (None: the state of the last :meth:`act`);
+        shape (m,) of bool. Changes nothing."""
+        state = self._state if state is None else state
+        if state is None:
+            raise EvadeError("race_open: no state given and the evader has not acted yet")
+        return self.exits.race_open(state, evader, points, self.speeds_model)
 
     def _ascent(self, sol, x: np.ndarray) -> np.ndarray:
         """The gradient mode's step: up ∇V, secant-shortened at the maximum."""
@@ -631,12 +490,15 @@ class PoissonEvader(PolicyBase):
         # in space the shell of pursuers does not cut the evader off from a maximum on its far
         # side: a new target there draws it straight back through the shell, so it takes the
         # larger margin (in the plane the ring separates, and the route goes round it)
-        margin = self.pass_margin if G.dim == 3 else self.switch_margin
-        if cur != top and Vf[top] - Vf[cur] > margin * span:
+        if cur != top and Vf[top] - Vf[cur] > self._target_margin * span:
             cur = top
         self.target = self.equilibrium.copy() if cur == top else G.refine_max(Vf, cur)
         own = int(roots[e])
-        back = self._basin_left(x, Vf, roots, own) if self.no_return > 0.0 else -1
+        back = -1
+        if self.no_return > 0.0:
+            back, crossed = self.exits.basin_left(G, x, Vf, roots, own)
+            if crossed:
+                self._pass = None  # the pass kept on the way in is the way back now
         radius = self.lookahead * G.h
         if own == cur:
             # in the target's basin: climb ∇V, unless ∇V still points back over the pass
@@ -666,10 +528,10 @@ class PoissonEvader(PolicyBase):
         if self.race > 0.0:
             # the ways out the pursuers get to first are closed; all closed: flee for now
             mid = 0.5 * (G.centres[inner] + G.centres[outer])
-            value = np.where(self.race_open(x, mid), value, -np.inf)
+            value = np.where(self.race_open(x, mid, state=self._state), value, -np.inf)
             if not np.any(np.isfinite(value)):
                 self._pass = None
-                return self._trapped_step(self._state)
+                return self.trapped_rule.step(self._state)
         widest = float(np.max(value))
         if G.dim == 3:
             v = self._widest_route(sol, x, Vf, e, cur, min(float(Vf[e]), widest))
@@ -706,28 +568,6 @@ class PoissonEvader(PolicyBase):
         k = G.farthest_visible(pts, x, Vf >= level)
         aim = pts[k] if k > 0 else lookahead_point(pts, x, radius)
         return self._safe_step(sol, x, unit(aim - x))
-
-    def _basin_left(self, x: np.ndarray, Vf, roots, own: int) -> int:
-        """``no_return``: the root cell of the basin just left, or −1 (see the class's
-        ``no_return``). A crossing is seen when the cell of the evader's last tracked position
-        is in another basin than its cell now; that basin is then remembered by its maximum,
-        followed from step to step, and the pass kept on the way in is dropped."""
-        G = self._grid
-        if self._prev is not None:
-            kp = G.cell(self._prev)
-            if np.isfinite(Vf[kp]) and int(roots[kp]) != own:
-                self._left = G.centres[int(roots[kp])].copy()
-                self._pass = None
-        self._prev = x.copy()
-        if self._left is None:
-            return -1
-        kl = G.cell(self._left)
-        if not np.isfinite(Vf[kl]) or int(roots[kl]) == own:
-            self._left = None
-            return -1
-        back = int(roots[kl])
-        self._left = G.centres[back].copy()
-        return back
 
     def _widest_route(self, sol, x, Vf, e: int, cur: int, width: float) -> np.ndarray | None:
         """3-D: a step along the shortest of the (nearly) widest paths to the target's maximum.
@@ -793,9 +633,9 @@ def _length(pts: np.ndarray) -> float:
 
 class StrongPoissonEvader(PoissonEvader):
     """``poisson`` with the strongest setting's options by default (:data:`STRONG_OPTIONS`,
-    docs/model.md §7): the registry's ``poisson-strong`` (options as
-    :class:`PoissonEvader`'s, any of them may be given). In a 3-D world, where grown discs
-    are not built, its ``reach`` defaults to 0 (the flee step stays).
+    docs/model.md §7), for code that builds it by class. The registry's ``poisson-strong``
+    is not this class but a preset, data (:class:`~evade.policies.registry.Preset`): the
+    same options, ``reach = 0`` in a 3-D world.
 
     Examples
     --------
@@ -805,17 +645,7 @@ class StrongPoissonEvader(PoissonEvader):
     """
 
     def __init__(self, ctx: PolicyContext, **options):
-        strong = dict(STRONG_OPTIONS)
-        if ctx.world.dim != 2:
-            strong["reach"] = 0.0
+        from ..registry import preset_of
+
+        strong = preset_of("evader", "poisson-strong").defaults(ctx.world.dim)
         super().__init__(ctx, **{**strong, **options})
-
-
-# its options are PoissonEvader's, with the strongest setting's defaults (for the registry's
-# option checks and the scenario files' keys)
-StrongPoissonEvader.__init__.__signature__ = inspect.signature(PoissonEvader.__init__).replace(
-    parameters=[
-        p.replace(default=STRONG_OPTIONS[p.name]) if p.name in STRONG_OPTIONS else p
-        for p in inspect.signature(PoissonEvader.__init__).parameters.values()
-    ]
-)
