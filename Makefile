@@ -25,7 +25,7 @@ $(STAMP): pyproject.toml $(LOCK)
 	touch $(STAMP)
 
 demo: $(STAMP)
-	$(BIN)/evade compare --evaders poisson,random-walk --out out/demo --force
+	$(BIN)/evade compare --evaders poisson-paper,random-walk --out out/demo --force
 
 test: $(STAMP) lint
 	$(BIN)/python -m pytest -q $(PYTEST_ARGS)

@@ -109,7 +109,8 @@ def main(argv=None) -> int:
     runs = {}
     for name, opts in options.items():
         mine = [s.with_(evader=dict(params={**s.evader.params, **opts})) for s in scenarios]
-        table = tournament(mine, evaders=["poisson"], out=args.out / name, **common)
+        # each variant's options on top of the class's own defaults, the paper's plain field
+        table = tournament(mine, evaders=["poisson-paper"], out=args.out / name, **common)
         runs[name] = {_key(r): r for r in table}
     names = list(runs)
     first = runs[names[0]]

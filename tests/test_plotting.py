@@ -226,7 +226,7 @@ def test_plot_field_with_seen_speeds_draws_the_discs_of_the_run():
     assert int(V.mask.sum()) == masked(eng.evader.discs_for(st))
 
 
-@pytest.mark.parametrize("policy", ["poisson-strong", "poisson"])
+@pytest.mark.parametrize("policy", ["poisson-strong", "poisson", "poisson-paper"])
 def test_plot_field_draws_the_discs_the_run_recorded(policy):
     # a preset's grown discs are drawn as the run solved for them (Result.discs), not
     # rebuilt for the plain ``poisson``; a Result without recorded discs (read back from
@@ -242,7 +242,7 @@ def test_plot_field_draws_the_discs_the_run_recorded(policy):
     )
     r = simulate(s)
     C, R = r.discs
-    grown = policy == "poisson-strong"
+    grown = policy != "poisson-paper"
     assert bool(np.any(R[20] > s.pursuers.radius)) == grown
     for res in (r, dataclasses.replace(r, discs=None)):
         fig = plotting.plot_field(res, steps=[20])

@@ -319,11 +319,17 @@ def test_the_planar_ways_out_are_refused_in_space(ctx_for, option):
         make_evader("poisson", ctx_for(world, cells=16), {option: 0.5})
 
 
-def test_the_default_is_the_plain_field_and_reach_speed_current(ctx_for):
+def test_the_default_is_the_strongest_setting_and_poisson_paper_the_plain_field(ctx_for):
+    from evade import Box
     from evade.policies.evaders.poisson import STRONG_OPTIONS, STRONG_REACH
 
-    ev = make_evader("poisson", ctx_for())
+    ev = make_evader("poisson-paper", ctx_for())
     assert (ev.reach, ev.reach_speed, ev.trapped) == (0.0, "current", "nearest")
+    ev = make_evader("poisson", ctx_for())
+    assert (ev.reach, ev.reach_speed, ev.trapped) == (STRONG_REACH, "current", "flee")
+    space = World(boundary=Box((0.0, 0.0, 0.0), (4.0, 4.0, 4.0)))
+    ev = make_evader("poisson", ctx_for(space, cells=16))  # grown balls not measured in space
+    assert (ev.reach, ev.trapped) == (0.0, "flee")
     assert STRONG_REACH == 0.25
     strongest = make_evader("poisson", ctx_for(), dict(STRONG_OPTIONS))
     assert (strongest.reach, strongest.reach_speed, strongest.trapped) == (
@@ -336,19 +342,23 @@ def test_the_default_is_the_plain_field_and_reach_speed_current(ctx_for):
     s = load_scenario("round-room").with_(
         field=dict(cells=64), pursuers=dict(speed=0.8), sim=dict(steps=60)
     )
-    base = simulate(s)
-    strong = simulate(s.with_(evader=dict(params={"reach": STRONG_REACH})))
+    base = simulate(s.with_(evader=dict(policy="poisson-paper")))
+    strong = simulate(s.with_(evader=dict(policy="poisson-paper", params={"reach": STRONG_REACH})))
     assert not np.array_equal(strong.evader, base.evader)
+    default = simulate(s.with_(evader=dict(policy="poisson")))
+    same = simulate(s.with_(evader=dict(policy="poisson-paper", params=dict(STRONG_OPTIONS))))
+    np.testing.assert_array_equal(default.evader, same.evader)
 
 
 @pytest.mark.parametrize("params", [{"reach": 0.0}, {"reach": 0.0, "reach_speed": "max"}])
 def test_reach_zero_is_the_plain_field(params):
     # reach = 0 solves for the pursuers' own discs: the field of the plain radius δ
     s = load_scenario("round-room").with_(
-        field=dict(cells=64), pursuers=dict(speed=0.8), sim=dict(steps=40)
-    )
+        field=dict(cells=64), pursuers=dict(speed=0.8), sim=dict(steps=40),
+        evader=dict(policy="poisson-paper"),
+    )  # fmt: skip
     plain = simulate(s.with_(evader=dict(params=params)))
-    np.testing.assert_array_equal(plain.evader, simulate(s).evader)  # the default
+    np.testing.assert_array_equal(plain.evader, simulate(s).evader)  # the paper's default
     eng = Engine(s.with_(evader=dict(params=params)))
     eng.reset()
     for _ in range(5):
@@ -586,7 +596,7 @@ def test_trapped_flee_also_takes_the_flee_heading_inside_a_disc(ctx_for, make_st
         {"trapped": "flee", "race": 1.0, "race_speed": "max", "reach": 0.25},
     ):
         np.testing.assert_allclose(make_evader("poisson", ctx_for(), params).act(s), flee)
-    nearest = make_evader("poisson", ctx_for(), {}).act(s)
+    nearest = make_evader("poisson-paper", ctx_for(), {}).act(s)
     np.testing.assert_allclose(nearest, flee_nearest(x, P, 1.0))
     assert np.linalg.norm(nearest - flee) > 0.1
 
@@ -597,7 +607,7 @@ def test_the_flee_step_holds_out_longer_in_a_closing_ring():
     # between them: it is caught later, about as late as the flee evader itself
     from evade.policies.evaders.poisson import STRONG_OPTIONS
 
-    s = _ring(80)
+    s = _ring(80).with_(evader=dict(policy="poisson-paper"))
     times = {}
     for name, params in (("grown", {"reach": 0.25}), ("strongest", dict(STRONG_OPTIONS))):
         r = simulate(s.with_(evader=dict(params={**s.evader.params, **params})))
@@ -613,11 +623,14 @@ def test_poisson_strong_is_poisson_with_the_strongest_options(ctx_for):
 
     s = _ring(30)
     strong = simulate(s.with_(evader=dict(policy="poisson-strong")))
-    same = simulate(s.with_(evader=dict(params={**s.evader.params, **STRONG_OPTIONS})))
+    paper = s.with_(evader=dict(policy="poisson-paper"))
+    same = simulate(paper.with_(evader=dict(params={**s.evader.params, **STRONG_OPTIONS})))
     np.testing.assert_array_equal(strong.evader, same.evader)
+    default = simulate(s.with_(evader=dict(policy="poisson")))  # the same setting
+    np.testing.assert_array_equal(default.evader, same.evader)
     # any option may still be given (here the plain field back)
     plain = simulate(s.with_(evader=dict(policy="poisson-strong", params={"reach": 0.0})))
-    ref = simulate(s.with_(evader=dict(params={**s.evader.params, "trapped": "flee"})))
+    ref = simulate(paper.with_(evader=dict(params={**s.evader.params, "trapped": "flee"})))
     np.testing.assert_array_equal(plain.evader, ref.evader)
     # in a 3-D world, where discs are not grown, it keeps the flee step only
     from evade import Box

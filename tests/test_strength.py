@@ -30,7 +30,7 @@ def test_a_gain_sweep_sets_the_option_where_the_team_takes_it():
 def test_a_suite_extends_another_with_a_suite_wide_sweep(tmp_path):
     paper, strength = load_suite("paper"), load_suite("strength")
     assert [s.name for s in strength.scenarios] == [s.name for s in paper.scenarios]
-    assert strength.evaders == paper.evaders  # inherited
+    assert strength.evaders == ("poisson", *paper.evaders)  # the default beside the paper's
     assert strength.pursuers[: len(paper.pursuers)] == paper.pursuers  # its own list
     assert all(p.endswith("-geodesic") for p in strength.pursuers[len(paper.pursuers) :])
     assert strength.seeds == 10

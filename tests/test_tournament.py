@@ -542,7 +542,7 @@ def test_paper_suite_plan():
     suite = load_suite("paper")
     names = [s.name for s in suite.scenarios]
     assert names[:2] == ["ring-of-eight", "two-in-clutter"]
-    assert suite.evaders == ("poisson", "flee", "random-walk")
+    assert suite.evaders == ("poisson-paper", "flee", "random-walk")  # the paper's field
     assert suite.pursuers == ("surround-block", "voronoi", "pure-pursuit")
     assert "suite-paper" not in builtin_scenarios()
     plan = plan_tournament(

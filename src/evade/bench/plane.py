@@ -93,12 +93,25 @@ def copy_ms(cells: int, arrays: int = 5, repeats: int = 30) -> float:
     return _median_ms(run, repeats)
 
 
+#: the evader the field benchmarks measure by default: the paper's plain field (the
+#: comparison the field's speed targets were set on); the whole-step table adds the
+#: registered default ``poisson`` (the strongest setting)
+PAPER_EVADER = "poisson-paper"
+
+
+def paper_run(evader: str = PAPER_EVADER):
+    """The benchmarks' run: the built-in ``ring-of-eight`` with ``evader`` (default the
+    paper's plain field, ``poisson-paper``)."""
+    from ..scenarios import load_scenario
+
+    return load_scenario("ring-of-eight").with_(evader=dict(policy=evader))
+
+
 def workload(scenario=None):
     """(scenario, pursuers before, pursuers after one step, the evader's position)."""
-    from ..scenarios import load_scenario
     from ..sim import simulate
 
-    sc = load_scenario("ring-of-eight") if scenario is None else scenario
+    sc = paper_run() if scenario is None else scenario
     res = simulate(sc.with_(sim=dict(steps=1)), stop_on_capture=False)
     return sc, res.pursuers[0], res.pursuers[1], res.evader[1]
 
@@ -109,10 +122,9 @@ def control_workload(cells: int, scenario=None, steps: int = WARM_STEPS, *, disc
     for these pursuers from that solution. With ``discs=True`` a sixth item, ``(centres,
     radius)``: the discs the evader's next solve is for (its ``reach`` grows them,
     :meth:`~evade.policies.evaders.poisson.PoissonEvader.discs_for`)."""
-    from ..scenarios import load_scenario
     from ..sim import Engine
 
-    sc = load_scenario("ring-of-eight") if scenario is None else scenario
+    sc = paper_run() if scenario is None else scenario
     sc = sc.with_(field=dict(cells=cells), sim=dict(steps=steps + 1))
     eng = Engine(sc, stop_on_capture=False)
     eng.reset()
@@ -345,10 +357,9 @@ def pyamg_peer_ms(A, b, x0, setup_repeats: int, solve_repeats: int) -> tuple[flo
 
 def simulation_rate(cells: int = 256, steps: int = 100) -> float:
     """Steps per second of the default simulation with the field at ``cells``."""
-    from ..scenarios import load_scenario
     from ..sim import simulate
 
-    sc = load_scenario("ring-of-eight")
+    sc = paper_run()
     sc = sc.with_(field=dict(cells=cells), sim=dict(steps=steps))
     simulate(sc.with_(sim=dict(steps=2)))  # compile and warm caches
     t = time.perf_counter()
@@ -359,14 +370,13 @@ def simulation_rate(cells: int = 256, steps: int = 100) -> float:
 def step_breakdown(cells: int, steps: int = 100, scenario=None, peers: bool = True) -> StepRow:
     """Time a run of the default simulation at ``cells``, split into its parts.
 
-    The run is the default scenario (``ring-of-eight``) stepped by :class:`~evade.Engine`
+    The run is :func:`paper_run` (or ``scenario``) stepped by :class:`~evade.Engine`
     without stopping at capture, after one warm-up run (compiled kernels loaded). The field
     solve is timed inside the evader's step, so "evader" is what the policy does besides.
     """
-    from ..scenarios import load_scenario
     from ..sim import Engine
 
-    sc = load_scenario("ring-of-eight") if scenario is None else scenario
+    sc = paper_run() if scenario is None else scenario
     sc = sc.with_(field=dict(cells=cells), sim=dict(steps=steps))
     eng = Engine(sc, stop_on_capture=False)
     eng.reset()
@@ -414,20 +424,24 @@ def step_breakdown(cells: int, steps: int = 100, scenario=None, peers: bool = Tr
     ms = 1e3 / n
     shape = getattr(field, "shape", None)
     grid = "×".join(str(v) for v in reversed(shape)) if shape is not None else ""
+    cycle_ms = math.nan
+    if field is not None and field.hierarchy is not None:
+        rhs = np.ones(field.shape)
+        cycle_ms = _median_ms(lambda: field.hierarchy.cycle(rhs.copy()), 20)
     return StepRow(
         cells, n, 1e3 * setup, solve * ms, (spent["evader"] - solve) * ms,
         spent["pursuers"] * ms, (total - spent["evader"] - spent["pursuers"]) * ms,
         total * ms, pyamg_ms, float(np.mean(its)) if its else math.nan, grid,
+        sc.evader.policy, cycle_ms,
     )  # fmt: skip
 
 
 def accuracy_along_run(cells: int, steps: int = 300, every: int = 5, scenario=None):
     """Run the default simulation at ``cells`` and compare the evader's field, every
     ``every`` steps, with a direct solve for the same pursuers (where the evader is free)."""
-    from ..scenarios import load_scenario
     from ..sim import Engine
 
-    sc = load_scenario("ring-of-eight") if scenario is None else scenario
+    sc = paper_run() if scenario is None else scenario
     sc = sc.with_(field=dict(cells=cells), sim=dict(steps=steps))
     eng = Engine(sc, stop_on_capture=False)
     eng.reset()
@@ -521,8 +535,9 @@ def run(args) -> int:
         + OLD_WHAT + "\n\n" + table(rows, rate, rate_cells)
     )  # fmt: skip
     step_rows = [
-        step_breakdown(c, steps=20 if args.quick else 300)
+        step_breakdown(c, steps=20 if args.quick else 300, scenario=paper_run(ev))
         for c in ([64] if args.quick else [64, 256])
+        for ev in (PAPER_EVADER, "poisson")
     ]
     text += (
         "\n\n## The whole simulation step\n\nPyAMG's solve here is its solve alone to 1e-8 "

@@ -111,6 +111,8 @@ class StepRow:
     pyamg_solve_ms: float  # PyAMG Ruge–Stüben solve alone (set up, warm) on the same grid
     iterations: float = math.nan  # multigrid-CG iterations per field solve (mean)
     grid: str = ""  # the field's cells, e.g. "64×64" (default: cells × cells)
+    evader: str = ""  # the evader policy of the run
+    cycle_ms: float = math.nan  # one V-cycle of the evader's field, timed after the run
 
     @property
     def steps_per_s(self) -> float:
@@ -179,17 +181,19 @@ def step_table(rows: list[StepRow]) -> str:
     head = (
         "| grid | steps | set-up ms (once) | field solve ms (iters) | evader's other work ms "
         "| pursuers ms | simulator ms | whole step ms | steps/s | PyAMG solve-only to 1e-8 ms "
-        "| step / PyAMG solve to 1e-8 |"
+        "| step / PyAMG solve to 1e-8 | one V-cycle ms | step / V-cycle |"
     )
-    lines = [head, "|" + "---|" * 11]
+    lines = [head, "|" + "---|" * 13]
     for r in rows:
+        who = f" `{r.evader}`" if r.evader else ""
         lines.append(
-            f"| {r.grid or f'{r.cells}×{r.cells}'} | {r.steps} | {r.setup_ms:.1f} "
+            f"| {r.grid or f'{r.cells}×{r.cells}'}{who} | {r.steps} | {r.setup_ms:.1f} "
             f"| {r.solve_ms:.2f} "
             f"({r.iterations:.2f}) "
             f"| {r.evader_ms:.2f} | {r.pursuers_ms:.3f} | {r.simulator_ms:.2f} "
             f"| {r.step_ms:.2f} | {r.steps_per_s:.0f} | {r.pyamg_solve_ms:.2f} "
-            f"| {r.step_ms / r.pyamg_solve_ms:.2f} |"
+            f"| {r.step_ms / r.pyamg_solve_ms:.2f} | {r.cycle_ms:.3f} "
+            f"| {r.step_ms / r.cycle_ms:.1f} |"
         )
     return "\n".join(lines)
 
@@ -450,7 +454,10 @@ def targets(rows: list[Row], rate: float | None, rate_cells: int, steps=(), runs
         copy = by[1024].copy_ms / by[256].copy_ms
         got = f"{ratio:.1f} (a plain copy of the arrays: {copy:.1f})"
         line(f"time(1024²)/time(256²) ≤ {RATIO_TARGET:g}", got, ratio <= RATIO_TARGET)
-    sb = {r.cells: r for r in steps}
+    # the paper's plain field (the comparison the field's targets were set on), and the
+    # registered default's rows where the table has them
+    sb = {r.cells: r for r in steps if r.evader in ("", "poisson-paper")}
+    sd = {r.cells: r for r in steps if r.evader == "poisson"}
     if 256 in sb and math.isfinite(sb[256].pyamg_solve_ms):
         q = sb[256].step_ms / sb[256].pyamg_solve_ms
         got, ok = f"to 1e-8: {q:.2f}", q <= STEP_TARGET
@@ -463,10 +470,12 @@ def targets(rows: list[Row], rate: float | None, rate_cells: int, steps=(), runs
             )
             ok = "yes" if q2 <= STEP_TARGET else ONLY_1E8 if ok else "no"
         line(f"whole step at 256² / PyAMG solve alone ≤ {STEP_TARGET:g}", got, ok)
-    if 64 in sb:
-        got = sb[64].steps_per_s
-        line(f"whole steps per second at 64² ≥ {RATE_TARGET:,.0f}", f"{got:,.0f}",
-             got >= RATE_TARGET)  # fmt: skip
+    for who, table in (("the paper's plain field", sb), ("the default `poisson`", sd)):
+        if 64 in table:
+            r = table[64]
+            got = f"{r.steps_per_s:,.0f} (a step is {r.step_ms / r.cycle_ms:.1f} V-cycles)"
+            line(f"whole steps per second at 64², {who}, ≥ {RATE_TARGET:,.0f}", got,
+                 r.steps_per_s >= RATE_TARGET)  # fmt: skip
     if 1024 in by:
         line("peak memory of a 1024² field < 400 MB (issue 3)", f"{by[1024].peak_mb:.0f} MB",
              by[1024].peak_mb < 400)  # fmt: skip

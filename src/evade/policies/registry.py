@@ -64,8 +64,8 @@ class Preset:
     Parameters
     ----------
     base : str
-        The registered name of the policy it presets (an entry point, or a class, not
-        another preset).
+        What it presets: a ``"module:Class"`` entry point (loaded lazily), or the registered
+        name of a policy that is not itself a preset.
     options : Mapping
         Option defaults that replace the base policy's; options given when the policy is
         built still win.
@@ -78,10 +78,12 @@ class Preset:
     Examples
     --------
     >>> from evade.policies import make_evader, preset_of
-    >>> preset_of("evader", "poisson-strong").base
-    'poisson'
-    >>> sorted(preset_of("evader", "poisson-strong").options)
+    >>> preset_of("evader", "poisson").base
+    'evade.policies.evaders.poisson:PoissonEvader'
+    >>> sorted(preset_of("evader", "poisson").options)
     ['reach', 'reach_speed', 'trapped']
+    >>> preset_of("evader", "poisson-paper") is None  # the class's own defaults
+    True
     """
 
     base: str
@@ -105,19 +107,23 @@ class Preset:
 
 #: the strongest setting on the held-out scenes (docs/model.md §7), as evader options: discs
 #: grown by a quarter of the pursuers' reach at their current speeds, and the flee evader's
-#: heading where the field shows no way out
+#: heading where the field shows no way out. The registered ``poisson``'s defaults.
 STRONG_OPTIONS = MappingProxyType({"reach": 0.25, "reach_speed": "current", "trapped": "flee"})
+
+_POISSON = "evade.policies.evaders.poisson:PoissonEvader"
+# the strongest setting as data: grown balls were not measured in space, where it keeps the
+# paper's discs (its trapped rule applies)
+_STRONG = dict(options=STRONG_OPTIONS, by_dim={3: {"reach": 0.0}})
 
 #: name → ``"module:Class"`` entry point, the class itself (once loaded or registered), or a
 #: :class:`Preset` of another name.
 EVADERS: dict[str, str | type | Preset] = {
-    "poisson": "evade.policies.evaders.poisson:PoissonEvader",
-    "poisson-strong": Preset(
-        "poisson",
-        STRONG_OPTIONS,
-        by_dim={3: {"reach": 0.0}},  # grown balls were not measured in space
-        summary="poisson with the strongest setting on the held-out scenes",
-    ),
+    # the Poisson evader with the strongest setting on the held-out scenes (the default)
+    "poisson": Preset(_POISSON, **_STRONG, summary="the Poisson evader, strongest setting"),
+    # the paper's plain field: the class's own defaults (the demo and the paper suite)
+    "poisson-paper": _POISSON,
+    # the name the strongest setting had before it became the default
+    "poisson-strong": Preset(_POISSON, **_STRONG, summary="the same as poisson"),
     "harmonic": "evade.policies.evaders.harmonic:HarmonicEvader",
     "modified-hpf": "evade.policies.evaders.modified_hpf:ModifiedHPFEvader",
     "random-walk": "evade.policies.evaders.basic:RandomWalkEvader",
@@ -166,7 +172,7 @@ def _register(kind: str, name: str, target):
     if target is None:
         return add  # used as a class decorator
     if isinstance(target, Preset):
-        base = table.get(target.base)
+        base = target.base if ":" in target.base else table.get(target.base)
         if base is None or isinstance(base, Preset):
             raise ValueError(
                 f"{kind} preset {name!r}: its base {target.base!r} must be a registered "
@@ -290,7 +296,7 @@ def entry_point(kind: str, name: str) -> str:
     """The ``"module:Class"`` a name stands for (without importing it; a preset's base's)."""
     obj = _table(kind)[name]
     if isinstance(obj, Preset):
-        return entry_point(kind, obj.base)
+        return obj.base if ":" in obj.base else entry_point(kind, obj.base)
     return obj if isinstance(obj, str) else _path(obj)
 
 
@@ -301,6 +307,13 @@ def preset_of(kind: str, name: str) -> Preset | None:
 
 
 def _load(kind: str, name: str, target: str) -> type:
+    obj = _import(kind, name, target)
+    _table(kind)[name] = obj
+    return obj
+
+
+def _import(kind: str, name: str, target: str) -> type:
+    """The class an entry point names (``name``: the policy it is for, in errors)."""
     module, _, attr = target.partition(":")
     try:
         obj = importlib.import_module(module)
@@ -312,7 +325,6 @@ def _load(kind: str, name: str, target: str) -> type:
         raise EvadeError(f"{kind} policy {name!r}: {target!r} is not a class")
     if not obj.__dict__.get("name"):
         obj.name = name
-    _table(kind)[name] = obj
     return obj
 
 
@@ -327,6 +339,8 @@ def policy_class(kind: str, name: str, where: str = "policy") -> type:
         raise EvadeError(f"{where}: unknown {kind} policy {name!r} (known: {known})")
     obj = table[name]
     if isinstance(obj, Preset):
+        if ":" in obj.base:
+            return _import(kind, name, obj.base)
         return policy_class(kind, obj.base, where)
     return _load(kind, name, obj) if isinstance(obj, str) else obj
 

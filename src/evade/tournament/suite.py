@@ -142,7 +142,7 @@ def load_suite(name_or_path) -> Suite:
     >>> from evade import load_suite
     >>> suite = load_suite("paper")
     >>> suite.name, suite.evaders, suite.seeds
-    ('paper', ('poisson', 'flee', 'random-walk'), 40)
+    ('paper', ('poisson-paper', 'flee', 'random-walk'), 40)
     >>> suite.scenarios[0].name, suite.scenarios[0].field.cells, suite.scenarios[0].starts.mode
     ('ring-of-eight', 64, 'ring')
     >>> strength = load_suite("strength")

@@ -26,7 +26,7 @@ __all__ = [
 ]
 
 #: the ``reach`` chosen on the held-out scenes (docs/model.md §7): the strongest setting
-#: there (:data:`STRONG_OPTIONS`, the registry's ``poisson-strong`` preset)
+#: there (:data:`STRONG_OPTIONS`: the registered ``poisson``'s defaults)
 STRONG_REACH = STRONG_OPTIONS["reach"]
 
 
@@ -108,6 +108,12 @@ class PoissonEvader(PolicyBase):
     replaced by the gradient step). When the evader is not in the free region of the solve
     (inside a pursuer's disc) the field says nothing useful there, and it flees straight
     away from the nearest pursuer at full speed (or as ``trapped`` says).
+
+    The defaults below are the paper's plain field: the registered ``poisson-paper``. The
+    registered ``poisson`` is this class with the strongest setting on the held-out scenes
+    as its defaults (:data:`STRONG_OPTIONS`, a :class:`~evade.policies.registry.Preset`:
+    ``reach = 0.25``, ``trapped = "flee"``; ``reach = 0`` in a 3-D world, where grown balls
+    were not measured).
 
     The evader is made of parts (:mod:`.poisson_parts`, docs/model.md §7): a disc model
     (plain, ``lead``, ``reach``), one speed model for every part that needs the pursuers'
@@ -194,7 +200,7 @@ class PoissonEvader(PolicyBase):
         "current"`` (:data:`STRONG_REACH`) and ``trapped = "flee"``: there, with 20 seeds,
         it lowered the captures from 304 to 184 of 880 and the cells where the evader did
         worse than ``flee`` from 8 to 0 of 44 (the grown discs alone: 221 and 5): the
-        registry's ``poisson-strong`` preset.
+        registered ``poisson``'s defaults (a preset; ``poisson-strong`` is the same).
     speeds : {"current", "max", "seen", "closing"}, default "current"
         The one speed model: the pursuers' speeds every part that needs them uses (``reach``
         and ``race``, unless ``reach_speed`` or ``race_speed`` name another). Each
@@ -633,9 +639,10 @@ def _length(pts: np.ndarray) -> float:
 
 class StrongPoissonEvader(PoissonEvader):
     """``poisson`` with the strongest setting's options by default (:data:`STRONG_OPTIONS`,
-    docs/model.md §7), for code that builds it by class. The registry's ``poisson-strong``
-    is not this class but a preset, data (:class:`~evade.policies.registry.Preset`): the
-    same options, ``reach = 0`` in a 3-D world.
+    docs/model.md §7), for code that builds it by class. The registered ``poisson`` and
+    ``poisson-strong`` are not this class but presets, data
+    (:class:`~evade.policies.registry.Preset`): the same options, ``reach = 0`` in a 3-D
+    world.
 
     Examples
     --------
@@ -647,5 +654,5 @@ class StrongPoissonEvader(PoissonEvader):
     def __init__(self, ctx: PolicyContext, **options):
         from ..registry import preset_of
 
-        strong = preset_of("evader", "poisson-strong").defaults(ctx.world.dim)
+        strong = preset_of("evader", "poisson").defaults(ctx.world.dim)
         super().__init__(ctx, **{**strong, **options})
