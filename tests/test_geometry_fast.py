@@ -196,6 +196,10 @@ def test_world_fast_paths_match_the_plain_maximum(world, seed):
     assert same(phi, ref_phi(world, P))
     assert same(world.normal(P), ref_normal(world, P))
     assert world._fast_ok
+    # a few points at a time take the scalar path: the same numbers, zeros' signs included
+    for k in range(0, min(len(P), 40), 3):
+        few = np.ascontiguousarray(P[k : k + 3], dtype=float)
+        assert same(world.signed_distance(few), ref_phi(world, few))
     assert all(same(world._phi1(x, y), v) for (x, y), v in zip(P.tolist(), phi, strict=True))
     N = np.array([world._normal1(x, y) for x, y in P.tolist()])
     assert same(N, world.normal(P))
@@ -209,6 +213,7 @@ def test_a_point_on_two_walls_keeps_the_sign_of_the_zero_np_maximum_keeps():
     phi = world.signed_distance([[0.0, 4.0]])
     assert same(world._phi1(0.0, 4.0), phi[0])
     assert same(phi, ref_phi(world, [[0.0, 4.0]]))
+    assert same(world.signed_distance(np.array([[0.0, 4.0]])), phi)  # the few-point path
     # and with the pieces the other way round
     world = World(boundary=Rectangle((-2, 3), (0, 5)), obstacles=(Rectangle((0, 0), (10, 10)),))
     assert same(world._phi1(0.0, 4.0), world.signed_distance([[0.0, 4.0]])[0])

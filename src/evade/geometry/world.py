@@ -20,6 +20,8 @@ _BUILTIN = (Circle, Polygon, Rectangle)
 # the slack, times (1 + the largest coordinate of any bound), of the bounding-box lower bound
 # on a shape's computed signed distance: orders of magnitude above its round-off
 _SLACK = 1e-9
+# up to this many points, signed_distance takes the scalar path (one point at a time)
+_FEW = 4
 
 __all__ = ["World"]
 
@@ -121,6 +123,17 @@ class World:
         It is the maximum of the pieces' signed distances, exact near each piece and a lower
         bound on the distance to the free space elsewhere.
         """
+        if (
+            type(points) is np.ndarray
+            and points.ndim == 2
+            and points.shape[1] == 2
+            and len(points) <= _FEW
+            and points.dtype == np.float64
+            and self._fast_ok
+            and np.isfinite(points).all()
+        ):
+            # a few points (a policy's queries): the scalar path, the same numbers to the bit
+            return np.array([self._phi1(float(x), float(y)) for x, y in points])
         phi = self.boundary.signed_distance(points)
         for o in self.obstacles:
             phi = np.maximum(phi, -o.signed_distance(points))
