@@ -207,6 +207,40 @@ class World:
         slack = _SLACK * (1.0 + self.size + max(abs(float(v)) for v in self.bounds))
         return slack, kind, room, room_poly, circles, rects, polys, offsets
 
+    @cached_property
+    def _sdf_table(self) -> np.ndarray | None:
+        """The world as one table for the compiled signed distance and normal
+        (:mod:`.sdfkernel`, whose notes give the layout): the pieces, the room first, and
+        the polygons' edges. None where the world is not planar built-in shapes, or a
+        polygon has an edge of zero length (its NumPy distance is NaN: no closed form to
+        match)."""
+        if not (self._fast_ok and self.dim == 2):
+            return None
+        pieces = (self.boundary, *self.obstacles)
+        k = len(pieces)
+        head = np.zeros((k + 1, 9))
+        head[0, :3] = (k, self._boxes[3], self._normal_eps)
+        edges = []
+        row = k + 1  # the first row of the next polygon's edges
+        for i, s in enumerate(pieces, start=1):
+            if i > 1:
+                head[i, 5:] = [float(v) for v in s.bounds]
+            if type(s) is Rectangle:
+                (cx, cy), (hx, hy) = s._centre_half_floats
+                head[i, :5] = (0.0, cx, cy, hx, hy)
+            elif type(s) is Circle:
+                head[i, :4] = (1.0, float(s.center[0]), float(s.center[1]), float(s.radius))
+            else:
+                A, B, E, EE = s._edges[:4]
+                if not np.all(EE > 0.0):
+                    return None
+                head[i, :3] = (2.0, row, row + len(A))
+                rows = np.zeros((len(A), 9))
+                rows[:, :6] = np.column_stack((A, E, EE, B[:, 1]))
+                edges.append(rows)
+                row += len(A)
+        return np.ascontiguousarray(np.concatenate([head, *edges]))
+
     def surely_free(self, P: np.ndarray, level: float) -> bool:
         """Whether ``signed_distance(P) > level`` is False for every row of ``P`` (n, 2) with
         a margin: each piece is below ``level`` by more than a slack far above round-off.

@@ -3,13 +3,15 @@
 from __future__ import annotations
 
 import math
+from fractions import Fraction
 
 import numpy as np
 
+from ..core.compiled import HAVE_NUMBA, kernels
 from ..core.errors import EvadeError
 from ..geometry import World
 
-__all__ = ["Mover"]
+__all__ = ["Mover", "dot_form"]
 
 # moves stay this far (times the room size) inside the free space
 _MARGIN = 1e-7
@@ -30,14 +32,25 @@ class Mover:
 
     Notes
     -----
-    For a :class:`~evade.World` of the built-in shapes (its ``signed_distance`` and
+    For a planar :class:`~evade.World` of the built-in shapes (its ``signed_distance`` and
     ``normal`` not overridden, nor :meth:`phi`) the moves take a fast path that gives the
-    very same positions, to the bit: one threshold test of all samples that looks only at obstacles
-    near them (``World._exceeds``), and a move cut at a wall traced on floats, one point
-    at a time, with the scalar ``World._phi1`` and ``World._normal1``. The vector
-    operations whose rounding depends on the library (the 2-vector dot products and norms)
-    are still done by NumPy on arrays. Setting the attribute ``fast`` to False keeps the
-    plain array code (the reference the tests compare the fast path with).
+    very same positions as the plain array code, to the bit (zeros' signs included).
+
+    With Numba (the ``fast`` extra) every move is one compiled call
+    (:mod:`evade.sim.slidekernel`): the samples of all moves, then, for a move that comes
+    near a wall, the push-in, the cut by bisection, the slides and the cap on their length,
+    on the world's compiled signed distance and normal (:mod:`evade.geometry.sdfkernel`, the
+    formulas of the shapes' NumPy code). The one operation whose rounding depends on the
+    library, the dot product of two 2-vectors that ``np.linalg.norm`` and ``@`` hand to BLAS,
+    is rounded as NumPy rounds it (a plain or a fused sum of the products, found once per
+    process: :func:`dot_form`); where it is neither, and without Numba, a move cut at a
+    wall is traced in Python instead, one point at a time, with the scalar
+    ``World._phi1`` and ``World._normal1`` and NumPy's dot products, after one threshold
+    test of all samples that looks only at obstacles near them (``World._exceeds``).
+
+    The attribute ``compiled`` (False: the Python trace) and ``fast`` (False: the plain
+    array code, the reference the tests compare both with) choose the path. 3-D worlds take
+    the plain array code.
     """
 
     def __init__(self, world: World):
@@ -53,6 +66,8 @@ class Mover:
             and world.dim == 2
             and world._fast_ok
         )
+        self._table = world._sdf_table if self.fast else None
+        self.compiled = bool(HAVE_NUMBA and self._table is not None and dot_form() >= 0)
 
     def phi(self, X: np.ndarray) -> np.ndarray:
         return self.world.signed_distance(X)
@@ -167,9 +182,16 @@ class Mover:
     def _move_fast(self, X, D) -> np.ndarray:
         X = np.array(X, dtype=float)
         D = np.asarray(D, dtype=float)
-        out = X + D
         if X.ndim != 2 or X.shape[1] != 2 or D.shape != X.shape:
             return self._move_reference(X, D)
+        if self.compiled:
+            out = np.empty_like(X)
+            move = kernels("evade.sim.slidekernel").move
+            D = np.ascontiguousarray(D)
+            args = (self.spacing, self.margin, self._table, _FORM[0])
+            if move(X, D, out, *args):
+                return out
+        out = X + D
         n = len(X)
         # the longest move, by np.linalg.norm's formula (the root of the largest sum of
         # squares is the largest root); raises on no rows, as before
@@ -275,3 +297,47 @@ def _norm(v: np.ndarray) -> float:
     root of ``v.dot(v)`` (the dot product may be fused, so it is not ``v0² + v1²``)."""
     v = v.ravel(order="K")
     return math.sqrt(v.dot(v))
+
+
+# 2-vector pairs whose dot product rounds three ways (the products summed, the second fused
+# into the sum, the first): NumPy's answer says which its BLAS does; and vectors whose norm
+# tells the plain sum from a fused one
+_DOT_PROBES = (
+    ((-0.23342252376577002, -0.255790031399391), (0.9620005318430944, -1.1814468079562157)),
+    ((1.1888306785373703, -1.014468137602427), (0.6666833259020761, 0.7952990996016167)),
+    ((-0.339531008698164, -0.350530218612727), (-0.3294499574610804, 0.28390511348310316)),
+)
+_NORM_PROBES = ((0.7487457707345911, 1.6347830429585775),)
+# the form found, once per process (None: not yet probed)
+_FORM: list = [None]
+
+
+def _dot_candidates(a, b) -> tuple[float, float, float]:
+    """``a·b`` of two 2-vectors rounded as ``a0·b0 + a1·b1``, with the second product fused
+    into the sum (``fma(a1, b1, a0·b0)``), and with the first: exact sums, rounded once."""
+    p0, p1 = a[0] * b[0], a[1] * b[1]
+    return (
+        p0 + p1,
+        float(Fraction(p0) + Fraction(a[1]) * Fraction(b[1])),
+        float(Fraction(p1) + Fraction(a[0]) * Fraction(b[0])),
+    )
+
+
+def dot_form() -> int:
+    """How NumPy rounds the dot product of two 2-vectors (``a @ b``, ``a.dot(b)`` and
+    ``np.linalg.norm``, which BLAS computes): 0 the plain sum of the products, 1 the second
+    product fused into the sum, 2 the first; −1 none of these (the compiled mover is then
+    not used). Found once per process, on probe vectors that tell the forms apart."""
+    if _FORM[0] is None:
+        forms = {0, 1, 2}
+        for a, b in _DOT_PROBES:
+            u, v = np.array(a), np.array(b)
+            c = _dot_candidates(a, b)
+            got = (float(u @ v), float(u.dot(v)), float(np.dot(u, v)))
+            forms &= {f for f in range(3) if all(g == c[f] for g in got)}
+        for a in _NORM_PROBES:
+            c = _dot_candidates(a, a)
+            got = float(np.linalg.norm(np.array(a)))
+            forms &= {f for f in range(3) if math.sqrt(c[f]) == got}
+        _FORM[0] = forms.pop() if len(forms) == 1 else -1
+    return _FORM[0]
