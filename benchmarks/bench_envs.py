@@ -16,6 +16,10 @@ each is kept), on one core (thread counts pinned before NumPy is imported):
   room, circular obstacles of radius 0.6 at seeded places), every agent learned (no field
   solved), actions a pre-drawn random sequence in [-1, 1] (a fixed action drives every agent
   into a corner, where each step slides along two walls: that is measured too).
+- The same ParallelEnv on the built-in ``ring-of-eight`` scenario (9 agents, a cluttered
+  room), random actions against every agent pushing down-left (action (-1, -1)): the agents
+  end pressed into the triangle and the room's corner, and every step of each is cut at a
+  wall and slid along it (its ratio to the random actions is printed).
 - The same ParallelEnv with the Poisson evader scripted (64 cells) against 8 learned pursuers.
 - ``evade/Evade-v0`` and ``evade/Pursue-v0``: the single environment against the natively
   batched vector one (``gymnasium.make_vec(..., vectorization_mode="vector_entry_point")``),
@@ -94,15 +98,15 @@ def _scene(pursuers: int, obstacles: int):
     )
 
 
-def _evade_parallel(scene, steps: int, scripted=None, fixed: bool = False) -> float:
+def _evade_parallel(scene, steps: int, scripted=None, fixed: float | None = None) -> float:
     from evade.envs import pursuit_evasion_v0
 
     env = pursuit_evasion_v0.parallel_env(scenario=scene, scripted=scripted, max_cycles=500)
     env.reset(seed=0)
     names = list(env.possible_agents)
     rng = np.random.default_rng(1)
-    if fixed:
-        A = np.full((steps, len(names), 2), 0.5, dtype=np.float32)
+    if fixed is not None:  # every agent the action (fixed, fixed)
+        A = np.full((steps, len(names), 2), fixed, dtype=np.float32)
     else:
         A = rng.uniform(-1, 1, (steps, len(names), 2)).astype(np.float32)
     t = time.perf_counter()
@@ -154,6 +158,7 @@ def measure(steps: int, rounds: int, num_envs: int) -> list[tuple[str, str, floa
     small, large = _scene(3, 2), _scene(8, 5)
     single_kw = {"scenario": small, "pursuers": "pure-pursuit"}
     pursue_kw = {"scenario": large, "evader": "poisson", "field_cells": 64}
+    ring = "ring-of-eight (9 agents), all learned"
     jobs = {
         ("3 pursuers, 2 obstacles", f"MPE2 {MPE2_ENV}, fixed actions"): lambda: _mpe(
             3, 2, steps, True
@@ -165,7 +170,7 @@ def measure(steps: int, rounds: int, num_envs: int) -> list[tuple[str, str, floa
             small, steps
         ),
         ("3 pursuers, 2 obstacles", "evade ParallelEnv, all learned, fixed actions"): (
-            lambda: _evade_parallel(small, steps, fixed=True)
+            lambda: _evade_parallel(small, steps, fixed=0.5)
         ),
         ("8 pursuers, 5 obstacles", f"MPE2 {MPE2_ENV}, fixed actions"): lambda: _mpe(
             8, 5, steps, True
@@ -175,6 +180,12 @@ def measure(steps: int, rounds: int, num_envs: int) -> list[tuple[str, str, floa
         ),
         ("8 pursuers, 5 obstacles", "evade ParallelEnv, Poisson evader scripted (64 cells)"): (
             lambda: _evade_parallel(large, max(steps // 4, 10), scripted={"evader": "poisson"})
+        ),
+        (ring, "evade ParallelEnv, random actions"): (
+            lambda: _evade_parallel("ring-of-eight", steps)
+        ),
+        (ring, "evade ParallelEnv, every agent pushing into an obstacle"): (
+            lambda: _evade_parallel("ring-of-eight", steps, fixed=-1.0)
         ),
         ("Evade-v0 vs pure pursuit (3, 2)", "single environment"): lambda: _gym_single(
             "evade/Evade-v0", single_kw, steps
@@ -201,9 +212,10 @@ def table(rows) -> str:
     for g, c, v in rows:
         if c.startswith("MPE2") and "fixed" in c:
             base[g] = v
-    first = {}
-    for g, _c, v in rows:
+    first, first_name = {}, {}
+    for g, c, v in rows:
         first.setdefault(g, v)
+        first_name.setdefault(g, c.removeprefix("evade ParallelEnv, "))
     out = [
         f"Peer: MPE2 {mpe2_version()} (`mpe2.{MPE2_ENV}`), measured in the same run.",
         "",
@@ -212,7 +224,7 @@ def table(rows) -> str:
     ]
     for g, c, v in rows:
         ref = base.get(g, first[g])
-        name = "MPE2 (fixed)" if g in base else "the single environment"
+        name = "MPE2 (fixed)" if g in base else f"the {first_name[g]}"
         out.append(f"| {g} | {c} | {v:,.0f} | {v / ref:.2f}× {name} |")
     return "\n".join(out)
 
