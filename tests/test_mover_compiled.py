@@ -23,7 +23,11 @@ from evade.sim import Mover
 from evade.sim import mover as mover_module
 from test_geometry_fast import SETTINGS, probe_points, same, worlds
 
-pytestmark = pytest.mark.skipif(not HAVE_NUMBA, reason="Numba (the `fast` extra) missing")
+pytestmark = pytest.mark.skipif(
+    not HAVE_NUMBA or mover_module.dot_form() < 0,
+    reason="Numba (the `fast` extra) missing, or NumPy's 2-vector dot products rounded in "
+    "none of the forms the compiled mover knows (the Python trace is used)",
+)
 
 
 def movers(world: World) -> tuple[Mover, Mover, Mover]:
@@ -199,7 +203,7 @@ def test_the_dot_form_is_numpys():
     from evade.sim import slidekernel
 
     form = mover_module.dot_form()
-    assert form in (0, 1, 2)  # the forms this library's BLAS may take, found
+    assert form in (0, 1, 2)
     rng = np.random.default_rng(3)
     for _ in range(2000):
         a, b = rng.normal(size=2), rng.normal(size=2)
