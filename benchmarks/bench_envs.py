@@ -158,6 +158,10 @@ def measure(steps: int, rounds: int, num_envs: int) -> list[tuple[str, str, floa
     small, large = _scene(3, 2), _scene(8, 5)
     single_kw = {"scenario": small, "pursuers": "pure-pursuit"}
     pursue_kw = {"scenario": large, "evader": "poisson", "field_cells": 64}
+    # the configuration: ring-of-eight at 64 cells (8 pursuers, 5 obstacles), the
+    # Poisson evader with its default options, and the paper's plain field beside it
+    ring_kw = {"scenario": "ring-of-eight", "evader": "poisson", "field_cells": 64}
+    paper_kw = {**ring_kw, "evader": "poisson-paper"}
     ring = "ring-of-eight (9 agents), all learned"
     jobs = {
         ("3 pursuers, 2 obstacles", f"MPE2 {MPE2_ENV}, fixed actions"): lambda: _mpe(
@@ -198,6 +202,16 @@ def measure(steps: int, rounds: int, num_envs: int) -> list[tuple[str, str, floa
         ),
         ("Pursue-v0 vs Poisson (8, 5)", f"vector environment, {num_envs} episodes"): (
             lambda: _gym_vector("evade/Pursue-v0", pursue_kw, steps, num_envs)
+        ),
+        ("Pursue-v0 vs Poisson, ring-of-eight (8, 5)", "single environment"): (
+            lambda: _gym_single("evade/Pursue-v0", ring_kw, max(steps // 4, 10))
+        ),
+        (
+            "Pursue-v0 vs Poisson, ring-of-eight (8, 5)",
+            f"vector environment, {num_envs} episodes",
+        ): (lambda: _gym_vector("evade/Pursue-v0", ring_kw, steps, num_envs)),
+        ("Pursue-v0 vs Poisson, ring-of-eight (8, 5)", "single environment, `poisson-paper`"): (
+            lambda: _gym_single("evade/Pursue-v0", paper_kw, max(steps // 4, 10))
         ),
     }
     best: dict = {}
