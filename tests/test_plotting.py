@@ -460,3 +460,19 @@ def test_animate_3d_refuses_a_2d_result(result):
 
     with pytest.raises(ValueError, match="3-D world"):
         animate_3d(result, "never.gif")
+
+
+def test_field_slices_solve_for_the_balls_the_run_recorded():
+    # in 3-D the grown balls (reach) are drawn as the run solved for them
+    from evade import PoissonField, load_scenario
+
+    s = load_scenario("cage-3d").with_(sim=dict(steps=4), evader=dict(params={"reach": 0.5}))
+    r = simulate(s, stop_on_capture=False)
+    C, R = r.discs
+    assert np.all(R[3] >= s.pursuers.radius) and np.any(R[3] > s.pursuers.radius)
+    fig = plotting.plot_field_slices(r, step=3)
+    field = PoissonField.from_config(s.world, s.field)
+    want = field.solve(C[3], R[3]).V
+    k = int(np.clip(np.floor((r.evader[3][2] - field.origin[2]) / field.h), 0, field.nz - 1))
+    got = fig.axes[0].images[0].get_array()
+    np.testing.assert_array_equal(np.ma.filled(got, np.nan), want[k])

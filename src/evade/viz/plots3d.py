@@ -99,15 +99,21 @@ def plot_trajectory_3d(result, ax=None, path=None, title: str | None = None):
 
 def plot_field_slices(result, path=None, step: int | None = None):
     """V on the three axis-aligned slices through the evader at ``step`` (default: the last),
-    for the pursuers there; the equilibrium N is marked where a slice passes near it."""
+    for the balls the evader solved for there (the run's record, :attr:`~evade.Result.discs`;
+    the pursuers' own balls where it recorded none); the equilibrium N is marked where a
+    slice passes near it."""
     from ..fields import PoissonField
 
     s = result.scenario
     k = len(result.evader) - 1 if step is None else int(step)
     x = np.asarray(result.evader[k], dtype=float)
     P = np.asarray(result.pursuers[k], dtype=float).reshape(-1, 3)
+    radius = s.pursuers.radius
+    recorded = getattr(result, "discs", None)
+    if recorded is not None and np.all(np.isfinite(recorded[0][k])):
+        P, radius = recorded[0][k], recorded[1][k]
     field = PoissonField.from_config(s.world, s.field)
-    sol = field.solve(P, s.pursuers.radius)
+    sol = field.solve(P, radius)
     N = sol.equilibrium()
     V = sol.V
     ijk = [int(np.clip(np.floor((x[a] - field.origin[a]) / field.h), 0, n - 1))
