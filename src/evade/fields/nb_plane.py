@@ -184,8 +184,16 @@ def _extend_until(V, layers, need):
 def nb_fill_uncovered(x, V, now, before, boxes, margin):
     """Cells active ``now`` but not ``before`` (the ones a moving disc uncovered), in windows
     ``margin`` cells around each box ``(j0, j1, i0, i1)``, get ``V`` extended by ``margin``
-    layers over the window (:func:`nb_extend`; still unknown: the window's smallest value)."""
+    layers over the window (:func:`nb_extend`; still unknown: the window's smallest value).
+
+    The extension of :func:`_extend_until` (the same values: each layer sets the unknown
+    cells from the cells known before it, neighbours in the same order), done on a list of
+    the window's unknown cells, with the counts and the window's smallest value kept as it
+    goes rather than recounted by a pass over the window per layer.
+    """
     ny, nx = x.shape
+    dj = (0, 0, 1, -1)
+    di = (1, -1, 0, 0)
     for k in range(boxes.shape[0]):
         ja, jb = max(boxes[k, 0] - margin, 0), min(boxes[k, 1] + margin, ny)
         ia, ib = max(boxes[k, 2] - margin, 0), min(boxes[k, 3] + margin, nx)
@@ -194,20 +202,76 @@ def nb_fill_uncovered(x, V, now, before, boxes, margin):
             for i in range(ia, ib):
                 if now[j, i] and not before[j, i]:
                     found = True
+                    break
+            if found:
+                break
         if not found:
             continue
-        W = np.ascontiguousarray(V[ja:jb, ia:ib])
-        need = np.empty(W.shape, dtype=np.bool_)
-        for j in range(ja, jb):
-            for i in range(ia, ib):
-                need[j - ja, i - ia] = now[j, i] and not before[j, i]
-        E = _extend_until(W, margin, need)
-        lo = _lowest(W)
-        for j in range(ja, jb):
-            for i in range(ia, ib):
-                if now[j, i] and not before[j, i]:
-                    e = E[j - ja, i - ia]
-                    x[j, i] = e if np.isfinite(e) else lo
+        m, n = jb - ja, ib - ia
+        E = np.empty((m, n))
+        known = np.empty((m, n), dtype=np.bool_)
+        need = np.empty((m, n), dtype=np.bool_)
+        todo = np.empty(m * n, dtype=np.int64)  # the unknown cells (flat in the window)
+        fill = np.empty(m * n, dtype=np.int64)  # the cells to fill
+        lo = np.inf  # the window's smallest known value (as _lowest)
+        missing = 0
+        wanted = 0
+        nfill = 0
+        for a in range(m):
+            for c in range(n):
+                v = V[ja + a, ia + c]
+                E[a, c] = v
+                kn = not np.isnan(v)
+                known[a, c] = kn
+                if kn:
+                    if v < lo:
+                        lo = v
+                else:
+                    todo[missing] = a * n + c
+                    missing += 1
+                nd = now[ja + a, ia + c] and not before[ja + a, ia + c]
+                need[a, c] = nd
+                if nd:
+                    fill[nfill] = a * n + c
+                    nfill += 1
+                    if not kn:
+                        wanted += 1
+        for _ in range(margin):
+            if missing == 0 or wanted == 0:
+                break
+            for t in range(missing):
+                a, c = todo[t] // n, todo[t] % n
+                acc = 0.0
+                cnt = 0
+                for d in range(4):
+                    a1, c1 = a + dj[d], c + di[d]
+                    if a1 < 0 or a1 >= m or c1 < 0 or c1 >= n or not known[a1, c1]:
+                        continue
+                    v1 = E[a1, c1]
+                    a2, c2 = a1 + dj[d], c1 + di[d]
+                    if 0 <= a2 < m and 0 <= c2 < n and known[a2, c2]:
+                        acc += 2.0 * v1 - E[a2, c2]
+                    else:
+                        acc += v1
+                    cnt += 1
+                if cnt > 0:
+                    E[a, c] = acc / cnt
+            # the cells set in this layer are known from the next one on
+            left = 0
+            for t in range(missing):
+                a, c = todo[t] // n, todo[t] % n
+                if np.isnan(E[a, c]):
+                    todo[left] = todo[t]
+                    left += 1
+                else:
+                    known[a, c] = True
+                    if need[a, c]:
+                        wanted -= 1
+            missing = left
+        for t in range(nfill):
+            a, c = fill[t] // n, fill[t] % n
+            e = E[a, c]
+            x[ja + a, ia + c] = e if np.isfinite(e) else lo
 
 
 @_jit

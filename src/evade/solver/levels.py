@@ -130,6 +130,11 @@ class CompiledPlane(_CompiledWhole):
     def matvec_dot(self, st: Stencil, p, Ap) -> float:
         return self._nb2.nb_matvec_dot(p, st.diag, st.wx, st.wy, Ap)
 
+    def dense_into(self, st: Stencil, A: np.ndarray) -> bool:
+        """The level's dense matrix over ``A`` in place (:func:`~.nb_plane.nb_dense_matrix`);
+        True when any entry changed."""
+        return self._nb2.nb_dense_matrix(st.diag, st.wx, st.wy, A)
+
     def coarsen_box(self, f: Stencil, c: Stencil, box: Box) -> None:
         """In place, no sub-arrays."""
         (j0, j1), (i0, i1) = box

@@ -135,6 +135,12 @@ class VCycle:
         #: the levels' inverse diagonals where a compiled smoother multiplies by them
         self._inv = [1.0 / s.diag for s in levels] if self.k.uses_inv else None
         self._factorised = None
+        #: the coarsest level's dense matrix, kept where the kernel set builds it in place
+        #: (``dense_into``) and compares it with the one factorised last as it goes
+        self._dense = None
+        if self.k.dense_into is not None:
+            n = levels[-1].diag.size
+            self._dense = np.full((n, n), np.nan)
         self._work = None
         self._x = [np.zeros(lv.shape) for lv in levels]
         self._b = [np.zeros(lv.shape) for lv in levels]
@@ -167,20 +173,28 @@ class VCycle:
         """(Re)factorise the coarsest level, unless its coefficients are those factorised
         last (compared array by array: cheaper than building the dense matrix)."""
         last = self.levels[-1]
-        arrays = (last.diag, *last.faces)
-        if self._factorised is not None and all(
-            np.array_equal(a, b) for a, b in zip(arrays, self._factorised, strict=True)
-        ):
-            return
-        A = dense_matrix(last)
+        if self._dense is not None:
+            # one compiled pass builds the matrix over the last one and compares the two
+            if not self.k.dense_into(last, self._dense) and self._factorised is not None:
+                return
+            A, arrays = self._dense, None
+        else:
+            arrays = (last.diag, *last.faces)
+            if self._factorised is not None and all(
+                np.array_equal(a, b) for a, b in zip(arrays, self._factorised, strict=True)
+            ):
+                return
+            A = dense_matrix(last)
+        self._factorised = None
         try:
             L = np.linalg.cholesky(A)
         except np.linalg.LinAlgError:
             raise SolverError("multigrid: the coarsest level is not positive definite") from None
         self._chol = (L, True)
         self._lower = L
-        #: copies of the coarsest level's coefficients that ``L`` factorises
-        self._factorised = tuple(a.copy() for a in arrays)
+        #: what ``L`` factorises: copies of the coarsest level's coefficients (or True where
+        #: the kept dense matrix is it)
+        self._factorised = True if arrays is None else tuple(a.copy() for a in arrays)
 
     def work(self) -> tuple[np.ndarray, ...]:
         """Four fine-level work arrays of the compiled CG (``r, p, z, Ap``), kept between

@@ -448,3 +448,33 @@ def nb_start(x, b, diag, wx, wy, active, r):
             bb += b[j, i] * b[j, i]
             rr += s * s
     return bb, rr
+
+
+@_jit
+def nb_dense_matrix(diag, wx, wy, A):
+    """``A`` (n, n) overwritten with the level's matrix as a dense array (the numbers of
+    :func:`evade.solver.multigrid.dense_matrix`: the diagonal, ``0 − w`` at each pair of
+    neighbours, +0 elsewhere); returns whether any entry differs (``!=``) from what ``A``
+    held before, so that a factorisation of the old contents can be kept."""
+    ny, nx = diag.shape
+    n = ny * nx
+    changed = False
+    for k in range(n):
+        j, i = k // nx, k % nx
+        row = A[k]
+        for m in range(n):
+            v = 0.0
+            if m == k:
+                v = diag[j, i]
+            elif m == k + 1 and i + 1 < nx:
+                v = 0.0 - wx[j, i + 1]
+            elif m == k - 1 and i > 0:
+                v = 0.0 - wx[j, i]
+            elif m == k + nx:
+                v = 0.0 - wy[j + 1, i]
+            elif m == k - nx:
+                v = 0.0 - wy[j, i]
+            if row[m] != v:
+                changed = True
+            row[m] = v
+    return changed

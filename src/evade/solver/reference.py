@@ -129,6 +129,9 @@ class NumpyKernels:
     whole_cycle = False
     #: the smoother multiplies by the levels' inverse diagonals (the cycle keeps them)
     uses_inv = False
+    #: ``dense_into(st, A)``: the level's dense matrix written over ``A`` in place, True
+    #: when it differs from what ``A`` held (None: the cycle builds it with ``dense_matrix``)
+    dense_into = None
     matvec = staticmethod(np_matvec)
     residual = staticmethod(np_residual)
     rbgs = staticmethod(np_rbgs)
