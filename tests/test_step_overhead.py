@@ -108,3 +108,24 @@ def test_the_fill_of_uncovered_cells_is_the_whole_window_extension(seed):
         nb_fill_uncovered(a, V, now, before, boxes, margin)
         _fill_reference(b, V, now, before, boxes, margin)
         assert a.tobytes() == b.tobytes(), margin
+
+
+@needs_numba
+def test_the_compiled_node_boxes_are_the_grids():
+    from evade import PoissonField, World
+    from evade.discretization.boxkernel import disc_node_boxes
+
+    f = PoissonField(World(), cells=40)
+    rng = np.random.default_rng(2)
+    C = rng.uniform(-1.0, 11.0, (200, 2))  # some discs past the walls: clipped or dropped
+    C[:10] = np.round(C[:10] / f.h) * f.h  # on grid lines
+    R = rng.uniform(0.05, 1.5, 200)
+    out = np.empty((200, 4), dtype=np.int64)
+    n = disc_node_boxes(C, R, f.origin[0], f.origin[1], f.h, f.nx, f.ny, 2, out)
+    want = []
+    for c, r in zip(C, R, strict=True):
+        nj, ni = f.node_box(c, float(r), margin=2)
+        if nj.stop - nj.start >= 2 and ni.stop - ni.start >= 2:
+            want.append((nj.start, nj.stop, ni.start, ni.stop))
+    assert 0 < len(want) < 200
+    assert out[:n].tolist() == [list(w) for w in want]

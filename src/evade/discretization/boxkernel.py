@@ -127,6 +127,9 @@ def update_box(
     pd = np.empty(4)
     xs = np.empty(8)
     ys = np.empty(8)
+    # the Robin lengths' lower bounds on the centre's depth, divided once
+    lim_p = -0.5 / pq
+    lim_q = -0.5 / q
     for a in range(mj - 1):
         for c in range(mi - 1):
             j = nj0 + a
@@ -143,9 +146,13 @@ def update_box(
                 phi_centres[j, i],
                 _disc_phi(x0 + (i + 0.5) * h, y0 + (j + 0.5) * h, centres, radii),
             )
-            dd = -pc
-            ell_p = ell * fd / (1.0 + pq * max(dd, -0.5 / pq))
-            ell_w = ell * (1.0 - fd) / (1.0 + q * max(dd, -0.5 / q))
+            if ell > 0.0:
+                dd = -pc
+                ell_p = ell * fd / (1.0 + pq * max(dd, lim_p))
+                ell_w = ell * (1.0 - fd) / (1.0 + q * max(dd, lim_q))
+            else:  # no interface: both lengths are +0 (the divisors are at least 1/2)
+                ell_p = 0.0
+                ell_w = 0.0
             area[j, i] = ar
             phi_c[j, i] = pc
             if ar > 0.0:
@@ -219,3 +226,22 @@ def update_boxes(
             static_ell, cap_x, cap_y, x0, y0, h, near[:n], near_r[:n], q, pq, C, g, pg, area,
             phi_c, wx, wy, active, diag, b,
         )  # fmt: skip
+
+
+@_jit
+def disc_node_boxes(centres, radii, x0, y0, h, nx, ny, margin, out):
+    """The node box ``(j0, j1, i0, i1)`` of each disc, as
+    :meth:`~evade.discretization.grid.Grid.node_box` gives it (the disc plus ``margin``
+    nodes, clipped to the grid of ``nx`` × ``ny`` cells), in ``out`` for those with two
+    nodes or more along each axis, in order; returns how many."""
+    n = 0
+    for k in range(centres.shape[0]):
+        cx, cy, r = centres[k, 0], centres[k, 1], radii[k]
+        i0 = max(0, math.floor((cx - r - x0) / h) - margin)
+        i1 = min(nx, math.ceil((cx + r - x0) / h) + margin) + 1
+        j0 = max(0, math.floor((cy - r - y0) / h) - margin)
+        j1 = min(ny, math.ceil((cy + r - y0) / h) + margin) + 1
+        if j1 - j0 >= 2 and i1 - i0 >= 2:
+            out[n, 0], out[n, 1], out[n, 2], out[n, 3] = j0, j1, i0, i1
+            n += 1
+    return n

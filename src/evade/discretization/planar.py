@@ -110,33 +110,42 @@ def _update(grid, ws: Workspace, stat: Workspace, groups: list[Discs]) -> None:
 
 
 def _update_compiled(grid, ws: Workspace, stat: Workspace, groups: list[Discs]) -> None:
-    """The workspace's boxes restored and the discs' boxes recomputed, in two compiled
+    """The workspace's boxes restored and the discs' boxes recomputed, in a few compiled
     calls (:mod:`~evade.discretization.boxkernel`); the same as the NumPy path."""
-    from .boxkernel import restore_boxes, update_boxes
+    from .boxkernel import disc_node_boxes, restore_boxes, update_boxes
 
     if ws.boxes:
-        cells = np.array([(cj.start, cj.stop, ci.start, ci.stop) for cj, ci in ws.boxes])
         restore_boxes(
-            cells, stat.area, stat.phi_c, stat.diag, stat.b, stat.active, stat.wx, stat.wy,
-            ws.area, ws.phi_c, ws.diag, ws.b, ws.active, ws.wx, ws.wy,
+            _box_cells(ws), stat.area, stat.phi_c, stat.diag, stat.b, stat.active, stat.wx,
+            stat.wy, ws.area, ws.phi_c, ws.diag, ws.b, ws.active, ws.wx, ws.wy,
         )  # fmt: skip
     ws.boxes = []
     if not groups:
         return
     grp = groups[0]
-    nodes = []
-    for c, r in zip(grp.centres, grp.radii, strict=True):
-        nj, ni = grid.node_box(c, float(r), margin=2)
-        if nj.stop - nj.start >= 2 and ni.stop - ni.start >= 2:
-            nodes.append((nj.start, nj.stop, ni.start, ni.stop))
-            ws.boxes.append((slice(nj.start, nj.stop - 1), slice(ni.start, ni.stop - 1)))
-    if nodes:
+    nodes = np.empty((len(grp.centres), 4), dtype=np.int64)
+    k = disc_node_boxes(grp.centres, grp.radii, grid.origin[0], grid.origin[1], grid.h,
+                        grid.nx, grid.ny, 2, nodes)  # fmt: skip
+    if k:
+        nodes = nodes[:k]
+        ws.boxes = [(slice(j0, j1 - 1), slice(i0, i1 - 1)) for j0, j1, i0, i1 in nodes.tolist()]
+        # the boxes' cells for the next restore (the node boxes less their last node)
+        ws.box_cells = (ws.boxes, nodes - np.array([0, 1, 0, 1]))
         update_boxes(
-            np.array(nodes), grid.phi_nodes, grid.phi_centres, grid.static.ell,
+            nodes, grid.phi_nodes, grid.phi_centres, grid.static.ell,
             *_caps(grid), grid.origin[0], grid.origin[1], grid.h, grp.centres, grp.radii, grid.q,
             grid.pursuer_q, grid.C, grid.g, grid.pursuer_g, ws.area, ws.phi_c, ws.wx, ws.wy,
             ws.active, ws.diag, ws.b,
         )  # fmt: skip
+
+
+def _box_cells(ws: Workspace) -> np.ndarray:
+    """``ws.boxes`` as an int array of ``(j0, j1, i0, i1)`` rows: the one the last compiled
+    update kept with this very list of boxes, else made from the slices."""
+    kept = ws.box_cells
+    if kept is not None and kept[0] is ws.boxes and len(kept[1]) == len(ws.boxes):
+        return kept[1]
+    return np.array([(cj.start, cj.stop, ci.start, ci.stop) for cj, ci in ws.boxes])
 
 
 def _caps(grid) -> tuple[np.ndarray, np.ndarray]:

@@ -98,7 +98,9 @@ class AccuracyMonitor:
             return False
         rho = min(max(residuals[-1] / max(residuals[-2], 1e-300), 0.1), 0.5)
         factor = rho / (1.0 - rho)
-        if factor * float(np.linalg.norm(N - last[1])) / self.grid.h > self.accuracy.equilibrium:
+        d = N - last[1]
+        # np.linalg.norm of a vector: the square root of its dot product with itself
+        if factor * math.sqrt(d.dot(d)) / self.grid.h > self.accuracy.equilibrium:
             return False
         if G is None:
             return True

@@ -324,3 +324,14 @@ def nb_solution_arrays(V, area, phi_c, inv_h2, Vout, active, frac, free):
         fo[k] = fv[k] if on else np.nan
         ff[k] = fa[k] * inv_h2
         ffree[k] = on and fp[k] < 0.0
+
+
+@_jit
+def nb_look(x, candidates, active, h, x0, y0, P, window, layers, out):
+    """What the accuracy rule looks at in an iterate ``x``, in one call:
+    :func:`nb_equilibrium` over the ``candidates`` (returned) and
+    :func:`nb_window_sample_at` of ``x`` (known where ``active``) at the points ``P`` into
+    ``out``."""
+    k, dx, dy = nb_equilibrium(x, candidates)
+    nb_window_sample_at(x, active, True, h, x0, y0, P, window, layers, out)
+    return k, dx, dy

@@ -342,8 +342,22 @@ class _PlaneLook:
 
     def __init__(self, grid, active, candidates, points):
         self.grid, self.active, self.candidates, self.points = grid, active, candidates, points
+        # compiled: N's cell and the samples in one call (equilibrium_of and window_samples)
+        self._compiled = bool(HAVE_NUMBA and len(points) > 0)
+        if self._compiled:
+            self._P = np.ascontiguousarray(points, dtype=float)
+            self._at = (float(grid.h), float(grid.origin[0]), float(grid.origin[1]))
 
     def __call__(self, x: np.ndarray):
+        if self._compiled:
+            from .nb_plane import nb_look
+
+            o = self.grid
+            res = np.empty((len(self._P), 3))
+            k, dx, dy = nb_look(x, self.candidates, self.active, *self._at, self._P, WINDOW,
+                                EXTENSION_LAYERS, res)  # fmt: skip
+            j, i = divmod(max(int(k), 0), x.shape[1])
+            return int(k), np.array([o.xc[i] + dx * o.h, o.yc[j] + dy * o.h]), res[:, 1:].copy()
         k, N = equilibrium_of(self.grid, x, self.candidates)
         if len(self.points) == 0:
             return k, N, None
@@ -399,13 +413,15 @@ class _Plane:
         space from the cells within ``WARM_LAYERS`` of them, and 0 in any cell left unknown
         (a large disc can uncover cells farther than that from every cell free before).
         ``changed`` and ``serial`` are not needed in the plane."""
-        with warnings.catch_warnings():
-            # NumPy's extension warns of a window with no known value (it gives NaN there)
-            warnings.filterwarnings("ignore", "All-NaN slice", RuntimeWarning)
+        if field.use_numba:
             x = self._fill(field, prev, active, boxes, _in_time(field, prev))
-        bad = ~np.isfinite(x)
-        if np.any(bad):
-            x[bad] = 0.0
+        else:
+            with warnings.catch_warnings():
+                # NumPy's extension warns of a window with no known value (NaN there)
+                warnings.filterwarnings("ignore", "All-NaN slice", RuntimeWarning)
+                x = self._fill(field, prev, active, boxes, _in_time(field, prev))
+        if not np.isfinite(x).all():
+            x[~np.isfinite(x)] = 0.0
         return x
 
     def _fill(self, field, prev, active, boxes, x):

@@ -86,9 +86,10 @@ class _CompiledWhole(CompiledKernels):
     def update_levels(self, args, boxes, box_overhead: int) -> bool:
         """The coarse levels above the fine ``boxes`` brought up to date (``args``: the
         packed levels); True when the coarsest level changed."""
-        cells = np.array(
-            [[v for s in b for v in (s.start, s.stop)] for b in boxes], dtype=np.int64
-        ).reshape(-1, 2 * len(self.face_order))
+        w = 2 * len(self.face_order)
+        cells = np.fromiter(
+            (v for b in boxes for s in b for v in (s.start, s.stop)), np.int64, len(boxes) * w
+        ).reshape(-1, w)
         return self._update(*args[: 3 + len(self.face_order)], cells, box_overhead)
 
 
