@@ -441,8 +441,8 @@ def _pcg_compiled(M: VCycle, b, x0, tol: float, maxiter: int, monitor, own=False
     if monitor is not None:
         monitor(x, hist)
     args = M.compiled_args()
-    k.vcycle(*args, r, p)  # p = z = M r: z itself is next written by the next cycle
-    state = np.array([k.dot(r, p), 1.0])
+    # the first iteration sets p = z = M r up (z itself is next written by the next cycle)
+    state = np.array([0.0, 2.0])
     count = 1 if monitor is not None else maxiter
     while len(hist) <= maxiter:
         count = min(count, maxiter + 1 - len(hist))

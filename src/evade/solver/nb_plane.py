@@ -294,13 +294,18 @@ def nb_pcg_iterate(
 
     ``state`` carries ``[rᵀz, fresh]`` between calls: ``fresh = 1`` when ``p`` already is
     the next search direction (set up by the caller as ``p = z = M r``), else the iteration
-    first preconditions the current residual. Returns the relative residuals of the
+    first preconditions the current residual; ``fresh = 2`` sets ``p = z = M r`` and
+    ``rᵀz`` up first (the start of a solve). Returns the relative residuals of the
     iterations done; stops early once one is at most ``tol`` (confirmed on the true
     residual) or when the iteration breaks down (a non-positive ``pᵀAp``: the last entry is
     then NaN).
     """
     out = np.empty(count)
     d0, wx0, wy0 = D[0], WX[0], WY[0]
+    if state[1] == 2.0:  # the first call: p = z = M r, and its rᵀz
+        nb_vcycle(D, INV, WX, WY, ACT, X, B, tmp, L, nu, r, p)
+        state[0] = nb_dot(r, p)
+        state[1] = 1.0
     rz = state[0]
     for it in range(count):
         if state[1] == 0.0:

@@ -356,6 +356,10 @@ def nb_pcg_iterate3(
     spatial kernels."""
     out = np.empty(count)
     d0, az0, ay0, ax0 = D[0], AZ[0], AY[0], AX[0]
+    if state[1] == 2.0:  # the first call: p = z = M r, and its rᵀz
+        nb_vcycle3(D, INV, AZ, AY, AX, ACT, X, B, tmp, L, nu, r, p)
+        state[0] = nb_dot(r, p)
+        state[1] = 1.0
     rz = state[0]
     for it in range(count):
         if state[1] == 0.0:
