@@ -60,7 +60,7 @@ def check_radii(radii, size: float, cells: int, what: str = "pursuers.radius") -
     per-radius checks run only to name a bad one.
     """
     r = np.array(radii, dtype=float)
-    if np.all(np.isfinite(r)) and np.all(r >= MIN_RADIUS_CELLS * (size / cells) * (1 - 1e-12)):
+    if np.isfinite(r).all() and (r >= MIN_RADIUS_CELLS * (size / cells) * (1 - 1e-12)).all():
         return r
     for k, v in enumerate(r):
         name = f"{what}[{k}]"

@@ -19,6 +19,7 @@ __all__ = [
     "CELLS",
     "HARMONIC_CELLS",
     "RESTORES",
+    "box_cells",
     "geometry",
     "harmonic",
     "rebuild",
@@ -116,7 +117,7 @@ def _update_compiled(grid, ws: Workspace, stat: Workspace, groups: list[Discs]) 
 
     if ws.boxes:
         restore_boxes(
-            _box_cells(ws), stat.area, stat.phi_c, stat.diag, stat.b, stat.active, stat.wx,
+            box_cells(ws), stat.area, stat.phi_c, stat.diag, stat.b, stat.active, stat.wx,
             stat.wy, ws.area, ws.phi_c, ws.diag, ws.b, ws.active, ws.wx, ws.wy,
         )  # fmt: skip
     ws.boxes = []
@@ -139,7 +140,7 @@ def _update_compiled(grid, ws: Workspace, stat: Workspace, groups: list[Discs]) 
         )  # fmt: skip
 
 
-def _box_cells(ws: Workspace) -> np.ndarray:
+def box_cells(ws: Workspace) -> np.ndarray:
     """``ws.boxes`` as an int array of ``(j0, j1, i0, i1)`` rows: the one the last compiled
     update kept with this very list of boxes, else made from the slices."""
     kept = ws.box_cells

@@ -301,7 +301,10 @@ class PoissonField(CutCellField):
                 f"pursuers.radius: expected a number or {len(P)} radii (one per disc), "
                 f"got shape {r.shape}"
             )
-        radii = check_radii(r, self.world.size, self.cells)
+        size = self._walls.get("size")
+        if size is None:
+            size = self._walls["size"] = self.world.size
+        radii = check_radii(r, size, self.cells)
         return [Discs(P, radii, "pursuers", dim=self.dim)]
 
     def solve(

@@ -14,6 +14,7 @@ import numpy as np
 
 from ..core.compiled import HAVE_NUMBA
 from ..core.numeric import parabola_offset
+from ..discretization.planar import box_cells
 
 __all__ = [
     "EXTENSION_LAYERS",
@@ -430,7 +431,11 @@ class _Plane:
             from .nb_plane import nb_fill_uncovered
 
             if boxes:
-                cells = np.array([(cj.start, cj.stop, ci.start, ci.stop) for cj, ci in boxes])
+                ws = getattr(field, "_ws", None)
+                if ws is not None and ws.boxes is boxes:  # the field's own: kept as an array
+                    cells = box_cells(ws)
+                else:
+                    cells = np.array([(cj.start, cj.stop, ci.start, ci.stop) for cj, ci in boxes])
                 nb_fill_uncovered(x, prev.V, active, prev.active, cells, m)
             return x
         for cj, ci in boxes:
