@@ -86,9 +86,10 @@ class _CompiledWhole(CompiledKernels):
     def update_levels(self, args, boxes, box_overhead: int) -> bool:
         """The coarse levels above the fine ``boxes`` brought up to date (``args``: the
         packed levels); True when the coarsest level changed."""
-        cells = np.array(
-            [[v for s in b for v in (s.start, s.stop)] for b in boxes], dtype=np.int64
-        ).reshape(-1, 2 * len(self.face_order))
+        w = 2 * len(self.face_order)
+        cells = np.fromiter(
+            (v for b in boxes for s in b for v in (s.start, s.stop)), np.int64, len(boxes) * w
+        ).reshape(-1, w)
         return self._update(*args[: 3 + len(self.face_order)], cells, box_overhead)
 
 
@@ -129,6 +130,11 @@ class CompiledPlane(_CompiledWhole):
 
     def matvec_dot(self, st: Stencil, p, Ap) -> float:
         return self._nb2.nb_matvec_dot(p, st.diag, st.wx, st.wy, Ap)
+
+    def dense_into(self, st: Stencil, A: np.ndarray) -> bool:
+        """The level's dense matrix over ``A`` in place (:func:`~.nb_plane.nb_dense_matrix`);
+        True when any entry changed."""
+        return self._nb2.nb_dense_matrix(st.diag, st.wx, st.wy, A)
 
     def coarsen_box(self, f: Stencil, c: Stencil, box: Box) -> None:
         """In place, no sub-arrays."""

@@ -294,13 +294,18 @@ def nb_pcg_iterate(
 
     ``state`` carries ``[rᵀz, fresh]`` between calls: ``fresh = 1`` when ``p`` already is
     the next search direction (set up by the caller as ``p = z = M r``), else the iteration
-    first preconditions the current residual. Returns the relative residuals of the
+    first preconditions the current residual; ``fresh = 2`` sets ``p = z = M r`` and
+    ``rᵀz`` up first (the start of a solve). Returns the relative residuals of the
     iterations done; stops early once one is at most ``tol`` (confirmed on the true
     residual) or when the iteration breaks down (a non-positive ``pᵀAp``: the last entry is
     then NaN).
     """
     out = np.empty(count)
     d0, wx0, wy0 = D[0], WX[0], WY[0]
+    if state[1] == 2.0:  # the first call: p = z = M r, and its rᵀz
+        nb_vcycle(D, INV, WX, WY, ACT, X, B, tmp, L, nu, r, p)
+        state[0] = nb_dot(r, p)
+        state[1] = 1.0
     rz = state[0]
     for it in range(count):
         if state[1] == 0.0:
@@ -448,3 +453,33 @@ def nb_start(x, b, diag, wx, wy, active, r):
             bb += b[j, i] * b[j, i]
             rr += s * s
     return bb, rr
+
+
+@_jit
+def nb_dense_matrix(diag, wx, wy, A):
+    """``A`` (n, n) overwritten with the level's matrix as a dense array (the numbers of
+    :func:`evade.solver.multigrid.dense_matrix`: the diagonal, ``0 − w`` at each pair of
+    neighbours, +0 elsewhere); returns whether any entry differs (``!=``) from what ``A``
+    held before, so that a factorisation of the old contents can be kept."""
+    ny, nx = diag.shape
+    n = ny * nx
+    changed = False
+    for k in range(n):
+        j, i = k // nx, k % nx
+        row = A[k]
+        for m in range(n):
+            v = 0.0
+            if m == k:
+                v = diag[j, i]
+            elif m == k + 1 and i + 1 < nx:
+                v = 0.0 - wx[j, i + 1]
+            elif m == k - 1 and i > 0:
+                v = 0.0 - wx[j, i]
+            elif m == k + nx:
+                v = 0.0 - wy[j + 1, i]
+            elif m == k - nx:
+                v = 0.0 - wy[j, i]
+            if row[m] != v:
+                changed = True
+            row[m] = v
+    return changed
