@@ -14,6 +14,32 @@ from ..solver.nb_common import _jit
 
 
 @_jit
+def _extend_cell(E, known, j, i):
+    """One unknown cell of a layer of the extension: the mean over its known face
+    neighbours of the linear extrapolation through the next cell beyond (``2·v1 − v2``),
+    or of the neighbour's value where that one is unknown; left as it is without a known
+    neighbour."""
+    ny, nx = E.shape
+    acc = 0.0
+    cnt = 0
+    for d in range(4):
+        dj = 1 if d == 2 else (-1 if d == 3 else 0)
+        di = 1 if d == 0 else (-1 if d == 1 else 0)
+        j1, i1 = j + dj, i + di
+        if j1 < 0 or j1 >= ny or i1 < 0 or i1 >= nx or not known[j1, i1]:
+            continue
+        v1 = E[j1, i1]
+        j2, i2 = j1 + dj, i1 + di
+        if 0 <= j2 < ny and 0 <= i2 < nx and known[j2, i2]:
+            acc += 2.0 * v1 - E[j2, i2]
+        else:
+            acc += v1
+        cnt += 1
+    if cnt > 0:
+        E[j, i] = acc / cnt
+
+
+@_jit
 def nb_extend(V, layers):
     """Fill NaN cells next to known ones, layer by layer (as :func:`.fields.solution.extend`)."""
     return _extend_until(V, layers, np.ones(V.shape, dtype=np.bool_))
@@ -144,8 +170,6 @@ def _extend_until(V, layers, need):
     E = V.copy()
     ny, nx = E.shape
     known = np.empty((ny, nx), dtype=np.bool_)
-    dj = (0, 0, 1, -1)
-    di = (1, -1, 0, 0)
     for _ in range(layers):
         missing = 0
         wanted = 0
@@ -162,21 +186,7 @@ def _extend_until(V, layers, need):
             for i in range(nx):
                 if known[j, i]:
                     continue
-                acc = 0.0
-                cnt = 0
-                for d in range(4):
-                    j1, i1 = j + dj[d], i + di[d]
-                    if j1 < 0 or j1 >= ny or i1 < 0 or i1 >= nx or not known[j1, i1]:
-                        continue
-                    v1 = E[j1, i1]
-                    j2, i2 = j1 + dj[d], i1 + di[d]
-                    if 0 <= j2 < ny and 0 <= i2 < nx and known[j2, i2]:
-                        acc += 2.0 * v1 - E[j2, i2]
-                    else:
-                        acc += v1
-                    cnt += 1
-                if cnt > 0:
-                    E[j, i] = acc / cnt
+                _extend_cell(E, known, j, i)
     return E
 
 
@@ -192,8 +202,6 @@ def nb_fill_uncovered(x, V, now, before, boxes, margin):
     goes rather than recounted by a pass over the window per layer.
     """
     ny, nx = x.shape
-    dj = (0, 0, 1, -1)
-    di = (1, -1, 0, 0)
     for k in range(boxes.shape[0]):
         ja, jb = max(boxes[k, 0] - margin, 0), min(boxes[k, 1] + margin, ny)
         ia, ib = max(boxes[k, 2] - margin, 0), min(boxes[k, 3] + margin, nx)
@@ -241,21 +249,7 @@ def nb_fill_uncovered(x, V, now, before, boxes, margin):
                 break
             for t in range(missing):
                 a, c = todo[t] // n, todo[t] % n
-                acc = 0.0
-                cnt = 0
-                for d in range(4):
-                    a1, c1 = a + dj[d], c + di[d]
-                    if a1 < 0 or a1 >= m or c1 < 0 or c1 >= n or not known[a1, c1]:
-                        continue
-                    v1 = E[a1, c1]
-                    a2, c2 = a1 + dj[d], c1 + di[d]
-                    if 0 <= a2 < m and 0 <= c2 < n and known[a2, c2]:
-                        acc += 2.0 * v1 - E[a2, c2]
-                    else:
-                        acc += v1
-                    cnt += 1
-                if cnt > 0:
-                    E[a, c] = acc / cnt
+                _extend_cell(E, known, a, c)
             # the cells set in this layer are known from the next one on
             left = 0
             for t in range(missing):
