@@ -11,6 +11,11 @@ Evaders
     Follows the equilibrium N(t) of the Poisson evasion field (paper eqs. 8–9, Fig. 7) along
     the widest path of the field (``mode="equilibrium"``), or climbs its gradient
     (``mode="gradient"``); a line search makes it settle at a maximum without chatter.
+    Its defaults are the strongest setting on the held-out scenes (``STRONG_OPTIONS``:
+    discs grown into the region each pursuer reaches first, and the flee heading where the
+    field shows no way out); ``poisson-strong`` is the same.
+``poisson-paper``
+    The same evader on the paper's plain field (the class's own defaults).
 ``harmonic``
     Descends the harmonic field of paper eq. 2 toward a fixed ``target``.
 ``random-walk``
