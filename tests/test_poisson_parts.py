@@ -97,15 +97,20 @@ def test_race_with_closing_speeds_ignores_a_pursuer_running_away(make_state):
 
 
 def test_presets_are_data_over_a_class():
-    assert preset_of("evader", "poisson").options == STRONG_OPTIONS
-    assert preset_of("evader", "poisson-strong").defaults(2) == dict(STRONG_OPTIONS)
+    # the strongest setting but reach_speed, which the speed model `speeds` sets (its
+    # default "current" is the setting's)
+    mine = {k: v for k, v in STRONG_OPTIONS.items() if k != "reach_speed"}
+    assert preset_of("evader", "poisson").options == mine
+    assert preset_of("evader", "poisson-strong").defaults(2) == mine
     assert preset_of("evader", "poisson").defaults(3)["reach"] == 0.0
     assert preset_of("evader", "poisson-paper") is None
     assert preset_of("pursuer", "voronoi-geodesic").options == {"metric": "geodesic"}
     base = policy_options("evader", "poisson-paper")
     mine = policy_options("evader", "poisson")
+    ev = make_evader("poisson", _ctx(), {"speeds": "seen"})  # one model for every part
+    assert (ev.reach_speed, ev.race_speed) == ("seen", "seen")
     assert set(base) == set(mine)
-    assert {k for k in base if base[k].default != mine[k].default} == set(STRONG_OPTIONS)
+    assert {k for k in base if base[k].default != mine[k].default} == {"reach", "trapped"}
     register_evader("test-cautious", Preset("poisson-paper", {"race": 1.0}))
     try:
         ev = make_evader("test-cautious", _ctx())
@@ -113,8 +118,14 @@ def test_presets_are_data_over_a_class():
         assert make_evader("test-cautious", _ctx(), {"race": 0.5}).race == 0.5  # given wins
         with pytest.raises(ValueError, match="not itself a preset"):
             register_evader("test-twice", Preset("test-cautious", {}))
+        register_evader("test-typo", Preset("poisson-paper", {"rech": 0.2}))
+        with pytest.raises(EvadeError, match=r"preset 'test-typo' sets 'rech'"):
+            make_evader("test-typo", _ctx())
+        with pytest.raises(EvadeError, match=r"preset 'test-typo' sets 'rech'"):
+            policy_options("evader", "test-typo")
     finally:
         unregister("evader", "test-cautious")
+        unregister("evader", "test-typo")
 
 
 def test_info_reports_the_discs_and_the_equilibrium(make_state):
@@ -134,3 +145,45 @@ def test_info_reports_the_discs_and_the_equilibrium(make_state):
     assert ev.info()["solution"] is info["solution"] and ev.solution.serial == 1
     h = ev.field.h
     assert np.linalg.norm(look["equilibrium"] - info["equilibrium"]) < 0.5 * h
+
+
+def test_a_fork_takes_only_the_origins_solutions_up_to_the_fork_as_its_own():
+    # solutions the origin makes after the fork belong to another state of its workspace:
+    # the fork starts from them as from a foreign array, never as from its own last solve
+    from evade import Box, PoissonField
+
+    world = World(boundary=Box((0.0, 0.0, 0.0), (4.0, 4.0, 4.0)))
+    root = PoissonField(world, cells=16)
+    s1 = root.solve([(1.0, 1.0, 1.0)], 0.6)
+    f = root.fork()
+    f.solve([(1.2, 1.0, 1.0)], 0.6, x0=s1, tol=1e-3)
+    rb = root.solve([(3.0, 3.0, 3.0)], 0.6, x0=s1, tol=1e-3)  # the same serial as the fork's
+    got = f.solve([(1.4, 1.0, 1.0)], 0.6, x0=rb, tol=1e-3)
+    want = PoissonField(world, cells=16).solve([(1.4, 1.0, 1.0)], 0.6, x0=rb, tol=1e-3)
+    # a foreign solution: no warm start, as a fresh field takes it
+    np.testing.assert_array_equal(got.V, want.V)
+    again = root.fork().solve([(1.4, 1.0, 1.0)], 0.6, x0=rb, tol=1e-3)  # forked after rb
+    b = root.solve([(1.4, 1.0, 1.0)], 0.6, x0=rb, tol=1e-3)
+    np.testing.assert_array_equal(again.V, b.V)
+
+
+def test_a_policy_whose_info_has_other_discs_still_runs():
+    from evade import load_scenario, simulate
+    from evade.policies import PolicyBase
+
+    class Odd(PolicyBase):
+        def act(self, state):
+            return np.zeros(2)
+
+        def info(self):
+            return {"discs": [(1.0, 1.0), (2.0, 2.0), (3.0, 3.0)]}  # not (centres, radius)
+
+    register_evader("test-odd-discs", Odd)
+    try:
+        s = load_scenario("open-square").with_(
+            evader=dict(policy="test-odd-discs", params={}), sim=dict(steps=3)
+        )
+        r = simulate(s)
+        assert r.discs is not None and np.all(np.isnan(r.discs[0]))
+    finally:
+        unregister("evader", "test-odd-discs")

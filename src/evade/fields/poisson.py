@@ -117,6 +117,7 @@ class PoissonField(CutCellField):
         self._changed: list = []
         self._serial = 0
         self._origin = None  # the field a fork continues (its solutions warm-start this one)
+        self._fork_serial = -1  # the origin's solves when the fork was made
 
     @classmethod
     def from_config(cls, world: World, config: FieldConfig) -> PoissonField:
@@ -226,12 +227,22 @@ class PoissonField(CutCellField):
         twin._pending = None
         twin._changed = list(self._changed)
         twin._origin = self if self._origin is None else self._origin
+        # the origin's solutions up to now warm-start it as they would the origin; those the
+        # origin makes later belong to another state of its workspace
+        twin._fork_serial = self._serial
         return twin
 
     def _owns(self, sol) -> bool:
         """Whether ``sol`` is a solution of this field (or of the field it forks)."""
-        return isinstance(sol, FieldSolution) and (
-            sol.field is self or (self._origin is not None and sol.field is self._origin)
+        if not isinstance(sol, FieldSolution):
+            return False
+        if sol.field is self:
+            return True
+        return (
+            self._origin is not None
+            and sol.field is self._origin
+            and getattr(sol, "serial", None) is not None
+            and sol.serial <= self._fork_serial
         )
 
     def changed_boxes(self) -> list[tuple[slice, ...]]:

@@ -80,8 +80,8 @@ class Preset:
     >>> from evade.policies import make_evader, preset_of
     >>> preset_of("evader", "poisson").base
     'evade.policies.evaders.poisson:PoissonEvader'
-    >>> sorted(preset_of("evader", "poisson").options)
-    ['reach', 'reach_speed', 'trapped']
+    >>> sorted(preset_of("evader", "poisson").options)  # reach_speed: the speed model's
+    ['reach', 'trapped']
     >>> preset_of("evader", "poisson-paper") is None  # the class's own defaults
     True
     """
@@ -111,19 +111,26 @@ class Preset:
 STRONG_OPTIONS = MappingProxyType({"reach": 0.25, "reach_speed": "current", "trapped": "flee"})
 
 _POISSON = "evade.policies.evaders.poisson:PoissonEvader"
-# the strongest setting as data: grown balls were not measured in space, where it keeps the
-# paper's discs (its trapped rule applies)
-_STRONG = dict(options=STRONG_OPTIONS, by_dim={3: {"reach": 0.0}})
+#: the strongest setting as a preset of the Poisson evader: its options but ``reach_speed``,
+#: left to the one speed model ``speeds`` (whose default, ``"current"``, is the setting's),
+#: so that ``speeds`` reaches every part; grown balls were not measured in space, where it
+#: keeps the paper's discs (its trapped rule applies)
+STRONG_PRESET = Preset(
+    _POISSON,
+    {k: v for k, v in STRONG_OPTIONS.items() if k != "reach_speed"},
+    by_dim={3: {"reach": 0.0}},
+    summary="the Poisson evader, strongest setting",
+)
 
 #: name → ``"module:Class"`` entry point, the class itself (once loaded or registered), or a
 #: :class:`Preset` of another name.
 EVADERS: dict[str, str | type | Preset] = {
     # the Poisson evader with the strongest setting on the held-out scenes (the default)
-    "poisson": Preset(_POISSON, **_STRONG, summary="the Poisson evader, strongest setting"),
+    "poisson": STRONG_PRESET,
     # the paper's plain field: the class's own defaults (the demo and the paper suite)
     "poisson-paper": _POISSON,
     # the name the strongest setting had before it became the default
-    "poisson-strong": Preset(_POISSON, **_STRONG, summary="the same as poisson"),
+    "poisson-strong": STRONG_PRESET,
     "harmonic": "evade.policies.evaders.harmonic:HarmonicEvader",
     "modified-hpf": "evade.policies.evaders.modified_hpf:ModifiedHPFEvader",
     "random-walk": "evade.policies.evaders.basic:RandomWalkEvader",
@@ -204,8 +211,9 @@ def register_evader(name: str, entry_point: str | type | None = None):
 
     ``register_evader(name, "module:Class")`` adds a lazily loaded entry point;
     ``register_evader(name, Class)`` or ``@register_evader(name)`` on a class adds the class;
-    ``register_evader(name, Preset("poisson", {...}))`` another name's policy with other
-    option defaults.
+    ``register_evader(name, Preset("poisson-paper", {...}))`` another name's policy with
+    other option defaults (the base may be a registered name that is not itself a preset,
+    or a ``"module:Class"``).
 
     Examples
     --------
@@ -312,8 +320,9 @@ def _load(kind: str, name: str, target: str) -> type:
     return obj
 
 
-def _import(kind: str, name: str, target: str) -> type:
-    """The class an entry point names (``name``: the policy it is for, in errors)."""
+def _import(kind: str, name: str, target: str, stamp: bool = True) -> type:
+    """The class an entry point names (``name``: the policy it is for, in errors; with
+    ``stamp``, the class's ``name`` where it has none: a preset does not name its base)."""
     module, _, attr = target.partition(":")
     try:
         obj = importlib.import_module(module)
@@ -323,7 +332,7 @@ def _import(kind: str, name: str, target: str) -> type:
         raise EvadeError(f"{kind} policy {name!r}: cannot load {target!r} ({exc})") from None
     if not isinstance(obj, type):
         raise EvadeError(f"{kind} policy {name!r}: {target!r} is not a class")
-    if not obj.__dict__.get("name"):
+    if stamp and not obj.__dict__.get("name"):
         obj.name = name
     return obj
 
@@ -340,7 +349,7 @@ def policy_class(kind: str, name: str, where: str = "policy") -> type:
     obj = table[name]
     if isinstance(obj, Preset):
         if ":" in obj.base:
-            return _import(kind, name, obj.base)
+            return _import(kind, name, obj.base, stamp=False)
         return policy_class(kind, obj.base, where)
     return _load(kind, name, obj) if isinstance(obj, str) else obj
 
@@ -371,6 +380,11 @@ def policy_options(
     preset = preset_of(kind, name)
     if preset is not None:
         for k, v in preset.defaults(dim).items():
+            if k not in options:
+                raise EvadeError(
+                    f"{where}: the {kind} preset {name!r} sets {k!r}, which is not an option "
+                    f"of its base {preset.base!r} (known: {', '.join(sorted(options))})"
+                )
             options[k] = options[k].replace(default=v)
     return options
 
@@ -380,6 +394,7 @@ def _make(kind: str, name: str, ctx: PolicyContext, options, where: str):
     preset = preset_of(kind, name)
     given = dict(options or {})
     if preset is not None:
+        policy_options(kind, name, where)  # a preset's options are its base's
         given = {**preset.defaults(ctx.world.dim), **given}
     return cls(ctx, **given)
 

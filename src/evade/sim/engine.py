@@ -427,12 +427,16 @@ def _disc_arrays(recorded: list, L: int, d: int):
     for k, got in enumerate(recorded):
         if got is None:
             continue
-        centres, radius = got
-        centres = np.asarray(centres, dtype=float).reshape(-1, d)
+        try:
+            centres, radius = got
+            centres = np.asarray(centres, dtype=float).reshape(-1, d)
+            radii = np.broadcast_to(np.asarray(radius, dtype=float), (L,))
+        except (TypeError, ValueError):
+            continue  # not (centres, radius): a policy's own "discs", not drawn
         if centres.shape[0] != L:
             continue  # a policy's own discs of another count: not drawn
         C[k] = centres
-        R[k] = np.broadcast_to(np.asarray(radius, dtype=float), (L,))
+        R[k] = radii
     return C, R
 
 

@@ -58,7 +58,7 @@ class ModifiedHPFEvader(PolicyBase):
     def look(self, state: State) -> dict:
         """What :meth:`info` would report after acting on ``state``, without acting (each
         step's field is solved afresh, so this is the very solution ``act`` would get)."""
-        sol = self._solve(state)
+        sol = self._solve(state)  # the field keeps no state between solves
         return {"solution": sol, "equilibrium": sol.equilibrium()}
 
     def _solve(self, state: State):

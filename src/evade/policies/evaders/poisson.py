@@ -652,7 +652,7 @@ class StrongPoissonEvader(PoissonEvader):
     """
 
     def __init__(self, ctx: PolicyContext, **options):
-        from ..registry import preset_of
+        from ..registry import STRONG_PRESET
 
-        strong = preset_of("evader", "poisson").defaults(ctx.world.dim)
+        strong = {**STRONG_OPTIONS, **STRONG_PRESET.defaults(ctx.world.dim)}
         super().__init__(ctx, **{**strong, **options})
