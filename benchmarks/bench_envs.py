@@ -210,6 +210,10 @@ def measure(steps: int, rounds: int, num_envs: int) -> list[tuple[str, str, floa
             "Pursue-v0 vs Poisson, ring-of-eight (8, 5)",
             f"vector environment, {num_envs} episodes",
         ): (lambda: _gym_vector("evade/Pursue-v0", ring_kw, steps, num_envs)),
+        (
+            "Pursue-v0 vs Poisson, ring-of-eight (8, 5)",
+            f"vector environment, {num_envs} episodes, 2 threads",
+        ): (lambda: _gym_vector("evade/Pursue-v0", {**ring_kw, "threads": 2}, steps, num_envs)),
         ("Pursue-v0 vs Poisson, ring-of-eight (8, 5)", "single environment, `poisson-paper`"): (
             lambda: _gym_single("evade/Pursue-v0", paper_kw, max(steps // 4, 10))
         ),
