@@ -30,6 +30,7 @@ from .geometry import (
 from .policies import (
     Policy,
     PolicyContext,
+    Preset,
     State,
     make_evader,
     make_pursuers,
@@ -76,6 +77,7 @@ __all__ = [
     "Policy",
     "PolicyContext",
     "Polygon",
+    "Preset",
     "PursuersConfig",
     "Rectangle",
     "Result",
