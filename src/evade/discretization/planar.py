@@ -19,6 +19,7 @@ __all__ = [
     "CELLS",
     "HARMONIC_CELLS",
     "RESTORES",
+    "Boxes",
     "box_cells",
     "geometry",
     "harmonic",
@@ -117,7 +118,7 @@ def _update_compiled(grid, ws: Workspace, stat: Workspace, groups: list[Discs]) 
 
     if ws.boxes:
         restore_boxes(
-            box_cells(ws), stat.area, stat.phi_c, stat.diag, stat.b, stat.active, stat.wx,
+            box_cells(ws.boxes), stat.area, stat.phi_c, stat.diag, stat.b, stat.active, stat.wx,
             stat.wy, ws.area, ws.phi_c, ws.diag, ws.b, ws.active, ws.wx, ws.wy,
         )  # fmt: skip
     ws.boxes = []
@@ -129,9 +130,12 @@ def _update_compiled(grid, ws: Workspace, stat: Workspace, groups: list[Discs]) 
                         grid.nx, grid.ny, 2, nodes)  # fmt: skip
     if k:
         nodes = nodes[:k]
-        ws.boxes = [(slice(j0, j1 - 1), slice(i0, i1 - 1)) for j0, j1, i0, i1 in nodes.tolist()]
-        # the boxes' cells for the next restore (the node boxes less their last node)
-        ws.box_cells = (ws.boxes, nodes - np.array([0, 1, 0, 1]))
+        # the boxes, with their cells kept for the next restore and warm start (the node
+        # boxes less their last node)
+        ws.boxes = Boxes(
+            [(slice(j0, j1 - 1), slice(i0, i1 - 1)) for j0, j1, i0, i1 in nodes.tolist()],
+            nodes - np.array([0, 1, 0, 1]),
+        )
         update_boxes(
             nodes, grid.phi_nodes, grid.phi_centres, grid.static.ell,
             *_caps(grid), grid.origin[0], grid.origin[1], grid.h, grp.centres, grp.radii, grid.q,
@@ -140,13 +144,22 @@ def _update_compiled(grid, ws: Workspace, stat: Workspace, groups: list[Discs]) 
         )  # fmt: skip
 
 
-def box_cells(ws: Workspace) -> np.ndarray:
-    """``ws.boxes`` as an int array of ``(j0, j1, i0, i1)`` rows: the one the last compiled
-    update kept with this very list of boxes, else made from the slices."""
-    kept = ws.box_cells
-    if kept is not None and kept[0] is ws.boxes and len(kept[1]) == len(ws.boxes):
-        return kept[1]
-    return np.array([(cj.start, cj.stop, ci.start, ci.stop) for cj, ci in ws.boxes])
+class Boxes(list):
+    """A list of cell boxes (slice pairs) that carries them as an int array of
+    ``(j0, j1, i0, i1)`` rows too (``cells``), made where they were found; a copy made with
+    ``list(...)`` is a plain list again."""
+
+    def __init__(self, boxes, cells: np.ndarray):
+        super().__init__(boxes)
+        self.cells = cells
+
+
+def box_cells(boxes: list) -> np.ndarray:
+    """The cell boxes as an int array of ``(j0, j1, i0, i1)`` rows: the one a
+    :class:`Boxes` carries, else made from the slices."""
+    if isinstance(boxes, Boxes):
+        return boxes.cells
+    return np.array([(cj.start, cj.stop, ci.start, ci.stop) for cj, ci in boxes])
 
 
 def _caps(grid) -> tuple[np.ndarray, np.ndarray]:

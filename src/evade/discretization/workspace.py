@@ -20,8 +20,7 @@ class Workspace:
     ``measure`` is the free fraction of each cell (area in 2-D, volume in 3-D), ``phi_c``
     the level set at the centres, ``st`` and ``b`` the rows; ``wall`` and ``own_wall`` (3-D
     only, else None) are the wall area per cell now and the walls' own (fixed); ``boxes``
-    are the cells that hold a disc's rows now (slices in 2-D, ``(lo, hi)`` blocks in 3-D);
-    ``box_cells`` may keep them as an array too.
+    are the cells that hold a disc's rows now (slices in 2-D, ``(lo, hi)`` blocks in 3-D).
     """
 
     measure: np.ndarray
@@ -31,9 +30,6 @@ class Workspace:
     st: Stencil
     b: np.ndarray
     boxes: list = dataclasses.field(default_factory=list)
-    #: ``(boxes, cells)``: a list of boxes and its cells as an int array (2-D: rows
-    #: ``(j0, j1, i0, i1)``), valid while ``boxes`` is that very list (None: none kept)
-    box_cells: tuple | None = dataclasses.field(default=None, repr=False)
 
     @property
     def area(self) -> np.ndarray:

@@ -312,10 +312,7 @@ class PoissonField(CutCellField):
                 f"pursuers.radius: expected a number or {len(P)} radii (one per disc), "
                 f"got shape {r.shape}"
             )
-        size = self._walls.get("size")
-        if size is None:
-            size = self._walls["size"] = self.world.size
-        radii = check_radii(r, size, self.cells)
+        radii = check_radii(r, self.world.size, self.cells)
         return [Discs(P, radii, "pursuers", dim=self.dim)]
 
     def solve(

@@ -431,12 +431,7 @@ class _Plane:
             from .nb_plane import nb_fill_uncovered
 
             if boxes:
-                ws = getattr(field, "_ws", None)
-                if ws is not None and ws.boxes is boxes:  # the field's own: kept as an array
-                    cells = box_cells(ws)
-                else:
-                    cells = np.array([(cj.start, cj.stop, ci.start, ci.stop) for cj, ci in boxes])
-                nb_fill_uncovered(x, prev.V, active, prev.active, cells, m)
+                nb_fill_uncovered(x, prev.V, active, prev.active, box_cells(boxes), m)
             return x
         for cj, ci in boxes:
             wj = slice(max(cj.start - m, 0), min(cj.stop + m, field.ny))

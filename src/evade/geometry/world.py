@@ -344,7 +344,7 @@ class World:
         """The dimension of the workspace: 2 for the planar shapes, 3 for the solids."""
         return int(self.boundary.dim)
 
-    @property
+    @cached_property
     def size(self) -> float:
         """Length of the room's longest side."""
         b, d = self.bounds, self.dim
