@@ -129,3 +129,39 @@ def test_the_compiled_node_boxes_are_the_grids():
             want.append((nj.start, nj.stop, ni.start, ni.stop))
     assert 0 < len(want) < 200
     assert out[:n].tolist() == [list(w) for w in want]
+
+
+@needs_numba
+@pytest.mark.parametrize("seed", range(4))
+def test_overlapping_boxes_are_computed_once_to_the_bit(seed, monkeypatch):
+    """The system update over overlapping disc boxes (each node and cell computed by the
+    first box that holds it) equals the boxes recomputed one after the other, each with
+    every disc: the update as it was before the overlap was shared."""
+    from evade import Circle, PoissonField, World
+    from evade.discretization import boxkernel
+
+    calls = []
+    real = boxkernel.update_boxes
+
+    def spy(*args):
+        calls.append([a.copy() if isinstance(a, np.ndarray) else a for a in args])
+        real(*args)
+
+    monkeypatch.setattr(boxkernel, "update_boxes", spy)
+    rng = np.random.default_rng(seed)
+    f = PoissonField(World(obstacles=[Circle((3.0, 6.0), 1.0)]), cells=48)
+    for _ in range(3):  # clustered discs of several radii: their boxes overlap
+        P = rng.uniform(3.0, 7.0, (6, 2))
+        f.solve(pursuers=P, radius=rng.uniform(0.3, 1.6, 6), tol=1e-6)
+    assert calls
+    for args in calls:
+        nodes = args[0]
+        centres, radii = args[9], args[10]
+        assert len(nodes) > 1
+        a = [x.copy() if isinstance(x, np.ndarray) else x for x in args]
+        b = [x.copy() if isinstance(x, np.ndarray) else x for x in args]
+        real(*a)
+        for j0, j1, i0, i1 in nodes:
+            boxkernel.update_box(j0, j1, i0, i1, *b[1:9], centres, radii, *b[11:])
+        for x, y in zip(a[16:], b[16:], strict=True):
+            assert x.tobytes() == y.tobytes()

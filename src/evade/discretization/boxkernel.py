@@ -104,14 +104,42 @@ def update_box(
     for the walls and the discs; every aperture is bounded by the static ``cap_x``,
     ``cap_y`` (a disc never reopens a face that a thin wall shut)."""
     ny, nx = area.shape
+    _update_box_shared(
+        nj0, nj1, ni0, ni1, phi_nodes, phi_centres, static_ell, cap_x, cap_y, x0, y0, h,
+        centres, radii, q, pq, C, g, pg, area, phi_c, wx, wy, active, diag, b,
+        np.empty((ny + 1, nx + 1)), np.empty((ny + 1, nx + 1)),
+        np.zeros((ny + 1, nx + 1), dtype=np.bool_), np.zeros((ny, nx), dtype=np.bool_),
+    )  # fmt: skip
+
+
+@_jit
+def _update_box_shared(
+    nj0, nj1, ni0, ni1, phi_nodes, phi_centres, static_ell, cap_x, cap_y, x0, y0, h,
+    centres, radii, q, pq, C, g, pg, area, phi_c, wx, wy, active, diag, b,
+    node_phi, node_dph, node_done, cell_done,
+):  # fmt: skip
+    """:func:`update_box`, with the level sets of the nodes and the cells that an earlier
+    box of the same update computed (``node_done``, ``cell_done``) taken as they are: a
+    node's or cell's numbers depend on it and the discs alone (the highest disc at a point
+    is among every box's discs, :func:`update_boxes`), so a box that overlaps another
+    recomputes only what the other did not."""
+    ny, nx = area.shape
     mj = nj1 - nj0  # nodes in the box along y
     mi = ni1 - ni0
     phi = np.empty((mj, mi))
     dph = np.empty((mj, mi))
     for a in range(mj):
         for c in range(mi):
-            dph[a, c] = _disc_phi(x0 + (ni0 + c) * h, y0 + (nj0 + a) * h, centres, radii)
-            phi[a, c] = max(phi_nodes[nj0 + a, ni0 + c], dph[a, c])
+            jn, i_n = nj0 + a, ni0 + c
+            if node_done[jn, i_n]:
+                dph[a, c] = node_dph[jn, i_n]
+                phi[a, c] = node_phi[jn, i_n]
+                continue
+            dph[a, c] = _disc_phi(x0 + i_n * h, y0 + jn * h, centres, radii)
+            phi[a, c] = max(phi_nodes[jn, i_n], dph[a, c])
+            node_dph[jn, i_n] = dph[a, c]
+            node_phi[jn, i_n] = phi[a, c]
+            node_done[jn, i_n] = True
     # faces of the box cells
     for a in range(mj - 1):
         for c in range(mi):
@@ -134,6 +162,9 @@ def update_box(
         for c in range(mi - 1):
             j = nj0 + a
             i = ni0 + c
+            if cell_done[j, i]:
+                continue
+            cell_done[j, i] = True
             p[0], p[1], p[2], p[3] = phi[a, c], phi[a, c + 1], phi[a + 1, c + 1], phi[a + 1, c]
             ar, per = _polygon(p, h, xs, ys)
             fs = wx[j, i] + wx[j, i + 1] + wy[j, i] + wy[j + 1, i]
@@ -196,11 +227,18 @@ def update_boxes(
     Each box sees only the discs that can be the highest of the level set ``r_c − d_c`` at
     some point of it (a disc whose highest value over the box, at its nearest point, is
     below another disc's lowest, at that one's farthest point, is never the highest), so the
-    level set, and hence the result, is that of all discs.
+    level set, and hence the result, is that of all discs. So the nodes and cells where
+    boxes overlap are computed once, by the first box that holds them, and the later boxes
+    take them as they are (the same numbers).
     """
     m = centres.shape[0]
     near = np.empty((m, 2))
     near_r = np.empty(m)
+    ny, nx = area.shape
+    node_phi = np.empty((ny + 1, nx + 1))
+    node_dph = np.empty((ny + 1, nx + 1))
+    node_done = np.zeros((ny + 1, nx + 1), dtype=np.bool_)
+    cell_done = np.zeros((ny, nx), dtype=np.bool_)
     for k in range(nodes.shape[0]):
         xa, xb = x0 + nodes[k, 2] * h, x0 + (nodes[k, 3] - 1) * h
         ya, yb = y0 + nodes[k, 0] * h, y0 + (nodes[k, 1] - 1) * h
@@ -221,10 +259,10 @@ def update_boxes(
                 near[n, 1] = cy
                 near_r[n] = radii[c]
                 n += 1
-        update_box(
+        _update_box_shared(
             nodes[k, 0], nodes[k, 1], nodes[k, 2], nodes[k, 3], phi_nodes, phi_centres,
             static_ell, cap_x, cap_y, x0, y0, h, near[:n], near_r[:n], q, pq, C, g, pg, area,
-            phi_c, wx, wy, active, diag, b,
+            phi_c, wx, wy, active, diag, b, node_phi, node_dph, node_done, cell_done,
         )  # fmt: skip
 
 

@@ -197,9 +197,11 @@ def nb_fill_uncovered(x, V, now, before, boxes, margin):
     layers over the window (:func:`nb_extend`; still unknown: the window's smallest value).
 
     The extension of :func:`_extend_until` (the same values: each layer sets the unknown
-    cells from the cells known before it, neighbours in the same order), done on a list of
-    the window's unknown cells, with the counts and the window's smallest value kept as it
-    goes rather than recounted by a pass over the window per layer.
+    cells from the cells known before it, neighbours in the same order), done on the layer's
+    front only: a layer can set only the unknown cells with a known face neighbour, which
+    are the first layer's cells next to the cells known from the start and, after it, the
+    unknown neighbours of the cells the layer before set. A cell's value reads only cells
+    known before its layer, so the order within a layer does not matter.
     """
     ny, nx = x.shape
     for k in range(boxes.shape[0]):
@@ -219,11 +221,12 @@ def nb_fill_uncovered(x, V, now, before, boxes, margin):
         E = np.empty((m, n))
         known = np.empty((m, n), dtype=np.bool_)
         need = np.empty((m, n), dtype=np.bool_)
-        todo = np.empty(m * n, dtype=np.int64)  # the unknown cells (flat in the window)
+        queued = np.zeros((m, n), dtype=np.bool_)  # in a front already
+        front = np.empty(m * n, dtype=np.int64)  # the cells of this layer (flat in the window)
+        after = np.empty(m * n, dtype=np.int64)  # the next layer's
         fill = np.empty(m * n, dtype=np.int64)  # the cells to fill
         lo = np.inf  # the window's smallest known value (as _lowest)
-        missing = 0
-        wanted = 0
+        wanted = 0  # cells to fill still unknown
         nfill = 0
         for a in range(m):
             for c in range(n):
@@ -231,12 +234,8 @@ def nb_fill_uncovered(x, V, now, before, boxes, margin):
                 E[a, c] = v
                 kn = not np.isnan(v)
                 known[a, c] = kn
-                if kn:
-                    if v < lo:
-                        lo = v
-                else:
-                    todo[missing] = a * n + c
-                    missing += 1
+                if kn and v < lo:
+                    lo = v
                 nd = now[ja + a, ia + c] and not before[ja + a, ia + c]
                 need[a, c] = nd
                 if nd:
@@ -244,24 +243,45 @@ def nb_fill_uncovered(x, V, now, before, boxes, margin):
                     nfill += 1
                     if not kn:
                         wanted += 1
+        nf = 0
+        if wanted > 0:
+            for a in range(m):
+                for c in range(n):
+                    if known[a, c]:
+                        continue
+                    if (
+                        (c + 1 < n and known[a, c + 1])
+                        or (c > 0 and known[a, c - 1])
+                        or (a + 1 < m and known[a + 1, c])
+                        or (a > 0 and known[a - 1, c])
+                    ):
+                        front[nf] = a * n + c
+                        queued[a, c] = True
+                        nf += 1
         for _ in range(margin):
-            if missing == 0 or wanted == 0:
+            if wanted == 0 or nf == 0:
                 break
-            for t in range(missing):
-                a, c = todo[t] // n, todo[t] % n
+            for t in range(nf):
+                a, c = front[t] // n, front[t] % n
                 _extend_cell(E, known, a, c)
             # the cells set in this layer are known from the next one on
-            left = 0
-            for t in range(missing):
-                a, c = todo[t] // n, todo[t] % n
-                if np.isnan(E[a, c]):
-                    todo[left] = todo[t]
-                    left += 1
-                else:
-                    known[a, c] = True
-                    if need[a, c]:
-                        wanted -= 1
-            missing = left
+            for t in range(nf):
+                a, c = front[t] // n, front[t] % n
+                known[a, c] = True
+                if need[a, c]:
+                    wanted -= 1
+            nn = 0
+            for t in range(nf):
+                a, c = front[t] // n, front[t] % n
+                for d in range(4):
+                    a1 = a + (1 if d == 2 else (-1 if d == 3 else 0))
+                    c1 = c + (1 if d == 0 else (-1 if d == 1 else 0))
+                    if 0 <= a1 < m and 0 <= c1 < n and not known[a1, c1] and not queued[a1, c1]:
+                        queued[a1, c1] = True
+                        after[nn] = a1 * n + c1
+                        nn += 1
+            front, after = after, front
+            nf = nn
         for t in range(nfill):
             a, c = fill[t] // n, fill[t] % n
             e = E[a, c]
