@@ -153,6 +153,96 @@ def _gym_vector(env_id: str, kwargs: dict, steps: int, num_envs: int) -> float:
     return rate
 
 
+#: the modules whose functions are compiled kernels (Numba), for the floor's profile
+_KERNEL_FILES = ("kernel", "nb_plane", "nb_space", "nb_common")
+
+
+def floor(kwargs: dict, steps: int) -> dict:
+    """What one episode-step of ``evade/Pursue-v0`` with ``kwargs`` costs at the least, for
+    bounds on what batching its episodes can give: its CG iterations per step (each one
+    V-cycle of the evader's field), one V-cycle's time, the compiled kernels' time per step
+    (the sum of their own times in a profiled run of the same steps) and the plain step's."""
+    import cProfile
+    import pstats
+
+    import gymnasium as gym
+
+    import evade  # noqa: F401
+
+    def run(profile=None):
+        env = gym.make("evade/Pursue-v0", disable_env_checker=True, **kwargs).unwrapped
+        env.reset(seed=0)
+        env.action_space.seed(1)
+        acts = [env.action_space.sample() for _ in range(steps)]
+        its = []
+        t = time.perf_counter()
+        if profile is not None:
+            profile.enable()
+        for k in range(steps):
+            _, _, term, trunc, _ = env.step(acts[k])
+            its.append(env.core.engine.evader.solution.iterations)
+            if term or trunc:
+                env.reset(seed=k)
+        if profile is not None:
+            profile.disable()
+        return (time.perf_counter() - t) / steps, its, env
+
+    run()  # compiled and warm
+    step_s, its, env = run()
+    prof = cProfile.Profile()
+    run(prof)
+    st = pstats.Stats(prof).stats
+    kernel_s = sum(
+        v[2]
+        for (fn, _, _), v in st.items()
+        if any(k in os.path.basename(fn) for k in _KERNEL_FILES)
+    )
+    field = env.core.engine.evader.field
+    rhs = np.ones(field.shape)
+    times = []
+    for _ in range(50):
+        r = rhs.copy()
+        t = time.perf_counter()
+        field.hierarchy.cycle(r)
+        times.append(time.perf_counter() - t)
+    return {
+        "iterations": float(np.mean(its)),
+        "cycle_ms": 1e3 * float(np.median(times)),
+        "kernels_ms": 1e3 * kernel_s / steps,
+        "step_ms": 1e3 * step_s,
+        "cores": os.cpu_count() or 1,
+    }
+
+
+def floor_table(f: dict, mpe2: float) -> str:
+    """The bounds that ``floor``'s numbers put on batching: a batch of episodes on ``cores``
+    cores spends at least each episode's V-cycles (or its compiled kernels) per episode-step,
+    shared out over the cores; everything else (Python, the environment) counted free."""
+    cyc = f["iterations"] * f["cycle_ms"]
+    P = f["cores"]
+    rows = [
+        ("CG iterations (V-cycles) per step", f"{f['iterations']:.2f}"),
+        ("one V-cycle of the evader's field, ms", f"{f['cycle_ms']:.3f}"),
+        ("its V-cycles per step, ms", f"{cyc:.3f}"),
+        ("its compiled kernels per step (V-cycles included; profiled run), ms",
+         f"{f['kernels_ms']:.3f}"),
+        ("the single environment's step, ms", f"{f['step_ms']:.3f}"),
+        (f"vector / single at most, on {P} cores, the V-cycles alone: step·{P} / V-cycles",
+         f"{f['step_ms'] * P / cyc:.1f}×"),
+        (f"vector / single at most, on {P} cores, the compiled kernels: step·{P} / kernels",
+         f"{f['step_ms'] * P / f['kernels_ms']:.1f}×"),
+        (f"vector / MPE2 at most, on {P} cores, the V-cycles alone",
+         f"{1e3 * P / cyc / mpe2:.1f}×"),
+        (f"vector / MPE2 at most, on {P} cores, the compiled kernels",
+         f"{1e3 * P / f['kernels_ms'] / mpe2:.1f}×"),
+        ("single / MPE2 at most, the compiled kernels alone (one core)",
+         f"{1e3 / f['kernels_ms'] / mpe2:.2f}×"),
+    ]  # fmt: skip
+    out = ["| Pursue-v0 vs Poisson, ring-of-eight (8, 5), random actions | value |", "|---|---|"]
+    out += [f"| {a} | {b} |" for a, b in rows]
+    return "\n".join(out)
+
+
 def measure(steps: int, rounds: int, num_envs: int) -> list[tuple[str, str, float]]:
     """(group, configuration, steps per second) rows, the best of ``rounds``."""
     small, large = _scene(3, 2), _scene(8, 5)
@@ -259,6 +349,18 @@ def main(argv=None) -> int:
         args.steps, args.rounds, args.num_envs = 20, 1, 4
     rows = measure(args.steps, args.rounds, args.num_envs)
     text = table(rows)
+    ring_kw = {"scenario": "ring-of-eight", "evader": "poisson", "field_cells": 64}
+    mpe2 = next(v for g, c, v in rows if g.startswith("8 pursuers") and c.startswith("MPE2"))
+    text += (
+        "\n\n## What batching can give at most\n\n"
+        "The least an episode-step of the Poisson configuration costs, whatever the batching: "
+        "its own CG iterations (one V-cycle each) and its other compiled kernels (system "
+        "update, warm start, basins, ...), which a batch must still do for every episode to "
+        "give each episode the single evader's numbers. Shared out over the machine's cores "
+        "with everything else free, they bound the ratios the batched rows above can reach "
+        f"({max(args.steps // 4, 10)} steps, one run):\n\n"
+        + floor_table(floor(ring_kw, max(args.steps // 4, 10)), mpe2)
+    )
     print(text)
     if args.write:
         from evade.bench.report import machine
