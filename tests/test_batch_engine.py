@@ -90,3 +90,29 @@ def test_pure_pursuits_batch_act_is_its_act_to_the_bit():
         np.testing.assert_array_equal(W[b], t.act(st))
     geo = make_pursuers("pure-pursuit", policy_context(s, "pursuer", rng), {"metric": "geodesic"})
     assert type(geo).act_batch([geo], X[:1], V[:1]) is None
+
+
+def test_threads_change_nothing_and_the_default_threads_only_field_solvers():
+    """Poisson evaders stepped on one thread, on two and with the default (the cores, for
+    policies that solve a field) give the same positions to the bit; a batch of policies
+    that solve nothing keeps to one thread by default."""
+    s = load_scenario("ring-of-eight").with_(field=dict(cells=56), sim=dict(steps=12))
+    runs = []
+    for threads in (1, 2, None):
+        be = BatchEngine(s, 3, threads=threads)
+        for k in range(3):
+            be.reset(k, seed=5 + k)
+        for _ in range(12):
+            be.step()
+        runs.append(be.positions.copy())
+        if threads is None:
+            import os
+
+            assert be.threads == min(3, os.cpu_count() or 1)
+        be.close()
+    assert runs[0].tobytes() == runs[1].tobytes() == runs[2].tobytes()
+    flee = BatchEngine(s.with_(evader=dict(policy="flee", params={})), 2)
+    flee.reset(0, seed=0)
+    flee.reset(1, seed=1)
+    flee.step()
+    assert flee.threads == 1

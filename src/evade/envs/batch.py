@@ -31,7 +31,7 @@ class BatchCore(Game):
         n_rays: int | None = None,
         field_features: bool = False,
         rewards=None,
-        threads: int = 1,
+        threads: int | None = None,
     ):
         super().__init__(scenario, learned, max_steps, n_rays, field_features, rewards)
         self.size = validate.integer(size, "num_envs", minimum=1)

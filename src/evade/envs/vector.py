@@ -48,7 +48,7 @@ class _EvadeVector(VectorEnv):
         field_cells: int | None = None,
         rewards=None,
         render_width: int = 480,
-        threads: int = 1,
+        threads: int | None = None,
     ):
         check_render_mode(render_mode, self.metadata["render_modes"])
         s = env_scenario(scenario, evader, pursuers, field_cells)
@@ -149,9 +149,10 @@ class _EvadeVector(VectorEnv):
 
 class EvadeVectorEnv(_EvadeVector):
     """``num_envs`` episodes of ``evade/Evade-v0`` stepped together (keyword arguments as
-    :class:`~evade.envs.single.EvadeEnv`'s, and ``threads``, default 1: threads on which the
+    :class:`~evade.envs.single.EvadeEnv`'s, and ``threads``: threads on which the
     episodes' scripted policies act, e.g. Poisson evaders' solves on several cores; the
-    results do not depend on it).
+    results do not depend on it. None, the default: the machine's cores where a scripted
+    policy solves a field, else 1, as :class:`~evade.sim.batch.BatchEngine` decides).
 
     Examples
     --------

@@ -9,6 +9,8 @@ episode's positions are the ones its own :class:`~evade.Engine` computes (tested
 
 from __future__ import annotations
 
+import os
+
 import numpy as np
 
 from ..core import validate
@@ -33,10 +35,13 @@ class BatchEngine:
         policies), of the same world, dimension and team size.
     size : int
         Episodes (≥ 1).
-    threads : int, default 1
+    threads : int, optional
         Threads on which the episodes' scripted policies act (each episode's policies are its
         own objects; the compiled field kernels release the GIL, so a Poisson evader's solves
-        run on several cores at once). The results do not depend on it.
+        run on several cores at once). The results do not depend on it. None (the default):
+        the machine's cores (at most ``size``) where a scripted policy solves a field (it
+        has a ``field``: the Poisson and harmonic evaders), else 1, decided at the first
+        step (:attr:`threads` is None until then).
 
     Examples
     --------
@@ -52,9 +57,9 @@ class BatchEngine:
     ((3, 5, 2), [1, 1, 1])
     """
 
-    def __init__(self, scenario: Scenario, size: int, threads: int = 1):
+    def __init__(self, scenario: Scenario, size: int, threads: int | None = None):
         self.scenario = scenario
-        self.threads = validate.integer(threads, "threads", minimum=1)
+        self.threads = None if threads is None else validate.integer(threads, "threads", minimum=1)
         self._pool = None
         self.world = scenario.world
         self.size = validate.integer(size, "num_envs", minimum=1)
@@ -79,6 +84,14 @@ class BatchEngine:
         self._speeds = np.array(
             [float(scenario.evader.speed)] + [float(scenario.pursuers.speed)] * L
         ).reshape(-1, 1)
+
+    def _auto_threads(self) -> int:
+        """``threads=None``: the cores (at most the episodes) where a scripted policy solves a
+        field, else 1 (Python-bound policies gain nothing from threads)."""
+        policies = [p for p in self.evaders + self.pursuers if p is not None]
+        if any(getattr(p, "field", None) is not None for p in policies):
+            return max(1, min(self.size, os.cpu_count() or 1))
+        return 1
 
     def close(self) -> None:
         """Stop the worker threads, if any (a later step starts them again)."""
@@ -195,6 +208,8 @@ class BatchEngine:
                     V[team, 1:] = W
                     need_p[team] = False
 
+        if self.threads is None:
+            self.threads = self._auto_threads()
         if self.threads > 1 and len(idx) > 1 and (need_e or need_p[idx].any()):
             if self._pool is None:
                 from concurrent.futures import ThreadPoolExecutor
