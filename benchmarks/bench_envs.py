@@ -23,7 +23,10 @@ each is kept), on one core (thread counts pinned before NumPy is imported):
 - The same ParallelEnv with the Poisson evader scripted (64 cells) against 8 learned pursuers.
 - ``evade/Evade-v0`` and ``evade/Pursue-v0``: the single environment against the natively
   batched vector one (``gymnasium.make_vec(..., vectorization_mode="vector_entry_point")``),
-  environment steps per second.
+  environment steps per second; the vector env with its default threads (the machine's
+  cores, where the scripted evader solves a field) and on one thread.
+- What batching can give at most: the Poisson configuration's V-cycles and compiled kernels
+  per episode-step (:func:`floor`), which bound the batched rows' ratios.
 
 Episodes that end are reset inside the timed loop, as a training loop would.
 """
@@ -302,8 +305,8 @@ def measure(steps: int, rounds: int, num_envs: int) -> list[tuple[str, str, floa
         ): (lambda: _gym_vector("evade/Pursue-v0", ring_kw, steps, num_envs)),
         (
             "Pursue-v0 vs Poisson, ring-of-eight (8, 5)",
-            f"vector environment, {num_envs} episodes, 2 threads",
-        ): (lambda: _gym_vector("evade/Pursue-v0", {**ring_kw, "threads": 2}, steps, num_envs)),
+            f"vector environment, {num_envs} episodes, 1 thread",
+        ): (lambda: _gym_vector("evade/Pursue-v0", {**ring_kw, "threads": 1}, steps, num_envs)),
         ("Pursue-v0 vs Poisson, ring-of-eight (8, 5)", "single environment, `poisson-paper`"): (
             lambda: _gym_single("evade/Pursue-v0", paper_kw, max(steps // 4, 10))
         ),
