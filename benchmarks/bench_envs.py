@@ -160,13 +160,36 @@ def _gym_vector(env_id: str, kwargs: dict, steps: int, num_envs: int) -> float:
 _KERNEL_FILES = ("kernel", "nb_plane", "nb_space", "nb_common")
 
 
+def _kernels_s(prof) -> float:
+    """The compiled kernels' own time in a profile (seconds)."""
+    import pstats
+
+    st = pstats.Stats(prof).stats
+    return sum(
+        v[2]
+        for (fn, _, _), v in st.items()
+        if any(k in os.path.basename(fn) for k in _KERNEL_FILES)
+    )
+
+
+def _cycle_ms(field) -> float:
+    """One V-cycle of ``field``'s hierarchy on its last system, ms (median of 50)."""
+    rhs = np.ones(field.shape)
+    times = []
+    for _ in range(50):
+        r = rhs.copy()
+        t = time.perf_counter()
+        field.hierarchy.cycle(r)
+        times.append(time.perf_counter() - t)
+    return 1e3 * float(np.median(times))
+
+
 def floor(kwargs: dict, steps: int) -> dict:
     """What one episode-step of ``evade/Pursue-v0`` with ``kwargs`` costs at the least, for
     bounds on what batching its episodes can give: its CG iterations per step (each one
     V-cycle of the evader's field), one V-cycle's time, the compiled kernels' time per step
     (the sum of their own times in a profiled run of the same steps) and the plain step's."""
     import cProfile
-    import pstats
 
     import gymnasium as gym
 
@@ -194,27 +217,43 @@ def floor(kwargs: dict, steps: int) -> dict:
     step_s, its, env = run()
     prof = cProfile.Profile()
     run(prof)
-    st = pstats.Stats(prof).stats
-    kernel_s = sum(
-        v[2]
-        for (fn, _, _), v in st.items()
-        if any(k in os.path.basename(fn) for k in _KERNEL_FILES)
-    )
-    field = env.core.engine.evader.field
-    rhs = np.ones(field.shape)
-    times = []
-    for _ in range(50):
-        r = rhs.copy()
-        t = time.perf_counter()
-        field.hierarchy.cycle(r)
-        times.append(time.perf_counter() - t)
     return {
         "iterations": float(np.mean(its)),
-        "cycle_ms": 1e3 * float(np.median(times)),
-        "kernels_ms": 1e3 * kernel_s / steps,
+        "cycle_ms": _cycle_ms(env.core.engine.evader.field),
+        "kernels_ms": 1e3 * _kernels_s(prof) / steps,
         "step_ms": 1e3 * step_s,
         "cores": os.cpu_count() or 1,
     }
+
+
+def step_floor(evader: str, steps: int) -> dict:
+    """The whole simulation step of the benchmarks' run (``ring-of-eight``, ``make bench``'s
+    step table) at 64 cells with ``evader``: its time and its compiled kernels' (a profiled
+    run of the same steps), ms."""
+    import cProfile
+
+    from evade.bench.plane import paper_run
+    from evade.sim import Engine
+
+    sc = paper_run(evader).with_(field=dict(cells=64), sim=dict(steps=steps))
+
+    def run(profile=None):
+        eng = Engine(sc, stop_on_capture=False)
+        eng.reset()
+        t = time.perf_counter()
+        if profile is not None:
+            profile.enable()
+        while not eng.done:
+            eng.step()
+        if profile is not None:
+            profile.disable()
+        return (time.perf_counter() - t) / eng.step_count
+
+    run()
+    step_s = min(run(), run())
+    prof = cProfile.Profile()
+    run(prof)
+    return {"step_ms": 1e3 * step_s, "kernels_ms": 1e3 * _kernels_s(prof) / steps}
 
 
 def floor_table(f: dict, mpe2: float) -> str:
@@ -363,6 +402,21 @@ def main(argv=None) -> int:
         "with everything else free, they bound the ratios the batched rows above can reach "
         f"({max(args.steps // 4, 10)} steps, one run):\n\n"
         + floor_table(floor(ring_kw, max(args.steps // 4, 10)), mpe2)
+    )
+    rows2 = [
+        "| the whole step at 64² (`make bench`'s run) | step ms | compiled kernels ms | "
+        "steps/s | steps/s at most (the kernels alone) |",
+        "|---|---|---|---|---|",
+    ]
+    for ev in ("poisson", "poisson-paper"):
+        f = step_floor(ev, 300 if not args.tiny else 10)
+        rows2.append(
+            f"| `{ev}` | {f['step_ms']:.3f} | {f['kernels_ms']:.3f} | {1e3 / f['step_ms']:,.0f} "
+            f"| {1e3 / f['kernels_ms']:,.0f} |"
+        )
+    text += (
+        "\n\nThe whole simulation step at 64 cells, one episode (the step's other work "
+        "counted free in the last column):\n\n" + "\n".join(rows2)
     )
     print(text)
     if args.write:
