@@ -6,7 +6,12 @@ makes :class:`EvadeVectorEnv`: N episodes stepped together by one
 observation call), not N environments in a loop. Episodes end independently and reset at the
 next step (``metadata["autoreset_mode"]`` is ``AutoresetMode.NEXT_STEP``, Gymnasium's
 default): the step after an episode's last one returns its first observation of the next
-episode, with reward 0 and neither terminated nor truncated, and ignores its action.
+episode, with reward 0 and neither terminated nor truncated, and ignores its action. With
+``autoreset_mode=AutoresetMode.SAME_STEP`` an episode instead starts again within the step
+that ends it: that step returns the new episode's first observation and its end (reward,
+terminated or truncated), the last observation in ``info["final_obs"]`` and the last step's
+info in ``info["final_info"]`` (masks ``info["_final_obs"]``, ``info["_final_info"]``), as
+Gymnasium's own vector environments do (what :mod:`evade.envs.sb3` builds on).
 """
 
 from __future__ import annotations
@@ -49,8 +54,10 @@ class _EvadeVector(VectorEnv):
         rewards=None,
         render_width: int = 480,
         threads: int = 1,
+        autoreset_mode=AutoresetMode.NEXT_STEP,
     ):
         check_render_mode(render_mode, self.metadata["render_modes"])
+        mode = _autoreset_mode(autoreset_mode)
         s = env_scenario(scenario, evader, pursuers, field_cells)
         L = int(s.pursuers.count)
         learned = [AGENT_EVADER] if self._learned == AGENT_EVADER else agent_names(L)[1:]
@@ -61,7 +68,8 @@ class _EvadeVector(VectorEnv):
         )  # fmt: skip
         self.scenario = s
         self.render_mode = render_mode
-        self.metadata = dict(self.metadata, render_fps=max(1, round(1.0 / float(s.sim.dt))))
+        fps = max(1, round(1.0 / float(s.sim.dt)))
+        self.metadata = dict(self.metadata, render_fps=fps, autoreset_mode=mode)
         d, n, k = self.core.dim, self.core.obs_size, len(learned)
         self._k = k
         self._action_shape = (k * d,) if k > 1 else (d,)
@@ -118,9 +126,24 @@ class _EvadeVector(VectorEnv):
             self.core.reset(k, int(self._rng.integers(0, 2**31 - 1)))
         active = ~self._autoreset
         reward, terminated, truncated = self.core.step(a, active)
-        self._autoreset = terminated | truncated
+        done = terminated | truncated
         obs = self._obs(self.core.observe())
-        return obs, self._sign() * reward, terminated, truncated, self.core.info()
+        info = self.core.info()
+        if self.metadata["autoreset_mode"] is AutoresetMode.SAME_STEP:
+            if done.any():  # the ended episodes start again now, their ends kept in the info
+                final_obs = np.full(B, None, dtype=object)
+                for k in np.flatnonzero(done):
+                    final_obs[k] = obs[k]
+                    self.core.reset(k, int(self._rng.integers(0, 2**31 - 1)))
+                final_info = info
+                obs = self._obs(self.core.observe())
+                info = self.core.info()
+                info.update(
+                    final_obs=final_obs, _final_obs=done, final_info=final_info, _final_info=done
+                )
+        else:
+            self._autoreset = done
+        return obs, self._sign() * reward, terminated, truncated, info
 
     def _who(self) -> str:
         return "evaders" if self._learned == AGENT_EVADER else "pursuer teams"
@@ -147,11 +170,26 @@ class _EvadeVector(VectorEnv):
         self.core.close()
 
 
+def _autoreset_mode(value) -> AutoresetMode:
+    """``NEXT_STEP`` or ``SAME_STEP`` (an :class:`AutoresetMode` or its value), else one
+    clear error."""
+    modes = (AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP)
+    try:
+        mode = AutoresetMode(value)
+    except ValueError:
+        mode = None
+    if mode not in modes:
+        known = ", ".join(m.name for m in modes)
+        raise EvadeError(f"autoreset_mode: expected one of {known}, got {value!r}")
+    return mode
+
+
 class EvadeVectorEnv(_EvadeVector):
     """``num_envs`` episodes of ``evade/Evade-v0`` stepped together (keyword arguments as
     :class:`~evade.envs.single.EvadeEnv`'s, and ``threads``, default 1: threads on which the
     episodes' scripted policies act, e.g. Poisson evaders' solves on several cores; the
-    results do not depend on it).
+    results do not depend on it; ``autoreset_mode``, default ``AutoresetMode.NEXT_STEP``, or
+    ``SAME_STEP``: when an ended episode starts again, module notes).
 
     Examples
     --------
