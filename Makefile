@@ -11,13 +11,17 @@ STAMP := $(VENV)/.installed
 LOCK := requirements/lock.txt
 EXTRAS := dev,fast,bench,dask,rl
 LATEST := .venv-latest
+# The trainer's venv (`make train-env`): the `train` extra brings PyTorch (several GB with its
+# CUDA libraries on Linux), so it lives beside the default venv and `make test` never installs it.
+TRAIN := .venv-train
+TRAIN_STAMP := $(TRAIN)/.installed
 # The suite runs on every core (pytest-xdist); the Numba kernels are compiled once, before the
 # workers start, into a cache directory they all read (tests/conftest.py).
 JOBS ?= auto
 export NUMBA_CACHE_DIR ?= $(CURDIR)/$(VENV)/numba-cache
 PYTEST_ARGS ?= -n $(JOBS) --durations=25
 
-.PHONY: demo test test-all test-latest lint format bench fuzz lock clean
+.PHONY: demo test test-all test-latest test-train train-env lint format bench fuzz lock clean
 
 $(STAMP): pyproject.toml $(LOCK)
 	$(PYTHON) -m venv $(VENV)
@@ -43,6 +47,19 @@ test-latest:
 	$(LATEST)/bin/pip freeze --exclude-editable > $(LATEST)/versions.txt
 	NUMBA_CACHE_DIR=$(CURDIR)/$(LATEST)/numba-cache $(LATEST)/bin/python -m pytest -q $(PYTEST_ARGS)
 
+# The venv that trains learned policies: everything `make test` has that the trainer needs, plus
+# PyTorch and Stable-Baselines3, at the lock file's versions. `make test-train` runs the suites
+# that only run there (the Stable-Baselines3 adapter, skipped in the default venv).
+$(TRAIN_STAMP): pyproject.toml $(LOCK)
+	$(PYTHON) -m venv $(TRAIN)
+	$(TRAIN)/bin/pip install --quiet --constraint $(LOCK) -e '.[dev,fast,rl,train]'
+	touch $(TRAIN_STAMP)
+
+train-env: $(TRAIN_STAMP)
+
+test-train: $(TRAIN_STAMP)
+	NUMBA_CACHE_DIR=$(CURDIR)/$(TRAIN)/numba-cache $(TRAIN)/bin/python -m pytest -q tests/test_sb3.py
+
 # Resolve every dependency of every extra to exact versions, for every platform and Python
 # that pyproject.toml allows (uv's universal resolution), from the ranges in pyproject.toml.
 lock: $(STAMP)
@@ -59,7 +76,7 @@ format: $(STAMP)
 	$(BIN)/ruff check --fix src tests benchmarks examples
 
 clean:
-	rm -rf $(VENV) $(LATEST) out build src/*.egg-info
+	rm -rf $(VENV) $(LATEST) $(TRAIN) out build src/*.egg-info
 
 bench: $(STAMP)
 	$(BIN)/python benchmarks/bench_field.py --write docs/performance.md
