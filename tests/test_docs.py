@@ -42,8 +42,15 @@ def test_the_walk_finds_the_package():
     assert len(PUBLIC_MODULES) > 20
 
 
+# modules whose examples need an optional extra that `make test` does not install: skipped
+# without it (their own suites run them where it is, e.g. `make test-train`)
+NEEDS = {"evade.envs.sb3": "stable_baselines3"}
+
+
 @pytest.mark.parametrize("name", ["evade", *PUBLIC_MODULES])
 def test_docstring_examples(name, tmp_path, monkeypatch):
+    if name in NEEDS:
+        pytest.importorskip(NEEDS[name])
     monkeypatch.chdir(tmp_path)  # examples that write files write them here
     module = importlib.import_module(name)
     failed, _ = doctest.testmod(
