@@ -320,11 +320,13 @@ def test_the_vector_environment_steps_every_episode_as_the_single_one(env_id, kw
     envs.close()
 
 
-def test_same_step_autoreset_starts_the_ended_episodes_within_the_step():
+@pytest.mark.parametrize("fields", [{}, dict(field_features=True, field_cells=64)])
+def test_same_step_autoreset_starts_the_ended_episodes_within_the_step(fields):
     """``SAME_STEP``: the step that ends an episode returns the next one's first observation,
     the last one in ``final_obs``; the ``NEXT_STEP`` environment, stepped the same way, shows
-    that last observation at that step and the first of the next one a step later."""
-    kw = dict(scenario="open-square", pursuers="pure-pursuit", max_episode_steps=60)
+    that last observation at that step and the first of the next one a step later. The
+    episodes that go on are untouched by the others' new start (their fields too)."""
+    kw = dict(scenario="open-square", pursuers="pure-pursuit", max_episode_steps=60, **fields)
     mode = gym.vector.AutoresetMode
     same, nxt = (
         gym.make_vec("evade/Evade-v0", num_envs=3, vectorization_mode="vector_entry_point",
@@ -334,34 +336,34 @@ def test_same_step_autoreset_starts_the_ended_episodes_within_the_step():
     assert same.metadata["autoreset_mode"] is mode.SAME_STEP
     first, _ = same.reset(seed=3)
     np.testing.assert_array_equal(first, nxt.reset(seed=3)[0])
-    # evader 0 runs into pursuer 0 (caught), the others stand still (truncated at 60 steps)
+    # evader 0 runs into pursuer 0 (caught), the others stand still
     acts = np.zeros((3, 2), dtype=np.float32)
     acts[0] = [-0.83, -0.55]
-    ends = 0
     for _ in range(60):
         obs, rew, term, trunc, info = same.step(acts)
         o2, r2, te2, tr2, i2 = nxt.step(acts)
         np.testing.assert_array_equal(rew, r2)
         np.testing.assert_array_equal(term, te2)
         np.testing.assert_array_equal(trunc, tr2)
-        done = term | trunc
-        if not done.any():
-            np.testing.assert_array_equal(obs[~done], o2[~done])
-            assert "final_obs" not in info
-            continue
-        ends += 1
-        np.testing.assert_array_equal(info["_final_obs"], done)
-        for k in np.flatnonzero(done):
-            np.testing.assert_array_equal(info["final_obs"][k], o2[k])  # the true last one
-            np.testing.assert_array_equal(obs[k], first[k])  # open-square's fixed start
-            assert info["step"][k] == 0 and info["final_info"]["step"][k] == i2["step"][k]
-        assert not np.array_equal(info["final_obs"][0], obs[0])
-        o3, r3, te3, tr3, _ = nxt.step(acts)  # NEXT_STEP starts them only now
-        for k in np.flatnonzero(done):
-            np.testing.assert_array_equal(o3[k], obs[k])
-            assert r3[k] == 0 and not te3[k] and not tr3[k]
-        break
-    assert ends == 1 and term[0] and trunc[1:].sum() == 0
+        if term.any() or trunc.any():
+            break
+        np.testing.assert_array_equal(obs, o2)
+        assert "final_obs" not in info
+    assert term.tolist() == [True, False, False] and not trunc.any()
+    np.testing.assert_array_equal(info["_final_obs"], term)
+    np.testing.assert_array_equal(info["final_obs"][0], o2[0])  # the true last one
+    assert info["final_obs"][1] is None
+    np.testing.assert_array_equal(obs[0], first[0])  # open-square's fixed start
+    assert not np.array_equal(info["final_obs"][0], obs[0])
+    np.testing.assert_array_equal(obs[1:], o2[1:])
+    assert info["step"][0] == 0 and info["final_info"]["step"][0] == i2["step"][0] > 0
+    o3, r3, te3, tr3, _ = nxt.step(acts)  # NEXT_STEP starts it only now
+    np.testing.assert_array_equal(o3[0], obs[0])
+    assert r3[0] == 0 and not te3[0] and not tr3[0]
+    for _ in range(3):  # the others go on exactly as without the new start beside them
+        obs, *_ = same.step(acts)
+        np.testing.assert_array_equal(obs[1:], o3[1:])
+        o3, *_ = nxt.step(acts)
     with pytest.raises(EvadeError, match="autoreset_mode"):
         gym.make_vec("evade/Evade-v0", num_envs=2, vectorization_mode="vector_entry_point",
                      autoreset_mode="Disabled")  # fmt: skip

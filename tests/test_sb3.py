@@ -47,16 +47,19 @@ def test_sb3_check_env_passes_on_the_single_environments(make):
         check_env(make(), warn=True, skip_render_check=True)
 
 
-def test_the_episode_form_is_a_vecenv_with_sb3_semantics():
+@pytest.mark.parametrize("fields", [{}, dict(field_features=True, field_cells=64)])
+def test_the_episode_form_is_a_vecenv_with_sb3_semantics(fields):
     """Every episode as the single environment stepped by hand: the same observations,
     rewards and ends; at an end ``terminal_observation`` is the episode's true last
     observation, ``TimeLimit.truncated`` tells the step limit from a capture, and the
-    observation returned is the next episode's first."""
+    observation returned is the next episode's first (with the field features too, whose
+    fields are solved again for the episodes started anew)."""
     n = len(EVADER_DIRS)
-    vec = sb3.make_vec_env("evade/Evade-v0", n, max_episode_steps=LIMIT, seed=7, **SCENE)
+    kw = dict(SCENE, max_episode_steps=LIMIT, **fields)
+    vec = sb3.make_vec_env("evade/Evade-v0", n, seed=7, **kw)
     assert isinstance(vec, VecEnv) and isinstance(vec, sb3.EpisodeVecEnv)
     assert isinstance(vec.venv, EvadeVectorEnv) and vec.num_envs == n
-    singles = [EvadeEnv(max_episode_steps=LIMIT, **SCENE) for _ in range(n)]
+    singles = [EvadeEnv(**kw) for _ in range(n)]
     first = np.stack([e.reset(seed=7 + k)[0] for k, e in enumerate(singles)])
     obs = vec.reset()
     assert isinstance(obs, np.ndarray)  # the observations alone, no info
@@ -79,7 +82,7 @@ def test_the_episode_form_is_a_vecenv_with_sb3_semantics():
             ended[k] = True
             np.testing.assert_allclose(infos[k]["terminal_observation"], o, atol=1e-6)
             assert infos[k]["captured"] == te and infos[k]["step"] == e.core.engine.step_count
-            np.testing.assert_array_equal(obs[k], first[k])  # the next episode's first
+            np.testing.assert_allclose(obs[k], first[k], atol=1e-6)  # the next one's first
             assert not np.allclose(obs[k], o)
             assert vec.reset_infos[k]["step"] == 0
     assert ended.all()

@@ -81,18 +81,33 @@ class BatchCore(Game):
         reward = np.where(active, reward, 0.0)
         return reward, terminated, truncated
 
-    def observe(self) -> np.ndarray:
-        """Every episode's observations, (B, L + 1, :attr:`obs_size`) float32."""
+    def observe(self, rows=None) -> np.ndarray:
+        """Every episode's observations, (B, L + 1, :attr:`obs_size`) float32; or only those
+        of the episodes ``rows`` (an index array), (len(rows), L + 1, :attr:`obs_size`), the
+        others' fields left as they are."""
         X, V = self.engine.positions, self.engine.velocities
+        if rows is not None:
+            rows = np.asarray(rows, dtype=int)
+            X, V = X[rows], V[rows]
         F = None
         if self.field_features:
             radius = float(self.scenario.pursuers.radius)
-            sols = self._fields.solve(
-                pursuers=list(X[:, 1:]), radius=radius, x0=self._sols, tol=1e-8,
-                accuracy=self._accuracy, points=list(X[:, :1]),
-            )  # fmt: skip
-            self._sols = list(sols)
-            F = np.stack([field_features(sol, X[b]) for b, sol in enumerate(sols)])
+            if rows is None:
+                sols = self._fields.solve(
+                    pursuers=list(X[:, 1:]), radius=radius, x0=self._sols, tol=1e-8,
+                    accuracy=self._accuracy, points=list(X[:, :1]),
+                )  # fmt: skip
+                self._sols = list(sols)
+            else:
+                sols = []
+                for j, b in enumerate(rows):
+                    sol = self._fields.fields[b].solve(
+                        X[j, 1:], radius, x0=self._sols[b], tol=1e-8,
+                        accuracy=self._accuracy, points=X[j, :1],
+                    )  # fmt: skip
+                    self._sols[b] = sol
+                    sols.append(sol)
+            F = np.stack([field_features(sol, X[j]) for j, sol in enumerate(sols)])
         return self.observer(X, V, F)
 
     def close(self) -> None:

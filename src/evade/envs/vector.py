@@ -131,12 +131,14 @@ class _EvadeVector(VectorEnv):
         info = self.core.info()
         if self.metadata["autoreset_mode"] is AutoresetMode.SAME_STEP:
             if done.any():  # the ended episodes start again now, their ends kept in the info
+                ended = np.flatnonzero(done)
                 final_obs = np.full(B, None, dtype=object)
-                for k in np.flatnonzero(done):
-                    final_obs[k] = obs[k]
+                for k in ended:
+                    final_obs[k] = obs[k].copy()
                     self.core.reset(k, int(self._rng.integers(0, 2**31 - 1)))
                 final_info = info
-                obs = self._obs(self.core.observe())
+                obs = np.array(obs)
+                obs[ended] = self._obs(self.core.observe(ended))  # only theirs observed again
                 info = self.core.info()
                 info.update(
                     final_obs=final_obs, _final_obs=done, final_info=final_info, _final_info=done
