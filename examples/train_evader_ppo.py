@@ -1,15 +1,14 @@
 """A short PPO run on ``evade/Evade-v0`` with Stable-Baselines3 (not run by the tests).
 
-    pip install -e '.[rl]' stable-baselines3
+    pip install -e '.[rl,train]'      # or: make train-env
     python examples/train_evader_ppo.py --steps 50000
 
-A learned evader against two pure-pursuit pursuers in the cluttered room (eight copies of
-the environment in Stable-Baselines3's own vector wrapper; evade's natively batched
-``gymnasium.make_vec(..., vectorization_mode="vector_entry_point")`` serves libraries that
-take Gymnasium vector environments), then the learned policy's capture rate next to a
-standing evader's on the same seeds. The scripted evaders' numbers on the same scene come
-from the tournament: ``evade tournament --scenarios two-in-clutter --evaders poisson,flee
---pursuers pure-pursuit``.
+A learned evader against two pure-pursuit pursuers in the cluttered room: eight episodes
+stepped together by evade's natively batched vector environment, behind Stable-Baselines3's
+``VecEnv`` API (:func:`evade.envs.sb3.make_vec_env`), then the learned policy's capture rate
+next to a standing evader's on the same seeds. The scripted evaders' numbers on the same
+scene come from the tournament: ``evade tournament --scenarios two-in-clutter --evaders
+poisson,flee --pursuers pure-pursuit``.
 """
 
 from __future__ import annotations
@@ -45,11 +44,15 @@ def main() -> None:
     args = ap.parse_args()
 
     from stable_baselines3 import PPO
-    from stable_baselines3.common.env_util import make_vec_env
+    from stable_baselines3.common.vec_env import VecMonitor
 
-    venv = make_vec_env(
-        "evade/Evade-v0", n_envs=args.envs, seed=args.seed,
-        env_kwargs={"scenario": "two-in-clutter", "pursuers": "pure-pursuit"},
+    from evade.envs.sb3 import make_vec_env
+
+    venv = VecMonitor(
+        make_vec_env(
+            "evade/Evade-v0", args.envs, seed=args.seed, scenario="two-in-clutter",
+            pursuers="pure-pursuit",
+        )
     )  # fmt: skip
     model = PPO("MlpPolicy", venv, seed=args.seed, verbose=1)
     model.learn(total_timesteps=args.steps)
