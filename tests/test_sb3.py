@@ -212,6 +212,14 @@ def test_bad_input_gets_one_clear_error():
         sb3.PursuerVecEnv(native)
     with pytest.raises(AttributeError):
         _ = sb3.NoSuchClass
+    vec = sb3.make_pursuer_vec_env(2, scenario="open-square", evader="flee")
+    vec.reset()
+    with pytest.raises(EvadeError, match=r"shape \(8, 2\), got \(2, 8\)"):
+        vec.step(np.zeros((2, 8)))  # the team's actions, not one per pursuer
+    with pytest.raises(EvadeError, match="finite"):
+        vec.step(np.full((8, 2), np.nan))
+    with pytest.raises(EvadeError, match="step_async"):
+        vec.step_wait()
 
 
 @pytest.mark.parametrize("form", ["episodes", "pursuers"])

@@ -49,7 +49,11 @@ class _SlotVecEnv(VecEnv):
         return np.array(obs, dtype=np.float32).reshape(shape)
 
     def _native_actions(self, actions: np.ndarray) -> np.ndarray:
-        return np.asarray(actions).reshape(self.episodes, *self.venv.single_action_space.shape)
+        a = np.asarray(actions)
+        want = (self.num_envs, *self.action_space.shape)
+        if a.shape != want:
+            raise EvadeError(f"actions: expected one per slot, shape {want}, got {a.shape}")
+        return a.reshape(self.episodes, *self.venv.single_action_space.shape)
 
     def _infos(self, info: dict) -> list[dict]:
         cols = [np.asarray(info[key]).tolist() for key in _INFO_KEYS]
@@ -93,8 +97,8 @@ class _SlotVecEnv(VecEnv):
     def step_wait(self):
         if self._actions is None:
             raise EvadeError("step_wait: call step_async(actions) first")
-        obs, reward, terminated, truncated, info = self.venv.step(self._actions)
-        self._actions = None
+        actions, self._actions = self._actions, None
+        obs, reward, terminated, truncated, info = self.venv.step(actions)
         k = self._k
         done = terminated | truncated
         rewards = np.repeat(np.asarray(reward, dtype=np.float32), k)
