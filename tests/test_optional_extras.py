@@ -19,3 +19,19 @@ def test_evade_imports_and_runs_without_gymnasium_and_pettingzoo():
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert out.returncode == 0, out.stderr
     assert out.stdout.split() == ["2", "False"]
+
+
+def test_the_sb3_adapter_module_imports_without_stable_baselines3_and_names_the_extra():
+    code = (
+        "import sys\n"
+        "sys.modules['stable_baselines3'] = None\n"  # as if the train extra were not installed
+        "import evade\n"
+        "from evade.envs import sb3\n"
+        "try:\n"
+        "    sb3.make_vec_env('evade/Evade-v0', 2)\n"
+        "except evade.EvadeError as e:\n"
+        "    print(e)\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert "pip install 'evade[train]'" in out.stdout

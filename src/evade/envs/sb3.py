@@ -38,7 +38,6 @@ A shared-parameter pursuer team (one network for every pursuer) trained by PPO:
 
 from __future__ import annotations
 
-import importlib.util
 from typing import TYPE_CHECKING
 
 from ..core.errors import EvadeError
@@ -52,11 +51,13 @@ _CLASSES = ("EpisodeVecEnv", "PursuerVecEnv")
 
 
 def _impl():
-    if importlib.util.find_spec("stable_baselines3") is None:
+    try:
+        import stable_baselines3  # noqa: F401
+    except ImportError:
         raise EvadeError(
             "evade.envs.sb3: needs Stable-Baselines3 (the optional extra: "
             "pip install 'evade[train]')"
-        )
+        ) from None
     from . import _sb3vec
 
     return _sb3vec
