@@ -97,9 +97,11 @@ def test_straight_in_3d_and_trajectories_with_z(tmp_path):
     path = write_trajectory_csv(tmp_path / "trajectory.csv", res)
     head = path.read_text().splitlines()[0].split(",")
     assert head == trajectory_columns(1, 3)
-    assert head[2:5] == ["evader_x", "evader_y", "evader_z"] and head[-1] == "eq_z"
+    assert head[2:5] == ["evader_x", "evader_y", "evader_z"] and head[-3] == "eq_z"
+    assert head[-2:] == ["spread", "gap"]
     assert trajectory_columns(1) == [
-        "step", "t", "evader_x", "evader_y", "p0_x", "p0_y", "dm", "eq_x", "eq_y",
+        "step", "t", "evader_x", "evader_y", "p0_x", "p0_y", "dm", "eq_x", "eq_y", "spread",
+        "gap",
     ]  # fmt: skip
 
 

@@ -280,6 +280,10 @@ def test_serial_pool_and_dask_give_identical_rows(files, reference, tmp_path):
         "min_distance",
         "mean_distance",
         "steps",
+        "mean_spread",
+        "min_spread",
+        "mean_gap",
+        "gap_over_pi_fraction",
         "seconds",
     ]
     runs = {

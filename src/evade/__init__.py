@@ -26,6 +26,7 @@ from .geometry import (
     Shape,
     Sphere,
     World,
+    team_shape,
 )
 from .policies import (
     Policy,
@@ -104,6 +105,7 @@ __all__ = [
     "scenario_to_dict",
     "scenario_to_toml",
     "simulate",
+    "team_shape",
     "tournament",
     "validate_scenario",
 ]

@@ -1,5 +1,6 @@
 """Geometry: shapes and the world (the room minus its obstacles); the bottom of the layers."""
 
+from .formation import TeamShape, team_shape
 from .occupancy import OccupancyGrid, load_map
 from .shapes import Circle, Polygon, Rectangle, Shape, as_points
 from .solids import Box, Cylinder, Sphere
@@ -14,7 +15,9 @@ __all__ = [
     "Rectangle",
     "Shape",
     "Sphere",
+    "TeamShape",
     "World",
     "as_points",
     "load_map",
+    "team_shape",
 ]

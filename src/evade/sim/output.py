@@ -20,19 +20,20 @@ def _fmt(x: float) -> str:
 
 def trajectory_columns(n_pursuers: int, dim: int = 2) -> list[str]:
     """Column names of ``trajectory.csv`` for ``n_pursuers`` pursuers in ``dim`` dimensions
-    (a ``z`` column per agent in 3-D)."""
+    (a ``z`` column per agent in 3-D), the team's ``spread`` and ``gap`` last."""
     axes = "xyz"[:dim]
     cols = ["step", "t", *(f"evader_{a}" for a in axes)]
     for i in range(n_pursuers):
         cols += [f"p{i}_{a}" for a in axes]
-    return [*cols, "dm", *(f"eq_{a}" for a in axes)]
+    return [*cols, "dm", *(f"eq_{a}" for a in axes), "spread", "gap"]
 
 
 def write_trajectory_csv(path, result) -> Path:
-    """One row per recorded step: step, t, evader_x, evader_y, p0_x, p0_y, ..., dm, eq_x, eq_y
-    (and the ``z`` of each in a 3-D world).
+    """One row per recorded step: step, t, evader_x, evader_y, p0_x, p0_y, ..., dm, eq_x, eq_y,
+    spread, gap (and the ``z`` of each agent in a 3-D world).
 
-    ``eq_x``/``eq_y`` (the field's equilibrium) are ``nan`` when the evader uses no field.
+    ``eq_x``/``eq_y`` (the field's equilibrium) are ``nan`` when the evader uses no field;
+    ``spread`` and ``gap`` are the team's shape (``result.spread``, ``result.gap``).
     """
     times = np.asarray(result.times, dtype=float)
     E = np.asarray(result.evader, dtype=float)
@@ -42,12 +43,14 @@ def write_trajectory_csv(path, result) -> Path:
     dm = np.asarray(result.dm, dtype=float)
     eq = result.equilibrium
     Q = np.full((len(times), d), np.nan) if eq is None else np.asarray(eq, dtype=float)
+    spread = np.asarray(result.spread, dtype=float)
+    gap = np.asarray(result.gap, dtype=float)
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(trajectory_columns(P.shape[1], d))
     for k in range(len(times)):
         row = [str(k), _fmt(times[k]), *(_fmt(v) for v in E[k])]
         row += [_fmt(v) for v in P[k].ravel()]
-        row += [_fmt(dm[k]), *(_fmt(v) for v in Q[k])]
+        row += [_fmt(dm[k]), *(_fmt(v) for v in Q[k]), _fmt(spread[k]), _fmt(gap[k])]
         w.writerow(row)
     return write_text(path, buf.getvalue())

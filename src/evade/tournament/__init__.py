@@ -24,7 +24,9 @@ Files in the output folder
 ``episodes.csv``
     One row per episode, appended (flushed and fsynced) as each finishes, by the parent
     process only: ``scenario, evader, pursuers, seed, <swept parameters>, captured,
-    capture_time, min_distance, mean_distance, steps, seconds``. Floats are written with
+    capture_time, min_distance, mean_distance, steps, mean_spread, min_spread, mean_gap,
+    gap_over_pi_fraction, seconds`` (the four before ``seconds``: the team's shape, as the
+    run's ``metrics()`` gives it, docs/model.md §8). Floats are written with
     ``repr`` (they read back exactly); ``capture_time`` is empty when not captured; a swept
     parameter's column is empty for scenarios that do not sweep it. On resume a torn last
     line (a crash mid-write) is cut off, and an episode already in the file is never run or
@@ -34,7 +36,8 @@ Files in the output folder
     episodes, captures, capture rate with its Wilson 95 % interval, the Kaplan–Meier median
     survival time (uncaught episodes censored at their duration; empty if the survival never
     falls to 1/2 — ``followup`` is the longest episode), mean DM, smallest DM and mean of the
-    episodes' smallest DM.
+    episodes' smallest DM, and the means over the episodes of their team-shape columns
+    (``mean_spread``, ``mean_min_spread``, ``mean_gap``, ``mean_gap_over_pi_fraction``).
 
 Execution
 ---------

@@ -12,7 +12,7 @@ import numpy as np
 from ..core.errors import EvadeError, SolverError
 from ..scenarios import validate_scenario
 from ..sim import Scenario, sample_starts, simulate
-from .layout import cell
+from .layout import SHAPE_COLUMNS, cell
 from .seeds import sim_seed, starts_seed_sequence
 
 __all__ = ["Episode", "episode_scenario", "label", "run_chunk", "run_episode"]
@@ -69,6 +69,7 @@ def run_episode(ep: Episode) -> list[str]:
         cell(float(m["min_distance"])),
         cell(float(m["mean_distance"])),
         cell(int(m["steps"])),
+        *(cell(float(m[c])) for c in SHAPE_COLUMNS),
         cell(seconds),
     ]
 

@@ -13,6 +13,7 @@ __all__ = [
     "MANIFEST",
     "PLOTS",
     "RESULT_COLUMNS",
+    "SHAPE_COLUMNS",
     "SUMMARY",
     "SUMMARY_COLUMNS",
     "cell",
@@ -20,7 +21,19 @@ __all__ = [
 
 #: The fixed columns of episodes.csv; the swept parameters go between the two groups.
 KEY_COLUMNS = ("scenario", "evader", "pursuers", "seed")
-RESULT_COLUMNS = ("captured", "capture_time", "min_distance", "mean_distance", "steps", "seconds")
+#: The team's shape over the episode (its ``Result.metrics()`` of the same names).
+SHAPE_COLUMNS = ("mean_spread", "min_spread", "mean_gap", "gap_over_pi_fraction")
+#: The shape columns go after ``steps``; ``seconds`` (the one cell that differs between
+#: runs) stays last.
+RESULT_COLUMNS = (
+    "captured",
+    "capture_time",
+    "min_distance",
+    "mean_distance",
+    "steps",
+    *SHAPE_COLUMNS,
+    "seconds",
+)
 EPISODE_COLUMNS = (*KEY_COLUMNS, *RESULT_COLUMNS)
 #: The columns of summary.csv after the group's key columns.
 SUMMARY_COLUMNS = (
@@ -34,6 +47,10 @@ SUMMARY_COLUMNS = (
     "mean_dm",
     "min_dm",
     "mean_min_dm",
+    "mean_spread",
+    "mean_min_spread",
+    "mean_gap",
+    "mean_gap_over_pi_fraction",
 )
 MANIFEST = "tournament.json"
 EPISODES = "episodes.csv"

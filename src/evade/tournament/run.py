@@ -76,7 +76,8 @@ def tournament(
         The summary, one row per (scenario, evader, pursuers[, swept values]), columns
         ``scenario, evader, pursuers, <swept>, episodes, captures, capture_rate,
         capture_rate_lo, capture_rate_hi, median_survival, followup, mean_dm, min_dm,
-        mean_min_dm``; ``.episodes`` holds every episode's row.
+        mean_min_dm, mean_spread, mean_min_spread, mean_gap, mean_gap_over_pi_fraction``;
+        ``.episodes`` holds every episode's row.
 
     Examples
     --------

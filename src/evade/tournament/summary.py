@@ -1,4 +1,5 @@
-"""The summary of a tournament: per group, capture rate, survival and distances."""
+"""The summary of a tournament: per group, capture rate, survival, distances and the
+team's shape."""
 
 from __future__ import annotations
 
@@ -8,7 +9,7 @@ from typing import Any
 import numpy as np
 
 from ..core.tables import format_table
-from .layout import KEY_COLUMNS
+from .layout import KEY_COLUMNS, SHAPE_COLUMNS
 from .plan import Plan
 from .stats import kaplan_meier, wilson_interval
 from .store import EpisodeLog
@@ -33,7 +34,14 @@ def _parse_row(columns: Sequence[str], cells: Sequence[str], params: Sequence[st
     out["mean_distance"] = float(row["mean_distance"])
     out["steps"] = int(row["steps"])
     out["seconds"] = float(row["seconds"])
+    for c in SHAPE_COLUMNS:
+        out[c] = float(row[c])
     return out
+
+
+def _mean(rows: Sequence[dict], column: str) -> float | None:
+    """The mean of one column over the rows (None for no rows)."""
+    return float(np.mean([r[column] for r in rows])) if rows else None
 
 
 def summarize(plan: Plan, log: EpisodeLog) -> tuple[list[dict], list[dict], dict]:
@@ -74,13 +82,19 @@ def summarize(plan: Plan, log: EpisodeLog) -> tuple[list[dict], list[dict], dict
             mean_dm=float(np.mean([r["mean_distance"] for r in rows])) if n else None,
             min_dm=float(min(r["min_distance"] for r in rows)) if n else None,
             mean_min_dm=float(np.mean([r["min_distance"] for r in rows])) if n else None,
+            # the team's shape: means over the episodes of their own summaries
+            mean_spread=_mean(rows, "mean_spread"),
+            mean_min_spread=_mean(rows, "min_spread"),
+            mean_gap=_mean(rows, "mean_gap"),
+            mean_gap_over_pi_fraction=_mean(rows, "gap_over_pi_fraction"),
         )
         summary.append(out)
     return episodes, summary, survival
 
 
 def format_summary(summary: Sequence[dict], params: Sequence[str] = ()) -> str:
-    """The printed table: capture rate with its interval, median survival, DM."""
+    """The printed table: capture rate with its interval, median survival, DM, and the
+    team's mean spread and mean gap (radians)."""
     rows = []
     for r in summary:
         d = {"scenario": r["scenario"], "evader": r["evader"], "pursuers": r["pursuers"]}
@@ -96,6 +110,8 @@ def format_summary(summary: Sequence[dict], params: Sequence[str] = ()) -> str:
             d["mean DM"] = f"{r['mean_dm']:.3f}"
             d["min DM"] = f"{r['min_dm']:.3f}"
             d["mean min DM"] = f"{r['mean_min_dm']:.3f}"
+            d["mean spread"] = f"{r['mean_spread']:.3f}"
+            d["mean gap"] = f"{r['mean_gap']:.3f}"
         rows.append(d)
     cols = [
         "scenario",
@@ -108,5 +124,7 @@ def format_summary(summary: Sequence[dict], params: Sequence[str] = ()) -> str:
         "mean DM",
         "min DM",
         "mean min DM",
+        "mean spread",
+        "mean gap",
     ]
     return format_table(rows, cols)
