@@ -51,6 +51,12 @@ METRIC_KEYS = {
     "pursuers",
     "seed",
     "scenario",
+    "mean_spread",
+    "min_spread",
+    "final_spread",
+    "mean_gap",
+    "final_gap",
+    "gap_over_pi_fraction",
 }
 
 
@@ -74,7 +80,9 @@ def check_run_folder(folder: Path, steps: int, n_pursuers: int, frames: int):
     with open(folder / "trajectory.csv", newline="") as fh:
         rows = list(csv.reader(fh))
     pcols = [f"p{i}_{c}" for i in range(n_pursuers) for c in "xy"]
-    assert rows[0] == ["step", "t", "evader_x", "evader_y", *pcols, "dm", "eq_x", "eq_y"]
+    assert rows[0] == [
+        "step", "t", "evader_x", "evader_y", *pcols, "dm", "eq_x", "eq_y", "spread", "gap",
+    ]  # fmt: skip
     assert len(rows) - 1 == metrics["steps"] + 1
     assert metrics["steps"] <= steps
     for name in ("trajectory.png", "dm.png", "field.png"):
@@ -246,7 +254,8 @@ def test_compare_writes_table_plots_and_subfolders(capsys, tiny, tmp_path):
     assert code == 0, err
     names = {p.name for p in out_dir.iterdir()}
     assert names == {
-        "dm.png", "trajectories.png", "summary.csv", "summary.md", "straight", "flee",
+        "dm.png", "trajectories.png", "team_shape.png", "summary.csv", "summary.md",
+        "straight", "flee",
     }  # fmt: skip
     for ev in ("straight", "flee"):
         m, _ = check_run_folder(out_dir / ev, steps=20, n_pursuers=2, frames=3)
@@ -255,6 +264,12 @@ def test_compare_writes_table_plots_and_subfolders(capsys, tiny, tmp_path):
         rows = list(csv.DictReader(fh))
     assert [r["evader"] for r in rows] == ["straight", "flee"]
     assert {"captured", "capture_time", "min_distance", "mean_distance"} <= set(rows[0])
+    assert {"mean_spread", "mean_gap", "gap_over_pi_fraction"} <= set(rows[0])
+    assert float(rows[0]["mean_gap"]) == pytest.approx(
+        json.loads((out_dir / "straight" / "metrics.json").read_text())["mean_gap"]
+    )
+    with Image.open(out_dir / "team_shape.png") as im:
+        assert im.format == "PNG" and im.width > 200 and im.height > 200
     md = (out_dir / "summary.md").read_text()
     assert md.startswith("| evader") and "| straight" in md and "| flee" in md
     assert md in out  # the table is printed too

@@ -60,6 +60,9 @@ TABLE_COLUMNS = (
     "mean_distance",
     "final_distance",
     "steps",
+    "mean_spread",
+    "mean_gap",
+    "gap_over_pi_fraction",
     "wall_s",
 )
 
@@ -118,8 +121,8 @@ def _build_parser() -> argparse.ArgumentParser:
         "compare",
         help="run one scenario with several evaders and tabulate the results",
         description="Run the same scenario (same seed, same pursuers) with each evader; write "
-        "dm.png, trajectories.png, summary.csv, summary.md and one sub-folder of run outputs "
-        "per evader.",
+        "dm.png, trajectories.png, team_shape.png, summary.csv, summary.md and one sub-folder of "
+        "run outputs per evader.",
     )
     common(cmp_)
     cmp_.add_argument(
@@ -372,6 +375,7 @@ def _cmd_compare(args) -> int:
             _write_run(tmp / n, result, args.frames)
         _close(plotting.plot_dm(results, path=tmp / "dm.png", layout="side-by-side"))
         _close(plotting.plot_trajectories(results, path=tmp / "trajectories.png"))
+        _close(plotting.plot_team_shape(results, path=tmp / "team_shape.png"))
         write_table(tmp / "summary.csv", rows, TABLE_COLUMNS)
         write_table(tmp / "summary.md", rows, TABLE_COLUMNS)
     first = next(iter(scenarios.values()))
@@ -379,7 +383,7 @@ def _cmd_compare(args) -> int:
     print(f"{first.name}, seed {first.sim.seed}:")
     print(format_table(rows, TABLE_COLUMNS), end="")
     print(
-        f"wrote {args.out}/: dm.png trajectories.png summary.csv summary.md "
+        f"wrote {args.out}/: dm.png trajectories.png team_shape.png summary.csv summary.md "
         + " ".join(f"{n}/" for n in names)
     )
     return 0

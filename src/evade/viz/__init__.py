@@ -5,6 +5,7 @@ matplotlib is imported inside each function, so importing this package stays lig
 
 from .common import close_figure, new_figure, save_figure
 from .plots import animate, plot_dm, plot_field, plot_trajectories, plot_trajectory
+from .shape import plot_team_shape
 from .tournament import plot_capture_rate, plot_survival, plot_sweep
 
 __all__ = [
@@ -16,6 +17,7 @@ __all__ = [
     "plot_field",
     "plot_survival",
     "plot_sweep",
+    "plot_team_shape",
     "plot_trajectories",
     "plot_trajectory",
     "save_figure",
