@@ -14,6 +14,7 @@ from scipy.spatial.transform import Rotation
 
 import evade
 from evade import load_scenario, simulate, team_shape
+from evade.geometry import formation
 from evade.sim import write_trajectory_csv
 from evade.tournament import EPISODE_COLUMNS, SUMMARY_COLUMNS, episode_scenario, plan_tournament
 
@@ -45,14 +46,17 @@ def brute_cone(x, P):
     return 2 * np.arccos(np.clip(DIRECTIONS @ B.T, -1, 1)).min(axis=1).max()
 
 
-def sorted_gap(x, P):
-    """The planar gap the plain way: sort the bearings' angles, take the largest difference."""
+CIRCLE = 2 * np.pi * (np.arange(20_000) + 0.5) / 20_000
+
+
+def brute_plane_gap(x, P):
+    """2·max over many sampled directions of the angle to the nearest bearing, in the plane
+    (within twice the sampling spacing of the largest gap between consecutive bearings)."""
     R = np.asarray(P, float) - x
     R = R[np.linalg.norm(R, axis=1) > 0]
-    a = np.sort(np.arctan2(R[:, 1], R[:, 0]))
-    if len(a) < 2:
-        return TAU
-    return float(np.max(np.diff(np.append(a, a[0] + TAU))))
+    a = np.arctan2(R[:, 1], R[:, 0])
+    d = np.abs((CIRCLE[:, None] - a[None, :] + np.pi) % TAU - np.pi)
+    return 2 * d.min(axis=1).max() if len(a) else TAU
 
 
 # ---------------------------------------------------------------------------------------------
@@ -115,15 +119,18 @@ def test_a_cone_of_bearings_leaves_its_complement():
 
 
 @pytest.mark.parametrize("k", [2, 3, 4, 8])
-def test_a_planar_ring_in_space_reduces_to_max_of_the_plane_gap_and_pi(k):
+def test_bearings_in_a_plane_through_a_3d_evader_give_max_of_the_plane_gap_and_pi(k):
     R = Rotation.random(random_state=k).as_matrix()
     flat = np.c_[ring(k, phase=0.2), np.zeros(k)] @ R.T
     assert team_shape(np.zeros(3), flat).gap == pytest.approx(max(TAU / k, math.pi))
     # bearings in a plane but bunched (plane gap over π): the same number as in the plane
-    a = np.array([0.0, 0.5, 1.7])
-    bunched = np.c_[np.cos(a), np.sin(a), np.zeros(3)] @ R.T
-    assert team_shape(np.zeros(3), bunched).gap == pytest.approx(TAU - 1.7)
-    assert team_shape(np.zeros(2), bunched[:, :2] @ np.eye(2)).gap > math.pi  # sanity
+    rng = np.random.default_rng(k)
+    for _ in range(10):
+        a = rng.uniform(0, TAU, k + 1)
+        plane = np.c_[np.cos(a), np.sin(a)] * rng.uniform(0.5, 2, (k + 1, 1))
+        g2 = float(team_shape(np.zeros(2), plane).gap)
+        g3 = team_shape(np.zeros(3), np.c_[plane, np.zeros(k + 1)] @ R.T).gap
+        assert g3 == pytest.approx(max(g2, math.pi), abs=1e-9)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -162,13 +169,47 @@ def test_the_cone_matches_the_hull_when_the_team_surrounds_the_evader():
         done += 1
 
 
-def test_the_plane_gap_matches_sorting_the_angles():
+def test_the_plane_gap_matches_dense_sampling_of_directions():
     rng = np.random.default_rng(5)
-    x = rng.normal(size=(200, 2))
-    P = x[:, None, :] + rng.normal(size=(200, 6, 2)) * rng.uniform(0.1, 3, (200, 6, 1))
+    x = rng.normal(size=(60, 2))
+    P = x[:, None, :] + rng.normal(size=(60, 6, 2)) * rng.uniform(0.1, 3, (60, 6, 1))
+    P[::4, 2:] = P[::4, :1] + rng.normal(size=(15, 4, 2)) * 0.05  # some bunched
     got = team_shape(x, P).gap
-    want = [sorted_gap(x[t], P[t]) for t in range(200)]
-    np.testing.assert_allclose(got, want, atol=1e-9)
+    want = np.array([brute_plane_gap(x[t], P[t]) for t in range(60)])
+    assert np.all(want <= got + 1e-9)
+    np.testing.assert_allclose(got, want, atol=2 * TAU / len(CIRCLE))
+
+
+def test_the_two_ways_in_space_agree(monkeypatch):
+    # up to _ALL_TRIPLES pursuers every triple of bearings is tried; above, the hull's faces
+    rng = np.random.default_rng(13)
+    x = rng.normal(size=(120, 3))
+    for L in (4, 7, 12, 16):
+        P = x[:, None, :] + rng.normal(size=(120, L, 3))
+        P[::2, :, 2] = x[::2, None, 2] + np.abs(P[::2, :, 2] - x[::2, None, 2])  # one side
+        P[::7, 1] = x[::7]  # a pursuer on the evader
+        monkeypatch.setattr(formation, "_ALL_TRIPLES", 100)
+        every = team_shape(x, P).gap
+        monkeypatch.setattr(formation, "_ALL_TRIPLES", 0)
+        faces = team_shape(x, P).gap
+        np.testing.assert_allclose(faces, every, atol=1e-9)
+
+
+def test_a_large_team_in_space():
+    rng = np.random.default_rng(17)
+    for L in (17, 40):
+        P = rng.normal(size=(L, 3))
+        P[:, 0] = np.abs(P[:, 0]) + 0.1  # the evader at the origin, outside their hull
+        got = float(team_shape(np.zeros(3), P).gap)
+        ref = brute_cone(np.zeros(3), P)
+        assert ref <= got + 1e-9 and got - ref < 0.03
+    # a flat ring of 40 at the evader's height leaves it the vertical: π
+    a = TAU * np.arange(40) / 40
+    flat = np.stack([np.cos(a), np.sin(a), np.zeros(40)], axis=-1)
+    assert team_shape(np.zeros(3), flat).gap == pytest.approx(math.pi, abs=1e-9)
+    # 25 on two opposite rays: π
+    two = np.array([[0, 0, 1.0]] * 20 + [[0, 0, -1.0]] * 5)
+    assert team_shape(np.zeros(3), two).gap == pytest.approx(math.pi)
 
 
 def test_leading_axes_are_kept_and_each_instant_is_its_own():
