@@ -18,11 +18,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..core import validate
-from ..core.compiled import HAVE_NUMBA, kernels
 from ..core.errors import EvadeError
-from ..fields import Accuracy, PoissonField
-from ..geometry.rays import RayCaster, ray_directions
 from ..policies import policy_info
+from ..policies.observation import FieldObservation, Observer, field_features
 from ..scenarios import load_scenario
 from ..sim import Engine, Scenario, sample_starts
 
@@ -179,7 +177,8 @@ class EnvCore(Game):
 
     Notes
     -----
-    The observation of an agent (float32, every entry in [-1, 1] or [0, 1]):
+    The observation of an agent (float32, every entry in [-1, 1] or [0, 1]; built by
+    :class:`~evade.policies.observation.Observer`, which the learned policies call too):
 
     1. its position, ``2(x − lo)/(hi − lo) − 1`` over the room's bounding box (d values);
     2. its velocity over its top speed (d);
@@ -208,14 +207,13 @@ class EnvCore(Game):
         rewards=None,
     ):
         super().__init__(scenario, learned, max_steps, n_rays, field_features, rewards)
-        self._radius = float(scenario.pursuers.radius)
         self._field = None
         if self.field_features:
-            self._field = PoissonField.from_config(scenario.world, scenario.field)
-        self._accuracy = Accuracy()
+            self._field = FieldObservation(
+                scenario.world, scenario.field, scenario.pursuers.radius
+            )
         self._engine = None
         self._episode_scenario = None
-        self._sol = None
         self.captured = False
 
     # -- episodes ------------------------------------------------------------------------
@@ -236,7 +234,8 @@ class EnvCore(Game):
         eng = self._engine
         eng.max_steps = self.max_steps
         eng.reset(seed=int(seed))
-        self._sol = None
+        if self._field is not None:
+            self._field.reset()
         self.captured = eng.captured
         self._dm = eng.dm
         return self.observe()
@@ -280,19 +279,14 @@ class EnvCore(Game):
     def observe(self) -> np.ndarray:
         """Every agent's observation, (L + 1, :attr:`obs_size`) float32 (class notes)."""
         X, V = self.positions()
-        F = None
-        if self.field_features:
-            self._sol = self._field.solve(
-                pursuers=X[1:], radius=self._radius, x0=self._sol, tol=1e-8,
-                accuracy=self._accuracy, points=X[:1],
-            )  # fmt: skip
-            F = field_features(self._sol, X)[None]
-        return self.observer(X[None], V[None], F)[0]
+        F = None if self._field is None else self._field(X)
+        return self.observer.observe_one(X, V, F)
 
     def equilibrium(self) -> np.ndarray | None:
         """The field's N at the last observation (field features), else the scripted evader's."""
-        if self._sol is not None:
-            return np.asarray(self._sol.equilibrium(), dtype=float)
+        sol = None if self._field is None else self._field.solution
+        if sol is not None:
+            return np.asarray(sol.equilibrium(), dtype=float)
         if self._engine is not None and not self.evader_learned:
             e = policy_info(self._engine.evader).get("equilibrium")
             return None if e is None else np.asarray(e, dtype=float)
@@ -303,114 +297,6 @@ class EnvCore(Game):
         eng = self.engine
         k = eng.step_count
         return {"t": k * eng.dt, "dm": float(self._dm), "captured": self.captured, "step": k}
-
-
-class Observer:
-    """Builds the observations of :class:`EnvCore` (class notes) for a batch of episodes.
-
-    Parameters
-    ----------
-    scenario : Scenario
-    n_rays : int, optional
-        Range readings per agent (default 8 in the plane, 14 in space).
-    """
-
-    def __init__(self, scenario: Scenario, n_rays: int | None = None, use_numba=None):
-        self.use_numba = HAVE_NUMBA if use_numba is None else bool(use_numba) and HAVE_NUMBA
-        w = scenario.world
-        d = self.dim = w.dim
-        L = self.team_size = int(scenario.pursuers.count)
-        k = 8 if d == 2 else 14
-        if n_rays is not None:
-            k = validate.integer(n_rays, "n_rays", minimum=0)
-        self.n_rays = k
-        b = np.asarray(w.bounds, dtype=float)
-        self.lo, self.hi = b[:d], b[d:]
-        self.diag = float(np.linalg.norm(self.hi - self.lo))
-        self.speeds = np.array([scenario.evader.speed] + [scenario.pursuers.speed] * L)
-        self.vmax = float(self.speeds.max())
-        self.rays = RayCaster(w, ray_directions(d, k), self.diag) if k else None
-        #: values before the field features: own position and velocity, the others, rays
-        self.size = 2 * d + L * 2 * d + k
-
-    def low(self, field_features: bool) -> np.ndarray:
-        """The lower bounds of one observation (ranges are not negative)."""
-        low = np.full(self.size + (2 * self.dim if field_features else 0), -1.0, np.float32)
-        c = 2 * self.dim * (1 + self.team_size)
-        low[c : c + self.n_rays] = 0.0
-        return low
-
-    def __call__(self, X: np.ndarray, V: np.ndarray, F: np.ndarray | None = None) -> np.ndarray:
-        """Observations (B, L + 1, n) float32 of positions and velocities (B, L + 1, d) and
-        field features (B, L + 1, 2d) or None."""
-        B, n, d = X.shape
-        extra = 0 if F is None else F.shape[2]
-        packed = self.rays.packed if self.rays is not None and self.use_numba else None
-        if packed is not None:  # one compiled call: the values, the readings, the clip
-            out = np.empty((B, n, self.size + extra), dtype=np.float32)
-            k = kernels("evade.envs.obskernel")
-            k.observe_full(X, V, self.lo, self.hi, self.speeds, self.diag, self.vmax, *packed,
-                           out)  # fmt: skip
-            if F is not None:
-                out[..., self.size :] = np.clip(F, -1.0, 1.0)
-            return out
-        out = np.empty((B, n, self.size + extra))
-        c = 2 * d * n
-        if self.use_numba:
-            k = kernels("evade.envs.obskernel")
-            k.observe(X, V, self.lo, self.hi, self.speeds, self.diag, self.vmax, out)
-        else:
-            self._others(X, V, out)
-        if self.rays is not None:
-            out[..., c : c + self.n_rays] = (self.rays(X.reshape(-1, d)) / self.diag).reshape(
-                B, n, self.n_rays
-            )
-            c += self.n_rays
-        if F is not None:
-            out[..., c:] = F
-        np.clip(out, -1.0, 1.0, out=out)
-        return out.astype(np.float32)
-
-    def _others(self, X: np.ndarray, V: np.ndarray, out: np.ndarray) -> None:
-        """Own position and velocity and the others' (NumPy; the compiled kernel's reference)."""
-        B, n, d = X.shape
-        out[..., :d] = 2.0 * (X - self.lo) / (self.hi - self.lo) - 1.0
-        out[..., d : 2 * d] = V / self.speeds[:, None]
-        # the others, in each agent's order: the evader sees the pursuers by distance; a
-        # pursuer sees the evader, then its mates by distance
-        R = X[:, None, :, :] - X[:, :, None, :]  # R[b, i, j] = X[b, j] − X[b, i]
-        dist = np.einsum("bijk,bijk->bij", R, R)
-        ii = np.arange(n)
-        dist[:, ii, ii] = np.inf
-        dist[:, 1:, 0] = -1.0  # the evader first for every pursuer
-        order = np.argsort(dist, axis=2, kind="stable")[:, :, : n - 1]
-        bb = np.arange(B)[:, None, None]
-        RP = R[bb, ii[None, :, None], order] / self.diag
-        RV = (V[bb, order] - V[:, :, None, :]) / (2.0 * self.vmax)
-        others = np.concatenate([RP, RV], axis=3).reshape(B, n, -1)
-        out[..., 2 * d : 2 * d + others.shape[2]] = others
-
-
-def field_features(sol, X: np.ndarray) -> np.ndarray:
-    """The field features (:class:`EnvCore`, class notes, item 5) of agents at ``X``
-    (L + 1, d), from the solution ``sol`` for the pursuers there: (L + 1, 2d)."""
-    d = X.shape[1]
-    x, P = X[0], X[1:]
-    N = np.asarray(sol.equilibrium(), dtype=float).reshape(d)
-    g = np.zeros(d)
-    if bool(sol.inside(x[None, :])[0]):
-        g = _unit(np.asarray(sol.gradient(x[None, :]), dtype=float).reshape(d))
-    F = np.zeros((len(X), 2 * d))
-    F[0, :d] = g
-    F[0, d:] = _unit(N - x)
-    F[1:, :d] = [_unit(N - p) for p in P]
-    F[1:, d:] = g
-    return F
-
-
-def _unit(v: np.ndarray) -> np.ndarray:
-    n = math.sqrt(float(v @ v))
-    return v / n if n > 1e-12 else np.zeros_like(v)
 
 
 def check_action(action, shape: tuple[int, ...], who: str) -> np.ndarray:

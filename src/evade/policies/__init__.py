@@ -24,6 +24,9 @@ Evaders
     Khatib-style artificial potential: repulsion from every pursuer and from nearby walls.
 ``straight``
     Constant velocity at a fixed ``heading``.
+``learned``
+    A network trained in the environments, run in NumPy from a ``checkpoint``
+    (:mod:`evade.policies.learned`).
 
 Pursuer teams
 -------------
@@ -33,6 +36,10 @@ Pursuer teams
     The paper's cooperative surround-and-block law (eq. 10).
 ``voronoi``
     Voronoi-partition pursuit (Zhou et al., Automatica 2016).
+``learned``
+    One shared network for every pursuer, each on its own observation, from a
+    ``checkpoint`` (:mod:`evade.policies.learned`; :func:`register_learned_preset` names a
+    shipped one).
 """
 
 from .base import Policy, PolicyBase, PolicyContext, State, policy_info
@@ -49,6 +56,7 @@ from .registry import (
     policy_options,
     preset_of,
     register_evader,
+    register_learned_preset,
     register_pursuer,
     unregister,
 )
@@ -71,6 +79,7 @@ __all__ = [
     "policy_options",
     "preset_of",
     "register_evader",
+    "register_learned_preset",
     "register_pursuer",
     "unregister",
 ]

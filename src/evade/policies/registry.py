@@ -48,6 +48,7 @@ __all__ = [
     "policy_options",
     "preset_of",
     "register_evader",
+    "register_learned_preset",
     "register_pursuer",
     "unregister",
 ]
@@ -134,6 +135,8 @@ EVADERS: dict[str, str | type | Preset] = {
     "harmonic": "evade.policies.evaders.harmonic:HarmonicEvader",
     "modified-hpf": "evade.policies.evaders.modified_hpf:ModifiedHPFEvader",
     "random-walk": "evade.policies.evaders.basic:RandomWalkEvader",
+    # a network trained in the environments, run in NumPy from a checkpoint (option checkpoint)
+    "learned": "evade.policies.learned:LearnedEvader",
     "flee": "evade.policies.evaders.basic:FleeEvader",
     "straight": "evade.policies.evaders.basic:StraightEvader",
 }
@@ -144,6 +147,8 @@ PURSUERS: dict[str, str | type | Preset] = {
     "pure-pursuit": "evade.policies.pursuers.basic:PurePursuit",
     "surround-block": "evade.policies.pursuers.basic:SurroundBlock",
     "voronoi": "evade.policies.pursuers.voronoi:VoronoiPursuit",
+    # one shared network for every pursuer, from a checkpoint (option checkpoint)
+    "learned": "evade.policies.learned:LearnedPursuers",
     # the same teams measuring distance along the free space
     "pure-pursuit-geodesic": Preset("pure-pursuit", _GEODESIC, summary="pure-pursuit, geodesic"),
     "surround-block-geodesic": Preset(
@@ -252,6 +257,29 @@ def register_pursuer(name: str, entry_point: str | type | None = None):
     >>> unregister("pursuer", "statues")
     """
     return _register("pursuer", name, entry_point)
+
+
+def register_learned_preset(
+    kind: str, name: str, checkpoint: str, *, summary: str = "", options=None
+) -> Preset:
+    """Register ``name`` as the ``learned`` policy of ``kind`` with ``checkpoint`` as its
+    default: a :class:`Preset` (data), so the command line and tournaments name a trained
+    network directly. ``checkpoint`` is a shipped name (or a file); it is read only when the
+    policy is built. Returns the preset.
+
+    Examples
+    --------
+    >>> p = register_learned_preset("pursuer", "my-team", "my-team.npz", summary="a test")
+    >>> p.base, dict(p.options), preset_of("pursuer", "my-team") is p
+    ('learned', {'checkpoint': 'my-team.npz'}, True)
+    >>> unregister("pursuer", "my-team")
+    """
+    if not isinstance(checkpoint, str) or not checkpoint:
+        raise ValueError(f"{kind} preset {name!r}: checkpoint must be a non-empty string")
+    preset = Preset("learned", {**dict(options or {}), "checkpoint": checkpoint},
+                    summary=summary or f"learned, checkpoint {checkpoint}")  # fmt: skip
+    _register(kind, name, preset)
+    return preset
 
 
 def unregister(kind: str, name: str) -> None:
