@@ -81,7 +81,7 @@ def _wrong_type(annotation):
     [("evader", n) for n in policy_names("evader")]
     + [("pursuer", n) for n in policy_names("pursuer")],
 )
-def test_every_registered_policy_documents_its_options(kind, name, make_ctx):
+def test_every_registered_policy_documents_its_options(kind, name, make_ctx, tmp_path):
     # every option of every registered policy is in its docstring (or, for a policy that
     # takes another's options, in that one's) with its default; an alias that changes a
     # default names the new value in its own docstring. The scenario files' option check
@@ -140,9 +140,24 @@ def test_every_registered_policy_documents_its_options(kind, name, make_ctx):
             check_params(section, name, {opt: _wrong_type(p.annotation)}, reserved)
         with pytest.raises(EvadeError, match=rf"^{section}\.{opt}: expected "):
             check_params(section, name, {opt: {"a": 1}}, reserved)
-    if "target" in options:  # the one required option: somewhere to go
+    if "target" in options:  # a required option: somewhere to go
         given["target"] = (8.0, 5.0)
+    if "checkpoint" in options:  # a required option: a network trained for the game
+        given["checkpoint"] = _checkpoint_for(tmp_path, make_ctx(team_size=2), kind)
     policy_class(kind, name)(make_ctx(team_size=2), **given)
+
+
+def _checkpoint_for(folder, ctx, kind) -> str:
+    """A random network's checkpoint for ``kind`` in the game of ``ctx``."""
+    from evade.policies.checkpoint import export_checkpoint, random_layers
+    from evade.policies.observation import Observer
+
+    spec = Observer.for_context(ctx).spec(kind)
+    path = folder / f"{kind}.npz"
+    export_checkpoint(path, random_layers([spec.obs_size, 8, spec.action_size]), spec,
+                      probes=np.zeros((1, spec.obs_size), np.float32),
+                      metadata=dict(trainer="test", seed=0, steps=0, env_id="none"))  # fmt: skip
+    return str(path)
 
 
 def test_the_teams_and_evaders_have_the_options_the_docs_name():

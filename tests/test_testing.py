@@ -32,26 +32,52 @@ HARMONIC_TARGET = (8.5, 5.0)  # free in two-in-clutter
 OPTIONS = {"harmonic": {"target": HARMONIC_TARGET}}
 
 
+@pytest.fixture(scope="module")
+def learned(tmp_path_factory):
+    """Options of the learned evader and team: random networks for the check scenario."""
+    from evade.policies.checkpoint import export_checkpoint, random_layers
+    from evade.policies.observation import Observer
+
+    folder = tmp_path_factory.mktemp("checkpoints")
+    out = {}
+    for kind in ("evader", "pursuer"):
+        spec = Observer(check_scenario()).spec(kind)
+        path = folder / f"{kind}.npz"
+        layers = random_layers([spec.obs_size, 16, spec.action_size])
+        meta = dict(trainer="test", seed=0, steps=0, env_id="none")
+        probes = np.zeros((1, spec.obs_size), np.float32)
+        export_checkpoint(path, layers, spec, probes=probes, metadata=meta)
+        out[kind, "learned"] = {"checkpoint": str(path)}
+    return out
+
+
 # --------------------------------------------------------------------------------------------
 # every registered policy
 
 
 @pytest.mark.parametrize("name", policy_names("evader"))
-def test_every_registered_evader_keeps_the_contract(name):
-    check_policy("evader", name, OPTIONS.get(name))
+def test_every_registered_evader_keeps_the_contract(name, learned):
+    check_policy("evader", name, learned.get(("evader", name), OPTIONS.get(name)))
 
 
 @pytest.mark.parametrize("name", policy_names("pursuer"))
-def test_every_registered_pursuer_team_keeps_the_contract(name):
-    check_policy("pursuer", name, OPTIONS.get(name))
+def test_every_registered_pursuer_team_keeps_the_contract(name, learned):
+    check_policy("pursuer", name, learned.get(("pursuer", name), OPTIONS.get(name)))
 
 
 def test_the_harmonic_target_is_in_the_free_space():
     assert bool(check_scenario().world.contains(HARMONIC_TARGET)[0])
 
 
-def test_check_all_policies_checks_every_name():
-    checked = check_all_policies(options=OPTIONS, steps=1)
+def test_check_all_policies_leaves_out_a_learned_policy_without_a_checkpoint(learned):
+    # no example checkpoint exists for a game: given none, the learned policies are left out
+    checked = check_all_policies(["pursuer"], steps=1)
+    assert ("pursuer", "learned") not in checked
+    assert checked == [("pursuer", n) for n in policy_names("pursuer") if n != "learned"]
+
+
+def test_check_all_policies_checks_every_name(learned):
+    checked = check_all_policies(options={**OPTIONS, **learned}, steps=1)
     assert checked == [("evader", n) for n in policy_names("evader")] + [
         ("pursuer", n) for n in policy_names("pursuer")
     ]

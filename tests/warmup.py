@@ -36,6 +36,8 @@ def _evaders() -> None:
 
     s = load_scenario("ring-of-eight").with_(sim={"steps": 3})
     for evader in policy_names("evader"):
+        if evader == "learned":
+            continue  # needs a checkpoint trained for the scenario
         params = {"target": (9.0, 9.0)} if evader == "harmonic" else {}
         simulate(s.with_(evader={"policy": evader, "params": params}))
 
@@ -47,6 +49,8 @@ def _teams() -> None:
 
     t = load_scenario("two-in-clutter").with_(sim={"steps": 3})
     for team in policy_names("pursuer"):
+        if team == "learned":
+            continue  # needs a checkpoint trained for the scenario
         simulate(t.with_(pursuers={"policy": team, "params": {}}))
 
 

@@ -142,6 +142,10 @@ class PolicyBase:
 
     #: The registered name (set by the registry when the class is loaded).
     name: str = ""
+    #: True for a policy that reads a file when it is built (a learned policy's
+    #: checkpoint): a tournament builds it once when planned, so that a missing or bad
+    #: file stops the run before anything is written.
+    loads_files: bool = False
 
     def __init__(self, ctx: PolicyContext):
         self.ctx = ctx

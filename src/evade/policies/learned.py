@@ -165,6 +165,8 @@ class _Learned(PolicyBase):
     Options = LearnedOptions
     #: whose observation the network reads
     ROLE = "evader"
+    #: the checkpoint is read when the policy is built (a tournament builds it when planned)
+    loads_files = True
 
     def __init__(self, ctx: PolicyContext, *, checkpoint: str | None = None):
         self.ctx = ctx

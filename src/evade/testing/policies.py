@@ -377,11 +377,15 @@ def check_all_policies(
     Parameters
     ----------
     kinds : iterable of {"evader", "pursuer"}, default both
-    options : mapping of name to options, optional
-        Options of the policies that need some. Without an entry, a policy's
+    options : mapping of name (or of ``(kind, name)``) to options, optional
+        Options of the policies that need some (a ``(kind, name)`` key for one kind alone:
+        the ``learned`` evader and team read different checkpoints). Without an entry, a policy's
         ``example_options(world)`` (see :class:`~evade.policies.PolicyBase`) are used, e.g. a
         ``target`` for the ``harmonic`` evader; a policy with a required option given by
-        neither fails the ``build`` rule.
+        neither fails the ``build`` rule. A policy whose ``example_options`` returns None
+        has no example without a file made for the game (the ``learned`` policies need a
+        checkpoint trained for it): it is checked only when ``options`` names it, and
+        otherwise left out of the list returned.
     scenario, seed, steps
         As for :func:`check_policy`.
 
@@ -405,12 +409,14 @@ def check_all_policies(
     checked, failures = [], []
     for kind in kinds:
         for name in policy_names(kind):
-            opts = options.get(name)
+            opts = options.get((kind, name), options.get(name))
             if opts is None:
                 # a policy that needs options may say which ones work (PolicyBase's
                 # example_options); the checker asks it for the scenario's world
                 example = getattr(policy_class(kind, name), "example_options", None)
                 opts = example(_scenario_or_default(scenario, steps).world) if example else None
+                if example is not None and opts is None:
+                    continue  # no example without a file made for the game (a checkpoint)
             missing = [
                 p
                 for p, param in policy_options(kind, name).items()

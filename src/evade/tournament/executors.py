@@ -31,7 +31,8 @@ def _warm() -> None:
     )
     with contextlib.suppress(Exception):
         simulate(s.with_(evader={"policy": "poisson"}))
-        for name in policy_names("pursuer"):
+    for name in policy_names("pursuer"):
+        with contextlib.suppress(Exception):  # (a team that needs a file of its own fails)
             simulate(s.with_(evader={"policy": "flee"}, pursuers={"policy": name}))
     _WARM = True
 

@@ -13,7 +13,7 @@ import numpy as np
 from ..core import validate
 from ..core.errors import EvadeError
 from ..core.files import jsonable
-from ..policies import parse_policy_names
+from ..policies import parse_policy_names, policy_class
 from ..scenarios import (
     apply_sweep,
     builtin_scenarios,
@@ -24,7 +24,7 @@ from ..scenarios import (
     validate_scenario,
     with_policies,
 )
-from ..sim import Scenario, sample_starts
+from ..sim import Scenario, sample_starts, simulate
 from .episode import Episode
 from .layout import FORMAT, KEY_COLUMNS, RESULT_COLUMNS, cell
 
@@ -111,6 +111,15 @@ def _seed_list(seeds) -> list[int]:
     return out
 
 
+def _build_policies(s: Scenario, where: str) -> None:
+    """Build a scenario's policies (a run of no steps from drawn starts); an error names
+    ``where``."""
+    try:
+        simulate(sample_starts(s, np.random.default_rng(0)).with_(sim={"steps": 0}))
+    except EvadeError as exc:
+        raise EvadeError(f"({where}): {exc}") from None
+
+
 def plan_tournament(
     scenarios, evaders, pursuers, seeds, *, base_seed: int = 0, steps: int | None = None
 ) -> Plan:
@@ -148,6 +157,14 @@ def plan_tournament(
         # the starts can be drawn (checked once per point, with a throwaway stream)
         for j in range(len(pts)):
             sample_starts(cells[i, j, evs[0], pus[0]], np.random.default_rng(0))
+    # a policy that reads a file when built (a learned one's checkpoint) is built once here,
+    # so that a missing or mismatched file stops the tournament before anything is written
+    reads = {(k, n) for k, names in (("evader", evs), ("pursuer", pus)) for n in names
+             if getattr(policy_class(k, n), "loads_files", False)}  # fmt: skip
+    if reads:
+        for (i, _j, ev, pu), c in cells.items():
+            if ("evader", ev) in reads or ("pursuer", pu) in reads:
+                _build_policies(c, f"{scen[i].name}, {ev} vs {pu}")
 
     episodes = []
     for seed in seed_list:
