@@ -290,13 +290,15 @@ def load_checkpoint(path) -> Checkpoint:
     name = str(path)
     try:
         st = p.stat()
+        is_file = p.is_file()
+        key = (str(p.resolve()), st.st_size, st.st_mtime_ns)
     except FileNotFoundError:
         raise EvadeError(f"checkpoint {name}: no such file") from None
-    except OSError as exc:
-        raise EvadeError(f"checkpoint {name}: cannot read it ({exc.strerror})") from None
-    if not p.is_file():
+    except (OSError, ValueError) as exc:  # no access, a name too long, a NUL byte...
+        what = getattr(exc, "strerror", None) or " ".join(str(exc).split())
+        raise EvadeError(f"checkpoint {name}: cannot read it ({what})") from None
+    if not is_file:
         raise EvadeError(f"checkpoint {name}: not a file")
-    key = (str(p.resolve()), st.st_size, st.st_mtime_ns)
     hit = _CACHE.get(key)
     if hit is not None:
         return hit
@@ -312,8 +314,11 @@ def load_checkpoint(path) -> Checkpoint:
 
 def _read(p: Path, name: str) -> dict[str, np.ndarray]:
     """Every entry of the archive as an array, nothing unpickled."""
-    with open(p, "rb") as f:
-        head = f.read(8)
+    try:
+        with open(p, "rb") as f:
+            head = f.read(8)
+    except OSError as exc:
+        raise EvadeError(f"checkpoint {name}: cannot read it ({exc.strerror})") from None
     if head[:1] == b"\x80" or head[:6] == b"\x93NUMPY":
         what = "pickled data" if head[:1] == b"\x80" else "one .npy array"
         raise EvadeError(f"checkpoint {name}: holds {what}, not an .npz archive of arrays "

@@ -67,6 +67,13 @@ def shipped_checkpoints() -> list[str]:
     return sorted(p.stem for p in SHIPPED_DIR.glob("*.npz") if p.is_file())
 
 
+def _is_file(p: Path) -> bool:
+    try:
+        return p.is_file()
+    except (OSError, ValueError):  # a name too long, a NUL byte: not a file
+        return False
+
+
 def _looks_like_path(value: str) -> bool:
     return "/" in value or "\\" in value or value.endswith(".npz") or value.startswith(".")
 
@@ -92,9 +99,9 @@ def resolve_checkpoint(value, where: str = "checkpoint") -> Path:
     if isinstance(value, Path) or _looks_like_path(text):
         return Path(text).expanduser()
     shipped = SHIPPED_DIR / f"{text}.npz"
-    if shipped.is_file():
+    if _is_file(shipped):
         return shipped
-    if Path(text).is_file():
+    if _is_file(Path(text)):
         return Path(text)
     names = ", ".join(shipped_checkpoints()) or "none yet"
     raise EvadeError(f"{where}: unknown checkpoint {text!r} (shipped: {names}; or give a "
