@@ -32,12 +32,14 @@ class BatchCore(Game):
         field_features: bool = False,
         rewards=None,
         threads: int | None = None,
+        cores: int | None = None,
     ):
         super().__init__(scenario, learned, max_steps, n_rays, field_features, rewards)
         self.size = validate.integer(size, "num_envs", minimum=1)
         self.engine = BatchEngine(
-            scenario.with_(sim=dict(steps=self.max_steps)), self.size, threads=threads
-        )
+            scenario.with_(sim=dict(steps=self.max_steps)), self.size, threads=threads,
+            cores=cores,
+        )  # fmt: skip
         self._fields = None
         if self.field_features:
             field = PoissonField.from_config(scenario.world, scenario.field)
@@ -80,6 +82,26 @@ class BatchCore(Game):
         truncated = ~terminated & (eng.steps >= self.max_steps) & active
         reward = np.where(active, reward, 0.0)
         return reward, terminated, truncated
+
+    def start(self, seeds) -> tuple[np.ndarray, dict]:
+        """Start every episode, episode k from ``seeds[k]``; returns :meth:`observe` and
+        :meth:`info` (what a vector environment's reset reports)."""
+        for k, sd in enumerate(seeds):
+            self.reset(k, sd)
+        return self.observe(), self.info()
+
+    def advance(self, resets, actions: np.ndarray, active: np.ndarray):
+        """Start the episodes of ``resets`` (pairs ``(index, seed)``) again, then :meth:`step`
+        the ``active`` ones; returns (observations, rewards, terminated, truncated, info), what
+        a vector environment's step reports."""
+        for k, sd in resets:
+            self.reset(k, sd)
+        reward, terminated, truncated = self.step(actions, active)
+        return self.observe(), reward, terminated, truncated, self.info()
+
+    def positions(self) -> np.ndarray:
+        """Every agent's position in every episode, (B, L + 1, d) (a copy)."""
+        return self.engine.positions.copy()
 
     def observe(self) -> np.ndarray:
         """Every episode's observations, (B, L + 1, :attr:`obs_size`) float32."""

@@ -22,6 +22,7 @@ from ..core import validate
 from ..core.errors import EvadeError
 from .batch import BatchCore
 from .core import AGENT_EVADER, agent_names, check_action, check_render_mode, env_scenario
+from .workers import WorkerBatch, check_workers
 
 __all__ = ["EvadeVectorEnv", "PursueVectorEnv"]
 
@@ -49,16 +50,22 @@ class _EvadeVector(VectorEnv):
         rewards=None,
         render_width: int = 480,
         threads: int | None = None,
+        workers: int = 1,
     ):
         check_render_mode(render_mode, self.metadata["render_modes"])
         s = env_scenario(scenario, evader, pursuers, field_cells)
         L = int(s.pursuers.count)
         learned = [AGENT_EVADER] if self._learned == AGENT_EVADER else agent_names(L)[1:]
         self.num_envs = validate.integer(num_envs, "num_envs", minimum=1)
-        self.core = BatchCore(
-            s, learned, self.num_envs, max_steps=max_episode_steps, n_rays=n_rays,
-            field_features=field_features, rewards=rewards, threads=threads,
+        self.workers = check_workers(workers, self.num_envs)
+        kw = dict(
+            max_steps=max_episode_steps, n_rays=n_rays, field_features=field_features,
+            rewards=rewards, threads=threads,
         )  # fmt: skip
+        if self.workers == 1:
+            self.core = BatchCore(s, learned, self.num_envs, **kw)
+        else:
+            self.core = WorkerBatch(s, learned, self.num_envs, workers=self.workers, **kw)
         self.scenario = s
         self.render_mode = render_mode
         self.metadata = dict(self.metadata, render_fps=max(1, round(1.0 / float(s.sim.dt))))
@@ -103,24 +110,21 @@ class _EvadeVector(VectorEnv):
         return out
 
     def reset(self, *, seed=None, options: dict | None = None):
-        for k, sd in enumerate(self._seeds(seed)):
-            self.core.reset(k, sd)
+        O, info = self.core.start(self._seeds(seed))
         self._autoreset[:] = False
-        return self._obs(self.core.observe()), self.core.info()
+        return self._obs(O), info
 
     def step(self, actions):
         B, d = self.num_envs, self.core.dim
         a = check_action(actions, (B, *self._action_shape), "the batch of " + self._who()).reshape(
             B, self._k, d
         )
-        resets = np.flatnonzero(self._autoreset)
-        for k in resets:
-            self.core.reset(k, int(self._rng.integers(0, 2**31 - 1)))
+        again = np.flatnonzero(self._autoreset)
+        resets = [(int(k), int(self._rng.integers(0, 2**31 - 1))) for k in again]
         active = ~self._autoreset
-        reward, terminated, truncated = self.core.step(a, active)
+        O, reward, terminated, truncated, info = self.core.advance(resets, a, active)
         self._autoreset = terminated | truncated
-        obs = self._obs(self.core.observe())
-        return obs, self._sign() * reward, terminated, truncated, self.core.info()
+        return self._obs(O), self._sign() * reward, terminated, truncated, info
 
     def _who(self) -> str:
         return "evaders" if self._learned == AGENT_EVADER else "pursuer teams"
@@ -134,7 +138,7 @@ class _EvadeVector(VectorEnv):
         if self._frames is None:
             self._frames = FrameRenderer(self.scenario.world, self._width)
         s = self.scenario
-        X = self.core.engine.positions
+        X = self.core.positions()
         return np.stack([
             self._frames.frame(
                 X[b, 0], X[b, 1:], pursuer_radius=float(s.pursuers.radius),
@@ -148,11 +152,38 @@ class _EvadeVector(VectorEnv):
 
 
 class EvadeVectorEnv(_EvadeVector):
-    """``num_envs`` episodes of ``evade/Evade-v0`` stepped together (keyword arguments as
-    :class:`~evade.envs.single.EvadeEnv`'s, and ``threads``: threads on which the
-    episodes' scripted policies act, e.g. Poisson evaders' solves on several cores; the
-    results do not depend on it. None, the default: the machine's cores where a scripted
-    policy solves a field, else 1, as :class:`~evade.sim.batch.BatchEngine` decides).
+    """``num_envs`` episodes of ``evade/Evade-v0`` stepped together.
+
+    Parameters
+    ----------
+    num_envs : int, default 8
+        Episodes.
+    scenario, evader, pursuers, max_episode_steps, render_mode, n_rays : optional
+        As :class:`~evade.envs.single.EvadeEnv`'s.
+    field_features, field_cells, rewards, render_width : optional
+        As :class:`~evade.envs.single.EvadeEnv`'s.
+    threads : int, optional
+        Threads on which the episodes' scripted policies act (e.g. Poisson evaders' solves
+        on several cores), in each worker process where ``workers`` > 1; the results do not
+        depend on it. None, the default: the machine's cores (shared out over the workers)
+        where a scripted policy solves a field, else 1, as
+        :class:`~evade.sim.batch.BatchEngine` decides.
+    workers : int, default 1
+        Processes the episodes are split over, in [1, ``num_envs``], each stepping a
+        contiguous slice of them in parallel (:class:`~evade.envs.workers.WorkerBatch`):
+        the Python work of a step holds its interpreter's lock, one per process, which
+        threads take turns at. 1: every episode in this process. The results do not depend on
+        it: every episode's numbers, seeds included, are the in-process ones (tested). The
+        workers are spawned (start up in a second or two: a script must guard the
+        environment's making with ``if __name__ == "__main__":``), an error in one comes
+        back as its own type and message, a worker that dies is a clear
+        :class:`~evade.EvadeError`, and :meth:`close` stops them.
+
+    Notes
+    -----
+    Autoreset is Gymnasium's ``NEXT_STEP`` (module notes). :meth:`reset` with an int seed
+    starts episode k from ``seed + k``; the episodes started again by the autoreset draw
+    their seeds from a generator seeded by it.
 
     Examples
     --------
@@ -170,8 +201,32 @@ class EvadeVectorEnv(_EvadeVector):
 
 
 class PursueVectorEnv(_EvadeVector):
-    """``num_envs`` episodes of ``evade/Pursue-v0`` stepped together (keyword arguments as
-    :class:`~evade.envs.single.PursueEnv`'s; the scripted evader defaults to ``poisson``)."""
+    """``num_envs`` episodes of ``evade/Pursue-v0`` stepped together: the pursuer team
+    learned, the scripted evader by default ``poisson``.
+
+    Parameters
+    ----------
+    num_envs : int, default 8
+        Episodes.
+    scenario : optional
+        As :class:`~evade.envs.single.PursueEnv`'s.
+    evader : str or mapping, default "poisson"
+        The scripted evader.
+    **kwargs
+        As :class:`EvadeVectorEnv`'s: ``threads`` and ``workers`` among them (a Poisson
+        evader's batch gains most from ``workers``: its solves release the interpreter's
+        lock, the rest of its step does not).
+
+    Examples
+    --------
+    >>> import gymnasium as gym
+    >>> import evade
+    >>> envs = gym.make_vec("evade/Pursue-v0", num_envs=2, vectorization_mode="vector_entry_point",
+    ...                     scenario="open-square", evader="flee")
+    >>> obs, info = envs.reset(seed=0)
+    >>> obs.shape == (2, envs.single_observation_space.shape[0])
+    True
+    """
 
     _learned = "pursuers"
 

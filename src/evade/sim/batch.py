@@ -42,6 +42,9 @@ class BatchEngine:
         the machine's cores (at most ``size``) where a scripted policy solves a field (it
         has a ``field``: the Poisson and harmonic evaders), else 1, decided at the first
         step (:attr:`threads` is None until then).
+    cores : int, optional
+        The cores that ``threads=None`` counts (default: the machine's); a share of them where
+        several engines run side by side, as the vector environments' worker processes do.
 
     Examples
     --------
@@ -57,9 +60,12 @@ class BatchEngine:
     ((3, 5, 2), [1, 1, 1])
     """
 
-    def __init__(self, scenario: Scenario, size: int, threads: int | None = None):
+    def __init__(
+        self, scenario: Scenario, size: int, threads: int | None = None, cores: int | None = None
+    ):
         self.scenario = scenario
         self.threads = None if threads is None else validate.integer(threads, "threads", minimum=1)
+        self.cores = None if cores is None else validate.integer(cores, "cores", minimum=1)
         self._pool = None
         self.world = scenario.world
         self.size = validate.integer(size, "num_envs", minimum=1)
@@ -90,7 +96,7 @@ class BatchEngine:
         field, else 1 (Python-bound policies gain nothing from threads)."""
         policies = [p for p in self.evaders + self.pursuers if p is not None]
         if any(getattr(p, "field", None) is not None for p in policies):
-            return max(1, min(self.size, os.cpu_count() or 1))
+            return max(1, min(self.size, self.cores or os.cpu_count() or 1))
         return 1
 
     def close(self) -> None:
