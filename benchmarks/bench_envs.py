@@ -24,7 +24,10 @@ each is kept), on one core (thread counts pinned before NumPy is imported):
 - ``evade/Evade-v0`` and ``evade/Pursue-v0``: the single environment against the natively
   batched vector one (``gymnasium.make_vec(..., vectorization_mode="vector_entry_point")``),
   environment steps per second; the vector env with its default threads (the machine's
-  cores, where the scripted evader solves a field) and on one thread.
+  cores, where the scripted evader solves a field), on one thread, and split over 2 worker
+  processes (``workers=2``: each steps half the episodes, its own interpreter lock; the
+  processes' start-up and first steps, when they load their compiled kernels, are not
+  timed).
 - What batching can give at most: the Poisson configuration's V-cycles and compiled kernels
   per episode-step (:func:`floor`), which bound the batched rows' ratios.
 
@@ -148,6 +151,8 @@ def _gym_vector(env_id: str, kwargs: dict, steps: int, num_envs: int) -> float:
     envs.action_space.seed(1)
     rounds = max(1, steps // num_envs)
     acts = [envs.action_space.sample() for _ in range(rounds)]
+    for a in acts[:2]:  # untimed: worker processes load their compiled kernels at first use
+        envs.step(a)
     t = time.perf_counter()
     for k in range(rounds):
         envs.step(acts[k])
@@ -290,6 +295,12 @@ def measure(steps: int, rounds: int, num_envs: int) -> list[tuple[str, str, floa
         ("Evade-v0 vs pure pursuit (3, 2)", f"vector environment, {num_envs} episodes"): (
             lambda: _gym_vector("evade/Evade-v0", single_kw, 4 * steps, num_envs)
         ),
+        (
+            "Evade-v0 vs pure pursuit (3, 2)",
+            f"vector environment, {num_envs} episodes, 2 worker processes",
+        ): (
+            lambda: _gym_vector("evade/Evade-v0", {**single_kw, "workers": 2}, 4 * steps, num_envs)
+        ),
         ("Pursue-v0 vs Poisson (8, 5)", "single environment"): lambda: _gym_single(
             "evade/Pursue-v0", pursue_kw, max(steps // 4, 10)
         ),
@@ -307,6 +318,10 @@ def measure(steps: int, rounds: int, num_envs: int) -> list[tuple[str, str, floa
             "Pursue-v0 vs Poisson, ring-of-eight (8, 5)",
             f"vector environment, {num_envs} episodes, 1 thread",
         ): (lambda: _gym_vector("evade/Pursue-v0", {**ring_kw, "threads": 1}, steps, num_envs)),
+        (
+            "Pursue-v0 vs Poisson, ring-of-eight (8, 5)",
+            f"vector environment, {num_envs} episodes, 2 worker processes",
+        ): (lambda: _gym_vector("evade/Pursue-v0", {**ring_kw, "workers": 2}, steps, num_envs)),
         ("Pursue-v0 vs Poisson, ring-of-eight (8, 5)", "single environment, `poisson-paper`"): (
             lambda: _gym_single("evade/Pursue-v0", paper_kw, max(steps // 4, 10))
         ),
