@@ -187,26 +187,30 @@ class WorkerBatch(Game):
         self.bounds = np.array([self.size * i // w for i in range(w + 1)])
         ctx = multiprocessing.get_context(START_METHOD)
         self._procs, self._conns = [], []
-        self._closed = False
+        self._closed = self._started = False
         self._finalizer = weakref.finalize(self, _stop, self._procs, self._conns)
-        for i in range(w):
-            spec = dict(
-                scenario=scenario, learned=self.learned, size=int(self._n(i)),
-                max_steps=self.max_steps, n_rays=self.n_rays, field_features=self.field_features,
-                rewards=self.rewards, threads=threads, cores=cores,
-            )  # fmt: skip
-            parent, child = ctx.Pipe()
-            p = ctx.Process(target=_serve, args=(child, spec), name=f"evade-worker-{i}")
-            p.daemon = True
-            p.start()
-            child.close()
-            self._procs.append(p)
-            self._conns.append(parent)
         try:
-            self._gather()
+            for i in range(w):
+                spec = dict(
+                    scenario=scenario, learned=self.learned, size=self._n(i),
+                    max_steps=self.max_steps, n_rays=self.n_rays,
+                    field_features=self.field_features, rewards=self.rewards, threads=threads,
+                    cores=cores,
+                )  # fmt: skip
+                parent, child = ctx.Pipe()
+                p = ctx.Process(target=_serve, args=(child, spec), name=f"evade-worker-{i}")
+                p.daemon = True
+                self._conns.append(parent)
+                try:
+                    p.start()  # the spec pickled
+                finally:
+                    child.close()
+                self._procs.append(p)
+            self._gather()  # each worker's "built", or its error
         except BaseException:
             self.close()
             raise
+        self._started = True
 
     def _n(self, i: int) -> int:
         return int(self.bounds[i + 1] - self.bounds[i])
@@ -228,8 +232,14 @@ class WorkerBatch(Game):
                 break
         proc.join(timeout=1.0)
         self.close()
+        hint = ""
+        if not self._started:
+            hint = (
+                " while starting (its error is on stderr; a script that makes the environment "
+                "at import must do so under `if __name__ == '__main__':`)"
+            )
         raise EvadeError(
-            f"workers: {self._where(i)} died (exit code {proc.exitcode}); "
+            f"workers: {self._where(i)} died{hint} (exit code {proc.exitcode}); "
             "the vector environment is closed"
         )
 
