@@ -3,6 +3,7 @@ in-process numbers, bit for bit; errors, dead workers and closing."""
 
 from __future__ import annotations
 
+import gc
 import os
 import signal
 
@@ -50,7 +51,7 @@ def _same_run(env_id, steps, **kwargs):
 
 def test_pursue_on_two_workers_is_the_in_process_run_to_the_bit():
     a, b, ends, restarts = _same_run(
-        "evade/Pursue-v0", 40, num_envs=3, scenario="ring-of-eight", field_cells=56,
+        "evade/Pursue-v0", 50, num_envs=3, scenario="ring-of-eight", field_cells=56,
         max_episode_steps=15, render_mode="rgb_array", render_width=48,
     )  # fmt: skip
     assert b.unwrapped.core.bounds.tolist() == [0, 1, 3]
@@ -82,7 +83,10 @@ def test_evade_on_two_workers_is_the_in_process_run_to_the_bit():
     )
     assert ends >= 4 and restarts >= 4
     a.close()
-    b.close()
+    procs = list(b.unwrapped.core._procs)
+    del b  # an environment dropped without close() stops its workers too
+    gc.collect()
+    assert not any(p.is_alive() for p in procs)
 
 
 def test_a_workers_error_is_its_own_and_a_dead_worker_is_clear():

@@ -13,8 +13,11 @@ platform's default: a fork of a process that runs threads (the batch's own threa
 Numba's or BLAS's, a training framework's) can leave a lock held forever in the child, and
 spawn starts the same way on Linux, macOS and Windows. As with any spawned process, a script
 that makes such an environment at import must guard it with ``if __name__ == "__main__":``.
-Messages go through pipes (pickled arrays: a step's actions and observations are a few
-kilobytes, tens of microseconds against the milliseconds of the episodes' steps).
+Messages go through pipes, pickled: a step's actions and observations are tens of kilobytes
+at most, and a round trip (a few tenths of a millisecond, mostly the processes' wake-ups,
+which shared memory would need as well) is small against the tens of milliseconds a batch
+of Poisson evaders' steps takes. Where a batch's step is that cheap (no field solved), the
+workers cost more than they give.
 """
 
 from __future__ import annotations
