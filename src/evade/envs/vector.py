@@ -6,7 +6,9 @@ makes :class:`EvadeVectorEnv`: N episodes stepped together by one
 observation call), not N environments in a loop. Episodes end independently and reset at the
 next step (``metadata["autoreset_mode"]`` is ``AutoresetMode.NEXT_STEP``, Gymnasium's
 default): the step after an episode's last one returns its first observation of the next
-episode, with reward 0 and neither terminated nor truncated, and ignores its action.
+episode, with reward 0 and neither terminated nor truncated, and ignores its action. With
+``workers`` > 1 the episodes are split over worker processes
+(:class:`~evade.envs.workers.WorkerBatch`), with the same numbers.
 """
 
 from __future__ import annotations
