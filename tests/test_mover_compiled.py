@@ -60,6 +60,11 @@ def pressed_moves(world: World, X: np.ndarray, rng, scale: float) -> np.ndarray:
     return D
 
 
+def compiled_margin(world: World) -> float:
+    """How far from the walls every move ends (the mover's margin)."""
+    return Mover(world).margin
+
+
 def check_moves(world: World, X: np.ndarray, D: np.ndarray) -> np.ndarray:
     compiled, python, plain = movers(world)
     out = None
@@ -68,6 +73,13 @@ def check_moves(world: World, X: np.ndarray, D: np.ndarray) -> np.ndarray:
         assert same(out, plain.move(X[i : i + 9], D[i : i + 9]))
         assert same(out, python.move(X[i : i + 9], D[i : i + 9]))
         assert np.all(world.signed_distance(out) < 0.0)
+        # no move from a point a run can be at (as far from the walls as a move ends) goes
+        # farther than its length, the push-ins off the walls included; a start nearer a
+        # wall is pushed off it first
+        run = world.signed_distance(X[i : i + 9]) <= -compiled_margin(world)
+        reach = np.linalg.norm(out - X[i : i + 9], axis=1)[run]
+        ulp = 4 * np.finfo(float).eps * (1.0 + np.abs(X[i : i + 9]).max())  # out − X's rounding
+        assert np.all(reach <= np.linalg.norm(D[i : i + 9], axis=1)[run] * (1 + 1e-12) + ulp)
     return out
 
 

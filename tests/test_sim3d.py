@@ -5,7 +5,7 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import example, HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from evade import (
@@ -56,6 +56,8 @@ def _free_point(world, rng, clearance=0.3):
     st.floats(-180, 180),
     st.floats(-60, 60),
 )
+# a pursuer pushed off the floor after a slide went 5e-7 of its step past the speed cap
+@example(201, "straight", 0.0, -22.75)
 def test_no_agent_ever_enters_an_obstacle_in_3d(seed, evader, heading, elevation):
     rng = np.random.default_rng(seed)
     world = _world(rng)

@@ -111,6 +111,7 @@ class Mover:
         return out
 
     def _move_one(self, x: np.ndarray, d: np.ndarray) -> np.ndarray:
+        x0 = x
         if self.phi(x)[0] > -self.margin:
             x = self._push_in(x)
         x1, rest = self._advance(x, d)
@@ -136,6 +137,18 @@ class Mover:
                 # land far along another wall)
                 step = step * (left / size)
             x1, rest = self._advance(x1, step)
+        return self._within_reach(x0, x1, d)
+
+    def _within_reach(self, x0: np.ndarray, x1: np.ndarray, d: np.ndarray) -> np.ndarray:
+        """``x1``, or where the push-ins off the walls took it farther from ``x0`` than the
+        move's length, the point that far along the way from ``x0`` to it (if that is as
+        far from the walls as a move ends; a push adds a few margins at most)."""
+        s = x1 - x0
+        size, length = float(np.linalg.norm(s)), float(np.linalg.norm(d))
+        if size > length:
+            q = x0 + s * (length / size)
+            if self.phi(q)[0] <= -self.margin:
+                return q
         return x1
 
     def _advance(self, x: np.ndarray, d: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -220,6 +233,7 @@ class Mover:
         """:meth:`_move_one` on floats: the same end point, to the bit."""
         world, margin = self.world, self.margin
         px, py = float(x[0]), float(x[1])
+        x0, y0 = px, py
         if world._phi1(px, py) > -margin:
             px, py = self._push_in_fast(px, py)
         px, py, rest = self._advance_fast(px, py, d)
@@ -245,6 +259,14 @@ class Mover:
             if length > left:
                 step = step * (left / length)  # never farther than the move has left
             px, py, rest = self._advance_fast(px, py, step)
+        # as _within_reach: never farther from the start than the move's length
+        s = np.array([px - x0, py - y0])
+        size, length = _norm(s), _norm(d)
+        if size > length:
+            q = s * (length / size)
+            qx, qy = x0 + float(q[0]), y0 + float(q[1])
+            if world._phi1(qx, qy) <= -margin:
+                return qx, qy
         return px, py
 
     def _advance_fast(self, px: float, py: float, d: np.ndarray):

@@ -112,6 +112,7 @@ def _advance(px, py, dx, dy, spacing, margin, W, form):
 @_jit
 def move_one(px, py, dx, dy, spacing, margin, W, form):
     """``Mover._move_one``: the end point of the move ``(dx, dy)`` from ``(px, py)``."""
+    x0, y0 = px, py
     if phi(px, py, W) > -margin:
         px, py = _push_in(px, py, margin, W)
     px, py, rx, ry = _advance(px, py, dx, dy, spacing, margin, W, form)
@@ -142,6 +143,17 @@ def move_one(px, py, dx, dy, spacing, margin, W, form):
             sx = sx * f
             sy = sy * f
         px, py, rx, ry = _advance(px, py, sx, sy, spacing, margin, W, form)
+    # ``Mover._within_reach``: never farther from the start than the move's length
+    sx = px - x0
+    sy = py - y0
+    size = math.sqrt(_dot(sx, sy, sx, sy, form))
+    length = math.sqrt(_dot(dx, dy, dx, dy, form))
+    if size > length:
+        f = length / size
+        qx = x0 + sx * f
+        qy = y0 + sy * f
+        if phi(qx, qy, W) <= -margin:
+            return qx, qy
     return px, py
 
 
