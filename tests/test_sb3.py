@@ -246,3 +246,35 @@ def test_the_module_examples_run():
         sb3, optionflags=doctest.NORMALIZE_WHITESPACE | doctest.ELLIPSIS
     )
     assert attempted > 5 and failed == 0
+
+
+def test_the_training_script_exports_a_checkpoint_the_learned_policies_run(tmp_path):
+    """benchmarks/train.py end to end on a tiny budget: PPO's network exported, its probes
+    held by the NumPy forward on load, and the learned team and evader acting in runs."""
+    import importlib.util
+    import json
+    import sys
+    from pathlib import Path
+
+    from evade import load_scenario, simulate
+    from evade.policies.checkpoint import load_checkpoint
+
+    path = Path(__file__).resolve().parents[1] / "benchmarks" / "train.py"
+    spec = importlib.util.spec_from_file_location("evade_train_script", path)
+    train = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = train  # its dataclasses look their module up
+    spec.loader.exec_module(train)
+    for name in ("ppo-two-in-clutter-vs-flee", "ppo-two-in-clutter"):
+        ck, rec = train.train(train.RUNS[name], tmp_path, seed=3, steps=1024)
+        assert (tmp_path / f"{name}.npz").exists()
+        assert json.loads((tmp_path / f"{name}.json").read_text())["steps"] == rec["steps"]
+        loaded = load_checkpoint(tmp_path / f"{name}.npz")  # the probe check runs on load
+        assert loaded.metadata["seed"] == 3 and loaded.spec == ck.spec
+    s = load_scenario("two-in-clutter").with_(sim=dict(steps=20))
+    team = s.with_(pursuers=dict(policy="learned", params={
+        "checkpoint": str(tmp_path / "ppo-two-in-clutter-vs-flee.npz")}))  # fmt: skip
+    ev = s.with_(evader=dict(policy="learned", params={
+        "checkpoint": str(tmp_path / "ppo-two-in-clutter.npz")}))  # fmt: skip
+    for sc in (team, ev):
+        r = simulate(sc)
+        assert r.steps > 0 and np.all(np.isfinite(r.evader))

@@ -1,0 +1,291 @@
+"""Train the shipped learned policies with Stable-Baselines3's PPO, each from its seed.
+
+    pip install -e '.[rl,train]'                     # or: make train-env
+    python benchmarks/train.py --list                # the runs and their budgets
+    python benchmarks/train.py ppo-two-in-clutter-vs-flee --out DIR
+    python benchmarks/train.py all --out src/evade/policies/checkpoints
+
+Each run trains one network and writes ``NAME.npz`` (the checkpoint format of
+:mod:`evade.policies.checkpoint`: plain arrays, read and run in NumPy) and ``NAME.json``
+(its budget, wall time, hyperparameters and learning curve: the mean return of the episodes
+ended in each rollout):
+
+- pursuer teams, ``ppo-MAP-vs-EVADER``: one network shared by every pursuer, each acting on
+  its own observation (:func:`evade.envs.sb3.make_pursuer_vec_env`), trained against the
+  scripted ``EVADER`` (``poisson``, the default Poisson evader, or ``flee``);
+- evaders, ``ppo-MAP``: trained in ``evade/Evade-v0`` against the scripted teams at once
+  (pure pursuit, Voronoi, surround-and-block: each rollout has episodes of all three).
+
+Every random choice flows from ``--seed`` (the environments' episodes, PPO's sampling and
+its network's initialization); PyTorch runs on one thread so that a run is the same on any
+machine with the same versions (the lock file's). The budget of a run is its number of
+environment steps (``--steps``; the table's default fits in 30 minutes on the 2-core
+machine the shipped ones were trained on), never its wall time, so a run reproduces.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class Run:
+    """One shipped policy: what it learns, where, against whom, and its budget."""
+
+    name: str
+    role: str  # "pursuer" (a shared-parameter team) or "evader"
+    scenario: str
+    opponents: tuple[str, ...]
+    steps: int  # environment steps (one per slot: a pursuer's or an evader's step)
+    episodes: int = 16  # episodes stepped together
+    field_cells: int = 64  # the scripted Poisson evader's grid while training
+    max_episode_steps: int = 300
+    dm_shaping: float = 1.0
+    hyper: dict = field(default_factory=dict)
+
+
+#: PPO's settings for every run (Stable-Baselines3's names)
+PPO_SETTINGS = dict(
+    n_steps=128, batch_size=2048, n_epochs=4, learning_rate=3e-4, gamma=0.99, gae_lambda=0.95,
+    clip_range=0.2, ent_coef=0.0,
+)  # fmt: skip
+#: the network: two hidden layers of 64, tanh (a checkpoint of about 40 KB)
+NET = dict(pi=[64, 64], vf=[64, 64])
+
+_TEAMS = ("pure-pursuit", "voronoi", "surround-block")
+RUNS = {
+    r.name: r
+    for r in (
+        Run("ppo-ring-of-eight-vs-poisson", "pursuer", "ring-of-eight", ("poisson",), 6_000_000),
+        Run("ppo-ring-of-eight-vs-flee", "pursuer", "ring-of-eight", ("flee",), 8_000_000),
+        Run("ppo-two-in-clutter-vs-poisson", "pursuer", "two-in-clutter", ("poisson",),
+            2_000_000),
+        Run("ppo-two-in-clutter-vs-flee", "pursuer", "two-in-clutter", ("flee",), 4_000_000),
+        Run("ppo-ring-of-eight", "evader", "ring-of-eight", _TEAMS, 2_000_000),
+        Run("ppo-two-in-clutter", "evader", "two-in-clutter", _TEAMS, 2_000_000),
+    )
+}  # fmt: skip
+
+
+def _vec(run: Run, opponent: str, seed: int, threads: int | None = None):
+    from evade.envs.sb3 import make_pursuer_vec_env, make_vec_env
+
+    kw = dict(scenario=run.scenario, max_episode_steps=run.max_episode_steps,
+              rewards={"dm_shaping": run.dm_shaping}, threads=threads)  # fmt: skip
+    if run.role == "pursuer":
+        cells = {"field_cells": run.field_cells} if opponent.startswith("poisson") else {}
+        return make_pursuer_vec_env(run.episodes, seed=seed, evader=opponent, **kw, **cells)
+    return make_vec_env("evade/Evade-v0", run.episodes, seed=seed, pursuers=opponent, **kw)
+
+
+def _concat(vecs):
+    """One Stable-Baselines3 ``VecEnv`` of the slots of ``vecs`` side by side (the same
+    spaces): the evader's rollouts meet every scripted team at once."""
+    from stable_baselines3.common.vec_env import VecEnv
+
+    if len(vecs) == 1:
+        return vecs[0]
+
+    class Concat(VecEnv):
+        def __init__(self):
+            self.parts = list(vecs)
+            self.cuts = np.cumsum([0] + [v.num_envs for v in self.parts])
+            first = self.parts[0]
+            super().__init__(int(self.cuts[-1]), first.observation_space, first.action_space)
+
+        def reset(self):
+            return np.concatenate([v.reset() for v in self.parts])
+
+        def step_async(self, actions):
+            for v, a, b in zip(self.parts, self.cuts[:-1], self.cuts[1:], strict=True):
+                v.step_async(actions[a:b])
+
+        def step_wait(self):
+            out = [v.step_wait() for v in self.parts]
+            infos = [i for o in out for i in o[3]]
+            return (np.concatenate([o[0] for o in out]), np.concatenate([o[1] for o in out]),
+                    np.concatenate([o[2] for o in out]), infos)  # fmt: skip
+
+        def close(self):
+            for v in self.parts:
+                v.close()
+
+        def seed(self, seed=None):
+            return [s for v in self.parts for s in v.seed(seed)]
+
+        def _each(self, indices):
+            idx = range(self.num_envs) if indices is None else np.atleast_1d(indices)
+            return [(int(np.searchsorted(self.cuts, i, side="right")) - 1, int(i)) for i in idx]
+
+        def get_attr(self, name, indices=None):
+            return [self.parts[p].get_attr(name, [i - self.cuts[p]])[0]
+                    for p, i in self._each(indices)]  # fmt: skip
+
+        def set_attr(self, name, value, indices=None):
+            for p, i in self._each(indices):
+                self.parts[p].set_attr(name, value, [i - self.cuts[p]])
+
+        def env_method(self, name, *args, indices=None, **kwargs):
+            return [self.parts[p].env_method(name, *args, indices=[i - self.cuts[p]], **kwargs)[0]
+                    for p, i in self._each(indices)]  # fmt: skip
+
+        def env_is_wrapped(self, wrapper_class, indices=None):
+            return [False for _ in self._each(indices)]
+
+    return Concat()
+
+
+def _layers(model) -> list[tuple[np.ndarray, np.ndarray]]:
+    """The policy network of an SB3 ``MlpPolicy`` as (W, b) pairs: its hidden layers, then
+    the action head (the Gaussian's mean)."""
+    import torch.nn as nn
+
+    linear = [m for m in model.policy.mlp_extractor.policy_net if isinstance(m, nn.Linear)]
+    linear.append(model.policy.action_net)
+    return [(m.weight.detach().cpu().numpy().copy(), m.bias.detach().cpu().numpy().copy())
+            for m in linear]  # fmt: skip
+
+
+def _mean_actions(model, obs: np.ndarray) -> np.ndarray:
+    """The trainer's own mean action for each observation (before any clipping)."""
+    import torch
+
+    with torch.no_grad():
+        t = torch.as_tensor(obs, dtype=torch.float32)
+        dist = model.policy.get_distribution(t)
+        return dist.distribution.mean.cpu().numpy().astype(np.float64)
+
+
+def train(
+    run: Run, out: Path, seed: int = 0, steps: int | None = None, verbose: int = 0,
+    threads: int | None = None,
+):  # fmt: skip
+    """Train ``run`` (``steps`` environment steps, default its own) and write
+    ``out/NAME.npz`` and ``out/NAME.json``; returns the checkpoint and the record."""
+    import stable_baselines3
+    import torch
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.callbacks import BaseCallback
+    from stable_baselines3.common.vec_env import VecMonitor
+
+    from evade import load_scenario
+    from evade.policies.checkpoint import export_checkpoint
+    from evade.policies.observation import Observer
+
+    torch.set_num_threads(1)
+    budget = int(run.steps if steps is None else steps)
+    curve: list[tuple[int, float, float]] = []  # (steps, mean return, capture fraction)
+
+    class Curve(BaseCallback):
+        def __init__(self):
+            super().__init__()
+            self.returns, self.caught = [], []
+
+        def _on_step(self) -> bool:
+            for info, done in zip(self.locals["infos"], self.locals["dones"], strict=True):
+                if done and "episode" in info:
+                    self.returns.append(float(info["episode"]["r"]))
+                    self.caught.append(bool(info.get("captured", False)))
+            return True
+
+        def _on_rollout_end(self) -> None:
+            if self.returns:
+                curve.append((int(self.num_timesteps), float(np.mean(self.returns)),
+                              float(np.mean(self.caught))))  # fmt: skip
+            self.returns, self.caught = [], []
+
+    t0 = time.perf_counter()
+    # every opponent's episodes side by side: each rollout meets them all
+    vec = VecMonitor(_concat([_vec(run, opp, seed + 1000 * k, threads)
+                              for k, opp in enumerate(run.opponents)]))  # fmt: skip
+    model = PPO(
+        "MlpPolicy", vec, seed=seed, device="cpu", verbose=verbose,
+        policy_kwargs=dict(net_arch=NET, activation_fn=torch.nn.Tanh),
+        **{**PPO_SETTINGS, **run.hyper},
+    )  # fmt: skip
+    model.learn(total_timesteps=budget, callback=Curve())
+    wall = time.perf_counter() - t0
+
+    # probes: observations the policy meets (a reset and a few steps of the first opponent)
+    probe_env = vec
+    obs = [probe_env.reset()]
+    rng = np.random.default_rng(seed)
+    for _ in range(3):
+        a = rng.uniform(-1, 1, (probe_env.num_envs, *probe_env.action_space.shape))
+        obs.append(probe_env.step(a.astype(np.float32))[0])
+    probes = np.concatenate(obs)[:64].astype(np.float32)
+    sc = load_scenario(run.scenario)
+    spec = Observer(sc).spec(run.role)
+    out.mkdir(parents=True, exist_ok=True)
+    meta = dict(
+        trainer=f"stable-baselines3 {stable_baselines3.__version__} PPO", seed=seed,
+        steps=int(model.num_timesteps), env_id="evade/Pursue-v0" if run.role == "pursuer"
+        else "evade/Evade-v0", scenario=run.scenario, opponents=list(run.opponents),
+        wall_s=round(wall, 1),
+    )  # fmt: skip
+    ck = export_checkpoint(
+        out / f"{run.name}.npz", _layers(model), spec, activation="tanh", output="clip",
+        metadata=meta, probes=probes, probe_outputs=_mean_actions(model, probes),
+    )  # fmt: skip
+    record = {
+        "name": run.name, "role": run.role, "scenario": run.scenario,
+        "opponents": list(run.opponents), "seed": seed, "steps": int(model.num_timesteps),
+        "wall_s": round(wall, 1), "episodes": run.episodes, "field_cells": run.field_cells,
+        "max_episode_steps": run.max_episode_steps, "dm_shaping": run.dm_shaping,
+        "threads": threads,
+        "ppo": {**PPO_SETTINGS, **run.hyper}, "net": NET, "torch": torch.__version__,
+        "curve": [{"steps": s, "mean_return": r, "captured": c} for s, r, c in curve],
+    }  # fmt: skip
+    (out / f"{run.name}.json").write_text(json.dumps(record, indent=1) + "\n", encoding="utf-8")
+    vec.close()
+    return ck, record
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("name", nargs="?", help="a run of --list, or 'all'")
+    ap.add_argument("--list", action="store_true", help="list the runs and their budgets")
+    ap.add_argument("--out", type=Path, default=Path("out/train"), help="where to write")
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--steps", type=int, help="environment steps (default: the run's own)")
+    ap.add_argument("--force", action="store_true", help="overwrite an existing checkpoint")
+    ap.add_argument("--threads", type=int, help="the environments' threads (default: auto; "
+                    "the results do not depend on it)")  # fmt: skip
+    ap.add_argument("-v", "--verbose", action="count", default=0)
+    args = ap.parse_args(argv)
+    if args.list or not args.name:
+        for r in RUNS.values():
+            print(f"{r.name:32s} {r.role:8s} {r.scenario:15s} vs {','.join(r.opponents):34s} "
+                  f"{r.steps:>10,d} steps")  # fmt: skip
+        return 0
+    names = list(RUNS) if args.name == "all" else [args.name]
+    unknown = [n for n in names if n not in RUNS]
+    if unknown:
+        print(f"train.py: unknown run {unknown[0]!r} (known: {', '.join(RUNS)}, all)",
+              file=sys.stderr)  # fmt: skip
+        return 2
+    for n in names:
+        target = args.out / f"{n}.npz"
+        if target.exists() and not args.force:
+            print(f"train.py: {target} exists (give --force to overwrite it)", file=sys.stderr)
+            return 2
+    for n in names:
+        _, rec = train(RUNS[n], args.out, seed=args.seed, steps=args.steps,
+                       verbose=args.verbose, threads=args.threads)  # fmt: skip
+        last = rec["curve"][-1] if rec["curve"] else {}
+        print(
+            f"{n}: {rec['steps']:,d} steps in {rec['wall_s']} s, last rollout's mean return "
+            f"{last.get('mean_return', float('nan')):.3g} -> {args.out / (n + '.npz')}"
+        )
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
