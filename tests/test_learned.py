@@ -403,3 +403,23 @@ def test_a_bad_checkpoint_stops_the_command_line_with_one_line(tmp_path, capsys,
     assert str(bad) in lines[0] and "truncated or corrupt" in lines[0]
     assert not out.exists()
     assert sorted(p.name for p in tmp_path.iterdir()) == ["duel.toml", "garbage.npz"]
+
+
+def test_all_names_the_runnable_policies_and_the_learned_presets(team_file):
+    """``all`` leaves out the ``learned`` policies themselves (no network without a
+    checkpoint) and keeps every other policy and a preset that names a checkpoint."""
+    from evade.policies.registry import (
+        parse_policy_names,
+        policy_names,
+        register_learned_preset,
+        unregister,
+    )
+
+    register_learned_preset("pursuer", "test-all-team", str(team_file))
+    try:
+        names = parse_policy_names("all", "pursuer", "--pursuers")
+        assert "learned" not in names and "test-all-team" in names
+        assert set(names) == set(policy_names("pursuer")) - {"learned"}
+        assert "learned" not in parse_policy_names("all", "evader", "--evaders")
+    finally:
+        unregister("pursuer", "test-all-team")

@@ -146,6 +146,9 @@ class PolicyBase:
     #: checkpoint): a tournament builds it once when planned, so that a missing or bad
     #: file stops the run before anything is written.
     loads_files: bool = False
+    #: Options without which the policy cannot be built (a learned policy's checkpoint):
+    #: ``all`` in a tournament leaves it out unless a preset gives them.
+    requires_options: tuple[str, ...] = ()
 
     def __init__(self, ctx: PolicyContext):
         self.ctx = ctx

@@ -174,6 +174,8 @@ class _Learned(PolicyBase):
     ROLE = "evader"
     #: the checkpoint is read when the policy is built (a tournament builds it when planned)
     loads_files = True
+    #: no network without a checkpoint: ``all`` in a tournament names the learned presets
+    requires_options = ("checkpoint",)
 
     def __init__(self, ctx: PolicyContext, *, checkpoint: str | None = None):
         self.ctx = ctx

@@ -49,6 +49,7 @@ __all__ = [
     "preset_of",
     "register_evader",
     "register_learned_preset",
+    "runnable_names",
     "register_pursuer",
     "unregister",
 ]
@@ -293,23 +294,46 @@ def policy_names(kind: str) -> list[str]:
     return sorted(_table(kind))
 
 
+def runnable_names(kind: str) -> list[str]:
+    """The registered names of ``kind`` that can be built without options: every one but
+    the policies whose class ``requires_options`` (the ``learned`` ones: no network without
+    a checkpoint) that no preset gives; sorted. Imports the classes of those that are not
+    presets.
+
+    Examples
+    --------
+    >>> "learned" in policy_names("pursuer"), "learned" in runnable_names("pursuer")
+    (True, False)
+    """
+    out = []
+    for name in policy_names(kind):
+        need = tuple(getattr(policy_class(kind, name), "requires_options", ()) or ())
+        preset = preset_of(kind, name)
+        given = set(preset.options) if preset is not None else set()
+        if all(o in given for o in need):
+            out.append(name)
+    return out
+
+
 def parse_policy_names(value, kind: str, flag: str, *, allow_all: bool = True) -> list[str]:
     """Policy names from a list or a comma-separated string, each checked to be registered.
 
-    ``"all"`` (alone or in the list, when ``allow_all``) stands for every registered name.
-    Errors name ``flag``: an empty name, a name listed twice, an unknown policy.
+    ``"all"`` (alone or in the list, when ``allow_all``) stands for every registered name
+    that can be built without options (:func:`runnable_names`: not the ``learned`` policies
+    themselves, which need a checkpoint, but the presets that name one). Errors name
+    ``flag``: an empty name, a name listed twice, an unknown policy.
 
     Examples
     --------
     >>> parse_policy_names("flee, poisson", "evader", "--evaders")
     ['flee', 'poisson']
-    >>> parse_policy_names("all", "pursuer", "--pursuers") == policy_names("pursuer")
+    >>> parse_policy_names("all", "pursuer", "--pursuers") == runnable_names("pursuer")
     True
     """
     text = value
     if isinstance(value, str):
         if allow_all and value.strip() == "all":
-            return policy_names(kind)
+            return runnable_names(kind)
         value = [t.strip() for t in value.split(",")]
     names = list(value)
     if not names:
@@ -320,7 +344,7 @@ def parse_policy_names(value, kind: str, flag: str, *, allow_all: bool = True) -
             example = ",".join(policy_names(kind)[:2])
             raise EvadeError(f"{flag}: empty name in {text!r} (give e.g. {example})")
         if allow_all and n == "all":
-            return policy_names(kind)
+            return runnable_names(kind)
         if n in seen:
             raise EvadeError(f"{flag}: {n!r} is listed twice")
         seen.add(n)
