@@ -49,8 +49,8 @@ __all__ = [
     "preset_of",
     "register_evader",
     "register_learned_preset",
-    "runnable_names",
     "register_pursuer",
+    "runnable_names",
     "unregister",
 ]
 
