@@ -423,3 +423,29 @@ def test_all_names_the_runnable_policies_and_the_learned_presets(team_file):
         assert "learned" not in parse_policy_names("all", "evader", "--evaders")
     finally:
         unregister("pursuer", "test-all-team")
+
+
+def test_a_shipped_checkpoint_with_its_record_is_a_registered_preset(tmp_path, team_file):
+    """A checkpoint in the shipped folder with its training record beside it is registered
+    as a preset of its role, named as its file; a record without its checkpoint, or of no
+    known role, is not."""
+    import json
+    import shutil
+
+    from evade.policies import registry
+
+    shutil.copy(team_file, tmp_path / "test-shipped-team.npz")
+    (tmp_path / "test-shipped-team.json").write_text(json.dumps(
+        {"role": "pursuer", "scenario": "two-in-clutter", "opponents": ["flee"]}))  # fmt: skip
+    (tmp_path / "test-no-file.json").write_text(json.dumps({"role": "pursuer"}))
+    shutil.copy(team_file, tmp_path / "test-no-role.npz")
+    (tmp_path / "test-no-role.json").write_text("{}")
+    try:
+        assert registry._register_shipped(tmp_path) == [("pursuer", "test-shipped-team")]
+        p = registry.preset_of("pursuer", "test-shipped-team")
+        assert p.base == "learned" and dict(p.options) == {"checkpoint": "test-shipped-team"}
+        assert "two-in-clutter" in p.summary and "flee" in p.summary
+        assert "test-no-file" not in registry.policy_names("pursuer")
+        assert registry._register_shipped(tmp_path) == []  # a name taken is left alone
+    finally:
+        registry.unregister("pursuer", "test-shipped-team")

@@ -27,8 +27,10 @@ from __future__ import annotations
 
 import importlib
 import inspect
+import json
 from collections.abc import Mapping
 from dataclasses import dataclass, field
+from pathlib import Path
 from types import MappingProxyType
 from typing import Any
 
@@ -159,6 +161,34 @@ PURSUERS: dict[str, str | type | Preset] = {
 }
 
 _KINDS = ("evader", "pursuer")
+
+#: the shipped checkpoints (``NAME.npz``, with the training record ``NAME.json`` beside it)
+SHIPPED_CHECKPOINTS = Path(__file__).resolve().parent / "checkpoints"
+
+
+def _register_shipped(folder: Path = SHIPPED_CHECKPOINTS) -> list[tuple[str, str]]:
+    """Register every shipped checkpoint as a preset of the ``learned`` policy of its role,
+    named as its file (the record's ``role``, ``scenario`` and ``opponents`` say what it
+    is; the checkpoint itself is read only when the policy is built). A name already taken
+    is left alone. Returns the (kind, name) pairs registered."""
+    done = []
+    if not folder.is_dir():
+        return done
+    for rec in sorted(folder.glob("*.json")):
+        if not rec.with_suffix(".npz").is_file():
+            continue
+        try:
+            data = json.loads(rec.read_text(encoding="utf-8"))
+        except (OSError, ValueError):
+            continue
+        kind = data.get("role") if isinstance(data, dict) else None
+        if kind not in _KINDS or rec.stem in _table(kind):
+            continue
+        against = ", ".join(str(o) for o in data.get("opponents", ()))
+        summary = f"learned (PPO) on {data.get('scenario', '?')} against {against or '?'}"
+        _table(kind)[rec.stem] = Preset("learned", {"checkpoint": rec.stem}, summary=summary)
+        done.append((kind, rec.stem))
+    return done
 
 
 def _table(kind: str) -> dict[str, str | type]:
@@ -486,3 +516,6 @@ def make_pursuers(name: str, ctx: PolicyContext, options: dict[str, Any] | None 
     [[1.0, 0.0], [0.0, -1.0]]
     """
     return _make("pursuer", name, ctx, options, "pursuers.policy")
+
+
+_register_shipped()

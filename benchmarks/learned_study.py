@@ -1,0 +1,165 @@
+"""The learned-policy study: learned pursuers against the Poisson evader and the baselines,
+the scripted teams against the learned evader (docs/learned.md).
+
+    python benchmarks/learned_study.py --out out/learned --seeds 40
+    python benchmarks/learned_study.py --out out/learned --seeds 40 --write docs/learned_study.md
+
+Runs, on each training map (``ring-of-eight``, ``two-in-clutter``), two resumable
+tournaments of the shipped presets (``evade tournament`` underneath, so ``--out`` resumes):
+
+1. the learned pursuer teams (``ppo-MAP-vs-poisson``, ``ppo-MAP-vs-flee``) and every scripted
+   team against ``poisson``, ``poisson-paper``, ``flee``, ``random-walk`` and the learned
+   evader ``ppo-MAP``;
+2. nothing more: the scripted teams against the learned evader are rows of the same table.
+
+and prints (and with ``--write`` writes) the tables: capture rates with their Wilson
+intervals, median survival, and the team shape (mean gap, mean spread), then the study's
+answers, each with its intervals:
+
+- does each learned team catch the Poisson evader less often than it catches ``flee`` and
+  the learned evader?
+- is the Poisson evader caught less often than the learned evader by every scripted team?
+- does each learned team catch ``flee`` at least as often as the best scripted team?
+- do learned pursuers clump against the Poisson evader (the mean gap above π) as the
+  scripted ones do?
+
+Each table row is one (evader, team) pair over the same seeds (the same starts for every
+pair); the machine and the wall time are stated.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+import time
+from pathlib import Path
+
+MAPS = ("ring-of-eight", "two-in-clutter")
+EVADERS = ("poisson", "poisson-paper", "flee", "random-walk")
+SCRIPTED = (
+    "pure-pursuit", "voronoi", "surround-block", "pure-pursuit-geodesic", "voronoi-geodesic",
+    "surround-block-geodesic",
+)  # fmt: skip
+
+
+def _teams(m: str) -> list[str]:
+    return [f"ppo-{m}-vs-poisson", f"ppo-{m}-vs-flee"]
+
+
+def _fmt_rate(r: dict) -> str:
+    return (f"{r['captures']}/{r['episodes']} = {r['capture_rate']:.2f} "
+            f"[{r['capture_rate_lo']:.2f}, {r['capture_rate_hi']:.2f}]")  # fmt: skip
+
+
+def _cell(v, digits: int = 2) -> str:
+    if v is None or (isinstance(v, float) and math.isnan(v)):
+        return "–"
+    return f"{v:.{digits}f}"
+
+
+def run(out: Path, seeds: int, workers: int | None) -> tuple[dict, float]:
+    """The tournaments, one per map: {map: {(evader, team): summary row}}, wall seconds."""
+    import evade
+
+    t0 = time.perf_counter()
+    rows = {}
+    for m in MAPS:
+        table = evade.tournament(
+            [m], [*EVADERS, f"ppo-{m}"], [*_teams(m), *SCRIPTED], seeds=seeds,
+            out=out / m, workers=workers, plots=True,
+        )  # fmt: skip
+        rows[m] = {(r["evader"], r["pursuers"]): r for r in table.rows}
+    return rows, time.perf_counter() - t0
+
+
+def report(rows: dict, seeds: int, wall: float) -> str:
+    from evade.bench.report import machine
+
+    out = [f"{seeds} seeds a pair, {wall / 60:.1f} minutes in all; {machine()}.", ""]
+    for m, R in rows.items():
+        evaders = [*EVADERS, f"ppo-{m}"]
+        teams = [*_teams(m), *SCRIPTED]
+        out += [f"### {m}", "", "Capture rate [Wilson 95 % interval] (captures / episodes):", ""]
+        out.append("| team | " + " | ".join(f"`{e}`" for e in evaders) + " |")
+        out.append("|---" * (len(evaders) + 1) + "|")
+        for t in teams:
+            out.append(f"| `{t}` | " + " | ".join(_fmt_rate(R[(e, t)]) for e in evaders) + " |")
+        out += ["", "Mean gap of the team round the evader (rad; π: the evader outside the "
+                "team's hull) / mean spread:", ""]  # fmt: skip
+        out.append("| team | " + " | ".join(f"`{e}`" for e in evaders) + " |")
+        out.append("|---" * (len(evaders) + 1) + "|")
+        for t in teams:
+            out.append(f"| `{t}` | " + " | ".join(
+                f"{_cell(R[(e, t)].get('mean_gap'))} / {_cell(R[(e, t)].get('mean_spread'))}"
+                for e in evaders) + " |")  # fmt: skip
+        out.append("")
+        out += _answers(m, R)
+    return "\n".join(out)
+
+
+def _answers(m: str, R: dict) -> list[str]:
+    out = ["Answers:", ""]
+    learned_ev = f"ppo-{m}"
+    for t in _teams(m):
+        p, f, le = R[("poisson", t)], R[("flee", t)], R[(learned_ev, t)]
+        less = p["capture_rate_hi"] < min(f["capture_rate_lo"], le["capture_rate_lo"])
+        out.append(
+            f"- `{t}` catches `poisson` {_fmt_rate(p)}, `flee` {_fmt_rate(f)}, `{learned_ev}` "
+            f"{_fmt_rate(le)}: less often than both "
+            + ("(the intervals apart)" if less else "not shown (the intervals overlap or the "
+               "order differs)")
+        )  # fmt: skip
+    better = []
+    for t in SCRIPTED:
+        p, le = R[("poisson", t)], R[(learned_ev, t)]
+        better.append((t, p["capture_rate"] < le["capture_rate"],
+                       p["capture_rate_hi"] < le["capture_rate_lo"]))  # fmt: skip
+    n_pt = sum(b for _, b, _ in better)
+    n_ci = sum(c for _, _, c in better)
+    out.append(
+        f"- `poisson` caught less often than `{learned_ev}` by {n_pt} of {len(SCRIPTED)} "
+        f"scripted teams (point estimates), {n_ci} with the intervals apart; not by: "
+        + (", ".join(f"`{t}`" for t, b, _ in better if not b) or "none")
+    )
+    best = max(SCRIPTED, key=lambda t: R[("flee", t)]["capture_rate"])
+    for t in _teams(m):
+        f, b = R[("flee", t)], R[("flee", best)]
+        ok = f["capture_rate"] >= b["capture_rate"]
+        out.append(
+            f"- `{t}` catches `flee` {_fmt_rate(f)} against the best scripted team `{best}`'s "
+            f"{_fmt_rate(b)}: " + ("at least as often" if ok else "less often")
+        )
+    for t in _teams(m):
+        g = R[("poisson", t)].get("mean_gap")
+        gs = [R[("poisson", s)].get("mean_gap") for s in SCRIPTED]
+        gs = [v for v in gs if v is not None]
+        out.append(
+            f"- `{t}` against `poisson`: mean gap {_cell(g)} rad (the scripted teams "
+            f"{_cell(min(gs))}–{_cell(max(gs))})"
+        )
+    out.append("")
+    return out
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--out", type=Path, default=Path("out/learned"))
+    ap.add_argument("--seeds", type=int, default=40)
+    ap.add_argument("--workers", type=int, help="processes (default: all cores)")
+    ap.add_argument("--write", metavar="FILE", help="also write the report (markdown) here")
+    args = ap.parse_args(argv)
+    rows, wall = run(args.out, args.seeds, args.workers)
+    text = report(rows, args.seeds, wall)
+    print(text)
+    if args.write:
+        Path(args.write).write_text(
+            "# The learned-policy study\n\n`python benchmarks/learned_study.py --out "
+            f"out/learned --seeds {args.seeds} --write {args.write}`\n\n" + text + "\n",
+            encoding="utf-8",
+        )
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
