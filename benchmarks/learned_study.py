@@ -58,7 +58,9 @@ def _cell(v, digits: int = 2) -> str:
     return f"{v:.{digits}f}"
 
 
-def run(out: Path, seeds: int, workers: int | None) -> tuple[dict, float]:
+def run(
+    out: Path, seeds: int, workers: int | None, steps: int | None = None
+) -> tuple[dict, float]:
     """The tournaments, one per map: {map: {(evader, team): summary row}}, wall seconds."""
     import evade
 
@@ -67,7 +69,7 @@ def run(out: Path, seeds: int, workers: int | None) -> tuple[dict, float]:
     for m in MAPS:
         table = evade.tournament(
             [m], [*EVADERS, f"ppo-{m}"], [*_teams(m), *SCRIPTED], seeds=seeds,
-            out=out / m, workers=workers, plots=True,
+            out=out / m, workers=workers, plots=True, steps=steps,
         )  # fmt: skip
         rows[m] = {(r["evader"], r["pursuers"]): r for r in table.rows}
     return rows, time.perf_counter() - t0
@@ -148,8 +150,9 @@ def main(argv=None) -> int:
     ap.add_argument("--seeds", type=int, default=40)
     ap.add_argument("--workers", type=int, help="processes (default: all cores)")
     ap.add_argument("--write", metavar="FILE", help="also write the report (markdown) here")
+    ap.add_argument("--steps", type=int, help="override every scenario's sim.steps (a quick look)")
     args = ap.parse_args(argv)
-    rows, wall = run(args.out, args.seeds, args.workers)
+    rows, wall = run(args.out, args.seeds, args.workers, args.steps)
     text = report(rows, args.seeds, wall)
     print(text)
     if args.write:
