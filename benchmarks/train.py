@@ -47,7 +47,7 @@ class Run:
     episodes: int = 16  # episodes stepped together
     field_cells: int = 64  # the scripted Poisson evader's grid while training
     max_episode_steps: int = 300
-    dm_shaping: float = 1.0
+    dm_shaping: float = 10.0
     hyper: dict = field(default_factory=dict)
 
 
