@@ -29,7 +29,7 @@ import argparse
 import json
 import sys
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -48,6 +48,7 @@ class Run:
     field_cells: int = 64  # the scripted Poisson evader's grid while training
     max_episode_steps: int = 300
     dm_shaping: float = 10.0
+    capture: float = 10.0  # the reward the team gets (the evader loses) at a capture
     hyper: dict = field(default_factory=dict)
 
 
@@ -78,7 +79,8 @@ def _vec(run: Run, opponent: str, seed: int, threads: int | None = None):
     from evade.envs.sb3 import make_pursuer_vec_env, make_vec_env
 
     kw = dict(scenario=run.scenario, max_episode_steps=run.max_episode_steps,
-              rewards={"dm_shaping": run.dm_shaping}, threads=threads)  # fmt: skip
+              rewards={"dm_shaping": run.dm_shaping, "capture": run.capture},
+              threads=threads)  # fmt: skip
     if run.role == "pursuer":
         cells = {"field_cells": run.field_cells} if opponent.startswith("poisson") else {}
         return make_pursuer_vec_env(run.episodes, seed=seed, evader=opponent, **kw, **cells)
@@ -239,6 +241,7 @@ def train(
         "opponents": list(run.opponents), "seed": seed, "steps": int(model.num_timesteps),
         "wall_s": round(wall, 1), "episodes": run.episodes, "field_cells": run.field_cells,
         "max_episode_steps": run.max_episode_steps, "dm_shaping": run.dm_shaping,
+        "capture": run.capture,
         "threads": threads,
         "ppo": {**PPO_SETTINGS, **run.hyper}, "net": NET, "torch": torch.__version__,
         "curve": [{"steps": s, "mean_return": r, "captured": c} for s, r, c in curve],
@@ -256,6 +259,8 @@ def main(argv=None) -> int:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--steps", type=int, help="environment steps (default: the run's own)")
     ap.add_argument("--force", action="store_true", help="overwrite an existing checkpoint")
+    ap.add_argument("--dm-shaping", type=float, help="override the run's DM shaping")
+    ap.add_argument("--capture", type=float, help="override the run's capture reward")
     ap.add_argument("--threads", type=int, help="the environments' threads (default: auto; "
                     "the results do not depend on it)")  # fmt: skip
     ap.add_argument("-v", "--verbose", action="count", default=0)
@@ -277,7 +282,12 @@ def main(argv=None) -> int:
             print(f"train.py: {target} exists (give --force to overwrite it)", file=sys.stderr)
             return 2
     for n in names:
-        _, rec = train(RUNS[n], args.out, seed=args.seed, steps=args.steps,
+        run = RUNS[n]
+        if args.dm_shaping is not None:
+            run = replace(run, dm_shaping=args.dm_shaping)
+        if args.capture is not None:
+            run = replace(run, capture=args.capture)
+        _, rec = train(run, args.out, seed=args.seed, steps=args.steps,
                        verbose=args.verbose, threads=args.threads)  # fmt: skip
         last = rec["curve"][-1] if rec["curve"] else {}
         print(

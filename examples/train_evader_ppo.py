@@ -1,4 +1,5 @@
-"""A short PPO run on ``evade/Evade-v0`` with Stable-Baselines3 (not run by the tests).
+"""A short PPO run on ``evade/Evade-v0`` with Stable-Baselines3 (the suite runs it on a tiny
+budget when the ``train`` extra is installed).
 
     pip install -e '.[rl,train]'      # or: make train-env
     python examples/train_evader_ppo.py --steps 50000
@@ -41,6 +42,7 @@ def main() -> None:
     ap.add_argument("--steps", type=int, default=50_000, help="training environment steps")
     ap.add_argument("--envs", type=int, default=8, help="episodes stepped together")
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--episodes", type=int, default=20, help="evaluation episodes of each")
     args = ap.parse_args()
 
     from stable_baselines3 import PPO
@@ -60,7 +62,7 @@ def main() -> None:
     learned = lambda obs: model.predict(obs, deterministic=True)[0]  # noqa: E731
     still = lambda obs: np.zeros(2, dtype=np.float32)  # noqa: E731
     for name, pol in (("learned (PPO)", learned), ("standing still", still)):
-        rate, alive = evaluate(pol, episodes=20, seed=1000)
+        rate, alive = evaluate(pol, episodes=args.episodes, seed=1000)
         print(f"{name:>16}: caught {rate:.0%}, mean survival {alive:.1f} s")
 
 

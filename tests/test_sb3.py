@@ -278,3 +278,22 @@ def test_the_training_script_exports_a_checkpoint_the_learned_policies_run(tmp_p
     for sc in (team, ev):
         r = simulate(sc)
         assert r.steps > 0 and np.all(np.isfinite(r.evader))
+
+
+def test_the_ppo_example_runs(tmp_path):
+    """examples/train_evader_ppo.py, on a tiny budget: it trains, evaluates and reports."""
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    script = Path(__file__).resolve().parents[1] / "examples" / "train_evader_ppo.py"
+    env = dict(os.environ)
+    src = str(Path(__file__).resolve().parents[1] / "src")
+    env["PYTHONPATH"] = src + os.pathsep + env.get("PYTHONPATH", "")
+    out = subprocess.run(
+        [sys.executable, str(script), "--steps", "256", "--envs", "2", "--episodes", "1"],
+        capture_output=True, text=True, cwd=tmp_path, env=env, timeout=300, check=False,
+    )  # fmt: skip
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert "learned (PPO): caught" in out.stdout and "standing still: caught" in out.stdout
