@@ -64,11 +64,14 @@ _TEAMS = ("pure-pursuit", "voronoi", "surround-block")
 RUNS = {
     r.name: r
     for r in (
-        Run("ppo-ring-of-eight-vs-poisson", "pursuer", "ring-of-eight", ("poisson",), 6_000_000),
-        Run("ppo-ring-of-eight-vs-flee", "pursuer", "ring-of-eight", ("flee",), 8_000_000),
+        Run("ppo-ring-of-eight-vs-poisson", "pursuer", "ring-of-eight", ("poisson",), 5_000_000,
+            capture=100.0),
+        Run("ppo-ring-of-eight-vs-flee", "pursuer", "ring-of-eight", ("flee",), 30_000_000,
+            capture=100.0),
         Run("ppo-two-in-clutter-vs-poisson", "pursuer", "two-in-clutter", ("poisson",),
-            2_000_000),
-        Run("ppo-two-in-clutter-vs-flee", "pursuer", "two-in-clutter", ("flee",), 4_000_000),
+            2_500_000, capture=100.0),
+        Run("ppo-two-in-clutter-vs-flee", "pursuer", "two-in-clutter", ("flee",), 9_000_000,
+            capture=100.0),
         Run("ppo-ring-of-eight", "evader", "ring-of-eight", _TEAMS, 2_000_000),
         Run("ppo-two-in-clutter", "evader", "two-in-clutter", _TEAMS, 2_000_000),
     )
