@@ -102,7 +102,8 @@ def update_box(
 ):  # fmt: skip
     """The cells of the node box ``[nj0, nj1) × [ni0, ni1)`` (and their faces) recomputed
     for the walls and the discs; every aperture is bounded by the static ``cap_x``,
-    ``cap_y`` (a disc never reopens a face that a thin wall shut)."""
+    ``cap_y`` (a disc never reopens a face that a thin wall shut). One box on its own: the
+    reference :func:`update_boxes` is tested against (it takes overlapping boxes together)."""
     ny, nx = area.shape
     _update_box_shared(
         nj0, nj1, ni0, ni1, phi_nodes, phi_centres, static_ell, cap_x, cap_y, x0, y0, h,

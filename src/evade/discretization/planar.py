@@ -174,22 +174,12 @@ def _caps(grid) -> tuple[np.ndarray, np.ndarray]:
 
 def _update_box(grid, ws: Workspace, grp: Discs, centre, radius: float) -> None:
     """The cells in the box round the disc at ``centre`` (of radius ``radius``)
-    recomputed with every disc of ``grp`` counted (NumPy: the reference)."""
+    recomputed with every disc of ``grp`` counted (NumPy: the reference; with Numba every
+    box is done by :func:`_update_compiled` instead)."""
     nj, ni = grid.node_box(centre, radius, margin=2)
     cj = slice(nj.start, nj.stop - 1)
     ci = slice(ni.start, ni.stop - 1)
     if cj.start >= cj.stop or ci.start >= ci.stop:
-        return
-    if grid.use_numba:
-        from .boxkernel import update_box
-
-        update_box(
-            nj.start, nj.stop, ni.start, ni.stop, grid.phi_nodes, grid.phi_centres,
-            grid.static.ell, *_caps(grid), grid.origin[0], grid.origin[1], grid.h, grp.centres,
-            grp.radii, grid.q, grid.pursuer_q, grid.C, grid.g, grid.pursuer_g,
-            ws.area, ws.phi_c, ws.wx, ws.wy, ws.active, ws.diag, ws.b,
-        )  # fmt: skip
-        ws.boxes.append((cj, ci))
         return
     h = grid.h
     # every disc counts inside the box, so overlapping boxes agree
