@@ -50,6 +50,13 @@ class Run:
     dm_shaping: float = 10.0
     capture: float = 10.0  # the reward the team gets (the evader loses) at a capture
     hyper: dict = field(default_factory=dict)
+    #: a pursuer team's warm start: cloned from this scripted team before PPO (None: none)
+    teacher: str | None = None
+    demo_episodes: int = 64  # the teacher's episodes recorded for the clone
+    demo_noise: float = 0.1  # Gaussian noise on the teacher's executed actions (DART)
+    clone_epochs: int = 30  # passes of the clone's regression over the demonstrations
+    dagger: int = 3  # rounds of DAgger after the first clone (the clone drives, the teacher labels)
+    log_std: float = -1.0  # PPO's initial log σ after a warm start (the default is 0)
 
 
 #: PPO's settings for every run (Stable-Baselines3's names)
@@ -64,12 +71,12 @@ _TEAMS = ("pure-pursuit", "voronoi", "surround-block")
 RUNS = {
     r.name: r
     for r in (
-        Run("ppo-ring-of-eight-vs-poisson", "pursuer", "ring-of-eight", ("poisson",), 5_000_000,
-            capture=100.0),
-        Run("ppo-ring-of-eight-vs-flee", "pursuer", "ring-of-eight", ("flee",), 30_000_000,
-            capture=100.0),
+        Run("ppo-ring-of-eight-vs-poisson", "pursuer", "ring-of-eight", ("poisson",), 4_000_000,
+            capture=100.0, teacher="pure-pursuit"),
+        Run("ppo-ring-of-eight-vs-flee", "pursuer", "ring-of-eight", ("flee",), 5_000_000,
+            capture=100.0, teacher="pure-pursuit"),
         Run("ppo-two-in-clutter-vs-poisson", "pursuer", "two-in-clutter", ("poisson",),
-            2_500_000, capture=100.0),
+            2_000_000, capture=100.0, teacher="voronoi"),
         Run("ppo-two-in-clutter-vs-flee", "pursuer", "two-in-clutter", ("flee",), 9_000_000,
             capture=100.0),
         Run("ppo-ring-of-eight", "evader", "ring-of-eight", _TEAMS, 2_000_000),
@@ -88,6 +95,107 @@ def _vec(run: Run, opponent: str, seed: int, threads: int | None = None):
         cells = {"field_cells": run.field_cells} if opponent.startswith("poisson") else {}
         return make_pursuer_vec_env(run.episodes, seed=seed, evader=opponent, **kw, **cells)
     return make_vec_env("evade/Evade-v0", run.episodes, seed=seed, pursuers=opponent, **kw)
+
+
+def _demonstrations(run: Run, opponent: str, seed: int, driver=None, first: int = 0):
+    """The teacher team's own actions for what each of its pursuers observes, in
+    ``run.demo_episodes`` episodes of the run's game (the training environment's observations
+    and rewards), with each step's discounted team return.
+
+    The team executes its actions (or, with ``driver``, a function of the observations, that
+    function's: DAgger, Ross et al. 2011) with Gaussian noise of ``run.demo_noise`` (clipped
+    to [-1, 1]) while the teacher's clean ones are recorded, so the states include recoveries
+    from mistakes (DART: Laskey et al. 2017). Returns (obs (N, n), actions (N, d), returns
+    (N,)).
+    """
+    from evade.envs.core import EnvCore, agent_names, env_scenario
+
+    cells = run.field_cells if opponent.startswith("poisson") else None
+    sc = env_scenario(run.scenario, evader=opponent, pursuers=run.teacher, field_cells=cells)
+    core = EnvCore(sc, agent_names(int(sc.pursuers.count))[1:],
+                   max_steps=run.max_episode_steps,
+                   rewards={"dm_shaping": run.dm_shaping, "capture": run.capture})  # fmt: skip
+    rng = np.random.default_rng([seed, 7, first])
+    speed = float(sc.pursuers.speed)
+    gamma = float({**PPO_SETTINGS, **run.hyper}["gamma"])
+    O, A, G = [], [], []
+    for ep in range(run.demo_episodes):
+        # seeds of their own, apart from the environments' and the study's
+        obs = core.reset(seed=1_000_000 + 1000 * seed + first + ep)
+        eo, ea, er = [], [], []
+        done = False
+        while not done:
+            eng = core.engine
+            act = np.asarray(eng.pursuers.act(eng.state), dtype=float) / speed
+            act /= np.maximum(np.linalg.norm(act, axis=1, keepdims=True), 1.0)
+            eo.append(obs[1:])
+            ea.append(act)
+            do = act if driver is None else driver(obs[1:])
+            noisy = np.clip(do + run.demo_noise * rng.standard_normal(act.shape), -1.0, 1.0)
+            obs, reward, terminated, truncated = core.step(noisy)
+            er.append(-reward)  # the team's reward: the evader's negated
+            done = terminated or truncated
+        g, ret = 0.0, np.empty(len(er))
+        for k in range(len(er) - 1, -1, -1):
+            g = er[k] + gamma * g
+            ret[k] = g
+        O.append(np.concatenate(eo))
+        A.append(np.concatenate(ea))
+        G.append(np.repeat(ret, len(eo[0])))
+    return (np.concatenate(O).astype(np.float32), np.concatenate(A).astype(np.float32),
+            np.concatenate(G).astype(np.float32))  # fmt: skip
+
+
+def _warm_start(model, run: Run, seed: int) -> dict:
+    """Clone ``run.teacher`` into ``model``'s policy before PPO: its mean action regressed on
+    the teacher's actions and its value on the teacher's returns (mean squared errors, Adam),
+    then ``log σ`` set to ``run.log_std``. Returns what the record says about it."""
+    import torch
+
+    t0 = time.perf_counter()
+    pol = model.policy
+    gen = torch.Generator().manual_seed(int(seed))
+    opt = torch.optim.Adam(pol.parameters(), lr=1e-3)
+
+    def heads(x):
+        f = pol.extract_features(x)
+        fp, fv = f if isinstance(f, tuple) else (f, f)
+        return (pol.action_net(pol.mlp_extractor.forward_actor(fp)),
+                pol.value_net(pol.mlp_extractor.forward_critic(fv)).squeeze(-1))  # fmt: skip
+
+    def drive(obs):
+        with torch.no_grad():
+            return heads(torch.as_tensor(obs, dtype=torch.float32))[0].numpy().astype(float)
+
+    # the teacher against the run's evader and against flee (the evader the targets use)
+    against = tuple(dict.fromkeys((*run.opponents, "flee")))
+    data = []
+    for k in range(run.dagger + 1):  # then the clone drives, the teacher labels what it meets
+        data += [_demonstrations(run, e, seed, drive if k else None, 10_000 * j + 100 * k)
+                 for j, e in enumerate(against)]  # fmt: skip
+        O, A, G = (np.concatenate(c) for c in zip(*data, strict=True))
+        X, Y, R = (torch.as_tensor(v) for v in (O, A, G))
+        scale = float(max(G.std(), 1.0))
+        for _ in range(run.clone_epochs):
+            perm = torch.randperm(len(X), generator=gen)
+            for i in range(0, len(X), 256):
+                idx = perm[i : i + 256]
+                mean, value = heads(X[idx])
+                loss = ((mean - Y[idx]) ** 2).mean() + (((value - R[idx]) / scale) ** 2).mean()
+                opt.zero_grad()
+                loss.backward()
+                opt.step()
+    with torch.no_grad():
+        mean, value = heads(X)
+        pol.log_std.fill_(run.log_std)
+    return {
+        "teacher": run.teacher, "against": list(against), "episodes": run.demo_episodes,
+        "noise": run.demo_noise, "dagger": run.dagger, "samples": len(X),
+        "epochs": run.clone_epochs,
+        "action_mse": round(float(((mean - Y) ** 2).mean()), 6),
+        "value_rmse": round(float(((value - R) ** 2).mean().sqrt()), 4),
+        "log_std": run.log_std, "wall_s": round(time.perf_counter() - t0, 1),
+    }  # fmt: skip
 
 
 def _concat(vecs):
@@ -215,6 +323,7 @@ def train(
         policy_kwargs=dict(net_arch=NET, activation_fn=torch.nn.Tanh),
         **{**PPO_SETTINGS, **run.hyper},
     )  # fmt: skip
+    warm = _warm_start(model, run, seed) if run.teacher else None
     model.learn(total_timesteps=budget, callback=Curve())
     wall = time.perf_counter() - t0
 
@@ -244,7 +353,7 @@ def train(
         "opponents": list(run.opponents), "seed": seed, "steps": int(model.num_timesteps),
         "wall_s": round(wall, 1), "episodes": run.episodes, "field_cells": run.field_cells,
         "max_episode_steps": run.max_episode_steps, "dm_shaping": run.dm_shaping,
-        "capture": run.capture,
+        "capture": run.capture, "warm_start": warm,
         "threads": threads,
         "ppo": {**PPO_SETTINGS, **run.hyper}, "net": NET, "torch": torch.__version__,
         "curve": [{"steps": s, "mean_return": r, "captured": c} for s, r, c in curve],
@@ -264,6 +373,8 @@ def main(argv=None) -> int:
     ap.add_argument("--force", action="store_true", help="overwrite an existing checkpoint")
     ap.add_argument("--dm-shaping", type=float, help="override the run's DM shaping")
     ap.add_argument("--capture", type=float, help="override the run's capture reward")
+    ap.add_argument("--teacher", help="a pursuer team's warm start: the scripted team to "
+                    "clone before PPO, or 'none' (default: the run's own)")  # fmt: skip
     ap.add_argument("--threads", type=int, help="the environments' threads (default: auto; "
                     "the results do not depend on it)")  # fmt: skip
     ap.add_argument("-v", "--verbose", action="count", default=0)
@@ -290,6 +401,12 @@ def main(argv=None) -> int:
             run = replace(run, dm_shaping=args.dm_shaping)
         if args.capture is not None:
             run = replace(run, capture=args.capture)
+        if args.teacher is not None:
+            if run.role != "pursuer":
+                print(f"train.py: --teacher: {n} is an evader's run (a warm start is a "
+                      "team's)", file=sys.stderr)  # fmt: skip
+                return 2
+            run = replace(run, teacher=None if args.teacher == "none" else args.teacher)
         _, rec = train(run, args.out, seed=args.seed, steps=args.steps,
                        verbose=args.verbose, threads=args.threads)  # fmt: skip
         last = rec["curve"][-1] if rec["curve"] else {}
