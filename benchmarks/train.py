@@ -55,7 +55,7 @@ class Run:
     demo_episodes: int = 64  # the teacher's episodes recorded for the clone
     demo_noise: float = 0.1  # Gaussian noise on the teacher's executed actions (DART)
     clone_epochs: int = 30  # passes of the clone's regression over the demonstrations
-    dagger: int = 3  # rounds of DAgger after the first clone (the clone drives, the teacher labels)
+    dagger: int = 3  # DAgger rounds after the first clone (the clone drives, the teacher labels)
     log_std: float = -1.0  # PPO's initial log σ after a warm start (the default is 0)
 
 
