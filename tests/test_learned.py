@@ -449,3 +449,35 @@ def test_a_shipped_checkpoint_with_its_record_is_a_registered_preset(tmp_path, t
         assert registry._register_shipped(tmp_path) == []  # a name taken is left alone
     finally:
         registry.unregister("pursuer", "test-shipped-team")
+
+
+def test_a_learned_preset_is_checked_on_a_scenario_of_its_own_game(tmp_path):
+    """The policy checker runs a learned preset on a built-in scenario of its checkpoint's
+    team size and dimension (ring-of-eight for a team of eight), not on the default check
+    scenario of two pursuers, where it could not be built; a game no built-in scenario has
+    falls back to the default, and the build rule names both sizes."""
+    from evade.policies.registry import register_learned_preset
+    from evade.testing import PolicyCheckError, check_all_policies, check_policy, scenario_for
+
+    ring = load_scenario("ring-of-eight")
+    eight = make_checkpoint(tmp_path / "eight.npz", ring, "pursuer")
+    register_learned_preset("pursuer", "test-eight", str(eight))
+    try:
+        s = scenario_for("pursuer", "test-eight")
+        assert (s.name, s.pursuers.count, s.field.cells) == ("ring-of-eight", 8, 64)
+        assert scenario_for("pursuer", "learned", {"checkpoint": str(eight)}).name == (
+            "ring-of-eight"
+        )
+        check_policy("pursuer", "test-eight")
+        assert ("pursuer", "test-eight") in check_all_policies(["pursuer"], steps=1)
+    finally:
+        unregister("pursuer", "test-eight")
+    # five pursuers: no built-in scenario has that team; the check says why it fails
+    five = load_scenario("open-square").with_(
+        pursuers=dict(starts=[[1.0, 1.0], [9.0, 1.0], [1.0, 9.0], [9.0, 9.0], [5.0, 1.0]])
+    )
+    odd = make_checkpoint(tmp_path / "five.npz", five, "pursuer")
+    assert scenario_for("pursuer", "learned", {"checkpoint": str(odd)}).name == "two-in-clutter"
+    with pytest.raises(PolicyCheckError, match="trained for 5 pursuers") as e:
+        check_policy("pursuer", "learned", {"checkpoint": str(odd)})
+    assert e.value.rule == "build"

@@ -165,3 +165,10 @@ class PolicyBase:
         """Options that make a working policy in ``world``, for checkers and demos (only a
         policy with required options needs to say more than ``{}``)."""
         return {}
+
+    @classmethod
+    def example_game(cls, options: Mapping[str, Any]) -> tuple[int, int] | None:
+        """The one game ``(team size, dimension)`` the policy can be built for with
+        ``options``, for checkers to pick a scenario of it; None (the default) for a policy
+        made for any game. A learned policy answers from its checkpoint."""
+        return None

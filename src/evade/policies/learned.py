@@ -194,6 +194,19 @@ class _Learned(PolicyBase):
         (:func:`evade.testing.check_all_policies` checks it only when given one)."""
         return None
 
+    @classmethod
+    def example_game(cls, options) -> tuple[int, int] | None:
+        """The checkpoint's game, ``(team size, dimension)``; None without a readable one (the
+        checker's ``build`` rule then says what is wrong with it)."""
+        value = dict(options or {}).get("checkpoint")
+        if value is None:
+            return None
+        try:
+            spec = load_checkpoint(resolve_checkpoint(value)).spec
+        except EvadeError:
+            return None
+        return int(spec.team_size), int(spec.dim)
+
     def info(self) -> dict:
         """``observation``: the last observations (L + 1, n) of every agent; with field
         features, the field's ``equilibrium``."""

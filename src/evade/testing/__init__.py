@@ -21,6 +21,7 @@ from .policies import (
     check_policy,
     check_scenario,
     check_states,
+    scenario_for,
 )
 
 __all__ = [
@@ -31,4 +32,5 @@ __all__ = [
     "check_scenario",
     "check_states",
     "convergence",
+    "scenario_for",
 ]

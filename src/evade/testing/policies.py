@@ -32,6 +32,7 @@ from typing import Any
 
 import numpy as np
 
+from ..core.errors import EvadeError
 from ..policies import (
     PolicyContext,
     State,
@@ -40,8 +41,9 @@ from ..policies import (
     policy_class,
     policy_names,
     policy_options,
+    preset_of,
 )
-from ..scenarios import load_scenario
+from ..scenarios import builtin_scenarios, load_scenario
 from ..sim import Scenario, Starts, policy_context, sample_starts, simulate
 
 __all__ = [
@@ -51,6 +53,7 @@ __all__ = [
     "check_policy",
     "check_scenario",
     "check_states",
+    "scenario_for",
 ]
 
 #: The rules :func:`check_policy` enforces, in the order it checks them at each state.
@@ -107,6 +110,37 @@ def check_scenario(steps: int = 3) -> Scenario:
     """
     s = load_scenario("two-in-clutter")
     return s.with_(field=dict(cells=_CHECK_CELLS), sim=dict(steps=int(steps)))
+
+
+def scenario_for(
+    kind: str, name: str, options: Mapping[str, Any] | None = None, steps: int = 3
+) -> Scenario:
+    """The scenario a policy is checked on by default: :func:`check_scenario`, or, for a
+    policy made for one game that it is not (``example_game``: a learned policy's checkpoint
+    says its team size and dimension), the first built-in scenario of that game, made as
+    cheap (64 cells, ``steps`` steps). A game no built-in scenario has, or an unknown name,
+    gets :func:`check_scenario` (the checks then say what is wrong).
+
+    Examples
+    --------
+    >>> scenario_for("pursuer", "voronoi").name
+    'two-in-clutter'
+    """
+    s = check_scenario(steps)
+    try:
+        cls = policy_class(kind, name)
+    except EvadeError:
+        return s
+    preset = preset_of(kind, name)
+    opts = {**(dict(preset.options) if preset is not None else {}), **dict(options or {})}
+    game = cls.example_game(opts) if hasattr(cls, "example_game") else None
+    if game is None or game == (int(s.pursuers.count), int(s.world.dim)):
+        return s
+    for other in builtin_scenarios():
+        sc = load_scenario(other)
+        if (int(sc.pursuers.count), int(sc.world.dim)) == tuple(game):
+            return sc.with_(field=dict(cells=_CHECK_CELLS), sim=dict(steps=int(steps)))
+    return s
 
 
 def _random_velocities(rng: np.random.Generator, n: int, d: int, speed: float) -> np.ndarray:
@@ -280,7 +314,7 @@ def check_policy(
     if kind not in _KINDS:
         raise ValueError(f"kind must be 'evader' or 'pursuer', got {kind!r}")
     if scenario is None:
-        scenario = check_scenario(steps)
+        scenario = scenario_for(kind, name, options, steps)
 
     def fail(rule: str, detail: str) -> PolicyCheckError:
         return PolicyCheckError(kind, name, rule, detail)
@@ -410,6 +444,10 @@ def check_all_policies(
     for kind in kinds:
         for name in policy_names(kind):
             opts = options.get((kind, name), options.get(name))
+            preset = preset_of(kind, name)
+            need = getattr(policy_class(kind, name), "requires_options", ()) or ()
+            if opts is None and preset is not None and need and set(need) <= set(preset.options):
+                opts = {}  # a preset that gives what its base needs (a shipped checkpoint)
             if opts is None:
                 # a policy that needs options may say which ones work (PolicyBase's
                 # example_options); the checker asks it for the scenario's world
