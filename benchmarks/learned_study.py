@@ -47,6 +47,65 @@ def _teams(m: str) -> list[str]:
     return [f"ppo-{m}-vs-poisson", f"ppo-{m}-vs-flee"]
 
 
+#: maps none of the shipped policies was trained on, each with random starts of the
+#: policy's own team size
+UNSEEN_MAPS = ("depot", "round-room", "tb3-arena", "open-square")
+
+
+def unseen(seeds: int = 5) -> list[dict]:
+    """Every shipped learned policy on the maps of :data:`UNSEEN_MAPS` with its own team size
+    (``[starts]`` uniform over the free space, ``count`` the team size, the pursuers at least
+    2 from the evader, drawn from each seed): the teams against ``poisson`` and ``flee``, the
+    evaders against ``pure-pursuit`` and ``voronoi``. One row per (policy, map, opponent):
+    captures, the median capture time, the steps run, and the first error (None)."""
+    import numpy as np
+
+    from evade import Starts, load_scenario, simulate
+    from evade.policies.checkpoint import load_checkpoint
+    from evade.policies.learned import resolve_checkpoint, shipped_checkpoints
+    from evade.scenarios.options import with_policies
+    from evade.sim import sample_starts
+
+    rows = []
+    for name in shipped_checkpoints():
+        spec = load_checkpoint(resolve_checkpoint(name)).spec
+        team = spec.role == "pursuer"
+        for m in UNSEEN_MAPS:
+            base = load_scenario(m)
+            base = load_scenario(
+                base.with_(starts=Starts(min_separation=2.0, count=spec.team_size))
+            )
+            for opp in ("poisson", "flee") if team else ("pure-pursuit", "voronoi"):
+                sc = with_policies(base, **({"evader": opp, "pursuers": name} if team
+                                            else {"evader": name, "pursuers": opp}))  # fmt: skip
+                times, steps, error = [], 0, None
+                for seed in range(seeds):
+                    try:
+                        ep = sample_starts(sc, np.random.default_rng([seed, 2]))
+                        r = simulate(ep.with_(sim=dict(seed=seed)))
+                    except Exception as exc:  # reported, not raised: the table says which
+                        error = f"{type(exc).__name__}: {exc}"
+                        break
+                    steps += r.steps
+                    ct = r.metrics().get("capture_time")
+                    if ct is not None:
+                        times.append(float(ct))
+                rows.append(dict(policy=name, map=m, opponent=opp, episodes=seeds,
+                                 captures=len(times), steps=steps, error=error,
+                                 median=float(np.median(times)) if times else None))  # fmt: skip
+    return rows
+
+
+def report_unseen(rows: list[dict]) -> str:
+    out = ["| policy | map | against | caught | median capture (s) | steps run | error |",
+           "|---|---|---|---|---|---|---|"]  # fmt: skip
+    for r in rows:
+        out.append(f"| `{r['policy']}` | {r['map']} | `{r['opponent']}` | "
+                   f"{r['captures']}/{r['episodes']} | {_cell(r['median'])} | {r['steps']} | "
+                   f"{r['error'] or 'none'} |")  # fmt: skip
+    return "\n".join(out)
+
+
 def _fmt_rate(r: dict) -> str:
     return (f"{r['captures']}/{r['episodes']} = {r['capture_rate']:.2f} "
             f"[{r['capture_rate_lo']:.2f}, {r['capture_rate_hi']:.2f}]")  # fmt: skip
@@ -151,9 +210,18 @@ def main(argv=None) -> int:
     ap.add_argument("--workers", type=int, help="processes (default: all cores)")
     ap.add_argument("--write", metavar="FILE", help="also write the report (markdown) here")
     ap.add_argument("--steps", type=int, help="override every scenario's sim.steps (a quick look)")
+    ap.add_argument("--unseen", type=int, default=5, metavar="N",
+                    help="episodes of each shipped policy on each map it was not trained on "
+                    "(0: none)")  # fmt: skip
     args = ap.parse_args(argv)
     rows, wall = run(args.out, args.seeds, args.workers, args.steps)
     text = report(rows, args.seeds, wall)
+    if args.unseen:
+        t0 = time.perf_counter()
+        table = report_unseen(unseen(args.unseen))
+        text += (f"\n\n### On maps they were not trained on\n\n{args.unseen} episodes a row, "
+                 f"random starts of the policy's team size ({time.perf_counter() - t0:.0f} s):"
+                 f"\n\n{table}")  # fmt: skip
     print(text)
     if args.write:
         Path(args.write).write_text(

@@ -198,6 +198,14 @@ def _warm_start(model, run: Run, seed: int) -> dict:
     }  # fmt: skip
 
 
+def record_text(record: dict) -> str:
+    """A run's record as JSON text: one line a learning-curve point, the rest indented."""
+    head = {k: v for k, v in record.items() if k != "curve"}
+    text = json.dumps(head, indent=1)[:-2]
+    points = ",\n  ".join(json.dumps(c) for c in record.get("curve", []))
+    return text + ',\n "curve": [\n  ' + points + "\n ]\n}\n"
+
+
 def _concat(vecs):
     """One Stable-Baselines3 ``VecEnv`` of the slots of ``vecs`` side by side (the same
     spaces): the evader's rollouts meet every scripted team at once."""
@@ -356,9 +364,10 @@ def train(
         "capture": run.capture, "warm_start": warm,
         "threads": threads,
         "ppo": {**PPO_SETTINGS, **run.hyper}, "net": NET, "torch": torch.__version__,
-        "curve": [{"steps": s, "mean_return": r, "captured": c} for s, r, c in curve],
+        "curve": [{"steps": s, "mean_return": round(r, 4), "captured": round(c, 4)}
+                  for s, r, c in curve],
     }  # fmt: skip
-    (out / f"{run.name}.json").write_text(json.dumps(record, indent=1) + "\n", encoding="utf-8")
+    (out / f"{run.name}.json").write_text(record_text(record), encoding="utf-8")
     vec.close()
     return ck, record
 
