@@ -106,6 +106,50 @@ def report_unseen(rows: list[dict]) -> str:
     return "\n".join(out)
 
 
+def plot_curves(path: Path) -> Path:
+    """The shipped runs' learning curves, from their records: the mean return and the
+    fraction of episodes ended by a capture in each rollout (a running mean over 20
+    rollouts), against the environment steps; one panel a run."""
+    import json
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    from evade.policies.learned import SHIPPED_DIR, shipped_checkpoints
+
+    names = shipped_checkpoints()
+    fig, axes = plt.subplots(2, 3, figsize=(13, 6.5), squeeze=False)
+    for ax, name in zip(axes.flat, names, strict=False):
+        rec = json.loads((SHIPPED_DIR / f"{name}.json").read_text(encoding="utf-8"))
+        c = rec["curve"]
+        x = np.array([p["steps"] for p in c], dtype=float) / 1e6
+        k = min(20, len(c)) or 1
+        box = np.ones(k) / k
+        ret = np.convolve([p["mean_return"] for p in c], box, mode="valid")
+        cap = np.convolve([p["captured"] for p in c], box, mode="valid")
+        xs = x[k - 1 :]
+        ax.plot(xs, ret, color="tab:blue")
+        ax.set_ylabel("mean return", color="tab:blue")
+        ax2 = ax.twinx()
+        ax2.plot(xs, cap, color="tab:red")
+        ax2.set_ylim(-0.02, 1.02)
+        ax2.set_ylabel("caught", color="tab:red")
+        warm = rec.get("warm_start")
+        extra = f", cloned from {warm['teacher']}" if warm else ""
+        ax.set_title(f"{name}\n{rec['steps'] / 1e6:.1f}M steps, {rec['wall_s'] / 60:.0f} min"
+                     f"{extra}", fontsize=9)  # fmt: skip
+        ax.set_xlabel("environment steps (millions)")
+    for ax in list(axes.flat)[len(names) :]:
+        ax.set_visible(False)
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+    return path
+
+
 def _fmt_rate(r: dict) -> str:
     return (f"{r['captures']}/{r['episodes']} = {r['capture_rate']:.2f} "
             f"[{r['capture_rate_lo']:.2f}, {r['capture_rate_hi']:.2f}]")  # fmt: skip
@@ -224,6 +268,13 @@ def main(argv=None) -> int:
                  f"\n\n{table}")  # fmt: skip
     print(text)
     if args.write:
+        import shutil
+
+        docs = Path(args.write).parent
+        plot_curves(docs / "learned_curves.png")
+        for m in MAPS:
+            if (args.out / m / "survival.png").is_file():
+                shutil.copy(args.out / m / "survival.png", docs / f"learned_{m}_survival.png")
         Path(args.write).write_text(
             "# The learned-policy study\n\n`python benchmarks/learned_study.py --out "
             f"out/learned --seeds {args.seeds} --write {args.write}`\n\n" + text + "\n",
