@@ -297,3 +297,42 @@ def test_the_ppo_example_runs(tmp_path):
     )  # fmt: skip
     assert out.returncode == 0, out.stderr[-2000:]
     assert "learned (PPO): caught" in out.stdout and "standing still: caught" in out.stdout
+
+
+def test_a_warm_started_run_clones_its_teacher_and_reproduces_from_its_seed(tmp_path):
+    """A pursuer run with a teacher: the clone's mean action fits the teacher's actions
+    (far better than the actions' own spread), the record says how it was made, and two runs
+    from one seed write the same checkpoint, array for array."""
+    import importlib.util
+    import json
+    import sys
+    from dataclasses import replace
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "benchmarks" / "train.py"
+    spec = importlib.util.spec_from_file_location("evade_train_script_warm", path)
+    train = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = train
+    spec.loader.exec_module(train)
+    run = replace(train.RUNS["ppo-ring-of-eight-vs-flee"], demo_episodes=3, dagger=1,
+                  clone_epochs=20, episodes=2)  # fmt: skip
+    assert run.teacher == "pure-pursuit"
+    O, A, G = train._demonstrations(run, "flee", seed=0)
+    assert O.shape[0] == A.shape[0] == G.shape[0] > 0 and A.shape[1] == 2
+    assert np.all(np.linalg.norm(A, axis=1) <= 1 + 1e-6)
+    for out in (tmp_path / "a", tmp_path / "b"):
+        train.train(run, out, seed=5, steps=512)
+    rec = json.loads((tmp_path / "a" / f"{run.name}.json").read_text())
+    warm = rec["warm_start"]
+    assert warm["teacher"] == "pure-pursuit" and warm["against"] == ["flee"]
+    assert warm["samples"] > len(O)  # the first demonstrations and a DAgger round
+    assert warm["action_mse"] < 0.1 * float(A.var(axis=0).sum())
+    a = np.load(tmp_path / "a" / f"{run.name}.npz", allow_pickle=False)
+    b = np.load(tmp_path / "b" / f"{run.name}.npz", allow_pickle=False)
+    assert sorted(a.files) == sorted(b.files)
+    for k in a.files:
+        if k == "extra":  # metadata: the same but for the wall time
+            ea, eb = (json.loads(str(x[k])) for x in (a, b))
+            assert ea.pop("wall_s") > 0 and eb.pop("wall_s") > 0 and ea == eb
+        else:
+            np.testing.assert_array_equal(a[k], b[k], err_msg=k)
