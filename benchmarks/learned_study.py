@@ -162,14 +162,14 @@ def _cell(v, digits: int = 2) -> str:
 
 
 def run(
-    out: Path, seeds: int, workers: int | None, steps: int | None = None
+    out: Path, seeds: int, workers: int | None, steps: int | None = None, maps=MAPS
 ) -> tuple[dict, float]:
     """The tournaments, one per map: {map: {(evader, team): summary row}}, wall seconds."""
     import evade
 
     t0 = time.perf_counter()
     rows = {}
-    for m in MAPS:
+    for m in maps:
         table = evade.tournament(
             [m], [*EVADERS, f"ppo-{m}"], [*_teams(m), *SCRIPTED], seeds=seeds,
             out=out / m, workers=workers, plots=True, steps=steps,
@@ -257,8 +257,17 @@ def main(argv=None) -> int:
     ap.add_argument("--unseen", type=int, default=5, metavar="N",
                     help="episodes of each shipped policy on each map it was not trained on "
                     "(0: none)")  # fmt: skip
+    ap.add_argument("--maps", default=",".join(MAPS),
+                    help="the training maps to run (default: both); a run of one map resumes "
+                    "into the same folder as the whole study")  # fmt: skip
     args = ap.parse_args(argv)
-    rows, wall = run(args.out, args.seeds, args.workers, args.steps)
+    maps = [m for m in args.maps.split(",") if m]
+    unknown = [m for m in maps if m not in MAPS]
+    if unknown:
+        print(f"learned_study.py: --maps: unknown map {unknown[0]!r} (known: {', '.join(MAPS)})",
+              file=sys.stderr)  # fmt: skip
+        return 2
+    rows, wall = run(args.out, args.seeds, args.workers, args.steps, maps)
     text = report(rows, args.seeds, wall)
     if args.unseen:
         t0 = time.perf_counter()
@@ -272,7 +281,7 @@ def main(argv=None) -> int:
 
         docs = Path(args.write).parent
         plot_curves(docs / "learned_curves.png")
-        for m in MAPS:
+        for m in maps:
             if (args.out / m / "survival.png").is_file():
                 shutil.copy(args.out / m / "survival.png", docs / f"learned_{m}_survival.png")
         Path(args.write).write_text(

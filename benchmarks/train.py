@@ -80,7 +80,7 @@ RUNS = {
         Run("ppo-two-in-clutter-vs-flee", "pursuer", "two-in-clutter", ("flee",), 9_000_000,
             capture=100.0),
         Run("ppo-ring-of-eight", "evader", "ring-of-eight", _TEAMS, 2_000_000),
-        Run("ppo-two-in-clutter", "evader", "two-in-clutter", _TEAMS, 2_000_000),
+        Run("ppo-two-in-clutter", "evader", "two-in-clutter", _TEAMS, 6_000_000),
     )
 }  # fmt: skip
 
