@@ -1,4 +1,5 @@
-# The two commands that do everything on a fresh machine: `make demo` and `make test`.
+# The two commands that do everything on a fresh machine: `make demo` and `make test`
+# (`make test` runs the linters, builds the documentation site strictly and runs the suite).
 #
 # Installs take their versions from the committed lock file (requirements/lock.txt): a fresh
 # machine gets the versions CI passed with. `make lock` regenerates it deliberately;
@@ -9,7 +10,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 LOCK := requirements/lock.txt
-EXTRAS := dev,fast,bench,dask,rl
+EXTRAS := dev,fast,bench,dask,rl,docs
 LATEST := .venv-latest
 # The trainer's venv (`make train-env`): the `train` extra brings PyTorch (several GB with its
 # CUDA libraries on Linux), so it lives beside the default venv and `make test` never installs it.
@@ -21,7 +22,9 @@ JOBS ?= auto
 export NUMBA_CACHE_DIR ?= $(CURDIR)/$(VENV)/numba-cache
 PYTEST_ARGS ?= -n $(JOBS) --durations=25
 
-.PHONY: demo test test-all test-latest test-train train-env lint format bench fuzz lock clean
+SITE := site
+
+.PHONY: demo docs test test-all test-latest test-train train-env lint format bench fuzz lock clean
 
 $(STAMP): pyproject.toml $(LOCK)
 	$(PYTHON) -m venv $(VENV)
@@ -31,10 +34,10 @@ $(STAMP): pyproject.toml $(LOCK)
 demo: $(STAMP)
 	$(BIN)/evade compare --evaders poisson-paper,random-walk --out out/demo --force
 
-test: $(STAMP) lint
+test: $(STAMP) lint docs
 	$(BIN)/python -m pytest -q $(PYTEST_ARGS)
 
-test-all: $(STAMP) lint
+test-all: $(STAMP) lint docs
 	$(BIN)/python -m pytest -q $(PYTEST_ARGS) -m ''
 
 # Many more random bad inputs than the suite tries (tests/test_fuzz.py, FUZZ_EXAMPLES each).
@@ -66,6 +69,12 @@ lock: $(STAMP)
 	$(BIN)/uv pip compile pyproject.toml --all-extras --universal --python-version 3.11 \
 		--custom-compile-command "make lock" --quiet -o $(LOCK)
 
+# The documentation site (mkdocs.yml): strict, so a broken link or anchor, a page missing from
+# the navigation or a reference to a name that does not exist fails the build. The scenario
+# format and the policies pages are written at build time from the code (docs/hooks/pages.py).
+docs: $(STAMP)
+	$(BIN)/mkdocs build --strict --quiet --site-dir $(SITE)
+
 lint: $(STAMP)
 	$(BIN)/ruff check src tests benchmarks examples
 	$(BIN)/ruff format --check src tests benchmarks examples
@@ -76,7 +85,7 @@ format: $(STAMP)
 	$(BIN)/ruff check --fix src tests benchmarks examples
 
 clean:
-	rm -rf $(VENV) $(LATEST) $(TRAIN) out build src/*.egg-info
+	rm -rf $(VENV) $(LATEST) $(TRAIN) $(SITE) out build src/*.egg-info
 
 bench: $(STAMP)
 	$(BIN)/python benchmarks/bench_field.py --write docs/performance.md
