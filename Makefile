@@ -73,16 +73,16 @@ lock: $(STAMP)
 # the navigation or a reference to a name that does not exist fails the build. The scenario
 # format and the policies pages are written at build time from the code (docs/hooks/pages.py).
 docs: $(STAMP)
-	$(BIN)/mkdocs build --strict --quiet --site-dir $(SITE)
+	NO_MKDOCS_2_WARNING=1 $(BIN)/mkdocs build --strict --quiet --site-dir $(SITE)
 
 lint: $(STAMP)
-	$(BIN)/ruff check src tests benchmarks examples
-	$(BIN)/ruff format --check src tests benchmarks examples
+	$(BIN)/ruff check src tests benchmarks examples docs/hooks
+	$(BIN)/ruff format --check src tests benchmarks examples docs/hooks
 	$(BIN)/lint-imports
 
 format: $(STAMP)
-	$(BIN)/ruff format src tests benchmarks examples
-	$(BIN)/ruff check --fix src tests benchmarks examples
+	$(BIN)/ruff format src tests benchmarks examples docs/hooks
+	$(BIN)/ruff check --fix src tests benchmarks examples docs/hooks
 
 clean:
 	rm -rf $(VENV) $(LATEST) $(TRAIN) $(SITE) out build src/*.egg-info
