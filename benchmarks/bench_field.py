@@ -1,4 +1,4 @@
-"""Benchmark of the evasion-field solver against PyAMG and SciPy (issues 3, 8 and 9).
+"""Benchmark of the evasion-field solver against PyAMG and SciPy.
 
 The headline: the control update against PyAMG on equal terms (the same system, the same warm
 start, PyAMG stopped at the fewest iterations within the accuracy rule's bounds); then the

@@ -10,7 +10,7 @@ evader's speed, 10 seeds unless ``--seeds``), each variant's options written int
 scenario's evader table; each run is an ``evade tournament`` folder ``DIR/NAME``
 (re-running resumes). Prints a table and writes it to ``DIR/selection.md``: per (scene,
 team) the captures and the Kaplan–Meier median survival, ✗ where the variant is caught more
-often or sooner than ``flee`` (issue 10's test), ↓ where it does worse than the first
+often or sooner than ``flee`` (the strength test), ↓ where it does worse than the first
 variant; then per variant the number of ✗ and ↓ cells and the pooled captures. The first
 variant is the reference. ``--seeds N`` runs seeds 0..N-1 instead of the suite's 10 (seeds
 0..9 are the same episodes in either run). ``--tiny`` runs two scenes, one team, two seeds

@@ -3,9 +3,9 @@
 ``--dim 2`` (the default): the planar field's control update against PyAMG on equal terms
 (the same system, the same warm start, PyAMG stopped at the fewest iterations within the
 accuracy rule's bounds), then against SciPy and PyAMG to a 1e-8 residual, whole simulation
-steps, accuracy along a run and batches (:mod:`.plane`, issues 3 and 8). ``--dim 3``: the
+steps, accuracy along a run and batches (:mod:`.plane`). ``--dim 3``: the
 3-D field's control update at 64³ and 128³ against PyAMG the same two ways, and whole steps
-of ``cage-3d`` (:mod:`.space`, issue 9). Timings are not tests; the tests run tiny versions.
+of ``cage-3d`` (:mod:`.space`). Timings are not tests; the tests run tiny versions.
 """
 
 from __future__ import annotations
@@ -63,7 +63,7 @@ def add_arguments(p) -> None:
     p.add_argument("--write", metavar="PATH", help="also write the table (markdown) to PATH")
     p.add_argument(
         "--dim", type=int, choices=(2, 3), default=2,
-        help="2: the planar field (issue 8's tables); 3: the 3-D field (issue 9's)",
+        help="2: the planar field's tables; 3: the 3-D field's",
     )  # fmt: skip
 
 

@@ -1,6 +1,6 @@
 """The planar field-solver benchmark (``benchmarks/bench_field.py``, ``evade bench``).
 
-Workload (issues 3 and 8): the default scenario (``ring-of-eight``) run at the benchmark's
+Workload: the default scenario (``ring-of-eight``) run at the benchmark's
 grid for a few steps; then the evader's next field solve, the *control update*: warm-started
 from the previous step's solution (extrapolated in time), stopped by the accuracy rule
 (:class:`~evade.Accuracy`: ∇V's direction at the evader and N converged). Its accuracy is
@@ -566,6 +566,6 @@ def run(args) -> int:
     print()
     print(goals)
     if args.write:
-        body = text + "\n\n## Targets (issue 8)\n\n" + TARGETS_NOTE + "\n\n" + goals
+        body = text + "\n\n## Targets\n\n" + TARGETS_NOTE + "\n\n" + goals
         _write_report(args.write, body, args, load)
     return 0

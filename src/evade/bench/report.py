@@ -381,7 +381,7 @@ def table(rows: list[Row], rate: float | None, rate_cells: int = 256) -> str:
     return "\n".join(lines)
 
 
-# issue 8's targets: (grid, × PyAMG solve only, × PyAMG set-up + solve)
+# the control update's first targets: (grid, × PyAMG solve only, × PyAMG set-up + solve)
 TARGETS = {256: (15.0, 30.0), 1024: (15.0, 50.0)}
 RATIO_TARGET = 18.0  # time(1024²) / time(256²)
 STEP_TARGET = 0.1  # whole step at 256² over PyAMG's solve alone
@@ -390,7 +390,7 @@ RATE_TARGET = 2000.0  # whole steps per second at 64²
 #: the verdict of a speed target met only against the peers that do more work
 ONLY_1E8 = "met on the 1e-8 comparison, not on equal terms"
 
-# issue 20's targets: the control update ≥ this × PyAMG's solve alone on equal terms, and
+# the later targets: the control update ≥ this × PyAMG's solve alone on equal terms, and
 # the update in V-cycles (the work round the cycle no more than the cycle itself: ≤ 2)
 TARGETS_20 = {256: 10.0, 1024: 10.0}
 CYCLES_TARGET = 2.0
@@ -421,8 +421,8 @@ def speed_target(equal: EqualRow | None, peer: str, old: float, want: float):
 
 
 def targets(rows: list[Row], rate: float | None, rate_cells: int, steps=(), runs=()) -> str:
-    """Issue 8's targets next to what was measured (``steps``: whole-step rows; ``runs``:
-    accuracy along runs). The speed targets against PyAMG are judged on equal terms."""
+    """The planar benchmark's targets next to what was measured (``steps``: whole-step rows;
+    ``runs``: accuracy along runs). The speed targets against PyAMG are judged on equal terms."""
     out = ["| target | measured | met |", "|---|---|---|"]
 
     def line(name, value, ok):
@@ -444,11 +444,11 @@ def targets(rows: list[Row], rate: float | None, rate_cells: int, steps=(), runs
         r = by.get(c)
         if r is None:
             continue
-        line(f"{c}² control update vs PyAMG solve only ≥ {want:g}× (issue 20)",
+        line(f"{c}² control update vs PyAMG solve only ≥ {want:g}× (later target)",
              *speed_target(r.equal, "solve", r.speedup(r.pyamg_solve_ms), want))  # fmt: skip
         cyc = cycle_target(r.equal)
         if cyc is not None:
-            line(f"{c}² control update ≤ {CYCLES_TARGET:g} V-cycles (issue 20)", *cyc)
+            line(f"{c}² control update ≤ {CYCLES_TARGET:g} V-cycles (later target)", *cyc)
     if 256 in by and 1024 in by:
         ratio = by[1024].control_ms / by[256].control_ms
         copy = by[1024].copy_ms / by[256].copy_ms
@@ -477,7 +477,7 @@ def targets(rows: list[Row], rate: float | None, rate_cells: int, steps=(), runs
             line(f"whole steps per second at 64², {who}, ≥ {RATE_TARGET:,.0f}", got,
                  r.steps_per_s >= RATE_TARGET)  # fmt: skip
     if 1024 in by:
-        line("peak memory of a 1024² field < 400 MB (issue 3)", f"{by[1024].peak_mb:.0f} MB",
+        line("peak memory of a 1024² field < 400 MB", f"{by[1024].peak_mb:.0f} MB",
              by[1024].peak_mb < 400)  # fmt: skip
     worst_angle = max([r.angle_deg for r in rows] + [r.worst_angle_deg for r in runs])
     worst_eq = max([r.equilibrium_cells for r in rows] + [r.worst_equilibrium_cells for r in runs])

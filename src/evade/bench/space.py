@@ -1,4 +1,4 @@
-"""The 3-D field benchmark (issue 9), behind ``benchmarks/bench_field.py --dim 3``.
+"""The 3-D field benchmark, behind ``benchmarks/bench_field.py --dim 3``.
 
 Workload: ``cage-3d``'s hall made a 10 × 10 × 10 cube (pillars floor to ceiling, the same
 floating balls), the evader at its centre inside the shell of 12 surround-and-block
@@ -45,13 +45,13 @@ from .report import (
     threads,
 )  # fmt: skip
 
-#: issue 9's targets
+#: the 3-D targets
 SOLVE_TARGET = 10.0  # 64³ control update vs PyAMG solve alone
 SETUP_SOLVE_TARGET = 30.0  # 64³ control update vs PyAMG set-up + solve
 RATIO_TARGET = 10.0  # time(128³) / time(64³)
 RATE_TARGET = 20.0  # cage-3d steps per second at 64 cells
 MEMORY_TARGET_MB = 1024.0  # a 128³ field
-SOLVE_TARGET_20 = 6.0  # issue 20: 64³ control update vs PyAMG solve alone, on equal terms
+SOLVE_TARGET_20 = 6.0  # the later target: 64³ control update vs PyAMG solve alone, on equal terms
 
 
 def cube_cage(cells: int, steps: int = 20):
@@ -246,7 +246,7 @@ def table_3d(rows: list[Row3]) -> str:
 
 
 def targets_3d(rows: list[Row3], step: StepRow | None) -> str:
-    """Issue 9's targets; the speed targets against PyAMG judged on equal terms."""
+    """The 3-D targets; the speed targets against PyAMG judged on equal terms."""
     out = ["| target | measured | met |", "|---|---|---|"]
 
     def line(name, value, ok):
@@ -266,12 +266,12 @@ def targets_3d(rows: list[Row3], step: StepRow | None) -> str:
                 line(f"64³ control update vs {label} ≥ {want:g}×",
                      *speed_target(small.equal, peer, got, want))  # fmt: skip
     if small is not None:
-        line(f"64³ control update vs PyAMG solve only ≥ {SOLVE_TARGET_20:g}× (issue 20)",
+        line(f"64³ control update vs PyAMG solve only ≥ {SOLVE_TARGET_20:g}× (later target)",
              *speed_target(small.equal, "solve", small.speedup(small.pyamg_solve_ms),
                            SOLVE_TARGET_20))  # fmt: skip
         cyc = cycle_target(small.equal)
         if cyc is not None:
-            line(f"64³ control update ≤ {CYCLES_TARGET:g} V-cycles (issue 20)", *cyc)
+            line(f"64³ control update ≤ {CYCLES_TARGET:g} V-cycles (later target)", *cyc)
     if small is not None and big is not None:
         q = big.control_ms / small.control_ms
         line(f"time(128³)/time(64³) ≤ {RATIO_TARGET:g} (run medians)", f"{q:.1f}",
@@ -359,7 +359,7 @@ def report_3d(args) -> str:
         "without stopping at capture.\n\n" + step_table([step])
     )
     text += (
-        "\n\n## Targets (issue 9)\n\nThe speed targets against PyAMG were set and first "
+        "\n\n## Targets\n\nThe speed targets against PyAMG were set and first "
         "met against PyAMG to a 1e-8 residual; they are judged here on equal terms, with the "
         "1e-8 ratio next to it.\n\n" + targets_3d(rows, step)
     )

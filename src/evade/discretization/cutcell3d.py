@@ -1,4 +1,4 @@
-"""Cut-cell geometry and the finite-volume system in 3-D (issue 9; docs/model.md §4).
+"""Cut-cell geometry and the finite-volume system in 3-D (docs/model.md §4).
 
 The free region is ``φ < 0`` for a level set sampled at the grid nodes. Every cubic cell is
 split into the six tetrahedra of the Kuhn triangulation (all sharing the cell's main

@@ -1,4 +1,4 @@
-"""Pictures of 3-D runs (issue 9): trajectories on matplotlib's 3-D axes with the obstacles
+"""Pictures of 3-D runs: trajectories on matplotlib's 3-D axes with the obstacles
 drawn as surfaces, the field on three orthogonal slices through the evader with N marked
 (the 3-D counterpart of the paper's Fig. 10), and an animated GIF with a turning view."""
 
