@@ -8,8 +8,9 @@
   (:func:`evade.policies.policy_names`, :func:`~evade.policies.policy_options`) and the
   classes' numpydoc docstrings.
 
-``mkdocs.yml`` names this file under ``hooks:``; ``pages()`` gives the pages as text (the
-tests read them from there).
+``mkdocs.yml`` names this file under ``hooks:``; ``pages()`` gives the pages as text, and
+``python docs/hooks/pages.py`` writes them under docs/, where the repository keeps a copy for
+readers of the sources (the tests check that copy against ``pages()``).
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ from __future__ import annotations
 import dataclasses
 import inspect
 import re
+from pathlib import Path
 
 from evade import EvadeError, Ring, Scenario, Shell, load_scenario, validate_scenario
 from evade.core import validate as core_validate
@@ -408,9 +410,32 @@ def pages() -> dict[str, str]:
 
 
 def on_files(files, config):
-    """Add the generated pages to the site's files (MkDocs' hook)."""
+    """Put the generated pages among the site's files (MkDocs' hook): the pages as the code
+    gives them now, in place of the copies committed under docs/."""
     from mkdocs.structure.files import File
 
     for path, text in pages().items():
+        committed = files.get_file_from_path(path)
+        if committed is not None:
+            files.remove(committed)
         files.append(File.generated(config, path, content=text))
     return files
+
+
+DOCS = Path(__file__).resolve().parents[1]
+
+
+def write(folder: Path = DOCS) -> list[Path]:
+    """Write the generated pages under ``folder`` (docs/): the copies the repository keeps
+    for readers of the sources; ``tests/test_docs_site.py`` checks they are up to date."""
+    written = []
+    for path, text in pages().items():
+        target = folder / path
+        target.write_text(text, encoding="utf-8")
+        written.append(target)
+    return written
+
+
+if __name__ == "__main__":
+    for target in write():
+        print(target)
