@@ -7,7 +7,7 @@ For ``compare``: every evader's ``trajectory.csv`` and ``scenario.toml`` byte fo
 ``metrics.json`` value for value, and ``summary.csv`` without ``wall_s``. For ``tournament``:
 ``episodes.csv`` as a set of rows without ``seconds`` (episodes finish in any order) and
 ``summary.csv`` byte for byte. Prints one line per file and exits 1 on any difference.
-Used to show that a pure restructuring changes nothing (see the README).
+Used to show that a pure restructuring changes nothing (see docs/architecture.md).
 """
 
 from __future__ import annotations

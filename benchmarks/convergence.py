@@ -2,7 +2,7 @@
 
     python benchmarks/convergence.py
 
-Prints the table the README quotes: max error over the cells whose centre lies in the free
+Prints the table docs/results.md quotes: max error over the cells whose centre lies in the free
 region, on successively finer grids, and the slope of log(error) against log(h).
 (`tests/test_field.py` asserts bounds on the same orders; both use the closed forms and
 helpers of `evade.testing.convergence`.)

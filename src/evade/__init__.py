@@ -1,8 +1,8 @@
 """evade: evasive navigation among intelligent pursuers with a Poisson potential field.
 
-The public API is re-exported here. The package is layered (``docs/architecture`` in the
-README): core → geometry → discretization → solver → fields → policies → sim → scenarios →
-viz → tournament, bench, testing → cli; each layer imports only the layers below it.
+The public API is re-exported here. The package is layered (docs/architecture.md):
+core → geometry → discretization → solver → fields → policies → sim → scenarios → viz →
+tournament, bench, testing → cli; each layer imports only the layers below it.
 """
 
 from .core.errors import EvadeError, SolverError

@@ -3,7 +3,7 @@ r"""Closed-form solutions of the evasion field and the tools to measure converge
 The field solves :math:`\nabla^2 V = -C` in the free region with the Robin condition
 :math:`\partial V/\partial n + qV = g` on its boundary (docs/model.md §2–§3). A few regions
 have closed forms, used by ``tests/test_field.py`` (which asserts orders) and
-``benchmarks/convergence.py`` (which prints the README's table):
+``benchmarks/convergence.py`` (which prints the table of docs/results.md):
 
 - the **disc** :math:`r < R`: :math:`V = -Cr^2/4 + (g + CR/2)/q + CR^2/4`
   (:func:`disc_solution`), and its Dirichlet limit :math:`q \to \infty` with
@@ -292,7 +292,7 @@ class Convergence:
         return observed_order(self.h, self.errors)
 
     def table_row(self, name: str) -> str:
-        """A Markdown row ``| name | grids | errors | order |`` (the README's table)."""
+        """A Markdown row ``| name | grids | errors | order |`` (the table of docs/results.md)."""
         grids = ", ".join(map(str, self.grids))
         errs = ", ".join(f"{e:.2e}" for e in self.errors)
         return f"| {name} | {grids} | {errs} | {self.order:.2f} |"

@@ -219,7 +219,7 @@ class PoissonEvader(PolicyBase):
         that came at full speed and now waits (at a doorway, say) keeps the disc of its
         full speed, while a team that has only ever moved slowly keeps small discs.
         ``"max"`` is the pessimistic bound: with it a ring that closes slowly (the
-        README's, at 0.15 of the evader's speed, with a limit equal to the evader's) grows
+        demo's, at 0.15 of the evader's speed, with a limit equal to the evader's) grows
         discs that shut every gap, and the evader is caught in it.
     race : float, default 0.0
         (≥ 0; planar worlds, equilibrium mode.) Leave the basin only by a way out the evader
@@ -251,7 +251,7 @@ class PoissonEvader(PolicyBase):
         (:meth:`fastest_seen`; one waiting at rest after running still closes the ways out
         near it). The limit
         closes every gap a team *could* reach first, even one whose pursuers move slowly
-        (the ring of the README's demo closes at 0.15 of the evader's speed, so ``"max"``
+        (the ring of the demo closes at 0.15 of the evader's speed, so ``"max"``
         keeps the evader inside it); ``"current"`` races the pursuers as they move.
     trapped : {"nearest", "flee"}, default "nearest"
         What the evader does where the field shows no way out: inside a pursuer's disc
