@@ -310,6 +310,7 @@ PICTURES = {
 
 def _rst_to_markdown(text: str) -> str:
     """The docstring's reStructuredText roles and math as Markdown code."""
+    text = re.sub(r"\.\. math::\s+(.+?)(?=\s\(|$)", r"`\1`", text)  # a display, as code
     text = re.sub(r":math:`([^`]*)`", r"`\1`", text)
     text = re.sub(r":\w+:`~?(?:[\w.]*\.)?([^`]+)`", r"`\1`", text)
     text = text.replace("``", "`")
@@ -345,7 +346,9 @@ def _docstring_parts(cls) -> tuple[str, dict[str, str]]:
     }
 
 
-def _policy_section(kind: str, name: str) -> list[str]:
+def _policy_section(kind: str, name: str, described_at: dict) -> list[str]:
+    """The section of one policy; ``described_at`` maps a class to the first name whose
+    section described its options (a later name of the same class lists its defaults)."""
     cls = policy_class(kind, name)
     preset = preset_of(kind, name)
     summary, described = _docstring_parts(cls)
@@ -369,7 +372,20 @@ def _policy_section(kind: str, name: str) -> list[str]:
         options = policy_options(kind, name)
     except EvadeError:
         options = {}
-    if options:
+    first = described_at.setdefault(cls, name)
+    if options and first != name:
+        lines += [
+            f"The options of [`{first}`](#{first}), with these defaults:",
+            "",
+            "| option | default |",
+            "|---|---|",
+        ]
+        for option, parameter in options.items():
+            default = parameter.default
+            shown = "required" if default is inspect.Parameter.empty else f"`{default!r}`"
+            lines.append(f"| `{option}` | {shown} |")
+        lines.append("")
+    elif options:
         lines += ["| option | default | what it does |", "|---|---|---|"]
         for option, parameter in options.items():
             default = parameter.default
@@ -399,8 +415,9 @@ def policies_page() -> str:
     ]
     for kind, title in (("evader", "Evaders"), ("pursuer", "Pursuer teams")):
         lines += [f"## {title}", ""]
+        described_at: dict = {}
         for name in policy_names(kind):
-            lines += _policy_section(kind, name)
+            lines += _policy_section(kind, name, described_at)
     return "\n".join(lines) + "\n"
 
 
