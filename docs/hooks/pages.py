@@ -91,6 +91,13 @@ def _type_name(annotation) -> str:
     return text.replace("typing.", "")
 
 
+def _shown_type(annotation: str) -> str:
+    """A type for the table: ``float | None`` read as "float or none"."""
+    return " or ".join(
+        f"`{t.strip()}`" if t.strip() != "None" else "none" for t in annotation.split("|")
+    )
+
+
 def _is_int(annotation: str) -> bool:
     return re.fullmatch(r"int( \| None)?", annotation) is not None
 
@@ -136,7 +143,16 @@ def _bound(path: str, annotation: str) -> tuple[str, str]:
 
 
 def _escape(text: str) -> str:
-    return text.replace("|", "\\|")
+    """``text`` safe in a table cell, read the same by MkDocs and by GitHub: a pipe outside a
+    code span escaped, and inside one (where the two read an escape differently) a norm's
+    ``\\|`` as ‖ and a lone pipe as ∣."""
+    parts = text.split("`")
+    for k, part in enumerate(parts):
+        if k % 2:
+            parts[k] = part.replace("\\|", "‖").replace("|", "∣")
+        else:
+            parts[k] = part.replace("|", "\\|")
+    return "`".join(parts)
 
 
 def _section_table(section: str) -> list[str]:
@@ -155,7 +171,7 @@ def _section_table(section: str) -> list[str]:
         bound, example = _bound(f"{section}.{key}", annotation)
         shown = f"`{_escape(example)}`" if example else ""
         rows.append(
-            f"| `{key}` | `{_escape(annotation)}` | {_escape(_default(fields[key]))} | "
+            f"| `{key}` | {_shown_type(annotation)} | {_escape(_default(fields[key]))} | "
             f"{bound} | {shown} |"
         )
     return rows
