@@ -76,7 +76,7 @@ RUNS = {
         Run("ppo-ring-of-eight-vs-flee", "pursuer", "ring-of-eight", ("flee",), 5_000_000,
             capture=100.0, teacher="pure-pursuit"),
         Run("ppo-two-in-clutter-vs-poisson", "pursuer", "two-in-clutter", ("poisson",),
-            2_000_000, capture=100.0, teacher="voronoi"),
+            1_200_000, capture=100.0, teacher="voronoi"),
         Run("ppo-two-in-clutter-vs-flee", "pursuer", "two-in-clutter", ("flee",), 9_000_000,
             capture=100.0),
         Run("ppo-ring-of-eight", "evader", "ring-of-eight", _TEAMS, 2_000_000),
