@@ -178,14 +178,61 @@ def run(
     return rows, time.perf_counter() - t0
 
 
-def report(rows: dict, seeds: int, wall: float) -> str:
+#: the pairs of the study again, from starts drawn from each seed (``[starts]``: the ring's
+#: phase on ring-of-eight; the evader and the team anywhere free, the team at least 3 from
+#: the evader, in two-in-clutter), so that the 40 seeds are 40 different episodes
+RANDOM_EVADERS = ("poisson", "flee")
+RANDOM_TEAMS = ("pure-pursuit", "voronoi", "surround-block")
+
+
+def random_starts(out: Path, seeds: int, workers: int | None, maps=MAPS) -> dict:
+    """The learned teams and three scripted ones against ``poisson``, ``flee`` and the
+    learned evader, from random starts (:data:`RANDOM_EVADERS`, :data:`RANDOM_TEAMS`):
+    {map: {(evader, team): summary row}}."""
+    import evade
+    from evade import Starts, load_scenario
+
+    rows = {}
+    for m in maps:
+        base = load_scenario(m)
+        st = Starts(mode="ring") if base.pursuers.ring is not None else Starts(min_separation=3.0)
+        sc = load_scenario(base.with_(starts=st))
+        table = evade.tournament(
+            [sc], [*RANDOM_EVADERS, f"ppo-{m}"], [*_teams(m), *RANDOM_TEAMS], seeds=seeds,
+            out=out / f"{m}-random-starts", workers=workers, plots=True,
+        )  # fmt: skip
+        rows[m] = {(r["evader"], r["pursuers"]): r for r in table.rows}
+    return rows
+
+
+def report_random(rows: dict) -> str:
+    out = []
+    for m, R in rows.items():
+        evaders = [*RANDOM_EVADERS, f"ppo-{m}"]
+        out += [f"#### {m}, random starts", ""]
+        out.append("| team | " + " | ".join(f"`{e}`" for e in evaders) + " |")
+        out.append("|---" * (len(evaders) + 1) + "|")
+        for t in [*_teams(m), *RANDOM_TEAMS]:
+            out.append(f"| `{t}` | " + " | ".join(_fmt_rate(R[(e, t)]) for e in evaders) + " |")
+        out.append("")
+    return "\n".join(out)
+
+
+def report(rows: dict, seeds: int, wall: float, folder: Path | None = None) -> str:
     from evade.bench.report import machine
 
     out = [f"{seeds} seeds a pair, {wall / 60:.1f} minutes in all; {machine()}.", ""]
     for m, R in rows.items():
         evaders = [*EVADERS, f"ppo-{m}"]
         teams = [*_teams(m), *SCRIPTED]
-        out += [f"### {m}", "", "Capture rate [Wilson 95 % interval] (captures / episodes):", ""]
+        out += [f"### {m}", ""]
+        if folder is not None and (folder / m / "episodes.csv").is_file():
+            one, pairs = distinct_outcomes(folder, m)
+            out += [f"{m} starts every episode from the same positions, and only `random-walk` "
+                    f"draws random numbers: {one} of its {pairs} pairs played one outcome in all "
+                    f"{seeds} episodes (the interval of such a pair is that of {seeds} repeats "
+                    f"of one episode, not of {seeds} different starts).", ""]  # fmt: skip
+        out += ["Capture rate [Wilson 95 % interval] (captures / episodes):", ""]
         out.append("| team | " + " | ".join(f"`{e}`" for e in evaders) + " |")
         out.append("|---" * (len(evaders) + 1) + "|")
         for t in teams:
@@ -203,29 +250,44 @@ def report(rows: dict, seeds: int, wall: float) -> str:
     return "\n".join(out)
 
 
+def _compare(a: dict, b: dict) -> str:
+    """How rate ``a`` stands to rate ``b``: lower, equal or higher (point estimates), and
+    whether their Wilson intervals are apart."""
+    apart = (
+        a["capture_rate_hi"] < b["capture_rate_lo"] or b["capture_rate_hi"] < a["capture_rate_lo"]
+    )
+    if a["capture_rate"] == b["capture_rate"]:
+        return "as often as"
+    word = "less often than" if a["capture_rate"] < b["capture_rate"] else "more often than"
+    return f"{word} ({'the intervals apart' if apart else 'the intervals overlap'})"
+
+
 def _answers(m: str, R: dict) -> list[str]:
     out = ["Answers:", ""]
     learned_ev = f"ppo-{m}"
     for t in _teams(m):
         p, f, le = R[("poisson", t)], R[("flee", t)], R[(learned_ev, t)]
-        less = p["capture_rate_hi"] < min(f["capture_rate_lo"], le["capture_rate_lo"])
+        yes = p["capture_rate"] < f["capture_rate"] and p["capture_rate"] < le["capture_rate"]
         out.append(
-            f"- `{t}` catches `poisson` {_fmt_rate(p)}, `flee` {_fmt_rate(f)}, `{learned_ev}` "
-            f"{_fmt_rate(le)}: less often than both "
-            + ("(the intervals apart)" if less else "not shown (the intervals overlap or the "
-               "order differs)")
-        )  # fmt: skip
-    better = []
-    for t in SCRIPTED:
-        p, le = R[("poisson", t)], R[(learned_ev, t)]
-        better.append((t, p["capture_rate"] < le["capture_rate"],
-                       p["capture_rate_hi"] < le["capture_rate_lo"]))  # fmt: skip
-    n_pt = sum(b for _, b, _ in better)
-    n_ci = sum(c for _, _, c in better)
+            f"- Does `{t}` catch `poisson` less often than `flee` and `{learned_ev}`? "
+            f"**{'Yes' if yes else 'No'}**: `poisson` {_fmt_rate(p)}, `flee` {_fmt_rate(f)}, "
+            f"`{learned_ev}` {_fmt_rate(le)}; `poisson` is caught {_compare(p, f)} "
+            f"`flee` and {_compare(p, le)} `{learned_ev}`."
+        )
+    better = [(t, R[("poisson", t)], R[(learned_ev, t)]) for t in SCRIPTED]
+    wins = [t for t, p, le in better if p["capture_rate"] < le["capture_rate"]]
     out.append(
-        f"- `poisson` caught less often than `{learned_ev}` by {n_pt} of {len(SCRIPTED)} "
-        f"scripted teams (point estimates), {n_ci} with the intervals apart; not by: "
-        + (", ".join(f"`{t}`" for t, b, _ in better if not b) or "none")
+        f"- Is `poisson` better than `{learned_ev}` against every scripted team (caught less "
+        f"often)? **{'Yes' if len(wins) == len(SCRIPTED) else 'No'}**: against {len(wins)} of "
+        f"{len(SCRIPTED)} ("
+        + (", ".join(f"`{t}`" for t in wins) or "none")
+        + "); "
+        + "; ".join(
+            f"`{t}` catches `poisson` {_fmt_rate(p)} and `{learned_ev}` {_fmt_rate(le)}"
+            for t, p, le in better
+            if t not in wins
+        )
+        + "."
     )
     best = max(SCRIPTED, key=lambda t: R[("flee", t)]["capture_rate"])
     for t in _teams(m):
@@ -241,10 +303,31 @@ def _answers(m: str, R: dict) -> list[str]:
         gs = [v for v in gs if v is not None]
         out.append(
             f"- `{t}` against `poisson`: mean gap {_cell(g)} rad (the scripted teams "
-            f"{_cell(min(gs))}–{_cell(max(gs))})"
+            f"{_cell(min(gs))}–{_cell(max(gs))}); "
+            + (
+                "it trails in one bunch (above π)"
+                if g is not None and g > math.pi
+                else "it does not trail in one bunch (at most π)"
+            )
         )
     out.append("")
     return out
+
+
+def distinct_outcomes(out: Path, m: str) -> tuple[int, int]:
+    """How many (evader, team) pairs of map ``m``'s tournament played one outcome in every
+    episode (the same capture or survival, the capture time equal to 1e-9 s), and how many
+    pairs there are: a map without a ``[starts]`` section starts every seed from the same
+    positions, so a pair of deterministic policies plays one episode again and again."""
+    import csv
+
+    seen: dict[tuple[str, str], set] = {}
+    with open(out / m / "episodes.csv", newline="", encoding="utf-8") as f:
+        for row in csv.DictReader(f):
+            t = row["capture_time"]
+            key = (row["captured"], round(float(t), 9) if t not in ("", "nan") else None)
+            seen.setdefault((row["evader"], row["pursuers"]), set()).add(key)
+    return sum(len(v) == 1 for v in seen.values()), len(seen)
 
 
 def main(argv=None) -> int:
@@ -257,6 +340,11 @@ def main(argv=None) -> int:
     ap.add_argument("--unseen", type=int, default=5, metavar="N",
                     help="episodes of each shipped policy on each map it was not trained on "
                     "(0: none)")  # fmt: skip
+    ap.add_argument(
+        "--random-starts",
+        action="store_true",
+        help="also run the main pairs from starts drawn from each seed",
+    )
     ap.add_argument("--maps", default=",".join(MAPS),
                     help="the training maps to run (default: both); a run of one map resumes "
                     "into the same folder as the whole study")  # fmt: skip
@@ -268,7 +356,13 @@ def main(argv=None) -> int:
               file=sys.stderr)  # fmt: skip
         return 2
     rows, wall = run(args.out, args.seeds, args.workers, args.steps, maps)
-    text = report(rows, args.seeds, wall)
+    text = report(rows, args.seeds, wall, args.out)
+    if args.random_starts:
+        t0 = time.perf_counter()
+        rnd = random_starts(args.out, args.seeds, args.workers, maps)
+        text += (f"\n\n### From random starts\n\n{args.seeds} seeds a pair, each its own "
+                 f"start ({(time.perf_counter() - t0) / 60:.1f} minutes):\n\n"
+                 + report_random(rnd))  # fmt: skip
     if args.unseen:
         t0 = time.perf_counter()
         table = report_unseen(unseen(args.unseen))
