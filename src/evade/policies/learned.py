@@ -37,6 +37,7 @@ from pathlib import Path
 import numpy as np
 
 from ..core.errors import EvadeError
+from ..core.numeric import cap_speed
 from .base import PolicyBase, PolicyContext, State
 from .checkpoint import Checkpoint, load_checkpoint
 from .observation import FieldObservation, Observer
@@ -260,7 +261,9 @@ class LearnedEvader(_Learned):
 
     def act(self, state: State) -> np.ndarray:
         obs = self._observe(state)
-        return self.checkpoint.act(obs[0]) * self.ctx.speed
+        # the network's action, each entry in [-1, 1], at most the top speed long (as the
+        # simulator caps a velocity an environment's action gives)
+        return cap_speed(self.checkpoint.act(obs[0]) * self.ctx.speed, self.ctx.speed)
 
 
 class LearnedPursuers(_Learned):
@@ -293,4 +296,4 @@ class LearnedPursuers(_Learned):
 
     def act(self, state: State) -> np.ndarray:
         obs = self._observe(state)
-        return self.checkpoint.act(obs[1:]) * self.ctx.speed
+        return cap_speed(self.checkpoint.act(obs[1:]) * self.ctx.speed, self.ctx.speed)
