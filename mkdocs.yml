@@ -69,6 +69,7 @@ nav:
       - Held-out option selection: heldout_selection.md
       - RL throughput: rl_performance.md
       - Learned baselines: learned.md
+      - The learned-policy study: learned_study.md
   - Architecture: architecture.md
   - Contributing: contributing.md
   - API reference: api.md

@@ -221,7 +221,10 @@ def report_random(rows: dict) -> str:
 def report(rows: dict, seeds: int, wall: float, folder: Path | None = None) -> str:
     from evade.bench.report import machine
 
-    out = [f"{seeds} seeds a pair, {wall / 60:.1f} minutes in all; {machine()}.", ""]
+    spent = sum(episode_seconds(folder, m) for m in rows) if folder is not None else 0.0
+    out = [f"{seeds} seeds a pair; {machine()}. The episodes took {spent / 60:.1f} minutes of "
+           f"compute (the sum of their own times, which a resumed run keeps); this run "
+           f"{wall / 60:.1f} minutes.", ""]  # fmt: skip
     for m, R in rows.items():
         evaders = [*EVADERS, f"ppo-{m}"]
         teams = [*_teams(m), *SCRIPTED]
@@ -314,6 +317,17 @@ def _answers(m: str, R: dict) -> list[str]:
     return out
 
 
+def episode_seconds(out: Path, m: str) -> float:
+    """The seconds the episodes of map ``m``'s tournament took, summed (0 without them)."""
+    import csv
+
+    path = out / m / "episodes.csv"
+    if not path.is_file():
+        return 0.0
+    with open(path, newline="", encoding="utf-8") as f:
+        return sum(float(r["seconds"]) for r in csv.DictReader(f))
+
+
 def distinct_outcomes(out: Path, m: str) -> tuple[int, int]:
     """How many (evader, team) pairs of map ``m``'s tournament played one outcome in every
     episode (the same capture or survival, the capture time equal to 1e-9 s), and how many
@@ -376,11 +390,17 @@ def main(argv=None) -> int:
         docs = Path(args.write).parent
         plot_curves(docs / "learned_curves.png")
         for m in maps:
-            if (args.out / m / "survival.png").is_file():
-                shutil.copy(args.out / m / "survival.png", docs / f"learned_{m}_survival.png")
+            for src, name in ((m, m), (f"{m}-random-starts", f"{m}_random_starts")):
+                if (args.out / src / "survival.png").is_file():
+                    shutil.copy(args.out / src / "survival.png",
+                                docs / f"learned_{name}_survival.png")  # fmt: skip
         Path(args.write).write_text(
             "# The learned-policy study\n\n`python benchmarks/learned_study.py --out "
-            f"out/learned --seeds {args.seeds} --write {args.write}`\n\n" + text + "\n",
+            f"out/learned --seeds {args.seeds}"
+            + (" --random-starts" if args.random_starts else "")
+            + f" --unseen {args.unseen} --write {args.write}`\n\n"
+            + text
+            + "\n",
             encoding="utf-8",
         )
     return 0
