@@ -197,3 +197,28 @@ def test_readme_environments_example_runs():
     assert env.observation_space.contains(obs) and reward == pytest.approx(0.05)
     observations, _ = penv.reset(seed=0)
     assert set(observations) == set(penv.agents) and "evader" not in penv.agents
+
+
+def test_every_policy_has_its_picture_on_the_policies_page():
+    """Each registered policy that can be built without a file made for it (all but the
+    ``learned`` policies themselves) has its picture, drawn by docs/hooks/pictures.py, and
+    the policies page shows it."""
+    from evade.policies import policy_names
+
+    sys.path.insert(0, str(DOCS / "hooks"))
+    try:
+        pictures = importlib.import_module("pictures")
+    finally:
+        sys.path.pop(0)
+    page = _hook().policies_page()
+    drawn = 0
+    for kind in ("evader", "pursuer"):
+        for name in policy_names(kind):
+            if pictures.drawable(kind, name) is None:
+                assert name == "learned"
+                continue
+            rel = pictures.picture_name(kind, name)
+            assert (DOCS / rel).is_file(), f"{rel} missing: run `python docs/hooks/pictures.py`"
+            assert f"]({rel})" in page, name
+            drawn += 1
+    assert drawn >= 20

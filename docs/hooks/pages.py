@@ -381,6 +381,9 @@ def _policy_section(kind: str, name: str, described_at: dict) -> list[str]:
     else:
         lines += [f"{where}.", ""]
     lines += [summary, ""]
+    own = f"policies/{kind}-{name}.png"  # docs/hooks/pictures.py draws it
+    if (DOCS / own).is_file():
+        lines += [f"![{name} at work]({own})", ""]
     picture = PICTURES.get((kind, name))
     if picture is not None:
         lines += [f"![{picture[1]}]({picture[0]})", ""]
