@@ -57,6 +57,9 @@ class Run:
     clone_epochs: int = 30  # passes of the clone's regression over the demonstrations
     dagger: int = 3  # DAgger rounds after the first clone (the clone drives, the teacher labels)
     log_std: float = -1.0  # PPO's initial log σ after a warm start (the default is 0)
+    #: episodes' starts drawn from their seeds (``[starts]``: "ring", the ring's phase; "uniform",
+    #: anywhere free, 3 from the evader); None: the map's own starts
+    starts: str | None = None
 
 
 #: PPO's settings for every run (Stable-Baselines3's names)
@@ -85,10 +88,20 @@ RUNS = {
 }  # fmt: skip
 
 
+def _scenario(run: Run):
+    """The run's map, with its ``[starts]`` when the run draws them."""
+    from evade import Starts, load_scenario
+
+    if run.starts is None:
+        return run.scenario
+    st = Starts(mode="ring") if run.starts == "ring" else Starts(min_separation=3.0)
+    return load_scenario(load_scenario(run.scenario).with_(starts=st))
+
+
 def _vec(run: Run, opponent: str, seed: int, threads: int | None = None):
     from evade.envs.sb3 import make_pursuer_vec_env, make_vec_env
 
-    kw = dict(scenario=run.scenario, max_episode_steps=run.max_episode_steps,
+    kw = dict(scenario=_scenario(run), max_episode_steps=run.max_episode_steps,
               rewards={"dm_shaping": run.dm_shaping, "capture": run.capture},
               threads=threads)  # fmt: skip
     if run.role == "pursuer":
@@ -111,7 +124,7 @@ def _demonstrations(run: Run, opponent: str, seed: int, driver=None, first: int 
     from evade.envs.core import EnvCore, agent_names, env_scenario
 
     cells = run.field_cells if opponent.startswith("poisson") else None
-    sc = env_scenario(run.scenario, evader=opponent, pursuers=run.teacher, field_cells=cells)
+    sc = env_scenario(_scenario(run), evader=opponent, pursuers=run.teacher, field_cells=cells)
     core = EnvCore(sc, agent_names(int(sc.pursuers.count))[1:],
                    max_steps=run.max_episode_steps,
                    rewards={"dm_shaping": run.dm_shaping, "capture": run.capture})  # fmt: skip
@@ -361,7 +374,7 @@ def train(
         "opponents": list(run.opponents), "seed": seed, "steps": int(model.num_timesteps),
         "wall_s": round(wall, 1), "episodes": run.episodes, "field_cells": run.field_cells,
         "max_episode_steps": run.max_episode_steps, "dm_shaping": run.dm_shaping,
-        "capture": run.capture, "warm_start": warm,
+        "capture": run.capture, "warm_start": warm, "starts": run.starts,
         "threads": threads,
         "ppo": {**PPO_SETTINGS, **run.hyper}, "net": NET, "torch": torch.__version__,
         "curve": [{"steps": s, "mean_return": round(r, 4), "captured": round(c, 4)}
@@ -384,6 +397,8 @@ def main(argv=None) -> int:
     ap.add_argument("--capture", type=float, help="override the run's capture reward")
     ap.add_argument("--teacher", help="a pursuer team's warm start: the scripted team to "
                     "clone before PPO, or 'none' (default: the run's own)")  # fmt: skip
+    ap.add_argument("--starts", choices=("ring", "uniform"), help="an experiment: episodes "
+                    "from starts drawn from their seeds (default: the map's own)")  # fmt: skip
     ap.add_argument("--threads", type=int, help="the environments' threads (default: auto; "
                     "the results do not depend on it)")  # fmt: skip
     ap.add_argument("-v", "--verbose", action="count", default=0)
@@ -410,6 +425,8 @@ def main(argv=None) -> int:
             run = replace(run, dm_shaping=args.dm_shaping)
         if args.capture is not None:
             run = replace(run, capture=args.capture)
+        if args.starts is not None:
+            run = replace(run, starts=args.starts)
         if args.teacher is not None:
             if run.role != "pursuer":
                 print(f"train.py: --teacher: {n} is an evader's run (a warm start is a "
