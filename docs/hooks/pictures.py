@@ -33,15 +33,9 @@ def picture_name(kind: str, name: str) -> str:
 def drawable(kind: str, name: str) -> dict | None:
     """The options a policy's picture is drawn with, or None for a policy that cannot be
     built without a file made for it (the ``learned`` policies themselves)."""
-    from evade.policies import policy_class, preset_of
+    from evade.policies.registry import runnable_names
 
-    cls = policy_class(kind, name)
-    preset = preset_of(kind, name)
-    given = set(preset.options) if preset is not None else set()
-    need = set(getattr(cls, "requires_options", ()) or ())
-    if not need <= given:
-        return None
-    return {}
+    return {} if name in runnable_names(kind) else None
 
 
 def draw(kind: str, name: str, folder: Path = FOLDER) -> Path | None:

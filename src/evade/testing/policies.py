@@ -43,6 +43,7 @@ from ..policies import (
     policy_options,
     preset_of,
 )
+from ..policies.registry import runnable_names
 from ..scenarios import builtin_scenarios, load_scenario
 from ..sim import Scenario, Starts, policy_context, sample_starts, simulate
 
@@ -442,16 +443,16 @@ def check_all_policies(
     options = dict(options or {})
     checked, failures = [], []
     for kind in kinds:
+        runnable = set(runnable_names(kind))
         for name in policy_names(kind):
             opts = options.get((kind, name), options.get(name))
-            preset = preset_of(kind, name)
-            need = getattr(policy_class(kind, name), "requires_options", ()) or ()
-            if opts is None and preset is not None and need and set(need) <= set(preset.options):
-                opts = {}  # a preset that gives what its base needs (a shipped checkpoint)
+            cls = policy_class(kind, name)
+            if opts is None and getattr(cls, "requires_options", ()) and name in runnable:
+                opts = {}  # a preset gives what its base requires (a shipped checkpoint)
             if opts is None:
                 # a policy that needs options may say which ones work (PolicyBase's
                 # example_options); the checker asks it for the scenario's world
-                example = getattr(policy_class(kind, name), "example_options", None)
+                example = getattr(cls, "example_options", None)
                 opts = example(_scenario_or_default(scenario, steps).world) if example else None
                 if example is not None and opts is None:
                     continue  # no example without a file made for the game (a checkpoint)
